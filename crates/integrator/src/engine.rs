@@ -1,0 +1,507 @@
+//! The fixed-step run loop: one configuration, one road, metrics accumulated on the fly.
+//!
+//! Each step holds the road input w over [t_n, t_n+1). A step is advanced in dyadic chunks:
+//! the whole step when no stop event fires, otherwise bisection to dt/2^LEVELS with one
+//! propagation per level, the switch applied there (plastic impact with the coupled mass
+//! matrix, or release when the contact force reverses) and the rest of the step in the new mode.
+
+use hvrs_model::config::{Config, Kind, Method};
+use hvrs_model::control::Controller;
+use hvrs_model::plant::{Mat9, Mode, ModeSystem, Plant, State, VH, VS, VU, ZH, ZR, ZS, ZU};
+use hvrs_model::road::RoadSource;
+use nalgebra::{SMatrix, Vector3};
+
+use crate::error::SimError;
+use crate::metrics::{Accumulator, EnergyAudit, Metrics};
+use crate::propagator::{augment, dyadic_expm1, dyadic_quadrature, rk4_step, tops, Top, LEVELS};
+use crate::stability;
+
+/// Most stop events accepted inside one step before the run is declared chattering.
+pub const MAX_EVENTS_PER_STEP: u32 = 64;
+
+/// One instant of a run, handed to a recorder.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sample {
+    /// Time, s.
+    pub t: f64,
+    /// State (z_s, z_h, z_u, ż_s, ż_h, ż_u, z_r), m and m/s.
+    pub x: State,
+    /// Road velocity ż_r over the step, m/s.
+    pub road_velocity: f64,
+    /// Sprung-mass acceleration, m/s².
+    pub body_acc: f64,
+    /// Dynamic tyre load F_d, N.
+    pub tyre_load: f64,
+    /// Inertial force F_r, N.
+    pub inertial_force: f64,
+    /// Damper velocity, m/s.
+    pub damper_velocity: f64,
+    /// Damping coefficient in force, N·s/m.
+    pub c_s: f64,
+    /// PWM duty in force.
+    pub duty: f64,
+    /// Electrical power c_s v_d², W.
+    pub power: f64,
+    /// Recoverable share of it, W.
+    pub recoverable_power: f64,
+    /// Mode.
+    pub mode: Mode,
+}
+
+/// What a run returns.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RunReport {
+    /// Metrics.
+    pub metrics: Metrics,
+    /// Energy balance, when the audit was on.
+    pub audit: Option<EnergyAudit>,
+    /// Final state.
+    pub final_state: State,
+    /// Mode switches (events) in the run.
+    pub mode_switches: u64,
+}
+
+struct ModeEntry {
+    sys: ModeSystem,
+    /// Exact: E_j tops; RK4: empty.
+    table: Vec<Top>,
+    /// Exact: Ā top for RK4.
+    a_top: Top,
+    /// Outputs (a_s, F_d, F_r, v_d) over z.
+    out: SMatrix<f64, 4, 9>,
+    /// Audit: W tables for road power, dissipation, damper power.
+    energy: Vec<[Mat9; 3]>,
+    /// R_d of this damping setting (recoverable share), Ω.
+    share: f64,
+    duty: f64,
+}
+
+/// A configuration prepared for running: plant, controller, propagators (built lazily per
+/// mode and duty level and kept for the next run).
+pub struct Engine {
+    cfg: Config,
+    plant: Plant,
+    controller: Controller,
+    passive_c_s: f64,
+    slots: usize,
+    cache: Vec<Option<Box<ModeEntry>>>,
+    g_j: f64,
+}
+
+impl Engine {
+    /// Prepares a configuration; refuses an RK4 step beyond the stability limit of any mode.
+    pub fn new(cfg: &Config) -> Result<Engine, SimError> {
+        let plant = Plant::new(cfg);
+        let controller = Controller::new(cfg.control, cfg.absorber);
+        let slots = if controller.is_active() {
+            controller.levels() as usize + 2
+        } else {
+            1
+        };
+        let engine = Engine {
+            cfg: cfg.clone(),
+            plant,
+            controller,
+            passive_c_s: cfg.absorber.c_s(),
+            slots,
+            cache: (0..slots * Mode::ALL.len()).map(|_| None).collect(),
+            g_j: cfg.vehicle.static_wheel_load(),
+        };
+        if cfg.sim.method == Method::Rk4 {
+            engine.check_rk4()?;
+        }
+        Ok(engine)
+    }
+
+    /// The plant.
+    pub fn plant(&self) -> &Plant {
+        &self.plant
+    }
+
+    fn check_rk4(&self) -> Result<(), SimError> {
+        let dt = self.cfg.sim.dt;
+        let mut dampings = vec![self.passive_c_s];
+        if self.controller.is_active() {
+            let (lo, hi) = self.controller.c_range();
+            dampings = vec![lo, hi];
+        }
+        for mode in self.plant.modes() {
+            for &c in &dampings {
+                let sys = self.plant.mode_system(mode, c);
+                let eigs = stability::eigenvalues(&sys.abar);
+                if !stability::rk4_stable(&eigs, dt) {
+                    let (limit, lam) = stability::rk4_limit(&eigs);
+                    return Err(SimError::UnstableStep {
+                        dt,
+                        limit,
+                        lambda: format!("{:.1}{:+.1}i", lam.re, lam.im),
+                        mode: format!("{mode:?}").to_lowercase(),
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn slot_c_s(&self, slot: usize) -> (f64, f64, f64) {
+        let a = &self.cfg.absorber;
+        if slot == 0 {
+            let r_d = a.r_d();
+            let duty = if r_d.is_finite() && r_d > 0.0 {
+                a.r_r / r_d
+            } else {
+                0.0
+            };
+            (self.passive_c_s, r_d, duty)
+        } else {
+            let k = (slot - 1) as u32;
+            let duty = self.controller.duty(k);
+            let r_d = if duty > 0.0 {
+                a.r_r / duty
+            } else {
+                f64::INFINITY
+            };
+            (self.controller.c_s(k), r_d, duty)
+        }
+    }
+
+    fn entry(&mut self, mode: Mode, slot: usize) -> &ModeEntry {
+        let idx = mode.index() * self.slots + slot;
+        if self.cache[idx].is_none() {
+            let (c_s, r_d, duty) = self.slot_c_s(slot);
+            let sys = self.plant.mode_system(mode, c_s);
+            let dt = self.cfg.sim.dt;
+            let needs_exact = self.cfg.sim.method == Method::Exact || self.cfg.sim.energy_audit;
+            let e = if needs_exact {
+                dyadic_expm1(&sys.abar, dt)
+            } else {
+                Vec::new()
+            };
+            let energy = if self.cfg.sim.energy_audit {
+                let f = &sys.energy;
+                let r = dyadic_quadrature(&sys.abar, &f.road_power, &e, dt);
+                let d = dyadic_quadrature(&sys.abar, &f.dissipation, &e, dt);
+                let s = dyadic_quadrature(&sys.abar, &f.damper_power, &e, dt);
+                (0..r.len()).map(|j| [r[j], d[j], s[j]]).collect()
+            } else {
+                Vec::new()
+            };
+            let table = if self.cfg.sim.method == Method::Exact {
+                tops(&e)
+            } else {
+                Vec::new()
+            };
+            let mut out = SMatrix::<f64, 4, 9>::zeros();
+            out.set_row(0, &sys.body_acc.transpose());
+            out.set_row(1, &sys.tyre_load.transpose());
+            out.set_row(2, &sys.inertial_force.transpose());
+            out.set_row(3, &sys.damper_velocity.transpose());
+            let a_top = sys.abar.fixed_view::<7, 9>(0, 0).into_owned();
+            let share = hvrs_model::config::Absorber::recoverable_share(r_d, self.cfg.absorber.r_m);
+            self.cache[idx] = Some(Box::new(ModeEntry {
+                sys,
+                table,
+                a_top,
+                out,
+                energy,
+                share,
+                duty,
+            }));
+        }
+        self.cache[idx].as_deref().expect("entry just built")
+    }
+
+    /// Runs the configuration over a road source, calling `recorder` every `decimate` steps.
+    pub fn run(
+        &mut self,
+        road: &mut dyn RoadSource,
+        mut recorder: Option<&mut dyn FnMut(&Sample) -> Result<(), String>>,
+        decimate: u64,
+    ) -> Result<RunReport, SimError> {
+        let sim = self.cfg.sim;
+        let dt = sim.dt;
+        let mut x = State::zeros();
+        x[ZR] = road.initial_height();
+        let mut mode = Mode::Free;
+        let mut slot = 0usize;
+        let mut acc = Accumulator::default();
+        let mut audit = sim.energy_audit.then(EnergyAudit::default);
+        let stored0 = self.stored(&x, mode, slot);
+        let lower = self.plant.damper_lower_end();
+        let lower_v = 3 + lower;
+        let active = self.controller.is_active();
+        let period = self.controller.period_steps().max(1) as u64;
+        let has_node = self.cfg.kind == Kind::Hvrs;
+        let mut switches = 0u64;
+        let decimate = decimate.max(1);
+        for n in 0..sim.steps {
+            let t = n as f64 * dt;
+            let w = road.next_input();
+            if active && n % period == 0 {
+                let new_slot = self.controller.level(x[VS], x[lower_v]) as usize + 1;
+                if new_slot != slot && n > 0 {
+                    acc.switches += 1;
+                }
+                slot = new_slot;
+            }
+            switches += self.settle(&mut x, &mut mode, slot, w, &mut acc, audit.as_mut())? as u64;
+            let counted = n >= sim.warmup_steps;
+            if counted || recorder.is_some() {
+                let e = self.entry(mode, slot);
+                let z = augment(&x, w);
+                let y = e.out * z;
+                let (a_s, f_d, f_r, v_d) = (y[0], y[1], y[2], y[3]);
+                let p = e.sys.c_s * v_d * v_d;
+                let (share, duty, c_s) = (e.share, e.duty, e.sys.c_s);
+                let zr_dot = e.sys.abar.row(ZR).dot(&z.transpose());
+                if counted {
+                    acc.n += 1;
+                    acc.acc2 += a_s * a_s;
+                    acc.load2 += f_d * f_d;
+                    let sd = x[ZS] - x[ZU];
+                    acc.defl2 += sd * sd;
+                    acc.fr2 += f_r * f_r;
+                    acc.fr_peak = acc.fr_peak.max(f_r.abs());
+                    acc.vd2 += v_d * v_d;
+                    if has_node {
+                        let s = x[ZH] - x[ZU];
+                        acc.s2 += s * s;
+                    }
+                    acc.at_stop += mode.at_stop() as u64;
+                    acc.power += p;
+                    acc.recoverable += p * share;
+                    acc.duty += duty;
+                    acc.duty2 += duty * duty;
+                    acc.c_s += c_s;
+                }
+                if let Some(rec) = recorder.as_mut() {
+                    if n % decimate == 0 {
+                        rec(&Sample {
+                            t,
+                            x,
+                            road_velocity: zr_dot,
+                            body_acc: a_s,
+                            tyre_load: f_d,
+                            inertial_force: f_r,
+                            damper_velocity: v_d,
+                            c_s,
+                            duty,
+                            power: p,
+                            recoverable_power: p * share,
+                            mode,
+                        })
+                        .map_err(SimError::Output)?;
+                    }
+                }
+            }
+            switches +=
+                self.advance(&mut x, &mut mode, slot, w, t, &mut acc, audit.as_mut())? as u64;
+            if !(x.norm_squared() < 1e12) {
+                return Err(SimError::Diverged { t: t + dt });
+            }
+        }
+        if let Some(a) = audit.as_mut() {
+            a.stored_change = self.stored(&x, mode, slot) - stored0;
+            a.impact_loss = acc.impact_energy;
+            a.residual = a.road_work - a.stored_change - a.dissipated - a.impact_loss;
+        }
+        Ok(RunReport {
+            metrics: acc.finish(self.g_j, dt),
+            audit,
+            final_state: x,
+            mode_switches: switches,
+        })
+    }
+
+    fn stored(&mut self, x: &State, mode: Mode, slot: usize) -> f64 {
+        let z = augment(x, 0.0);
+        let e = self.entry(mode, slot);
+        (z.transpose() * e.sys.energy.stored * z)[(0, 0)]
+    }
+
+    /// Resolves what must happen at an instant: an impact when the node meets a stop moving
+    /// outward, a release when the contact force would have to pull. Returns switches made.
+    fn settle(
+        &mut self,
+        x: &mut State,
+        mode: &mut Mode,
+        slot: usize,
+        w: f64,
+        acc: &mut Accumulator,
+        _audit: Option<&mut EnergyAudit>,
+    ) -> Result<u32, SimError> {
+        let mut count = 0;
+        'outer: for _ in 0..8 {
+            let z = augment(x, w);
+            let e = self.entry(*mode, slot);
+            let zdot = e.sys.abar * z;
+            for ev in &e.sys.events {
+                let g = ev.row.dot(&z);
+                let gdot = ev.row.dot(&zdot);
+                let fire = if ev.impact {
+                    g >= 0.0 && gdot > 0.0
+                } else {
+                    g > 0.0 || (g >= 0.0 && gdot > 0.0)
+                };
+                if fire {
+                    let (next, impact, mass) = (ev.next, ev.impact, e.sys.mass);
+                    self.switch(x, next, impact, &mass, acc);
+                    *mode = next;
+                    count += 1;
+                    continue 'outer;
+                }
+            }
+            return Ok(count);
+        }
+        Ok(count)
+    }
+
+    /// Applies a mode switch at the current state: plastic impact through the coupled mass
+    /// matrix when entering a rigid lock (momentum conserved, sprung mass jumps via the inerter).
+    fn switch(
+        &self,
+        x: &mut State,
+        next: Mode,
+        impact: bool,
+        mass: &hvrs_model::plant::Mat3,
+        acc: &mut Accumulator,
+    ) {
+        if impact {
+            let j = Vector3::new(0.0, 1.0, -1.0);
+            let minv = mass
+                .try_inverse()
+                .unwrap_or_else(hvrs_model::plant::Mat3::identity);
+            let mj = minv * j;
+            let jmj = j.dot(&mj);
+            let v = Vector3::new(x[VS], x[VH], x[VU]);
+            let jv = j.dot(&v);
+            let p = -jv / jmj;
+            let v2 = v + mj * p;
+            x[VS] = v2[0];
+            x[VH] = v2[1];
+            x[VU] = v2[2];
+            acc.impacts += 1;
+            acc.impulse += p.abs();
+            acc.impact_energy += 0.5 * jv * jv / jmj;
+        }
+        self.snap(x, next);
+    }
+
+    /// Keeps a locked node exactly on its stop.
+    #[inline]
+    fn snap(&self, x: &mut State, mode: Mode) {
+        if matches!(mode, Mode::LockedUpper | Mode::LockedLower) {
+            x[VH] = x[VU];
+            x[ZH] = x[ZU] + mode.side() * self.plant.l_h;
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn advance(
+        &mut self,
+        x: &mut State,
+        mode: &mut Mode,
+        slot: usize,
+        w: f64,
+        t: f64,
+        acc: &mut Accumulator,
+        mut audit: Option<&mut EnergyAudit>,
+    ) -> Result<u32, SimError> {
+        let total: u64 = 1 << LEVELS;
+        let dt = self.cfg.sim.dt;
+        let exact = self.cfg.sim.method == Method::Exact;
+        let mut p = 0u64;
+        let mut refine = 0u32;
+        let mut events = 0u32;
+        while p < total {
+            let align = if p == 0 {
+                0
+            } else {
+                LEVELS - p.trailing_zeros()
+            };
+            let lvl = align.max(refine);
+            let chunk = total >> lvl;
+            let z = augment(x, w);
+            let e = self.entry(*mode, slot);
+            let xn = if exact {
+                *x + e.table[lvl as usize] * z
+            } else {
+                rk4_step(&e.a_top, x, w, dt / (1u64 << lvl) as f64)
+            };
+            let fired = if e.sys.events.is_empty() {
+                None
+            } else {
+                let zn = augment(&xn, w);
+                // An impact needs the node moving outward: a release leaves s on the stop to
+                // rounding, and that alone must not count as a new contact.
+                e.sys
+                    .events
+                    .iter()
+                    .find(|ev| {
+                        ev.row.dot(&zn) > 0.0
+                            && (!ev.impact || ev.row.dot(&(e.sys.abar * zn)) > 0.0)
+                    })
+                    .copied()
+            };
+            if fired.is_some() && lvl < LEVELS {
+                refine = lvl + 1;
+                continue;
+            }
+            if let Some(a) = audit.as_deref_mut() {
+                let wt = &e.energy[lvl as usize];
+                a.road_work += (z.transpose() * wt[0] * z)[(0, 0)];
+                a.dissipated += (z.transpose() * wt[1] * z)[(0, 0)];
+                a.damper += (z.transpose() * wt[2] * z)[(0, 0)];
+            }
+            let mass = e.sys.mass;
+            *x = xn;
+            self.snap(x, *mode);
+            p += chunk;
+            if let Some(ev) = fired {
+                self.switch(x, ev.next, ev.impact, &mass, acc);
+                *mode = ev.next;
+                events += 1 + self.settle(x, mode, slot, w, acc, None)?;
+                refine = 0;
+                if events > MAX_EVENTS_PER_STEP {
+                    return Err(SimError::Chatter {
+                        t: t + dt * p as f64 / total as f64,
+                        count: events,
+                    });
+                }
+            }
+        }
+        Ok(events)
+    }
+}
+
+/// Convenience: validate-free run of a configuration on its own road.
+pub fn simulate(cfg: &Config) -> Result<RunReport, SimError> {
+    let mut engine = Engine::new(cfg)?;
+    let mut road = hvrs_model::road::source(&cfg.road, cfg.sim.dt, cfg.sim.steps)?;
+    engine.run(road.as_mut(), None, 1)
+}
+
+/// A road source over a precomputed slice of inputs (shared noise in sweeps).
+pub struct SliceRoad<'a> {
+    inputs: &'a [f64],
+    z0: f64,
+    n: usize,
+}
+
+impl<'a> SliceRoad<'a> {
+    /// Inputs w_n and the initial height.
+    pub fn new(inputs: &'a [f64], z0: f64) -> Self {
+        SliceRoad { inputs, z0, n: 0 }
+    }
+}
+
+impl RoadSource for SliceRoad<'_> {
+    fn initial_height(&self) -> f64 {
+        self.z0
+    }
+    fn next_input(&mut self) -> f64 {
+        let w = self.inputs.get(self.n).copied().unwrap_or(0.0);
+        self.n += 1;
+        w
+    }
+}

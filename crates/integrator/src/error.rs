@@ -1,0 +1,42 @@
+//! The integrator layer's error type.
+
+use hvrs_model::ModelError;
+
+/// Why a run could not be carried out or did not finish.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SimError {
+    /// The configuration was invalid.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    /// An explicit step too large for the fastest mode.
+    #[error(
+        "sim.dt = {dt} s is beyond the RK4 stability limit {limit:.4e} s of this configuration (fastest mode λ = {lambda} 1/s, {mode} mode); use method = exact, stable for every step, or dt ≤ {limit:.4e} s"
+    )]
+    UnstableStep {
+        /// Step asked for, s.
+        dt: f64,
+        /// Largest stable RK4 step, s.
+        limit: f64,
+        /// The eigenvalue that limits it.
+        lambda: String,
+        /// Mode where it occurs.
+        mode: String,
+    },
+    /// The state became non-finite or absurdly large.
+    #[error("diverged at t = {t} s: the state is no longer finite (|x| > 1e6)")]
+    Diverged {
+        /// Time of detection, s.
+        t: f64,
+    },
+    /// Too many stop events inside one step.
+    #[error("stroke-limit chattering at t = {t} s: more than {count} end-stop events in one step; use a compliant end stop or a smaller dt")]
+    Chatter {
+        /// Time, s.
+        t: f64,
+        /// Events counted.
+        count: u32,
+    },
+    /// A time-series writer failed.
+    #[error("writing time series: {0}")]
+    Output(String),
+}

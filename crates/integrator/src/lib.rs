@@ -1,0 +1,16 @@
+//! hvrs-integrator: fixed-step integration of the hvrs suspension models. The default method is
+//! the exact discretisation of each linear mode (stable for any step, also the stiff m_r → 0
+//! case); RK4 is available and refused beyond its stability limit. Stroke-limit events are
+//! located inside the step; an optional audit accounts every joule exactly.
+#![warn(missing_docs)]
+
+pub mod engine;
+pub mod error;
+pub mod lyapunov;
+pub mod metrics;
+pub mod propagator;
+pub mod stability;
+
+pub use engine::{simulate, Engine, RunReport, Sample, SliceRoad};
+pub use error::SimError;
+pub use metrics::{EnergyAudit, Metrics};

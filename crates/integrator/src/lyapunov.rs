@@ -1,0 +1,135 @@
+//! Exact stationary statistics of a linear configuration under the filtered white-noise road.
+//!
+//! With the noise held over each step (the simulation's convention, SPEC §4) the sampled state
+//! obeys `x_{n+1} = Φ x_n + γ w_n`, `Var w_n = q/dt`, so its stationary covariance solves the
+//! discrete Lyapunov equation `P = Φ P Φᵀ + γ γᵀ q/dt`; an output `y = c x + d w` then has
+//! `σ² = cᵀ P c + d² q/dt`. This is what a long run converges to, feedthrough terms included.
+//! The continuous equation `A P + P Aᵀ + B q Bᵀ = 0` is the dt → 0 limit for outputs
+//! without feedthrough (deflections, velocities).
+
+use hvrs_model::config::{Config, Kind, RoadSpec};
+use hvrs_model::plant::{Mode, Plant, Row9, NX, VH, W, ZH, ZS, ZU};
+use nalgebra::{DMatrix, DVector, SMatrix, SVector};
+use serde::Serialize;
+
+use crate::error::SimError;
+use crate::propagator::dyadic_expm1;
+
+/// 7×7 covariance.
+pub type Cov = SMatrix<f64, NX, NX>;
+
+/// Stationary RMS values of a linear configuration (the run metrics' stationary limits).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct StationaryRms {
+    /// σ z̈_s, m/s².
+    pub rms_body_acc: f64,
+    /// σ F_d/G_j.
+    pub rms_rel_dynamic_load: f64,
+    /// σ s_d, m.
+    pub rms_suspension_deflection: f64,
+    /// σ F_r, N.
+    pub rms_inertial_force: f64,
+    /// σ damper velocity, m/s.
+    pub rms_damper_velocity: f64,
+    /// σ HVRS deformation, m.
+    pub rms_hvrs_deflection: f64,
+    /// Mean electrical power c_s σ²(v_d), W.
+    pub mean_power: f64,
+    /// Mean recoverable power, W.
+    pub mean_recoverable_power: f64,
+}
+
+/// Discrete stationary covariance of `x+ = Φ x + γ w`, Var w = var_w, by the doubling
+/// algorithm (P ← P + A P Aᵀ, A ← A²); None if it does not converge (unstable system).
+pub fn discrete_covariance(phi: &Cov, gamma: &SVector<f64, NX>, var_w: f64) -> Option<Cov> {
+    let mut p = gamma * gamma.transpose() * var_w;
+    let mut a = *phi;
+    for _ in 0..80 {
+        let inc = a * p * a.transpose();
+        p += inc;
+        if inc.amax() <= 1e-17 * p.amax() {
+            return p.iter().all(|v| v.is_finite()).then_some(p);
+        }
+        a *= a;
+    }
+    None
+}
+
+/// Continuous stationary covariance on the active states (Kronecker solve).
+pub fn continuous_covariance(plant: &Plant, c_s: f64, q: f64) -> Option<Cov> {
+    let sys = plant.mode_system(Mode::Free, c_s);
+    let idx: Vec<usize> = (0..NX)
+        .filter(|&i| plant.has_node() || (i != ZH && i != VH))
+        .collect();
+    let n = idx.len();
+    let a = DMatrix::from_fn(n, n, |i, j| sys.abar[(idx[i], idx[j])]);
+    let b = DVector::from_fn(n, |i, _| sys.abar[(idx[i], W)]);
+    let eye = DMatrix::<f64>::identity(n, n);
+    let kron = eye.kronecker(&a) + a.kronecker(&eye);
+    let rhs = -(&b * b.transpose() * q);
+    let sol = kron
+        .lu()
+        .solve(&DVector::from_column_slice(rhs.as_slice()))?;
+    let mut p = Cov::zeros();
+    for (j, &jj) in idx.iter().enumerate() {
+        for (i, &ii) in idx.iter().enumerate() {
+            p[(ii, jj)] = sol[j * n + i];
+        }
+    }
+    Some(p)
+}
+
+/// σ of an output row c over z = (x, w, 1) given the state covariance and Var w.
+pub fn output_rms(p: &Cov, row: &Row9, var_w: f64) -> f64 {
+    let c: SVector<f64, NX> = row.fixed_rows::<NX>(0).into_owned();
+    ((c.transpose() * p * c)[(0, 0)] + row[W] * row[W] * var_w)
+        .max(0.0)
+        .sqrt()
+}
+
+/// Exact stationary RMS of a configuration's free (unlimited, passive) linear system under its
+/// filtered white-noise road, at the configuration's dt.
+pub fn stationary_rms(cfg: &Config) -> Result<StationaryRms, SimError> {
+    let q = match cfg.road {
+        RoadSpec::IsoFiltered { .. } => cfg.road.intensity(),
+        _ => {
+            return Err(SimError::Model(hvrs_model::ModelError::Conflict {
+                field: "road.kind".into(),
+                message: "the exact stationary RMS needs the iso-filtered road".into(),
+            }))
+        }
+    };
+    let plant = Plant::new(cfg);
+    let c_s = cfg.absorber.c_s();
+    let sys = plant.mode_system(Mode::Free, c_s);
+    let dt = cfg.sim.dt;
+    let e0 = dyadic_expm1(&sys.abar, dt)[0];
+    let phi = Cov::identity() + e0.fixed_view::<NX, NX>(0, 0);
+    let gamma: SVector<f64, NX> = e0.fixed_view::<NX, 1>(0, W).into_owned();
+    let var_w = q / dt;
+    let p =
+        discrete_covariance(&phi, &gamma, var_w).ok_or(SimError::Diverged { t: f64::INFINITY })?;
+    let mut sd = Row9::zeros();
+    sd[ZS] = 1.0;
+    sd[ZU] = -1.0;
+    let mut s = Row9::zeros();
+    if cfg.kind == Kind::Hvrs {
+        s[ZH] = 1.0;
+        s[ZU] = -1.0;
+    }
+    let vd = output_rms(&p, &sys.damper_velocity, var_w);
+    let power = c_s * vd * vd;
+    let share =
+        hvrs_model::config::Absorber::recoverable_share(cfg.absorber.r_d(), cfg.absorber.r_m);
+    Ok(StationaryRms {
+        rms_body_acc: output_rms(&p, &sys.body_acc, var_w),
+        rms_rel_dynamic_load: output_rms(&p, &sys.tyre_load, var_w)
+            / cfg.vehicle.static_wheel_load(),
+        rms_suspension_deflection: output_rms(&p, &sd, var_w),
+        rms_inertial_force: output_rms(&p, &sys.inertial_force, var_w),
+        rms_damper_velocity: vd,
+        rms_hvrs_deflection: output_rms(&p, &s, var_w),
+        mean_power: power,
+        mean_recoverable_power: power * share,
+    })
+}

@@ -1,0 +1,120 @@
+//! Run metrics (SPEC §5): RMS of body acceleration, relative dynamic load and suspension
+//! deflection; inertial force; HVRS stroke use and impacts; electrical power split; duty statistics.
+
+use serde::Serialize;
+
+/// What a user compares between runs. RMS values are about zero (the static equilibrium).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
+pub struct Metrics {
+    /// Samples counted (after warm-up).
+    pub samples: u64,
+    /// σ of sprung-mass acceleration z̈_s, m/s².
+    pub rms_body_acc: f64,
+    /// σ of the relative dynamic tyre load F_d/G_j, –.
+    pub rms_rel_dynamic_load: f64,
+    /// σ of the suspension dynamic deflection s_d = z_s − z_u, m.
+    pub rms_suspension_deflection: f64,
+    /// σ of the inertial force F_r, N.
+    pub rms_inertial_force: f64,
+    /// Peak |F_r|, N.
+    pub peak_inertial_force: f64,
+    /// σ of the damper velocity, m/s.
+    pub rms_damper_velocity: f64,
+    /// σ of the HVRS deformation s = z_h − z_u, m (0 without HVRS).
+    pub rms_hvrs_deflection: f64,
+    /// Fraction of samples with the HVRS at (or in) its stop.
+    pub stop_time_fraction: f64,
+    /// Number of rigid-stop impacts.
+    pub impacts: u64,
+    /// Sum of impact impulses, N·s.
+    pub impact_impulse: f64,
+    /// Kinetic energy lost in impacts, J.
+    pub impact_energy: f64,
+    /// Mean electrical power c_s v_d², W.
+    pub mean_power: f64,
+    /// Mean power reaching R_d (recoverable), W.
+    pub mean_recoverable_power: f64,
+    /// Mean power heating the winding R_m, W.
+    pub mean_winding_loss: f64,
+    /// Recoverable energy over the counted time, J.
+    pub recoverable_energy: f64,
+    /// Mean PWM duty (semi-active; passive duty otherwise).
+    pub duty_mean: f64,
+    /// Standard deviation of the duty.
+    pub duty_std: f64,
+    /// Number of duty changes.
+    pub duty_switches: u64,
+    /// Mean damping coefficient, N·s/m.
+    pub c_s_mean: f64,
+}
+
+/// Exact energy balance of a run, J: road work = Δ stored + dissipated + impact loss + residual.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
+pub struct EnergyAudit {
+    /// Work done by the road on the tyre.
+    pub road_work: f64,
+    /// Stored energy at the end minus at the start.
+    pub stored_change: f64,
+    /// Dissipated in c_s, c_h, c_u and the buffer.
+    pub dissipated: f64,
+    /// Of which in c_s (electrical), exact.
+    pub damper: f64,
+    /// Lost in plastic impacts.
+    pub impact_loss: f64,
+    /// road_work − stored_change − dissipated − impact_loss.
+    pub residual: f64,
+}
+
+/// Running sums behind [`Metrics`].
+#[derive(Debug, Clone, Default)]
+pub struct Accumulator {
+    pub(crate) n: u64,
+    pub(crate) acc2: f64,
+    pub(crate) load2: f64,
+    pub(crate) defl2: f64,
+    pub(crate) fr2: f64,
+    pub(crate) fr_peak: f64,
+    pub(crate) vd2: f64,
+    pub(crate) s2: f64,
+    pub(crate) at_stop: u64,
+    pub(crate) power: f64,
+    pub(crate) recoverable: f64,
+    pub(crate) duty: f64,
+    pub(crate) duty2: f64,
+    pub(crate) c_s: f64,
+    pub(crate) impacts: u64,
+    pub(crate) impulse: f64,
+    pub(crate) impact_energy: f64,
+    pub(crate) switches: u64,
+}
+
+impl Accumulator {
+    /// Turns sums into metrics; `g_j` is the static wheel load (N), `dt` the step (s).
+    pub fn finish(&self, g_j: f64, dt: f64) -> Metrics {
+        let n = self.n.max(1) as f64;
+        let rms = |s: f64| (s / n).sqrt();
+        let duty_mean = self.duty / n;
+        Metrics {
+            samples: self.n,
+            rms_body_acc: rms(self.acc2),
+            rms_rel_dynamic_load: rms(self.load2) / g_j,
+            rms_suspension_deflection: rms(self.defl2),
+            rms_inertial_force: rms(self.fr2),
+            peak_inertial_force: self.fr_peak,
+            rms_damper_velocity: rms(self.vd2),
+            rms_hvrs_deflection: rms(self.s2),
+            stop_time_fraction: self.at_stop as f64 / n,
+            impacts: self.impacts,
+            impact_impulse: self.impulse,
+            impact_energy: self.impact_energy,
+            mean_power: self.power / n,
+            mean_recoverable_power: self.recoverable / n,
+            mean_winding_loss: (self.power - self.recoverable) / n,
+            recoverable_energy: self.recoverable * dt,
+            duty_mean,
+            duty_std: (self.duty2 / n - duty_mean * duty_mean).max(0.0).sqrt(),
+            duty_switches: self.switches,
+            c_s_mean: self.c_s / n,
+        }
+    }
+}

@@ -1,0 +1,104 @@
+//! Step propagators. The exact one keeps `E_j = Φ(dt/2^j) − I` for j = 0..=LEVELS (Φ the
+//! matrix exponential of the augmented mode matrix, input held), built by scaling and squaring
+//! on E (E(2τ) = 2E + E², which keeps the digits that Φ = I + small would lose). The dyadic
+//! levels let an event be bracketed to dt/2^LEVELS with one mat-vec per bisection level.
+
+use hvrs_model::plant::{Mat9, State, NX};
+use nalgebra::{SMatrix, SVector};
+
+/// Bisection depth: events are located to dt / 2^LEVELS.
+pub const LEVELS: u32 = 24;
+
+/// Top 7 rows of an augmented 9×9 propagator.
+pub type Top = SMatrix<f64, NX, 9>;
+/// Augmented vector z = (x, w, 1).
+pub type Z = SVector<f64, 9>;
+
+/// `exp(X) − I` by Taylor series for a small X (‖X‖ ≤ 1e−2).
+fn expm1_small(x: &Mat9) -> Mat9 {
+    let mut term = *x;
+    let mut sum = *x;
+    for k in 2..30 {
+        term = term * x / k as f64;
+        sum += term;
+        if term.amax() <= 1e-18 * sum.amax().max(1e-300) {
+            break;
+        }
+    }
+    sum
+}
+
+/// `E_j = Φ(dt/2^j) − I` for j = 0..=LEVELS of `ż = Ā z`.
+pub fn dyadic_expm1(abar: &Mat9, dt: f64) -> Vec<Mat9> {
+    let tau = dt / (1u64 << LEVELS) as f64;
+    let norm = abar.abs().row_sum().amax() * tau;
+    let extra = if norm > 1e-2 {
+        (norm / 1e-2).log2().ceil() as u32
+    } else {
+        0
+    };
+    let mut e = expm1_small(&(abar * (tau / (1u64 << extra) as f64)));
+    for _ in 0..extra {
+        e = e * 2.0 + e * e;
+    }
+    let mut levels = vec![e];
+    for _ in 0..LEVELS {
+        let last = levels[levels.len() - 1];
+        levels.push(last * 2.0 + last * last);
+    }
+    levels.reverse();
+    levels
+}
+
+/// Van Loan integrals `W_j = ∫₀^{dt/2^j} Φ(s)ᵀ Q Φ(s) ds` of a quadratic form Q, for all levels,
+/// by doubling `W(2τ) = W(τ) + Φ(τ)ᵀ W(τ) Φ(τ)`.
+pub fn dyadic_quadrature(abar: &Mat9, q: &Mat9, e: &[Mat9], dt: f64) -> Vec<Mat9> {
+    let tau = dt / (1u64 << LEVELS) as f64;
+    let a = abar;
+    let at = a.transpose();
+    let mut w = q * tau
+        + (at * q + q * a) * (tau * tau / 2.0)
+        + (at * at * q + at * q * a * 2.0 + q * a * a) * (tau * tau * tau / 6.0);
+    let mut out = vec![w];
+    for j in (1..=LEVELS as usize).rev() {
+        let phi = e[j] + Mat9::identity();
+        w = w + phi.transpose() * w * phi;
+        out.push(w);
+    }
+    out.reverse();
+    out
+}
+
+/// The top rows of each level, what a step needs.
+pub fn tops(e: &[Mat9]) -> Vec<Top> {
+    e.iter()
+        .map(|m| m.fixed_view::<NX, 9>(0, 0).into_owned())
+        .collect()
+}
+
+/// One classic RK4 step of size h of `ẋ = Ā_top z` with the input held.
+#[inline]
+pub fn rk4_step(a: &Top, x: &State, w: f64, h: f64) -> State {
+    let f = |x: &State| -> State {
+        let mut z = Z::zeros();
+        z.fixed_rows_mut::<NX>(0).copy_from(x);
+        z[7] = w;
+        z[8] = 1.0;
+        a * z
+    };
+    let k1 = f(x);
+    let k2 = f(&(x + k1 * (h / 2.0)));
+    let k3 = f(&(x + k2 * (h / 2.0)));
+    let k4 = f(&(x + k3 * h));
+    x + (k1 + (k2 + k3) * 2.0 + k4) * (h / 6.0)
+}
+
+/// Builds z = (x, w, 1).
+#[inline]
+pub fn augment(x: &State, w: f64) -> Z {
+    let mut z = Z::zeros();
+    z.fixed_rows_mut::<NX>(0).copy_from(x);
+    z[7] = w;
+    z[8] = 1.0;
+    z
+}

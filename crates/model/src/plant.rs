@@ -1,0 +1,460 @@
+//! Mass, damping and stiffness matrices of every mode of both layouts (SPEC §2, Eqs. 4 and 10),
+//! and the state-space form `ż = Ā z` the integrators, frequency responses and Lyapunov checks share.
+//!
+//! Coordinates q = (z_s, z_h, z_u); state x = (q, q̇, z_r); input u = (w, 1), held over a step,
+//! where the road obeys `ż_r = −a z_r + b w`. The augmented vector is z = (x, u), 9 entries.
+
+use nalgebra::{SMatrix, SVector};
+
+use crate::config::{Config, EndStop, Kind};
+
+/// 3×3 matrix over (z_s, z_h, z_u).
+pub type Mat3 = SMatrix<f64, 3, 3>;
+/// Vector over (z_s, z_h, z_u).
+pub type Vec3 = SVector<f64, 3>;
+/// Augmented 9×9 system matrix Ā over z = (x, u).
+pub type Mat9 = SMatrix<f64, 9, 9>;
+/// A linear functional of z.
+pub type Row9 = SVector<f64, 9>;
+/// The 7-entry state.
+pub type State = SVector<f64, 7>;
+
+/// Index of z_s in z.
+pub const ZS: usize = 0;
+/// Index of z_h.
+pub const ZH: usize = 1;
+/// Index of z_u.
+pub const ZU: usize = 2;
+/// Index of ż_s.
+pub const VS: usize = 3;
+/// Index of ż_h.
+pub const VH: usize = 4;
+/// Index of ż_u.
+pub const VU: usize = 5;
+/// Index of z_r.
+pub const ZR: usize = 6;
+/// Index of the held road input w.
+pub const W: usize = 7;
+/// Index of the constant input 1.
+pub const ONE: usize = 8;
+/// State dimension.
+pub const NX: usize = 7;
+
+/// A linear regime of the stroke-limited HVRS.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Mode {
+    /// HVRS free within |s| < L_h (or no limit).
+    Free,
+    /// Rigid stop at s = +L_h: node moves with the unsprung mass.
+    LockedUpper,
+    /// Rigid stop at s = −L_h.
+    LockedLower,
+    /// Compliant buffer compressed beyond +L_h.
+    ContactUpper,
+    /// Compliant buffer beyond −L_h.
+    ContactLower,
+}
+
+impl Mode {
+    /// All modes, in index order.
+    pub const ALL: [Mode; 5] = [
+        Mode::Free,
+        Mode::LockedUpper,
+        Mode::LockedLower,
+        Mode::ContactUpper,
+        Mode::ContactLower,
+    ];
+    /// Dense index 0..5.
+    pub fn index(self) -> usize {
+        self as usize
+    }
+    /// True when the HVRS sits at (or in) its end stop.
+    pub fn at_stop(self) -> bool {
+        self != Mode::Free
+    }
+    /// Stop side: +1 upper, −1 lower, 0 free.
+    pub fn side(self) -> f64 {
+        match self {
+            Mode::LockedUpper | Mode::ContactUpper => 1.0,
+            Mode::LockedLower | Mode::ContactLower => -1.0,
+            Mode::Free => 0.0,
+        }
+    }
+}
+
+/// Second-order form `M q̈ + C q̇ + K q = k_road z_r + c_road ż_r + f_const` of one mode.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MatrixForm {
+    /// Mass matrix with the inerter coupling, kg.
+    pub m: Mat3,
+    /// Damping matrix, N·s/m.
+    pub c: Mat3,
+    /// Stiffness matrix, N/m.
+    pub k: Mat3,
+    /// Force per metre of road height (tyre spring), N/m.
+    pub k_road: Vec3,
+    /// Force per m/s of road velocity (tyre damper), N·s/m.
+    pub c_road: Vec3,
+    /// Constant force (compliant stop preload), N.
+    pub f_const: Vec3,
+    /// Constraint row J (s = J q) when the mode is a rigid lock.
+    pub constraint: Option<Vec3>,
+}
+
+/// An event that ends a mode: fires when `row · z` becomes positive.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Event {
+    /// Event function over z.
+    pub row: Row9,
+    /// The mode entered.
+    pub next: Mode,
+    /// True for a plastic impact (velocity jump) on entry.
+    pub impact: bool,
+}
+
+/// Quadratic forms over z for the energy balance: stored energy, road power, dissipation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EnergyForms {
+    /// Stored energy zᵀ S z (kinetic incl. inerter, springs, tyre), J.
+    pub stored: Mat9,
+    /// Power the road puts in, zᵀ R z = F_d ż_r, W.
+    pub road_power: Mat9,
+    /// Power dissipated in c_s, c_h, c_u and the buffer, W.
+    pub dissipation: Mat9,
+    /// Power dissipated in c_s alone, W (the electrical power).
+    pub damper_power: Mat9,
+}
+
+/// Everything the integrator needs of one mode at one damping value.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModeSystem {
+    /// Which mode.
+    pub mode: Mode,
+    /// Damping used, N·s/m.
+    pub c_s: f64,
+    /// Augmented system matrix: ż = Ā z (input rows zero).
+    pub abar: Mat9,
+    /// Sprung-mass acceleration z̈_s, m/s².
+    pub body_acc: Row9,
+    /// Dynamic tyre load F_d, N.
+    pub tyre_load: Row9,
+    /// Inertial force F_r on the sprung mass, N.
+    pub inertial_force: Row9,
+    /// Damper relative velocity v_d, m/s.
+    pub damper_velocity: Row9,
+    /// Contact force of a rigid stop on the node along +s, N (zero in other modes).
+    pub contact_force: Row9,
+    /// Events that leave this mode.
+    pub events: Vec<Event>,
+    /// Energy forms.
+    pub energy: EnergyForms,
+    /// Mass matrix (for impacts).
+    pub mass: Mat3,
+}
+
+/// The vehicle + absorber + HVRS + road-filter plant of one configuration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plant {
+    /// Layout.
+    pub kind: Kind,
+    m_s: f64,
+    m_h: f64,
+    m_u: f64,
+    m_r: f64,
+    split: f64,
+    k_s: f64,
+    k_h: f64,
+    c_h: f64,
+    k_u: f64,
+    c_u: f64,
+    /// Stroke limit L_h, m.
+    pub l_h: f64,
+    /// End-stop model.
+    pub end_stop: EndStop,
+    /// Road filter pole a, 1/s.
+    pub road_a: f64,
+    /// Road filter gain b.
+    pub road_b: f64,
+}
+
+fn link(i: usize, j: usize, value: f64) -> Mat3 {
+    let mut m = Mat3::zeros();
+    m[(i, i)] += value;
+    m[(j, j)] += value;
+    m[(i, j)] -= value;
+    m[(j, i)] -= value;
+    m
+}
+
+fn e(i: usize) -> Row9 {
+    let mut r = Row9::zeros();
+    r[i] = 1.0;
+    r
+}
+
+fn sym_outer(a: &Row9, b: &Row9) -> Mat9 {
+    (a * b.transpose() + b * a.transpose()) * 0.5
+}
+
+impl Plant {
+    /// Builds the plant of a validated configuration.
+    pub fn new(cfg: &Config) -> Plant {
+        let (road_a, road_b) = cfg.road.filter();
+        let v = cfg.vehicle;
+        Plant {
+            kind: cfg.kind,
+            m_s: v.m_s,
+            m_h: cfg.hvrs.m_h,
+            m_u: v.m_u,
+            m_r: cfg.absorber.m_r,
+            split: cfg.hvrs.inertance_split,
+            k_s: v.k_s,
+            k_h: cfg.hvrs.k_h,
+            c_h: cfg.hvrs.c_h,
+            k_u: v.k_u,
+            c_u: v.c_u,
+            l_h: if cfg.kind == Kind::Hvrs {
+                cfg.hvrs.l_h
+            } else {
+                f64::INFINITY
+            },
+            end_stop: cfg.hvrs.end_stop,
+            road_a,
+            road_b,
+        }
+    }
+
+    /// True for the HVRS layout (the node is a degree of freedom).
+    pub fn has_node(&self) -> bool {
+        self.kind == Kind::Hvrs
+    }
+
+    /// Index of the damper's and inerter's lower end: the node (HVRS) or the wheel.
+    pub fn damper_lower_end(&self) -> usize {
+        if self.has_node() {
+            1
+        } else {
+            2
+        }
+    }
+
+    /// Modes this plant can be in.
+    pub fn modes(&self) -> Vec<Mode> {
+        if !self.has_node() || self.l_h.is_infinite() {
+            return vec![Mode::Free];
+        }
+        match self.end_stop {
+            EndStop::Rigid => vec![Mode::Free, Mode::LockedUpper, Mode::LockedLower],
+            EndStop::Compliant { .. } => vec![Mode::Free, Mode::ContactUpper, Mode::ContactLower],
+        }
+    }
+
+    /// M, C, K and road terms of a mode at damping c_s (Eq. 4 or Eq. 10 plus the stop).
+    pub fn matrix_form(&self, mode: Mode, c_s: f64) -> MatrixForm {
+        let mut k_road = Vec3::zeros();
+        k_road[2] = self.k_u;
+        let mut c_road = Vec3::zeros();
+        c_road[2] = self.c_u;
+        let mut f_const = Vec3::zeros();
+        let tyre = |v: f64| {
+            let mut m = Mat3::zeros();
+            m[(2, 2)] = v;
+            m
+        };
+        if !self.has_node() {
+            // Eq. 4; the unused node row is a unit mass with no forces, so it stays at rest.
+            let mut m = link(0, 2, self.m_r);
+            m[(0, 0)] += self.m_s;
+            m[(2, 2)] += self.m_u;
+            m[(1, 1)] = 1.0;
+            return MatrixForm {
+                m,
+                c: link(0, 2, c_s) + tyre(self.c_u),
+                k: link(0, 2, self.k_s) + tyre(self.k_u),
+                k_road,
+                c_road,
+                f_const,
+                constraint: None,
+            };
+        }
+        // Eq. 10 with the inertance split: (1−α) m_r between body and node, α m_r body–wheel.
+        let mut m = link(0, 1, (1.0 - self.split) * self.m_r) + link(0, 2, self.split * self.m_r);
+        m[(0, 0)] += self.m_s;
+        m[(1, 1)] += self.m_h;
+        m[(2, 2)] += self.m_u;
+        let mut c = link(0, 1, c_s) + link(1, 2, self.c_h) + tyre(self.c_u);
+        let mut k = link(0, 2, self.k_s) + link(1, 2, self.k_h) + tyre(self.k_u);
+        let mut constraint = None;
+        match mode {
+            Mode::Free => {}
+            Mode::LockedUpper | Mode::LockedLower => constraint = Some(Vec3::new(0.0, 1.0, -1.0)),
+            Mode::ContactUpper | Mode::ContactLower => {
+                if let EndStop::Compliant { k_stop, c_stop } = self.end_stop {
+                    k += link(1, 2, k_stop);
+                    c += link(1, 2, c_stop);
+                    // Buffer force −k_stop (s − side·L_h) on the node: preload +side·k_stop·L_h.
+                    let pre = mode.side() * k_stop * self.l_h;
+                    f_const[1] += pre;
+                    f_const[2] -= pre;
+                }
+            }
+        }
+        MatrixForm {
+            m,
+            c,
+            k,
+            k_road,
+            c_road,
+            f_const,
+            constraint,
+        }
+    }
+
+    /// The forces of a mode as rows over z: f = F z (3×9).
+    fn force_rows(&self, f: &MatrixForm) -> SMatrix<f64, 3, 9> {
+        let mut rows = SMatrix::<f64, 3, 9>::zeros();
+        for i in 0..3 {
+            for j in 0..3 {
+                rows[(i, j)] = -f.k[(i, j)];
+                rows[(i, 3 + j)] = -f.c[(i, j)];
+            }
+            rows[(i, ZR)] = f.k_road[i] - f.c_road[i] * self.road_a;
+            rows[(i, W)] = f.c_road[i] * self.road_b;
+            rows[(i, ONE)] = f.f_const[i];
+        }
+        rows
+    }
+
+    /// The complete state-space description of a mode at damping c_s.
+    pub fn mode_system(&self, mode: Mode, c_s: f64) -> ModeSystem {
+        let form = self.matrix_form(mode, c_s);
+        let minv = form.m.try_inverse().unwrap_or_else(Mat3::identity);
+        let forces = self.force_rows(&form);
+        let mut acc = minv * forces;
+        let mut contact_force = Row9::zeros();
+        if let Some(j) = form.constraint {
+            // a = M⁻¹(f + Jᵀλ), J a = 0 ⇒ λ = −J M⁻¹ f / (J M⁻¹ Jᵀ).
+            let jmj = (j.transpose() * minv * j)[(0, 0)];
+            let lam = -(j.transpose() * acc) / jmj;
+            contact_force = lam.transpose();
+            acc += (minv * j) * lam;
+        }
+        let mut abar = Mat9::zeros();
+        for i in 0..3 {
+            abar[(i, 3 + i)] = 1.0;
+            for c in 0..9 {
+                abar[(3 + i, c)] = acc[(i, c)];
+            }
+        }
+        if !self.has_node() {
+            abar[(ZH, VH)] = 0.0;
+            for c in 0..9 {
+                abar[(VH, c)] = 0.0;
+            }
+        }
+        abar[(ZR, ZR)] = -self.road_a;
+        abar[(ZR, W)] = self.road_b;
+
+        let row = |i: usize| -> Row9 { abar.row(i).transpose() };
+        let lower = self.damper_lower_end();
+        let body_acc = row(VS);
+        let zr_dot = row(ZR);
+        let tyre_load = (e(ZR) - e(ZU)) * self.k_u + (zr_dot - e(VU)) * self.c_u;
+        let inertial_force = if self.has_node() {
+            (row(VH) - row(VS)) * ((1.0 - self.split) * self.m_r)
+                + (row(VU) - row(VS)) * (self.split * self.m_r)
+        } else {
+            (row(VU) - row(VS)) * self.m_r
+        };
+        let damper_velocity = e(3 + lower) - e(VS);
+
+        let events = self.events(mode, &contact_force);
+        let energy = self.energy_forms(&form, c_s, &tyre_load, &zr_dot, &damper_velocity, mode);
+        ModeSystem {
+            mode,
+            c_s,
+            abar,
+            body_acc,
+            tyre_load,
+            inertial_force,
+            damper_velocity,
+            contact_force,
+            events,
+            energy,
+            mass: form.m,
+        }
+    }
+
+    fn events(&self, mode: Mode, contact_force: &Row9) -> Vec<Event> {
+        if !self.has_node() || self.l_h.is_infinite() {
+            return Vec::new();
+        }
+        let s = e(ZH) - e(ZU);
+        let l = e(ONE) * self.l_h;
+        let rigid = matches!(self.end_stop, EndStop::Rigid);
+        let ev = |row: Row9, next: Mode, impact: bool| Event { row, next, impact };
+        match mode {
+            Mode::Free if rigid => vec![
+                ev(s - l, Mode::LockedUpper, true),
+                ev(-s - l, Mode::LockedLower, true),
+            ],
+            Mode::Free => vec![
+                ev(s - l, Mode::ContactUpper, false),
+                ev(-s - l, Mode::ContactLower, false),
+            ],
+            // The stop can only push: it lets go when the contact force would have to pull.
+            Mode::LockedUpper => vec![ev(*contact_force, Mode::Free, false)],
+            Mode::LockedLower => vec![ev(-contact_force, Mode::Free, false)],
+            Mode::ContactUpper => vec![ev(l - s, Mode::Free, false)],
+            Mode::ContactLower => vec![ev(s + l, Mode::Free, false)],
+        }
+    }
+
+    fn energy_forms(
+        &self,
+        form: &MatrixForm,
+        c_s: f64,
+        tyre_load: &Row9,
+        zr_dot: &Row9,
+        damper_velocity: &Row9,
+        mode: Mode,
+    ) -> EnergyForms {
+        let mut stored = Mat9::zeros();
+        for i in 0..3 {
+            for j in 0..3 {
+                stored[(3 + i, 3 + j)] = 0.5 * form.m[(i, j)];
+            }
+        }
+        if !self.has_node() {
+            stored[(VH, VH)] = 0.0;
+        }
+        let d_s = e(ZS) - e(ZU);
+        let d_h = e(ZH) - e(ZU);
+        let d_t = e(ZR) - e(ZU);
+        stored +=
+            d_s * d_s.transpose() * (0.5 * self.k_s) + d_t * d_t.transpose() * (0.5 * self.k_u);
+        let v_h = e(VH) - e(VU);
+        let v_t = zr_dot - e(VU);
+        let mut dissipation =
+            damper_velocity * damper_velocity.transpose() * c_s + v_t * v_t.transpose() * self.c_u;
+        if self.has_node() {
+            stored += d_h * d_h.transpose() * (0.5 * self.k_h);
+            dissipation += v_h * v_h.transpose() * self.c_h;
+            if let (
+                EndStop::Compliant { k_stop, c_stop },
+                Mode::ContactUpper | Mode::ContactLower,
+            ) = (self.end_stop, mode)
+            {
+                let gap = d_h - e(ONE) * (mode.side() * self.l_h);
+                stored += gap * gap.transpose() * (0.5 * k_stop);
+                dissipation += v_h * v_h.transpose() * c_stop;
+            }
+        }
+        EnergyForms {
+            stored,
+            road_power: sym_outer(tyre_load, zr_dot),
+            damper_power: damper_velocity * damper_velocity.transpose() * c_s,
+            dissipation,
+        }
+    }
+}

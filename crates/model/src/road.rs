@@ -1,0 +1,357 @@
+//! Road excitation (SPEC §4): ISO 8608 filtered white noise, harmonic superposition with the exact
+//! ISO spectrum, sine, measured CSV profiles. Every source yields the input w held over each step:
+//! the filtered road's noise sample, or for prescribed roads the mean road velocity over the step,
+//! so that the integrated z_r hits the profile exactly at every grid point.
+
+use std::f64::consts::PI;
+
+use rand::SeedableRng;
+use rand_distr::{Distribution, StandardNormal};
+use rand_xoshiro::Xoshiro256PlusPlus;
+
+use crate::config::{RoadClass, RoadSpec, N0};
+use crate::error::ModelError;
+
+/// A stream of held road inputs, one per time step.
+pub trait RoadSource: Send {
+    /// Road height at t = 0, m.
+    fn initial_height(&self) -> f64;
+    /// The input w held over the next step.
+    fn next_input(&mut self) -> f64;
+}
+
+/// Seeded Gaussian white noise held per step: w_n ~ N(0, q/dt) (intensity q, two-sided).
+pub struct FilteredNoise {
+    rng: Xoshiro256PlusPlus,
+    scale: f64,
+}
+
+impl FilteredNoise {
+    /// Noise of two-sided intensity `q` held over steps of `dt` seconds.
+    pub fn new(seed: u64, q: f64, dt: f64) -> Self {
+        FilteredNoise {
+            rng: Xoshiro256PlusPlus::seed_from_u64(seed),
+            scale: (q / dt).sqrt(),
+        }
+    }
+}
+
+impl RoadSource for FilteredNoise {
+    fn initial_height(&self) -> f64 {
+        0.0
+    }
+    fn next_input(&mut self) -> f64 {
+        let n: f64 = StandardNormal.sample(&mut self.rng);
+        n * self.scale
+    }
+}
+
+/// A road given as heights at the time grid; yields (z_{n+1} − z_n)/dt.
+pub struct Prescribed<F: FnMut(u64) -> f64 + Send> {
+    height: F,
+    n: u64,
+    last: f64,
+    dt: f64,
+}
+
+impl<F: FnMut(u64) -> f64 + Send> Prescribed<F> {
+    /// Wraps a function from step index to height (m).
+    pub fn new(mut height: F, dt: f64) -> Self {
+        let last = height(0);
+        Prescribed {
+            height,
+            n: 0,
+            last,
+            dt,
+        }
+    }
+}
+
+impl<F: FnMut(u64) -> f64 + Send> RoadSource for Prescribed<F> {
+    fn initial_height(&self) -> f64 {
+        if self.n == 0 {
+            self.last
+        } else {
+            0.0
+        }
+    }
+    fn next_input(&mut self) -> f64 {
+        self.n += 1;
+        let z = (self.height)(self.n);
+        let w = (z - self.last) / self.dt;
+        self.last = z;
+        w
+    }
+}
+
+/// A flat road.
+pub struct Flat;
+
+impl RoadSource for Flat {
+    fn initial_height(&self) -> f64 {
+        0.0
+    }
+    fn next_input(&mut self) -> f64 {
+        0.0
+    }
+}
+
+/// Harmonic superposition `z_r(x) = Σ A_k sin(2π n_k x + φ_k)` of the ISO displacement PSD,
+/// log-spaced spatial frequencies jittered within their bins, `A_k = √(2 G_d(n_k) Δn_k)`.
+#[derive(Debug, Clone)]
+pub struct HarmonicRoad {
+    amp: Vec<f64>,
+    omega: Vec<f64>,
+    phase: Vec<f64>,
+}
+
+impl HarmonicRoad {
+    /// Builds the harmonics for class, speed (m/s), count and band (cycle/m), from a seed.
+    pub fn new(
+        class: RoadClass,
+        speed: f64,
+        harmonics: u32,
+        n_min: f64,
+        n_max: f64,
+        seed: u64,
+    ) -> Self {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed ^ 0x9E37_79B9_7F4A_7C15);
+        let n = harmonics as usize;
+        let ratio = (n_max / n_min).ln() / n as f64;
+        let g0 = class.g_d_n0();
+        let (mut amp, mut omega, mut phase) = (
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+        );
+        for k in 0..n {
+            let lo = n_min * (ratio * k as f64).exp();
+            let hi = n_min * (ratio * (k + 1) as f64).exp();
+            let u: f64 = rand_distr::Uniform::new(0.0, 1.0)
+                .map(|d| d.sample(&mut rng))
+                .unwrap_or(0.5);
+            let nk = lo + u * (hi - lo);
+            let gd = g0 * (nk / N0).powi(-2);
+            amp.push((2.0 * gd * (hi - lo)).sqrt());
+            omega.push(2.0 * PI * nk * speed);
+            let p: f64 = rand_distr::Uniform::new(0.0, 2.0 * PI)
+                .map(|d| d.sample(&mut rng))
+                .unwrap_or(0.0);
+            phase.push(p);
+        }
+        HarmonicRoad { amp, omega, phase }
+    }
+
+    /// Height at time t, m.
+    pub fn height(&self, t: f64) -> f64 {
+        self.amp
+            .iter()
+            .zip(&self.omega)
+            .zip(&self.phase)
+            .map(|((a, w), p)| a * (w * t + p).sin())
+            .sum()
+    }
+
+    /// Heights on the grid t_n = n dt, n = 0..=steps, by rotation recurrence re-synchronised
+    /// every 256 samples (rounding stays near 1e−13 m).
+    pub fn heights(&self, dt: f64, steps: u64) -> Vec<f64> {
+        let mut out = vec![0.0; steps as usize + 1];
+        for ((a, w), p) in self.amp.iter().zip(&self.omega).zip(&self.phase) {
+            let (sd, cd) = (w * dt).sin_cos();
+            let mut n = 0usize;
+            while n < out.len() {
+                let (mut s, mut c) = (w * (n as f64 * dt) + p).sin_cos();
+                let end = (n + 256).min(out.len());
+                for o in &mut out[n..end] {
+                    *o += a * s;
+                    let s2 = s * cd + c * sd;
+                    c = c * cd - s * sd;
+                    s = s2;
+                }
+                n = end;
+            }
+        }
+        out
+    }
+}
+
+/// A measured road profile: distance (m, strictly increasing) and height (m).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Profile {
+    /// Distances, m.
+    pub distance: Vec<f64>,
+    /// Heights, m.
+    pub height: Vec<f64>,
+}
+
+impl Profile {
+    /// Reads a CSV of `distance,height` (a header line and `#` comments allowed).
+    pub fn load(path: &str) -> Result<Profile, ModelError> {
+        let err = |m: String| ModelError::RoadFile {
+            path: path.to_string(),
+            message: m,
+        };
+        let meta = std::fs::metadata(path).map_err(|e| err(format!("cannot read: {e}")))?;
+        if meta.is_dir() {
+            return Err(err("is a directory, expected a CSV file".into()));
+        }
+        let bytes = std::fs::read(path).map_err(|e| err(format!("cannot read: {e}")))?;
+        let text = String::from_utf8(bytes)
+            .map_err(|_| err("is not a text file (invalid UTF-8)".into()))?;
+        Profile::parse(&text).map_err(err)
+    }
+
+    /// Parses CSV text; the message names the line at fault.
+    pub fn parse(text: &str) -> Result<Profile, String> {
+        let mut distance = Vec::new();
+        let mut height = Vec::new();
+        for (i, line) in text.lines().enumerate() {
+            let line = line.trim();
+            if line.is_empty() || line.starts_with('#') {
+                continue;
+            }
+            let cols: Vec<&str> = line.split([',', ';', '\t']).map(str::trim).collect();
+            if cols.len() < 2 {
+                return Err(format!(
+                    "line {}: expected 2 columns (distance m, height m), found {}",
+                    i + 1,
+                    cols.len()
+                ));
+            }
+            let (x, z) = match (cols[0].parse::<f64>(), cols[1].parse::<f64>()) {
+                (Ok(x), Ok(z)) => (x, z),
+                _ if distance.is_empty() && height.is_empty() && i == first_data_line(text) => {
+                    continue
+                }
+                _ => return Err(format!("line {}: '{}' is not two numbers", i + 1, line)),
+            };
+            if !x.is_finite() || !z.is_finite() {
+                return Err(format!("line {}: non-finite value in '{}'", i + 1, line));
+            }
+            if let Some(&prev) = distance.last() {
+                if x <= prev {
+                    return Err(format!(
+                        "line {}: distance {x} m is not greater than the previous {prev} m",
+                        i + 1
+                    ));
+                }
+            }
+            distance.push(x);
+            height.push(z);
+        }
+        if distance.len() < 2 {
+            return Err(format!(
+                "needs at least 2 data rows, found {}",
+                distance.len()
+            ));
+        }
+        Ok(Profile { distance, height })
+    }
+
+    /// Linear interpolation of the height at distance x (m), or None outside the profile.
+    pub fn at(&self, x: f64) -> Option<f64> {
+        let d = &self.distance;
+        if x < d[0] || x > d[d.len() - 1] {
+            return None;
+        }
+        let i = d.partition_point(|&v| v <= x).clamp(1, d.len() - 1);
+        let (x0, x1) = (d[i - 1], d[i]);
+        let t = (x - x0) / (x1 - x0);
+        Some(self.height[i - 1] + t * (self.height[i] - self.height[i - 1]))
+    }
+
+    /// Heights resampled to t_n = n dt at speed v (m/s), measured from the profile's start.
+    pub fn resample(&self, speed: f64, dt: f64, steps: u64) -> Result<Vec<f64>, String> {
+        let x0 = self.distance[0];
+        let need = speed * dt * steps as f64;
+        let have = self.distance[self.distance.len() - 1] - x0;
+        if need > have * (1.0 + 1e-12) {
+            return Err(format!(
+                "profile covers {have:.3} m but the run needs {need:.3} m (speed × t_end); shorten sim.t_end or lower road.speed_kmh"
+            ));
+        }
+        Ok((0..=steps)
+            .map(|n| {
+                self.at((x0 + speed * dt * n as f64).min(x0 + have))
+                    .unwrap_or(0.0)
+            })
+            .collect())
+    }
+}
+
+fn first_data_line(text: &str) -> usize {
+    text.lines()
+        .position(|l| {
+            let t = l.trim();
+            !t.is_empty() && !t.starts_with('#')
+        })
+        .unwrap_or(0)
+}
+
+/// Builds the road source of a validated road spec for `steps` steps of `dt`.
+pub fn source(spec: &RoadSpec, dt: f64, steps: u64) -> Result<Box<dyn RoadSource>, ModelError> {
+    Ok(match spec {
+        RoadSpec::IsoFiltered { seed, .. } => {
+            Box::new(FilteredNoise::new(*seed, spec.intensity(), dt))
+        }
+        RoadSpec::Flat => Box::new(Flat),
+        _ => {
+            let h = heights(spec, dt, steps)?;
+            Box::new(Prescribed::new(
+                move |n| h.get(n as usize).copied().unwrap_or(0.0),
+                dt,
+            ))
+        }
+    })
+}
+
+/// Road heights z_r(t_n), n = 0..=steps, for any road spec (the filtered road integrated exactly
+/// with its noise held per step), so users can inspect and plot the excitation.
+pub fn heights(spec: &RoadSpec, dt: f64, steps: u64) -> Result<Vec<f64>, ModelError> {
+    Ok(match spec {
+        RoadSpec::IsoFiltered { seed, .. } => {
+            let (a, b) = spec.filter();
+            let mut noise = FilteredNoise::new(*seed, spec.intensity(), dt);
+            let decay = (-a * dt).exp();
+            let gain = if a > 0.0 { -(-a * dt).exp_m1() / a } else { dt } * b;
+            let mut z = 0.0;
+            let mut out = Vec::with_capacity(steps as usize + 1);
+            out.push(z);
+            for _ in 0..steps {
+                z = decay * z + gain * noise.next_input();
+                out.push(z);
+            }
+            out
+        }
+        RoadSpec::IsoHarmonic {
+            class,
+            speed,
+            harmonics,
+            n_min,
+            n_max,
+            seed,
+        } => {
+            HarmonicRoad::new(*class, *speed, *harmonics, *n_min, *n_max, *seed).heights(dt, steps)
+        }
+        RoadSpec::Sine {
+            amplitude,
+            frequency,
+        } => (0..=steps)
+            .map(|n| amplitude * (2.0 * PI * frequency * n as f64 * dt).sin())
+            .collect(),
+        RoadSpec::Csv { file, speed } => {
+            let p = Profile::load(file)?;
+            p.resample(*speed, dt, steps)
+                .map_err(|m| ModelError::RoadFile {
+                    path: file.clone(),
+                    message: m,
+                })?
+        }
+        RoadSpec::Flat => vec![0.0; steps as usize + 1],
+    })
+}
+
+/// One-sided ISO 8608 displacement PSD G_d(n) of a class, m³.
+pub fn iso_psd(class: RoadClass, n: f64) -> f64 {
+    class.g_d_n0() * (n / N0).powi(-2)
+}
