@@ -7,7 +7,7 @@
 
 use hvrs_model::config::{Config, Kind, Method};
 use hvrs_model::control::Controller;
-use hvrs_model::plant::{Mat9, Mode, ModeSystem, Plant, State, VH, VS, VU, ZH, ZR, ZS, ZU};
+use hvrs_model::plant::{Mat3, Mat9, Mode, ModeSystem, Plant, State, VH, VS, VU, ZH, ZR, ZS, ZU};
 use hvrs_model::road::RoadSource;
 use nalgebra::{SMatrix, Vector3};
 
@@ -358,31 +358,15 @@ impl Engine {
 
     /// Applies a mode switch at the current state: plastic impact through the coupled mass
     /// matrix when entering a rigid lock (momentum conserved, sprung mass jumps via the inerter).
-    fn switch(
-        &self,
-        x: &mut State,
-        next: Mode,
-        impact: bool,
-        mass: &hvrs_model::plant::Mat3,
-        acc: &mut Accumulator,
-    ) {
+    fn switch(&self, x: &mut State, next: Mode, impact: bool, mass: &Mat3, acc: &mut Accumulator) {
         if impact {
-            let j = Vector3::new(0.0, 1.0, -1.0);
-            let minv = mass
-                .try_inverse()
-                .unwrap_or_else(hvrs_model::plant::Mat3::identity);
-            let mj = minv * j;
-            let jmj = j.dot(&mj);
-            let v = Vector3::new(x[VS], x[VH], x[VU]);
-            let jv = j.dot(&v);
-            let p = -jv / jmj;
-            let v2 = v + mj * p;
+            let (v2, p, loss) = plastic_impact(mass, &Vector3::new(x[VS], x[VH], x[VU]));
             x[VS] = v2[0];
             x[VH] = v2[1];
             x[VU] = v2[2];
             acc.impacts += 1;
             acc.impulse += p.abs();
-            acc.impact_energy += 0.5 * jv * jv / jmj;
+            acc.impact_energy += loss;
         }
         self.snap(x, next);
     }
@@ -472,6 +456,19 @@ impl Engine {
         }
         Ok(events)
     }
+}
+
+/// Plastic impact of the node on its stop (SPEC §2): the impulse P along J = (0, 1, −1) that
+/// stops the relative velocity, through the full inerter-coupled mass matrix, so the sprung mass
+/// jumps too. Returns (velocities after, impulse P in N·s, kinetic energy lost in J).
+pub fn plastic_impact(mass: &Mat3, v: &Vector3<f64>) -> (Vector3<f64>, f64, f64) {
+    let j = Vector3::new(0.0, 1.0, -1.0);
+    let minv = mass.try_inverse().unwrap_or_else(Mat3::identity);
+    let mj = minv * j;
+    let jmj = j.dot(&mj);
+    let jv = j.dot(v);
+    let p = -jv / jmj;
+    (v + mj * p, p, 0.5 * jv * jv / jmj)
 }
 
 /// Convenience: validate-free run of a configuration on its own road.

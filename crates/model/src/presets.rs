@@ -63,7 +63,6 @@ hybrid_weight = 0.5
 duty_min = 0.0
 duty_max = 1.0
 pwm_levels = 1000
-period = 0.001
 [sim]
 dt = 0.001
 t_end = 20.0

@@ -389,8 +389,11 @@ impl RawConfig {
         let found: Vec<_> = all
             .filter(|(s, n)| *n == name && sec.is_none_or(|want| want == *s))
             .collect();
-        match found.as_slice() {
-            [one] => Ok(**one),
+        // A bare name shared by a section and the top level (kind) means the top level.
+        let top = found.iter().find(|(s, _)| s.is_empty());
+        match (found.as_slice(), top) {
+            (_, Some(t)) if sec.is_none() => Ok(**t),
+            ([one], _) => Ok(**one),
             _ => Err(ModelError::UnknownParameter {
                 key: key.to_string(),
                 known: known_keys(),

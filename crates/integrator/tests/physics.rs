@@ -1,0 +1,534 @@
+//! Physics checks a reviewer would ask for: stationary RMS against Lyapunov, convergence order,
+//! limits that reproduce simpler models, energy balance, impacts, the ISO road spectrum.
+
+mod common;
+
+use common::{cfg, welch};
+use hvrs_integrator::engine::plastic_impact;
+use hvrs_integrator::lyapunov::{continuous_covariance, output_rms, stationary_rms};
+use hvrs_integrator::{simulate, Engine, SimError};
+use hvrs_model::config::RoadSpec;
+use hvrs_model::plant::{Mode, Plant, Row9, ZS, ZU};
+use hvrs_model::road;
+use nalgebra::{Complex, Matrix3, Vector3};
+
+/// Mean and standard error over independent runs of a metric.
+fn mean_se(v: &[f64]) -> (f64, f64) {
+    let n = v.len() as f64;
+    let m = v.iter().sum::<f64>() / n;
+    let var = v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (n - 1.0);
+    (m, (var / n).sqrt())
+}
+
+#[test]
+fn long_runs_reproduce_lyapunov_rms_for_both_layouts() {
+    for preset in ["paper-bench-traditional", "paper-bench"] {
+        let base = [("l_h", "inf"), ("t_end", "120"), ("t_warmup", "10")];
+        let exact = stationary_rms(&cfg(preset, &base)).expect("stationary");
+        let (mut acc, mut load, mut defl, mut pow) = (vec![], vec![], vec![], vec![]);
+        for seed in 0..16u64 {
+            let s = seed.to_string();
+            let mut sets = base.to_vec();
+            sets.push(("seed", &s));
+            let m = simulate(&cfg(preset, &sets)).expect("run").metrics;
+            // Variances are what average without bias across runs.
+            acc.push(m.rms_body_acc.powi(2));
+            load.push(m.rms_rel_dynamic_load.powi(2));
+            defl.push(m.rms_suspension_deflection.powi(2));
+            pow.push(m.mean_power);
+        }
+        for (name, runs, want) in [
+            ("body acc", &acc, exact.rms_body_acc.powi(2)),
+            ("rel load", &load, exact.rms_rel_dynamic_load.powi(2)),
+            ("deflection", &defl, exact.rms_suspension_deflection.powi(2)),
+            ("power", &pow, exact.mean_power),
+        ] {
+            let (m, se) = mean_se(runs);
+            assert!(
+                (m - want).abs() < 4.0 * se,
+                "{preset} {name}: simulated {m:.6e} ± {se:.2e} vs Lyapunov {want:.6e}"
+            );
+            // The test must be able to fail: a 5 % error would be many standard errors away.
+            assert!(
+                se < 0.0125 * want,
+                "{preset} {name}: statistical error too large to judge"
+            );
+        }
+    }
+}
+
+#[test]
+fn discrete_lyapunov_tends_to_the_continuous_one() {
+    // s_d has no feedthrough: held-noise RMS → continuous RMS as dt → 0, at first order.
+    let mut sd = Row9::zeros();
+    sd[ZS] = 1.0;
+    sd[ZU] = -1.0;
+    for preset in ["paper-bench-traditional", "paper-bench"] {
+        let c = cfg(preset, &[("l_h", "inf")]);
+        let plant = Plant::new(&c);
+        let p = continuous_covariance(&plant, c.absorber.c_s(), 1.0).expect("solvable");
+        let cont = output_rms(&p, &sd, 0.0);
+        let e1 = (stationary_rms(&cfg(preset, &[("l_h", "inf"), ("dt", "0.001")]))
+            .expect("rms")
+            .rms_suspension_deflection
+            - cont)
+            .abs();
+        let e2 = (stationary_rms(&cfg(preset, &[("l_h", "inf"), ("dt", "0.0005")]))
+            .expect("rms")
+            .rms_suspension_deflection
+            - cont)
+            .abs();
+        assert!(e1 / cont < 0.01, "{preset}: {e1} vs {cont}");
+        assert!(
+            e2 < 0.7 * e1,
+            "{preset}: error must shrink with dt ({e1} → {e2})"
+        );
+    }
+}
+
+fn final_state(preset: &str, sets: &[(&str, &str)]) -> nalgebra::SVector<f64, 7> {
+    simulate(&cfg(preset, sets)).expect("run").final_state
+}
+
+#[test]
+fn rk4_converges_at_fourth_order_to_the_exact_discretisation() {
+    // Same held inputs at each dt, so RK4 − exact is RK4's truncation error alone.
+    let mut errs = vec![];
+    for dt in ["0.002", "0.001", "0.0005"] {
+        let sets = [
+            ("kind", "hvrs"),
+            ("l_h", "inf"),
+            ("road.kind", "sine"),
+            ("amplitude", "0.01"),
+            ("frequency", "3"),
+            ("t_end", "1"),
+            ("dt", dt),
+        ];
+        let exact = final_state("paper-bench", &sets);
+        let mut rk = sets.to_vec();
+        rk.push(("method", "rk4"));
+        let rk4 = final_state("paper-bench", &rk);
+        errs.push((rk4 - exact).amax());
+    }
+    for w in errs.windows(2) {
+        let order = (w[0] / w[1]).log2();
+        assert!(
+            (3.6..4.6).contains(&order),
+            "observed order {order:.2} from {errs:?}"
+        );
+    }
+}
+
+#[test]
+fn stiff_case_is_refused_by_rk4_and_solved_by_the_exact_method() {
+    // m_r → 0: the HVRS node (0.26 kg) has a real eigenvalue near −(c_s + c_h)/m_h ≈ −5900 1/s.
+    let sets = [
+        ("m_r", "0"),
+        ("l_h", "inf"),
+        ("road.kind", "sine"),
+        ("amplitude", "0.01"),
+        ("frequency", "10"),
+        ("t_end", "2"),
+    ];
+    let mut rk = sets.to_vec();
+    rk.push(("method", "rk4"));
+    match Engine::new(&cfg("paper-bench", &rk)) {
+        Err(SimError::UnstableStep { limit, .. }) => {
+            assert!(limit < 0.001 && limit > 1e-5, "limit {limit}")
+        }
+        Err(e) => panic!("wrong error {e}"),
+        Ok(_) => panic!("RK4 at 1 ms must be refused for m_r = 0"),
+    }
+    let exact = simulate(&cfg("paper-bench", &sets)).expect("exact").metrics;
+    let mut fine = rk.clone();
+    fine.push(("dt", "0.00005"));
+    let reference = simulate(&cfg("paper-bench", &fine))
+        .expect("rk4 small step")
+        .metrics;
+    let rel = (exact.rms_body_acc - reference.rms_body_acc).abs() / reference.rms_body_acc;
+    assert!(
+        rel < 0.01,
+        "exact {} vs RK4(50 µs) {}",
+        exact.rms_body_acc,
+        reference.rms_body_acc
+    );
+}
+
+#[test]
+fn unlimited_stroke_gives_the_free_hvrs_run_to_the_bit() {
+    let free = simulate(&cfg("paper-bench", &[("l_h", "inf")])).expect("free");
+    let far = simulate(&cfg("paper-bench", &[("l_h", "10")])).expect("far stop");
+    assert_eq!(free.metrics, far.metrics);
+    assert_eq!(free.final_state, far.final_state);
+    assert_eq!(far.metrics.impacts, 0);
+}
+
+#[test]
+fn vanishing_stroke_approaches_traditional_with_node_mass_on_the_wheel() {
+    let m_u = 43.5 + 0.261;
+    let trad = simulate(&cfg(
+        "paper-bench-traditional",
+        &[("m_u", &m_u.to_string())],
+    ))
+    .expect("trad")
+    .metrics;
+    let locked = simulate(&cfg("paper-bench", &[("l_h", "1e-6")]))
+        .expect("locked")
+        .metrics;
+    for (a, b, name) in [
+        (locked.rms_body_acc, trad.rms_body_acc, "acc"),
+        (
+            locked.rms_rel_dynamic_load,
+            trad.rms_rel_dynamic_load,
+            "load",
+        ),
+        (
+            locked.rms_suspension_deflection,
+            trad.rms_suspension_deflection,
+            "defl",
+        ),
+    ] {
+        assert!(
+            (a - b).abs() / b < 0.01,
+            "{name}: L_h → 0 {a} vs traditional {b}"
+        );
+    }
+    assert!(
+        locked.stop_time_fraction > 0.9,
+        "{}",
+        locked.stop_time_fraction
+    );
+}
+
+#[test]
+fn locked_mode_dynamics_equal_traditional_with_summed_wheel_mass() {
+    let h = Plant::new(&cfg("paper-bench", &[]));
+    let m_u = (43.5 + 0.261).to_string();
+    let t = Plant::new(&cfg("paper-bench-traditional", &[("m_u", &m_u)]));
+    let lock = h.mode_system(Mode::LockedUpper, 1274.7);
+    let trad = t.mode_system(Mode::Free, 1274.7);
+    // A state on the stop: z_h = z_u + L_h, ż_h = ż_u.
+    let mut z = nalgebra::SVector::<f64, 9>::from_column_slice(&[
+        0.013, 0.0, -0.004, 0.31, 0.0, -0.52, 0.007, 0.8, 1.0,
+    ]);
+    let mut zt = z;
+    z[1] = z[2] + 0.01;
+    z[4] = z[5];
+    zt[1] = 0.0;
+    zt[4] = 0.0;
+    let (a, b) = (lock.abar * z, trad.abar * zt);
+    for i in [3, 5] {
+        assert!(
+            (a[i] - b[i]).abs() < 1e-9 * b[i].abs().max(1.0),
+            "row {i}: {} vs {}",
+            a[i],
+            b[i]
+        );
+    }
+    assert!((a[4] - a[5]).abs() < 1e-9, "node must move with the wheel");
+}
+
+#[test]
+fn no_inerter_no_hvrs_is_the_classic_quarter_car() {
+    // Textbook transmissibility with c_u = 0: Z_s/Z_r = k_u (cs+k) / [(m_s s²+cs+k)(m_u s²+cs+k+k_u) − (cs+k)²].
+    let c = cfg(
+        "paper-bench-traditional",
+        &[("m_r", "0"), ("c_u", "0"), ("c_s", "1500")],
+    );
+    let form = Plant::new(&c).matrix_form(Mode::Free, 1500.0);
+    let (ms, mu, ks, ku, cs) = (312.5, 43.5, 20000.0, 180000.0, 1500.0);
+    for f in [0.5, 1.13, 3.0, 7.2, 15.0] {
+        let w = 2.0 * std::f64::consts::PI * f;
+        let s = Complex::new(0.0, w);
+        let want = ku * (cs * s + ks)
+            / ((ms * s * s + cs * s + ks) * (mu * s * s + cs * s + ks + ku)
+                - (cs * s + ks) * (cs * s + ks));
+        let dynm: Matrix3<Complex<f64>> = form.m.map(|v| Complex::new(v, 0.0)) * (s * s)
+            + form.c.map(|v| Complex::new(v, 0.0)) * s
+            + form.k.map(|v| Complex::new(v, 0.0));
+        let rhs: Vector3<Complex<f64>> = form.k_road.map(|v| Complex::new(v, 0.0))
+            + form.c_road.map(|v| Complex::new(v, 0.0)) * s;
+        let x = dynm.lu().solve(&rhs).expect("solve");
+        assert!(
+            (x[0] - want).norm() < 1e-10 * want.norm(),
+            "f = {f}: {} vs {}",
+            x[0],
+            want
+        );
+    }
+    // And in time: the steady 1 Hz sine response has the textbook amplitude.
+    let run = cfg(
+        "paper-bench-traditional",
+        &[
+            ("m_r", "0"),
+            ("c_u", "0"),
+            ("c_s", "1500"),
+            ("road.kind", "sine"),
+            ("amplitude", "0.01"),
+            ("frequency", "1"),
+            ("t_end", "30"),
+            ("t_warmup", "20"),
+            ("dt", "0.0005"),
+        ],
+    );
+    let s = Complex::new(0.0, 2.0 * std::f64::consts::PI);
+    let h = ku * (cs * s + ks)
+        / ((ms * s * s + cs * s + ks) * (mu * s * s + cs * s + ks + ku)
+            - (cs * s + ks) * (cs * s + ks));
+    let acc_amp = 0.01 * h.norm() * (2.0 * std::f64::consts::PI).powi(2);
+    let m = simulate(&run).expect("run").metrics;
+    assert!(
+        (m.rms_body_acc * 2f64.sqrt() - acc_amp).abs() / acc_amp < 0.005,
+        "{} vs {}",
+        m.rms_body_acc * 2f64.sqrt(),
+        acc_amp
+    );
+}
+
+#[test]
+fn energy_balance_closes_to_rounding_for_the_exact_method() {
+    for (preset, lh) in [
+        ("paper-bench-traditional", "inf"),
+        ("paper-bench", "inf"),
+        ("paper-bench", "0.01"),
+    ] {
+        let r = simulate(&cfg(preset, &[("l_h", lh), ("energy_audit", "true")])).expect("run");
+        let a = r.audit.expect("audit");
+        let tol = if lh == "inf" { 1e-12 } else { 1e-8 };
+        assert!(
+            a.residual.abs() < tol * a.road_work,
+            "{preset} l_h={lh}: {a:?}"
+        );
+        assert!(a.dissipated > 0.5 * a.road_work, "{a:?}");
+        if lh != "inf" {
+            assert!(a.impact_loss > 0.0 && (a.impact_loss - r.metrics.impact_energy).abs() < 1e-9);
+        }
+        // The exact damper energy agrees with the sampled mean power.
+        let sampled = r.metrics.mean_power * 20.0;
+        assert!(
+            (a.damper - sampled).abs() < 0.02 * a.damper,
+            "{} vs {}",
+            a.damper,
+            sampled
+        );
+    }
+}
+
+#[test]
+fn rk4_energy_residual_shrinks_at_fourth_order() {
+    let mut res = vec![];
+    for dt in ["0.002", "0.001", "0.0005"] {
+        let sets = [
+            ("l_h", "inf"),
+            ("energy_audit", "true"),
+            ("method", "rk4"),
+            ("dt", dt),
+            ("t_end", "2"),
+            ("road.kind", "sine"),
+            ("amplitude", "0.01"),
+            ("frequency", "4"),
+        ];
+        res.push(
+            simulate(&cfg("paper-bench", &sets))
+                .expect("run")
+                .audit
+                .expect("audit")
+                .residual
+                .abs(),
+        );
+    }
+    for w in res.windows(2) {
+        let order = (w[0] / w[1]).log2();
+        assert!(order > 3.5, "energy residual order {order:.2} from {res:?}");
+    }
+}
+
+#[test]
+fn plastic_impact_conserves_momentum_and_loses_the_relative_energy() {
+    let h = Plant::new(&cfg("paper-bench", &[]));
+    let m = h.matrix_form(Mode::Free, 1274.7).m;
+    let v = Vector3::new(0.2, 1.5, -0.3);
+    let (v2, p, loss) = plastic_impact(&m, &v);
+    assert!(
+        (v2[1] - v2[2]).abs() < 1e-12,
+        "node and wheel move together"
+    );
+    // Momentum of the whole system (row sums of M·v) is unchanged: the impulse is internal.
+    let (mom, mom2) = ((m * v).sum(), (m * v2).sum());
+    assert!((mom - mom2).abs() < 1e-10, "{mom} vs {mom2}");
+    let ke = |v: &Vector3<f64>| 0.5 * (v.transpose() * m * v)[(0, 0)];
+    assert!((ke(&v) - ke(&v2) - loss).abs() < 1e-10 * loss);
+    assert!(p < 0.0, "the stop pushes the node back");
+    assert!(
+        (v2[0] - v[0]).abs() > 1e-3,
+        "the inerter makes the sprung mass jump"
+    );
+}
+
+#[test]
+fn stroke_limited_paper_run_matches_the_reference_statistics() {
+    // SPEC §2: on the paper's road with L_h = 10 mm a careful reference sees ~290 impacts in
+    // 20 s, ~8 % of the time locked, impact losses of the order of the damper's.
+    let r = simulate(&cfg("paper-bench", &[("energy_audit", "true")])).expect("run");
+    let m = r.metrics;
+    assert!((150..450).contains(&m.impacts), "impacts {}", m.impacts);
+    assert!(
+        (0.04..0.15).contains(&m.stop_time_fraction),
+        "locked {}",
+        m.stop_time_fraction
+    );
+    let damper = r.audit.expect("audit").damper;
+    assert!(m.impact_energy > 0.3 * damper && m.impact_energy < 3.0 * damper);
+}
+
+#[test]
+fn hvrs_lowers_body_acceleration_and_tyre_load_as_the_paper_reports() {
+    let t = stationary_rms(&cfg("paper-bench-traditional", &[])).expect("t");
+    let h = stationary_rms(&cfg("paper-bench", &[("l_h", "inf")])).expect("h");
+    assert!(h.rms_body_acc < 0.75 * t.rms_body_acc);
+    assert!(h.rms_rel_dynamic_load < t.rms_rel_dynamic_load);
+    // Table 6 accelerations match the unit-intensity stationary values within 0.5 %.
+    assert!(
+        (t.rms_body_acc - 2.7963).abs() / 2.7963 < 0.005,
+        "{}",
+        t.rms_body_acc
+    );
+    assert!(
+        (h.rms_body_acc - 1.8912).abs() / 1.8912 < 0.005,
+        "{}",
+        h.rms_body_acc
+    );
+}
+
+#[test]
+fn iso_intensity_halves_the_variance_of_unit_intensity() {
+    let u = stationary_rms(&cfg("paper-bench", &[("l_h", "inf")])).expect("u");
+    let i =
+        stationary_rms(&cfg("paper-bench", &[("l_h", "inf"), ("intensity", "iso")])).expect("i");
+    assert!((u.rms_suspension_deflection / i.rms_suspension_deflection - 2f64.sqrt()).abs() < 1e-9);
+}
+
+fn band_check(
+    heights: &[f64],
+    dt: f64,
+    speed: f64,
+    class: hvrs_model::config::RoadClass,
+    factor: f64,
+) {
+    let (f, p) = welch(heights, 1.0 / dt, 1 << 15);
+    // Third-octave bands between 0.05 and 2 cycle/m: band power vs the ISO integral.
+    let mut lo = 0.05;
+    while lo < 2.0 {
+        let hi = lo * 2f64.powf(1.0 / 3.0);
+        let df = f[1] - f[0];
+        let got: f64 = f
+            .iter()
+            .zip(&p)
+            .filter(|(fi, _)| **fi / speed >= lo && **fi / speed < hi)
+            .map(|(_, pi)| pi * df)
+            .sum();
+        let want = factor * class.g_d_n0() * 0.01 * (1.0 / lo - 1.0 / hi); // ∫ G0 n0² n⁻² dn
+        assert!(
+            (got / want - 1.0).abs() < 0.10,
+            "band {lo:.3}–{hi:.3} cycle/m: {got:.3e} vs {want:.3e}"
+        );
+        lo = hi;
+    }
+}
+
+#[test]
+fn harmonic_road_has_the_iso_spectrum() {
+    let c = cfg(
+        "paper-bench",
+        &[
+            ("road.kind", "iso-harmonic"),
+            ("harmonics", "2000"),
+            ("t_end", "600"),
+        ],
+    );
+    let speed = 60.0 / 3.6;
+    let z = road::heights(&c.road, c.sim.dt, c.sim.steps).expect("heights");
+    if let RoadSpec::IsoHarmonic { class, .. } = c.road {
+        band_check(&z, c.sim.dt, speed, class, 1.0);
+    }
+}
+
+#[test]
+fn filtered_road_with_iso_intensity_has_the_iso_spectrum_above_n00() {
+    let c = cfg(
+        "paper-bench",
+        &[("intensity", "iso"), ("t_end", "1200"), ("n00", "0.001")],
+    );
+    let z = road::heights(&c.road, c.sim.dt, c.sim.steps).expect("heights");
+    if let RoadSpec::IsoFiltered { class, .. } = c.road {
+        band_check(&z, c.sim.dt, 60.0 / 3.6, class, 1.0);
+    }
+}
+
+#[test]
+fn same_seed_same_bits_other_seed_other_road() {
+    let a = simulate(&cfg("paper-bench", &[])).expect("a");
+    let b = simulate(&cfg("paper-bench", &[])).expect("b");
+    let c = simulate(&cfg("paper-bench", &[("seed", "2")])).expect("c");
+    assert_eq!(a, b);
+    assert_ne!(a.metrics.rms_body_acc, c.metrics.rms_body_acc);
+}
+
+#[test]
+fn compliant_stop_limits_and_energy_balance() {
+    // A very soft buffer barely acts: the run tends to the free HVRS.
+    let free = simulate(&cfg("paper-bench", &[("l_h", "inf")]))
+        .expect("free")
+        .metrics;
+    let soft = simulate(&cfg(
+        "paper-bench",
+        &[("end_stop", "compliant"), ("k_stop", "1"), ("c_stop", "0")],
+    ))
+    .expect("soft")
+    .metrics;
+    assert!((soft.rms_body_acc - free.rms_body_acc).abs() < 1e-3 * free.rms_body_acc);
+    // A real rubber buffer: contact without impacts, and every joule accounted for.
+    let r = simulate(&cfg(
+        "paper-bench",
+        &[
+            ("end_stop", "compliant"),
+            ("k_stop", "2e6"),
+            ("c_stop", "200"),
+            ("energy_audit", "true"),
+        ],
+    ))
+    .expect("buffer");
+    let a = r.audit.expect("audit");
+    assert_eq!(r.metrics.impacts, 0);
+    assert!(r.metrics.stop_time_fraction > 0.0 && r.metrics.stop_time_fraction < 0.5);
+    assert!(a.residual.abs() < 1e-9 * a.road_work, "{a:?}");
+    // Stiffer buffers allow less penetration: the HVRS deformation RMS falls with k_stop.
+    let stiff = simulate(&cfg(
+        "paper-bench",
+        &[
+            ("end_stop", "compliant"),
+            ("k_stop", "2e8"),
+            ("c_stop", "200"),
+        ],
+    ))
+    .expect("stiff")
+    .metrics;
+    assert!(stiff.rms_hvrs_deflection < r.metrics.rms_hvrs_deflection);
+}
+
+#[test]
+fn skyhook_commands_quantised_duty_within_its_range() {
+    let r = simulate(&cfg(
+        "paper-bench-skyhook",
+        &[
+            ("l_h", "inf"),
+            ("pwm_levels", "50"),
+            ("duty_min", "0.1"),
+            ("period", "0.002"),
+        ],
+    ))
+    .expect("run")
+    .metrics;
+    assert!(r.duty_mean >= 0.1 && r.duty_mean <= 1.0, "{}", r.duty_mean);
+    assert!(r.duty_switches > 100 && r.duty_std > 0.0);
+}
