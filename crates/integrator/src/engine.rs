@@ -48,6 +48,9 @@ pub struct Sample {
     pub mode: Mode,
 }
 
+/// A callback that receives samples; an `Err` stops the run (e.g. a full disk).
+pub type Recorder<'a> = &'a mut dyn FnMut(&Sample) -> Result<(), String>;
+
 /// What a run returns.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RunReport {
@@ -215,7 +218,7 @@ impl Engine {
     pub fn run(
         &mut self,
         road: &mut dyn RoadSource,
-        mut recorder: Option<&mut dyn FnMut(&Sample) -> Result<(), String>>,
+        mut recorder: Option<Recorder<'_>>,
         decimate: u64,
     ) -> Result<RunReport, SimError> {
         let sim = self.cfg.sim;
@@ -296,7 +299,8 @@ impl Engine {
             }
             switches +=
                 self.advance(&mut x, &mut mode, slot, w, t, &mut acc, audit.as_mut())? as u64;
-            if !(x.norm_squared() < 1e12) {
+            let size = x.norm_squared();
+            if size.is_nan() || size >= 1e12 {
                 return Err(SimError::Diverged { t: t + dt });
             }
         }

@@ -450,7 +450,7 @@ fn validate_absorber(raw: &RawConfig) -> Result<Absorber, ModelError> {
         DampingSetting::Duty(d)
     } else if let Some(r) = a.r_d {
         let r = req(Some(r), "absorber.r_d")?;
-        if !(r >= r_r) {
+        if r.is_nan() || r < r_r {
             return Err(ModelError::range(
                 "absorber.r_d",
                 r,
@@ -503,7 +503,7 @@ fn validate_hvrs(raw: &RawConfig, kind: Kind) -> Result<Hvrs, ModelError> {
     let l_h = match h.l_h {
         None => f64::INFINITY,
         Some(l) => {
-            if !(l > 0.0) {
+            if l.is_nan() || l <= 0.0 {
                 return Err(ModelError::range(
                     "hvrs.l_h",
                     l,
@@ -592,7 +592,7 @@ fn validate_sim(raw: &RawConfig) -> Result<SimSpec, ModelError> {
     let s = &raw.sim;
     let dt = positive(s.dt, "sim.dt")?;
     let t_end = req(s.t_end, "sim.t_end")?;
-    if !(t_end >= dt) || !t_end.is_finite() {
+    if t_end.is_nan() || t_end < dt || !t_end.is_finite() {
         return Err(ModelError::range(
             "sim.t_end",
             t_end,

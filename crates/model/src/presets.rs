@@ -87,9 +87,9 @@ pub fn preset(name: &str) -> Result<RawConfig, ModelError> {
         }
         "paper-ratios" => {
             let mut r = base()?;
-            let m_s = 312.5;
+            let m_s: f64 = 312.5;
             let k_s = 20000.0;
-            let c_s = 2.0 * 0.25 * (k_s * m_s as f64).sqrt();
+            let c_s = 2.0 * 0.25 * (k_s * m_s).sqrt();
             let m_u = 0.14 * m_s;
             let c_u = 0.043 * c_s;
             r.set_f64("m_u", m_u)?;

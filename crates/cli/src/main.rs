@@ -1,0 +1,83 @@
+//! `hvrs`: simulate and sweep energy-regenerative suspensions with an HVRS.
+
+mod atomic;
+mod settings;
+mod simulate;
+mod timeseries;
+
+use clap::{Parser, Subcommand};
+use hvrs_integrator::SimError;
+use hvrs_model::ModelError;
+
+/// A user-facing failure: one line and an exit code (2 for bad input).
+#[derive(Debug)]
+pub struct CliError {
+    /// Exit code.
+    pub code: i32,
+    /// One-line message.
+    pub message: String,
+}
+
+impl CliError {
+    /// Bad input: exit code 2.
+    pub fn input(message: String) -> Self {
+        CliError { code: 2, message }
+    }
+}
+
+impl From<ModelError> for CliError {
+    fn from(e: ModelError) -> Self {
+        CliError::input(e.to_string())
+    }
+}
+
+impl From<SimError> for CliError {
+    fn from(e: SimError) -> Self {
+        CliError::input(e.to_string())
+    }
+}
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "hvrs",
+    version,
+    about = "Energy-regenerative suspensions with a high-frequency vibration reduction structure: simulate, sweep, analyse"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Run one configuration and print its metrics.
+    Simulate(Box<simulate::SimulateArgs>),
+    /// List the built-in parameter sets.
+    Presets,
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        Command::Simulate(a) => simulate::run(a),
+        Command::Presets => {
+            for (name, what) in hvrs_model::presets::PRESETS {
+                println!("{name:<26} {what}");
+            }
+            Ok(())
+        }
+    };
+    if let Err(e) = result {
+        eprintln!("hvrs: error: {}", e.message);
+        std::process::exit(e.code);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn clap_definition_is_consistent() {
+        use clap::CommandFactory;
+        super::Cli::command().debug_assert();
+    }
+}

@@ -1,0 +1,93 @@
+//! Turns raw command-line arguments into one validated configuration, in one place: preset,
+//! then file, then `--set` overrides, then the dedicated flags.
+
+use std::path::Path;
+
+use hvrs_model::{presets, Config, RawConfig};
+
+use crate::CliError;
+
+/// Where a configuration comes from on the command line.
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct ConfigArgs {
+    /// TOML configuration file (may itself name a `preset`).
+    pub config: Option<String>,
+    /// Built-in parameter set (see `hvrs presets`); default paper-bench when no file is given.
+    #[arg(long)]
+    pub preset: Option<String>,
+    /// Override any parameter, e.g. --set k_h=40000 --set road.class=D (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub sets: Vec<String>,
+    /// Time step, s.
+    #[arg(long, allow_hyphen_values = true)]
+    pub dt: Option<String>,
+    /// Duration, s.
+    #[arg(long = "t-end", allow_hyphen_values = true)]
+    pub t_end: Option<String>,
+    /// Road seed.
+    #[arg(long, allow_hyphen_values = true)]
+    pub seed: Option<String>,
+    /// Method: exact (default) or rk4.
+    #[arg(long, allow_hyphen_values = true)]
+    pub method: Option<String>,
+}
+
+/// Reads a TOML file into a raw configuration with a one-line error naming the file.
+pub fn read_toml_file(path: &str) -> Result<String, CliError> {
+    let p = Path::new(path);
+    if p.is_dir() {
+        return Err(CliError::input(format!(
+            "{path} is a directory, expected a TOML file"
+        )));
+    }
+    let bytes =
+        std::fs::read(p).map_err(|e| CliError::input(format!("cannot read {path}: {e}")))?;
+    String::from_utf8(bytes)
+        .map_err(|_| CliError::input(format!("{path} is not a text file (invalid UTF-8)")))
+}
+
+impl ConfigArgs {
+    /// The raw configuration these arguments describe (not yet validated).
+    pub fn raw(&self) -> Result<RawConfig, CliError> {
+        let mut raw = match (&self.config, &self.preset) {
+            (Some(file), preset) => {
+                let text = read_toml_file(file)?;
+                let mut r = RawConfig::from_toml(&text)
+                    .map_err(|e| CliError::input(format!("{file}: {e}")))?;
+                if let Some(p) = preset {
+                    r = r.over(&presets::preset(p)?);
+                } else if let Some(p) = r.preset.clone() {
+                    r = r.over(&presets::preset(&p)?);
+                }
+                r.preset = None;
+                r
+            }
+            (None, Some(p)) => presets::preset(p)?,
+            (None, None) => presets::preset("paper-bench")?,
+        };
+        for s in &self.sets {
+            let (k, v) = s
+                .split_once('=')
+                .ok_or_else(|| CliError::input(format!("--set '{s}': expected KEY=VALUE")))?;
+            raw.set_str(k.trim(), v.trim())?;
+        }
+        for (key, val) in [
+            ("dt", &self.dt),
+            ("t_end", &self.t_end),
+            ("seed", &self.seed),
+            ("method", &self.method),
+        ] {
+            if let Some(v) = val {
+                raw.set_str(key, v)?;
+            }
+        }
+        Ok(raw)
+    }
+
+    /// The validated configuration.
+    pub fn config(&self) -> Result<(RawConfig, Config), CliError> {
+        let raw = self.raw()?;
+        let cfg = Config::from_raw(&raw)?;
+        Ok((raw, cfg))
+    }
+}

@@ -1,0 +1,371 @@
+//! The command line as a user meets it: outputs, files, and every bad input answered with one
+//! line, exit code 2 and no file left behind.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn hvrs(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_hvrs"))
+        .args(args)
+        .output()
+        .expect("run hvrs")
+}
+
+fn tmpdir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("hvrs-cli-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("tmp");
+    d
+}
+
+fn files_in(d: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(d)
+        .map(|r| {
+            r.filter_map(|e| e.ok())
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .collect()
+        })
+        .unwrap_or_default();
+    v.sort();
+    v
+}
+
+#[test]
+fn simulate_prints_the_metrics_table_for_the_built_in_paper_set() {
+    let o = hvrs(&["simulate", "--t-end", "2"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = String::from_utf8_lossy(&o.stdout);
+    for want in [
+        "σ body acceleration",
+        "F_d/G_j",
+        "impacts",
+        "recoverable (R_d)",
+        "HVRS layout",
+    ] {
+        assert!(s.contains(want), "missing {want} in\n{s}");
+    }
+}
+
+#[test]
+fn simulate_json_is_machine_readable_and_reflects_overrides() {
+    let a = hvrs(&["simulate", "--json", "--t-end", "2"]);
+    let b = hvrs(&["simulate", "--json", "--t-end", "2", "--set", "k_h=60000"]);
+    let va: serde_json::Value = serde_json::from_slice(&a.stdout).expect("json");
+    let vb: serde_json::Value = serde_json::from_slice(&b.stdout).expect("json");
+    let acc = |v: &serde_json::Value| v["metrics"]["rms_body_acc"].as_f64().expect("number");
+    assert!(acc(&va) > 0.0);
+    assert_ne!(acc(&va), acc(&vb), "--set k_h must change the result");
+}
+
+#[test]
+fn csv_time_series_has_every_signal_and_decimation() {
+    let d = tmpdir("csv");
+    let out = d.join("run.csv");
+    let o = hvrs(&[
+        "simulate",
+        "--t-end",
+        "1",
+        "--decimate",
+        "10",
+        "--out",
+        out.to_str().expect("path"),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&out).expect("csv");
+    let mut lines = text.lines();
+    let header = lines.next().expect("header");
+    assert!(header.starts_with("t,z_s,z_h,z_u") && header.ends_with("mode"));
+    assert_eq!(lines.count(), 100, "1000 steps decimated by 10");
+    assert_eq!(
+        files_in(&d),
+        vec!["run.csv".to_string()],
+        "no temporary file left"
+    );
+}
+
+#[test]
+fn mcap_is_read_back_by_an_independent_reader() {
+    let d = tmpdir("mcap");
+    let out = d.join("run.mcap");
+    let o = hvrs(&[
+        "simulate",
+        "--t-end",
+        "0.5",
+        "--decimate",
+        "5",
+        "--out",
+        out.to_str().expect("path"),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let bytes = std::fs::read(&out).expect("mcap");
+    let mut per_topic = std::collections::BTreeMap::<String, usize>::new();
+    let mut last_time = std::collections::BTreeMap::<String, u64>::new();
+    for m in mcap::MessageStream::new(&bytes).expect("stream") {
+        let m = m.expect("message");
+        let schema = m.channel.schema.as_ref().expect("schema");
+        assert_eq!(schema.encoding, "jsonschema");
+        assert_eq!(m.channel.message_encoding, "json");
+        let js: serde_json::Value = serde_json::from_slice(&schema.data).expect("schema json");
+        let msg: serde_json::Value = serde_json::from_slice(&m.data).expect("message json");
+        for key in js["properties"].as_object().expect("props").keys() {
+            assert!(msg.get(key).is_some(), "{} lacks {key}", m.channel.topic);
+        }
+        let prev = last_time.insert(m.channel.topic.clone(), m.log_time);
+        assert!(
+            prev.is_none_or(|p| p < m.log_time),
+            "log time in ns must increase"
+        );
+        *per_topic.entry(m.channel.topic.clone()).or_default() += 1;
+    }
+    assert_eq!(per_topic.len(), 7, "{per_topic:?}");
+    assert!(per_topic.values().all(|&n| n == 100), "{per_topic:?}");
+    assert_eq!(last_time["/body"], 495_000_000);
+}
+
+/// (arguments, text the message must contain)
+const BAD: &[(&[&str], &str)] = &[
+    (&["simulate", "--set", "m_s=-1"], "vehicle.m_s = -1"),
+    (&["simulate", "--set", "m_u=0"], "vehicle.m_u = 0"),
+    (&["simulate", "--set", "k_s=nan"], "vehicle.k_s = NaN"),
+    (&["simulate", "--set", "k_u=inf"], "vehicle.k_u = inf"),
+    (&["simulate", "--set", "d_u=0"], "absorber.d_u = 0"),
+    (&["simulate", "--set", "d_u=1.5"], "absorber.d_u = 1.5"),
+    (&["simulate", "--set", "l_h=0"], "hvrs.l_h = 0"),
+    (&["simulate", "--set", "l_h=-0.01"], "hvrs.l_h = -0.01"),
+    (&["simulate", "--dt", "0"], "sim.dt = 0"),
+    (&["simulate", "--dt", "-1e-3"], "sim.dt = -0.001"),
+    (&["simulate", "--t-end", "0.0001"], "sim.t_end = 0.0001"),
+    (
+        &["simulate", "--set", "nonsense=1"],
+        "unknown parameter 'nonsense'",
+    ),
+    (&["simulate", "--set", "k_h"], "expected KEY=VALUE"),
+    (
+        &["simulate", "--set", "k_h=abc"],
+        "hvrs.k_h = 'abc' is not a number",
+    ),
+    (&["simulate", "--set", "road.class=Z"], "road.class = 'Z'"),
+    (&["simulate", "--method", "euler"], "sim.method = 'euler'"),
+    (&["simulate", "--preset", "nope"], "preset = 'nope'"),
+    (
+        &["simulate", "--method", "rk4", "--set", "m_r=0"],
+        "RK4 stability limit",
+    ),
+    (&["simulate", "--decimate", "0"], "--decimate = 0"),
+    (
+        &["simulate", "--set", "c_s=1e9"],
+        "absorber.c_s = 1000000000",
+    ),
+    (
+        &["simulate", "--set", "inertance_split=2"],
+        "hvrs.inertance_split = 2",
+    ),
+    (
+        &["simulate", "--set", "period=0.0015"],
+        "control.period = 0.0015",
+    ),
+];
+
+#[test]
+fn bad_arguments_give_one_line_and_exit_code_2() {
+    for (args, want) in BAD {
+        let o = hvrs(args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert_eq!(
+            err.trim_end().lines().count(),
+            1,
+            "{args:?}: one line, got {err}"
+        );
+        assert!(err.contains(want), "{args:?}: expected '{want}' in {err}");
+        assert!(!err.contains("panicked"), "{args:?}");
+    }
+}
+
+#[test]
+fn bad_files_give_one_line_and_leave_nothing_behind() {
+    let d = tmpdir("badfiles");
+    let p = |n: &str| d.join(n).to_string_lossy().into_owned();
+    std::fs::write(
+        p("unknown.toml"),
+        "preset = \"paper-bench\"\n[vehicle]\nmass = 3\n",
+    )
+    .expect("w");
+    std::fs::write(
+        p("type.toml"),
+        "preset = \"paper-bench\"\n[vehicle]\nm_s = \"heavy\"\n",
+    )
+    .expect("w");
+    std::fs::write(p("syntax.toml"), "[vehicle\n").expect("w");
+    std::fs::write(p("empty.csv"), "").expect("w");
+    std::fs::write(p("binary.csv"), [0u8, 159, 146, 150, 255]).expect("w");
+    std::fs::write(p("back.csv"), "distance,height\n0,0\n2,0.01\n1,0.0\n").expect("w");
+    std::fs::write(p("onecol.csv"), "0\n1\n").expect("w");
+    std::fs::write(p("short.csv"), "0,0\n1,0.001\n").expect("w");
+    std::fs::write(p("nan.csv"), "0,0\n1,nan\n").expect("w");
+    let csv = |f: &str| format!("road.file={}", p(f));
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (
+            vec!["simulate".into(), p("unknown.toml")],
+            "unknown field `mass`",
+        ),
+        (vec!["simulate".into(), p("type.toml")], "m_s"),
+        (vec!["simulate".into(), p("syntax.toml")], "syntax.toml"),
+        (vec!["simulate".into(), p("missing.toml")], "cannot read"),
+        (
+            vec!["simulate".into(), d.to_string_lossy().into_owned()],
+            "is a directory",
+        ),
+        (
+            vec![
+                "simulate".into(),
+                "--set".into(),
+                "road.kind=csv".into(),
+                "--set".into(),
+                csv("empty.csv"),
+            ],
+            "at least 2 data rows",
+        ),
+        (
+            vec![
+                "simulate".into(),
+                "--set".into(),
+                "road.kind=csv".into(),
+                "--set".into(),
+                csv("binary.csv"),
+            ],
+            "not a text file",
+        ),
+        (
+            vec![
+                "simulate".into(),
+                "--set".into(),
+                "road.kind=csv".into(),
+                "--set".into(),
+                csv("back.csv"),
+            ],
+            "line 4: distance 1 m is not greater",
+        ),
+        (
+            vec![
+                "simulate".into(),
+                "--set".into(),
+                "road.kind=csv".into(),
+                "--set".into(),
+                csv("onecol.csv"),
+            ],
+            "expected 2 columns",
+        ),
+        (
+            vec![
+                "simulate".into(),
+                "--set".into(),
+                "road.kind=csv".into(),
+                "--set".into(),
+                csv("short.csv"),
+            ],
+            "profile covers 1.000 m",
+        ),
+        (
+            vec![
+                "simulate".into(),
+                "--set".into(),
+                "road.kind=csv".into(),
+                "--set".into(),
+                csv("nan.csv"),
+            ],
+            "non-finite",
+        ),
+        (
+            vec![
+                "simulate".into(),
+                "--set".into(),
+                "road.kind=csv".into(),
+                "--set".into(),
+                format!("road.file={}", d.display()),
+            ],
+            "is a directory",
+        ),
+        (
+            vec!["simulate".into(), "--out".into(), p("nofolder/run.csv")],
+            "does not exist",
+        ),
+        (
+            vec!["simulate".into(), "--out".into(), p("run.txt")],
+            "extension must be .csv or .mcap",
+        ),
+        (
+            vec![
+                "simulate".into(),
+                "--out".into(),
+                d.to_string_lossy().into_owned(),
+            ],
+            "is a directory",
+        ),
+    ];
+    let before = files_in(&d);
+    for (args, want) in &cases {
+        let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+        let o = hvrs(&refs);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+        assert!(err.contains(want), "{args:?}: expected '{want}' in {err}");
+    }
+    assert_eq!(
+        files_in(&d),
+        before,
+        "no output or temporary file may be left behind"
+    );
+}
+
+#[test]
+fn measured_profile_drives_the_run() {
+    let d = tmpdir("profile");
+    let f = d.join("road.csv");
+    let mut s = String::from("distance_m,height_m\n");
+    for i in 0..=4000 {
+        let x = i as f64 * 0.1;
+        s.push_str(&format!(
+            "{x},{}\n",
+            0.005 * (2.0 * std::f64::consts::PI * x / 3.0).sin()
+        ));
+    }
+    std::fs::write(&f, s).expect("w");
+    let file = format!("road.file={}", f.display());
+    let o = hvrs(&[
+        "simulate",
+        "--json",
+        "--set",
+        "road.kind=csv",
+        "--set",
+        &file,
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    assert!(v["metrics"]["rms_body_acc"].as_f64().expect("acc") > 0.01);
+}
+
+#[test]
+fn unwritable_output_folder_is_refused_cleanly() {
+    let d = tmpdir("ro");
+    let ro = d.join("ro");
+    std::fs::create_dir_all(&ro).expect("mkdir");
+    let mut perm = std::fs::metadata(&ro).expect("meta").permissions();
+    std::os::unix::fs::PermissionsExt::set_mode(&mut perm, 0o555);
+    std::fs::set_permissions(&ro, perm).expect("chmod");
+    // Root ignores permission bits; the check then only proves nothing panics.
+    let o = hvrs(&[
+        "simulate",
+        "--t-end",
+        "0.1",
+        "--out",
+        ro.join("x.csv").to_str().expect("p"),
+    ]);
+    if o.status.code() == Some(2) {
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains("cannot write in folder"), "{err}");
+    } else {
+        assert!(o.status.success());
+    }
+}

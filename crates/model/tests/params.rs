@@ -1,0 +1,111 @@
+//! Parameter formulas against the paper's numbers, and the configuration's input rules.
+
+use hvrs_model::config::{equivalent_inertial_mass, motor_constant, Absorber, DampingSetting};
+use hvrs_model::control::Controller;
+use hvrs_model::{presets, Config, ModelError, RawConfig};
+
+fn bench() -> Config {
+    Config::from_raw(&presets::preset("paper-bench").expect("preset")).expect("valid")
+}
+
+#[test]
+fn eq3_gives_the_table_1_equivalent_mass() {
+    let m_r = equivalent_inertial_mass(16.0, 0.000136, 0.00005, 0.00013, 0.0285);
+    assert!((m_r - 58.78).abs() < 0.005, "{m_r}");
+    assert!((bench().absorber.m_r - 58.78).abs() < 0.005);
+}
+
+#[test]
+fn eq26_gives_the_table_4_damping() {
+    let a = bench().absorber;
+    assert!(
+        (a.c_s_at_resistance(60.0) - 1274.7).abs() < 0.05,
+        "{}",
+        a.c_s_at_resistance(60.0)
+    );
+    assert!(
+        (a.c_s_at_duty(1.0) - 3691.2).abs() < 0.05,
+        "{}",
+        a.c_s_at_duty(1.0)
+    );
+    assert!((a.c_s() - 1274.7).abs() < 0.05);
+    // Eq. 25: R_d = R_r / d_u, so d_u = 1/3 is the 60 Ω of Table 5.
+    assert!((a.c_s_at_duty(1.0 / 3.0) - 1274.7).abs() < 0.05);
+    assert_eq!(a.c_s_at_duty(0.0), 0.0, "open circuit");
+    assert!((motor_constant(0.057, 0.454, 16.0, 0.0285) / 61.1 - 1274.7).abs() < 0.05);
+}
+
+#[test]
+fn duty_inverse_round_trips_and_paper_ratios_follow_xi() {
+    let a = bench().absorber;
+    for d in [0.05, 0.2, 0.5, 0.9, 1.0] {
+        let c = a.c_s_at_duty(d);
+        assert!((a.duty_for(c) - d).abs() < 1e-12, "d = {d}");
+    }
+    let r = Config::from_raw(&presets::preset("paper-ratios").expect("p")).expect("v");
+    let xi = r.absorber.c_s() / (2.0 * (r.vehicle.k_s * r.vehicle.m_s).sqrt());
+    assert!((xi - 0.25).abs() < 1e-12);
+    assert!((r.hvrs.c_h - 268.75).abs() < 1e-9);
+}
+
+#[test]
+fn pwm_quantises_and_limits_the_wanted_damping() {
+    let mut raw = presets::preset("paper-bench-skyhook").expect("p");
+    raw.set_str("pwm_levels", "10").expect("s");
+    raw.set_str("duty_min", "0.2").expect("s");
+    let cfg = Config::from_raw(&raw).expect("v");
+    let c = Controller::new(cfg.control, cfg.absorber);
+    let (lo, hi) = c.c_range();
+    assert!((lo - cfg.absorber.c_s_at_duty(0.2)).abs() < 1e-9 && (hi - 3691.2).abs() < 0.05);
+    // v_s (v_s − v_h) ≤ 0 → c_min, the lowest level.
+    assert_eq!(c.level(0.1, 0.3), 2);
+    // Wanted damping far above c_max saturates at duty 1.
+    assert_eq!(c.level(1.0, 0.999), 10);
+    // A wanted value in range lands on the nearest of the 10 levels.
+    let k = c.level(0.5, 0.0); // c_sky v_s / v_rel = 2500
+    assert!((c.c_s(k) - 2500.0).abs() < (c.c_s(k + 1) - c.c_s(k)).abs());
+}
+
+#[test]
+fn unknown_keys_and_conflicting_damping_are_refused() {
+    let e = RawConfig::from_toml("[vehicle]\nms = 3\n").expect_err("unknown key");
+    assert!(e.to_string().contains("unknown field `ms`"), "{e}");
+    let mut raw = presets::preset("paper-bench").expect("p");
+    raw.absorber.d_u = Some(0.5);
+    let e = Config::from_raw(&raw).expect_err("two damping settings");
+    assert!(matches!(e, ModelError::Conflict { .. }), "{e}");
+    // --set replaces the damping setting instead of conflicting with it.
+    let mut raw = presets::preset("paper-bench").expect("p");
+    raw.set_f64("d_u", 0.5).expect("set");
+    let cfg = Config::from_raw(&raw).expect("valid");
+    assert_eq!(cfg.absorber.damping, DampingSetting::Duty(0.5));
+}
+
+#[test]
+fn a_file_can_start_from_a_preset_and_override_one_field() {
+    let cfg =
+        Config::from_toml("preset = \"paper-bench\"\n[hvrs]\nk_h = 45000.0\n").expect("valid");
+    assert_eq!(cfg.hvrs.k_h, 45000.0);
+    assert_eq!(cfg.vehicle.m_s, 312.5);
+    let e = Config::from_toml("[vehicle]\nm_s = 300.0\n").expect_err("incomplete");
+    assert!(
+        e.to_string().contains("kind is missing") || e.to_string().contains("is missing"),
+        "{e}"
+    );
+}
+
+#[test]
+fn every_preset_is_valid_and_round_trips_through_toml() {
+    for (name, _) in presets::PRESETS {
+        let raw = presets::preset(name).expect("preset");
+        let cfg = Config::from_raw(&raw).expect("valid");
+        let back = RawConfig::from_toml(&raw.to_toml()).expect("toml");
+        assert_eq!(Config::from_raw(&back).expect("valid"), cfg, "{name}");
+    }
+}
+
+#[test]
+fn recoverable_share_splits_power_between_load_and_winding() {
+    assert!((Absorber::recoverable_share(60.0, 1.1) - 60.0 / 61.1).abs() < 1e-15);
+    assert_eq!(Absorber::recoverable_share(f64::INFINITY, 1.1), 1.0);
+}
