@@ -7,11 +7,12 @@
 
 use hvrs_model::config::{Config, Kind, Method};
 use hvrs_model::control::Controller;
-use hvrs_model::plant::{Mat3, Mat9, Mode, ModeSystem, Plant, State, VH, VS, VU, ZH, ZR, ZS, ZU};
+use hvrs_model::plant::{Mat3, Mat9, Mode, ModeSystem, Plant, State, VH, VS, VU, ZH, ZR, ZU};
 use hvrs_model::road::RoadSource;
-use nalgebra::{SMatrix, Vector3};
+use nalgebra::Vector3;
 
 use crate::error::SimError;
+use crate::kernel::{self, Cols, KR};
 use crate::metrics::{Accumulator, EnergyAudit, Metrics};
 use crate::propagator::{augment, dyadic_expm1, dyadic_quadrature, rk4_step, tops, Top, LEVELS};
 use crate::stability;
@@ -70,13 +71,42 @@ struct ModeEntry {
     table: Vec<Top>,
     /// Exact: Ā top for RK4.
     a_top: Top,
-    /// Outputs (a_s, F_d, F_r, v_d) over z.
-    out: SMatrix<f64, 4, 9>,
+    /// Kernel columns: full exact step (zero for RK4) and outputs (z̈_s, F_d, F_r).
+    cols: Cols<f64>,
     /// Audit: W tables for road power, dissipation, damper power.
     energy: Vec<[Mat9; 3]>,
     /// R_d of this damping setting (recoverable share), Ω.
     share: f64,
     duty: f64,
+}
+
+/// The current mode's kernel and event rows, kept in the loop's locals.
+struct Current {
+    mode: Mode,
+    slot: usize,
+    cols: Cols<f64>,
+    events: Vec<([f64; 9], bool)>,
+    c_s: f64,
+    share: f64,
+    duty: f64,
+}
+
+/// True when an event function is on or past its surface at (x, w): at the end of a step
+/// (`strict`: positive) or at its start (non-negative). Impact events need outward motion,
+/// which `settle` and `advance` check exactly; this is the cheap screen.
+#[inline(always)]
+fn near_event(events: &[([f64; 9], bool)], x: &[f64; 7], w: f64, strict: bool) -> bool {
+    events.iter().any(|(row, _)| {
+        let mut g = row[8] + row[7] * w;
+        for i in 0..7 {
+            g += row[i] * x[i];
+        }
+        if strict {
+            g > 0.0
+        } else {
+            g >= 0.0
+        }
+    })
 }
 
 /// A configuration prepared for running: plant, controller, propagators (built lazily per
@@ -89,6 +119,7 @@ pub struct Engine {
     slots: usize,
     cache: Vec<Option<Box<ModeEntry>>>,
     g_j: f64,
+    has_events: bool,
 }
 
 impl Engine {
@@ -109,7 +140,10 @@ impl Engine {
             slots,
             cache: (0..slots * Mode::ALL.len()).map(|_| None).collect(),
             g_j: cfg.vehicle.static_wheel_load(),
+            has_events: false,
         };
+        let mut engine = engine;
+        engine.has_events = engine.plant.modes().len() > 1;
         if cfg.sim.method == Method::Rk4 {
             engine.check_rk4()?;
         }
@@ -194,18 +228,24 @@ impl Engine {
             } else {
                 Vec::new()
             };
-            let mut out = SMatrix::<f64, 4, 9>::zeros();
-            out.set_row(0, &sys.body_acc.transpose());
-            out.set_row(1, &sys.tyre_load.transpose());
-            out.set_row(2, &sys.inertial_force.transpose());
-            out.set_row(3, &sys.damper_velocity.transpose());
+            let mut cols: Cols<f64> = [[0.0; KR]; 9];
+            for (j, col) in cols.iter_mut().enumerate() {
+                if let Some(e0) = table.first() {
+                    for r in 0..7 {
+                        col[r] = e0[(r, j)];
+                    }
+                }
+                col[7] = sys.body_acc[j];
+                col[8] = sys.tyre_load[j];
+                col[9] = sys.inertial_force[j];
+            }
             let a_top = sys.abar.fixed_view::<7, 9>(0, 0).into_owned();
             let share = hvrs_model::config::Absorber::recoverable_share(r_d, self.cfg.absorber.r_m);
             self.cache[idx] = Some(Box::new(ModeEntry {
                 sys,
                 table,
                 a_top,
-                out,
+                cols,
                 energy,
                 share,
                 duty,
@@ -215,7 +255,18 @@ impl Engine {
     }
 
     /// Runs the configuration over a road source, calling `recorder` every `decimate` steps.
+    /// The loop is compiled for the best instruction set of this CPU (same bits on all).
     pub fn run(
+        &mut self,
+        road: &mut dyn RoadSource,
+        recorder: Option<Recorder<'_>>,
+        decimate: u64,
+    ) -> Result<RunReport, SimError> {
+        crate::dispatch!(|| self.run_impl(road, recorder, decimate))
+    }
+
+    #[inline(always)]
+    fn run_impl(
         &mut self,
         road: &mut dyn RoadSource,
         mut recorder: Option<Recorder<'_>>,
@@ -227,83 +278,106 @@ impl Engine {
         x[ZR] = road.initial_height();
         let mut mode = Mode::Free;
         let mut slot = 0usize;
-        let mut acc = Accumulator::default();
+        let active = self.controller.is_active();
+        let mut acc = Accumulator::new((!active).then(|| self.entry(Mode::Free, 0).share));
         let mut audit = sim.energy_audit.then(EnergyAudit::default);
         let stored0 = self.stored(&x, mode, slot);
         let lower = self.plant.damper_lower_end();
         let lower_v = 3 + lower;
-        let active = self.controller.is_active();
         let period = self.controller.period_steps().max(1) as u64;
         let has_node = self.cfg.kind == Kind::Hvrs;
+        let exact = sim.method == Method::Exact;
         let mut switches = 0u64;
         let decimate = decimate.max(1);
+        let mut xa: [f64; 7] = x.into();
+        let mut cur = self.current(mode, slot);
         for n in 0..sim.steps {
             let t = n as f64 * dt;
             let w = road.next_input();
             if active && n % period == 0 {
-                let new_slot = self.controller.level(x[VS], x[lower_v]) as usize + 1;
+                let new_slot = self.controller.level(xa[VS], xa[lower_v]) as usize + 1;
                 if new_slot != slot && n > 0 {
                     acc.switches += 1;
                 }
                 slot = new_slot;
             }
-            switches += self.settle(&mut x, &mut mode, slot, w, &mut acc, audit.as_mut())? as u64;
-            let counted = n >= sim.warmup_steps;
-            if counted || recorder.is_some() {
-                let e = self.entry(mode, slot);
-                let z = augment(&x, w);
-                let y = e.out * z;
-                let (a_s, f_d, f_r, v_d) = (y[0], y[1], y[2], y[3]);
-                let p = e.sys.c_s * v_d * v_d;
-                let (share, duty, c_s) = (e.share, e.duty, e.sys.c_s);
-                let zr_dot = e.sys.abar.row(ZR).dot(&z.transpose());
-                if counted {
-                    acc.n += 1;
-                    acc.acc2 += a_s * a_s;
-                    acc.load2 += f_d * f_d;
-                    let sd = x[ZS] - x[ZU];
-                    acc.defl2 += sd * sd;
-                    acc.fr2 += f_r * f_r;
-                    acc.fr_peak = acc.fr_peak.max(f_r.abs());
-                    acc.vd2 += v_d * v_d;
-                    if has_node {
-                        let s = x[ZH] - x[ZU];
-                        acc.s2 += s * s;
-                    }
-                    acc.at_stop += mode.at_stop() as u64;
-                    acc.power += p;
-                    acc.recoverable += p * share;
+            if self.has_events && near_event(&cur.events, &xa, w, false) {
+                x = State::from(xa);
+                switches +=
+                    self.settle(&mut x, &mut mode, slot, w, &mut acc, audit.as_mut())? as u64;
+                xa = x.into();
+            }
+            if (mode, slot) != (cur.mode, cur.slot) {
+                cur = self.current(mode, slot);
+            }
+            let (c_s, share, duty) = (cur.c_s, cur.share, cur.duty);
+            let before = xa;
+            let y = if exact {
+                kernel::step(&cur.cols, &mut xa, w)
+            } else {
+                kernel::outputs(&cur.cols, &xa, w)
+            };
+            if n >= sim.warmup_steps {
+                acc.n += 1;
+                kernel::accumulate(&mut acc.sums, &before, &y, lower, c_s, has_node);
+                acc.at_stop += mode.at_stop() as u64;
+                if active {
+                    let vd = before[lower_v] - before[VS];
+                    acc.recoverable += share * c_s * vd * vd;
+                    acc.duty += duty;
+                    acc.duty2 += duty * duty;
+                    acc.c_s += c_s;
+                } else {
                     acc.duty += duty;
                     acc.duty2 += duty * duty;
                     acc.c_s += c_s;
                 }
-                if let Some(rec) = recorder.as_mut() {
-                    if n % decimate == 0 {
-                        rec(&Sample {
-                            t,
-                            x,
-                            road_velocity: zr_dot,
-                            body_acc: a_s,
-                            tyre_load: f_d,
-                            inertial_force: f_r,
-                            damper_velocity: v_d,
-                            c_s,
-                            duty,
-                            power: p,
-                            recoverable_power: p * share,
-                            mode,
-                        })
-                        .map_err(SimError::Output)?;
-                    }
+            }
+            if let Some(rec) = recorder.as_mut() {
+                if n % decimate == 0 {
+                    let xb = State::from(before);
+                    let z = augment(&xb, w);
+                    let vd = before[lower_v] - before[VS];
+                    let p = c_s * vd * vd;
+                    let zr_dot = self.entry(mode, slot).sys.abar.row(ZR).transpose().dot(&z);
+                    rec(&Sample {
+                        t,
+                        x: xb,
+                        road_velocity: zr_dot,
+                        body_acc: y[0],
+                        tyre_load: y[1],
+                        inertial_force: y[2],
+                        damper_velocity: vd,
+                        c_s,
+                        duty,
+                        power: p,
+                        recoverable_power: p * share,
+                        mode,
+                    })
+                    .map_err(SimError::Output)?;
                 }
             }
-            switches +=
-                self.advance(&mut x, &mut mode, slot, w, t, &mut acc, audit.as_mut())? as u64;
-            let size = x.norm_squared();
+            // The full step is taken unless an event fires inside it, or another method or the
+            // audit needs the dyadic machinery.
+            let full_ok = exact && audit.is_none() && !near_event(&cur.events, &xa, w, true);
+            if full_ok {
+                if self.has_events {
+                    x = State::from(xa);
+                    self.snap(&mut x, mode);
+                    xa = x.into();
+                }
+            } else {
+                x = State::from(before);
+                switches +=
+                    self.advance(&mut x, &mut mode, slot, w, t, &mut acc, audit.as_mut())? as u64;
+                xa = x.into();
+            }
+            let size: f64 = xa.iter().map(|v| v * v).sum();
             if size.is_nan() || size >= 1e12 {
                 return Err(SimError::Diverged { t: t + dt });
             }
         }
+        let x = State::from(xa);
         if let Some(a) = audit.as_mut() {
             a.stored_change = self.stored(&x, mode, slot) - stored0;
             a.impact_loss = acc.impact_energy;
@@ -315,6 +389,25 @@ impl Engine {
             final_state: x,
             mode_switches: switches,
         })
+    }
+
+    /// A copy of what the step loop needs of the current mode and duty level.
+    fn current(&mut self, mode: Mode, slot: usize) -> Current {
+        let e = self.entry(mode, slot);
+        Current {
+            mode,
+            slot,
+            cols: e.cols,
+            events: e
+                .sys
+                .events
+                .iter()
+                .map(|ev| (ev.row.into(), ev.impact))
+                .collect(),
+            c_s: e.sys.c_s,
+            share: e.share,
+            duty: e.duty,
+        }
     }
 
     fn stored(&mut self, x: &State, mode: Mode, slot: usize) -> f64 {
@@ -338,14 +431,17 @@ impl Engine {
         'outer: for _ in 0..8 {
             let z = augment(x, w);
             let e = self.entry(*mode, slot);
-            let zdot = e.sys.abar * z;
             for ev in &e.sys.events {
                 let g = ev.row.dot(&z);
-                let gdot = ev.row.dot(&zdot);
+                if g < 0.0 {
+                    continue;
+                }
+                // Only on or past the switching surface is the rate needed.
+                let gdot = ev.row.dot(&(e.sys.abar * z));
                 let fire = if ev.impact {
-                    g >= 0.0 && gdot > 0.0
+                    gdot > 0.0
                 } else {
-                    g > 0.0 || (g >= 0.0 && gdot > 0.0)
+                    g > 0.0 || gdot > 0.0
                 };
                 if fire {
                     let (next, impact, mass) = (ev.next, ev.impact, e.sys.mass);

@@ -3,6 +3,8 @@
 
 use serde::Serialize;
 
+use crate::kernel::Sums;
+
 /// What a user compares between runs. RMS values are about zero (the static equilibrium).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
 pub struct Metrics {
@@ -66,19 +68,14 @@ pub struct EnergyAudit {
 }
 
 /// Running sums behind [`Metrics`].
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct Accumulator {
     pub(crate) n: u64,
-    pub(crate) acc2: f64,
-    pub(crate) load2: f64,
-    pub(crate) defl2: f64,
-    pub(crate) fr2: f64,
-    pub(crate) fr_peak: f64,
-    pub(crate) vd2: f64,
-    pub(crate) s2: f64,
+    pub(crate) sums: Sums<f64>,
     pub(crate) at_stop: u64,
-    pub(crate) power: f64,
+    /// Σ recoverable power when the share varies (semi-active); None: passive share × Σ power.
     pub(crate) recoverable: f64,
+    pub(crate) passive_share: Option<f64>,
     pub(crate) duty: f64,
     pub(crate) duty2: f64,
     pub(crate) c_s: f64,
@@ -89,28 +86,51 @@ pub struct Accumulator {
 }
 
 impl Accumulator {
+    /// Empty sums; `passive_share` is R_d/(R_d+R_m) of a passive run.
+    pub fn new(passive_share: Option<f64>) -> Self {
+        Accumulator {
+            n: 0,
+            sums: Sums::zero(),
+            at_stop: 0,
+            recoverable: 0.0,
+            passive_share,
+            duty: 0.0,
+            duty2: 0.0,
+            c_s: 0.0,
+            impacts: 0,
+            impulse: 0.0,
+            impact_energy: 0.0,
+            switches: 0,
+        }
+    }
+
     /// Turns sums into metrics; `g_j` is the static wheel load (N), `dt` the step (s).
     pub fn finish(&self, g_j: f64, dt: f64) -> Metrics {
         let n = self.n.max(1) as f64;
-        let rms = |s: f64| (s / n).sqrt();
+        let s = &self.sums;
+        let rms = |v: f64| (v / n).sqrt();
         let duty_mean = self.duty / n;
+        let recoverable = match self.passive_share {
+            Some(share) => share * s.power,
+            None => self.recoverable,
+        };
         Metrics {
             samples: self.n,
-            rms_body_acc: rms(self.acc2),
-            rms_rel_dynamic_load: rms(self.load2) / g_j,
-            rms_suspension_deflection: rms(self.defl2),
-            rms_inertial_force: rms(self.fr2),
-            peak_inertial_force: self.fr_peak,
-            rms_damper_velocity: rms(self.vd2),
-            rms_hvrs_deflection: rms(self.s2),
+            rms_body_acc: rms(s.acc2),
+            rms_rel_dynamic_load: rms(s.load2) / g_j,
+            rms_suspension_deflection: rms(s.defl2),
+            rms_inertial_force: rms(s.fr2),
+            peak_inertial_force: s.fr_peak,
+            rms_damper_velocity: rms(s.vd2),
+            rms_hvrs_deflection: rms(s.s2),
             stop_time_fraction: self.at_stop as f64 / n,
             impacts: self.impacts,
             impact_impulse: self.impulse,
             impact_energy: self.impact_energy,
-            mean_power: self.power / n,
-            mean_recoverable_power: self.recoverable / n,
-            mean_winding_loss: (self.power - self.recoverable) / n,
-            recoverable_energy: self.recoverable * dt,
+            mean_power: s.power / n,
+            mean_recoverable_power: recoverable / n,
+            mean_winding_loss: (s.power - recoverable) / n,
+            recoverable_energy: recoverable * dt,
             duty_mean,
             duty_std: (self.duty2 / n - duty_mean * duty_mean).max(0.0).sqrt(),
             duty_switches: self.switches,
