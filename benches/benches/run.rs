@@ -8,23 +8,48 @@ use hvrs_integrator::{Engine, SliceRoad};
 fn bench_runs(c: &mut Criterion) {
     let cases: &[(&str, &str, &[(&str, &str)])] = &[
         ("hvrs-free/exact", "paper-bench", &[("l_h", "inf")]),
-        ("hvrs-free/rk4", "paper-bench", &[("l_h", "inf"), ("method", "rk4")]),
+        (
+            "hvrs-free/rk4",
+            "paper-bench",
+            &[("l_h", "inf"), ("method", "rk4")],
+        ),
         ("hvrs-stroke-limited/exact", "paper-bench", &[]),
-        ("hvrs-stroke-limited/rk4", "paper-bench", &[("method", "rk4")]),
-        ("hvrs-compliant-stop/exact", "paper-bench", &[("end_stop", "compliant")]),
-        ("hvrs-skyhook/exact", "paper-bench-skyhook", &[("l_h", "inf")]),
+        (
+            "hvrs-stroke-limited/rk4",
+            "paper-bench",
+            &[("method", "rk4")],
+        ),
+        (
+            "hvrs-compliant-stop/exact",
+            "paper-bench",
+            &[("end_stop", "compliant")],
+        ),
+        (
+            "hvrs-skyhook/exact",
+            "paper-bench-skyhook",
+            &[("l_h", "inf")],
+        ),
         ("traditional/exact", "paper-bench-traditional", &[]),
-        ("traditional/rk4", "paper-bench-traditional", &[("method", "rk4")]),
+        (
+            "traditional/rk4",
+            "paper-bench-traditional",
+            &[("method", "rk4")],
+        ),
     ];
     let mut g = c.benchmark_group("run-20s-dt1ms");
     for (name, preset, sets) in cases {
         let cfg = config(preset, sets);
-        let mut road = hvrs_model::road::source(&cfg.road, cfg.sim.dt, cfg.sim.steps).expect("road");
+        let mut road =
+            hvrs_model::road::source(&cfg.road, cfg.sim.dt, cfg.sim.steps).expect("road");
         let w: Vec<f64> = (0..cfg.sim.steps).map(|_| road.next_input()).collect();
         let mut engine = Engine::new(&cfg).expect("engine");
         g.throughput(Throughput::Elements(cfg.sim.steps));
         g.bench_function(*name, |b| {
-            b.iter(|| engine.run(&mut SliceRoad::new(&w, 0.0), None, 1).expect("run"))
+            b.iter(|| {
+                engine
+                    .run(&mut SliceRoad::new(&w, 0.0), None, 1)
+                    .expect("run")
+            })
         });
     }
     g.finish();

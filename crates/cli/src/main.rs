@@ -3,6 +3,7 @@
 mod atomic;
 mod settings;
 mod simulate;
+mod sweep;
 mod timeseries;
 
 use clap::{Parser, Subcommand};
@@ -52,6 +53,10 @@ struct Cli {
 enum Command {
     /// Run one configuration and print its metrics.
     Simulate(Box<simulate::SimulateArgs>),
+    /// Run a parameter sweep (the embedded default without a spec) into a CSV.
+    Sweep(Box<sweep::SweepArgs>),
+    /// Join shard outputs of one sweep into the file a single run would give.
+    Merge(sweep::MergeArgs),
     /// List the built-in parameter sets.
     Presets,
 }
@@ -60,6 +65,8 @@ fn main() {
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Simulate(a) => simulate::run(a),
+        Command::Sweep(a) => sweep::run(a),
+        Command::Merge(a) => sweep::merge(a),
         Command::Presets => {
             for (name, what) in hvrs_model::presets::PRESETS {
                 println!("{name:<26} {what}");

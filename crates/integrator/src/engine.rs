@@ -80,6 +80,25 @@ struct ModeEntry {
     duty: f64,
 }
 
+/// The step kernel of a linear passive configuration and what its metrics need.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LinearKernel {
+    /// Kernel columns.
+    pub cols: Cols<f64>,
+    /// Damping, N·s/m.
+    pub c_s: f64,
+    /// Recoverable share R_d/(R_d+R_m).
+    pub share: f64,
+    /// Duty of the setting.
+    pub duty: f64,
+    /// Damper lower end (1 node, 2 wheel).
+    pub lower: usize,
+    /// HVRS layout.
+    pub has_node: bool,
+    /// Static wheel load, N.
+    pub g_j: f64,
+}
+
 /// The current mode's kernel and event rows, kept in the loop's locals.
 struct Current {
     mode: Mode,
@@ -153,6 +172,34 @@ impl Engine {
     /// The plant.
     pub fn plant(&self) -> &Plant {
         &self.plant
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &Config {
+        &self.cfg
+    }
+
+    /// For a passive configuration without stop events, run by the exact method without audit:
+    /// its step kernel, so that many of them can be batched across SIMD lanes.
+    pub fn linear_kernel(&mut self) -> Option<LinearKernel> {
+        let sim = self.cfg.sim;
+        if self.has_events
+            || self.controller.is_active()
+            || sim.method != Method::Exact
+            || sim.energy_audit
+        {
+            return None;
+        }
+        let e = self.entry(Mode::Free, 0);
+        Some(LinearKernel {
+            cols: e.cols,
+            c_s: e.sys.c_s,
+            share: e.share,
+            duty: e.duty,
+            lower: self.plant.damper_lower_end(),
+            has_node: self.cfg.kind == Kind::Hvrs,
+            g_j: self.g_j,
+        })
     }
 
     fn check_rk4(&self) -> Result<(), SimError> {
@@ -280,6 +327,10 @@ impl Engine {
         let mut slot = 0usize;
         let active = self.controller.is_active();
         let mut acc = Accumulator::new((!active).then(|| self.entry(Mode::Free, 0).share));
+        if !active {
+            let e = self.entry(Mode::Free, 0);
+            acc.passive_setting = (e.duty, e.sys.c_s);
+        }
         let mut audit = sim.energy_audit.then(EnergyAudit::default);
         let stored0 = self.stored(&x, mode, slot);
         let lower = self.plant.damper_lower_end();
@@ -324,10 +375,6 @@ impl Engine {
                 if active {
                     let vd = before[lower_v] - before[VS];
                     acc.recoverable += share * c_s * vd * vd;
-                    acc.duty += duty;
-                    acc.duty2 += duty * duty;
-                    acc.c_s += c_s;
-                } else {
                     acc.duty += duty;
                     acc.duty2 += duty * duty;
                     acc.c_s += c_s;

@@ -3,6 +3,9 @@
 //! structure of arrays). Every operation is element-wise with fused multiply-adds in a fixed
 //! order, so a configuration gets the same bits alone or batched, on any instruction set.
 
+// Index loops over lanes and rows are the clearest way to show the element-wise structure.
+#![allow(clippy::needless_range_loop)]
+
 use std::ops::{Add, Mul, Sub};
 
 /// Rows of a kernel column: 7 state increments, then z̈_s, F_d, F_r.
@@ -201,6 +204,7 @@ pub fn instruction_set() -> &'static str {
 #[macro_export]
 macro_rules! dispatch {
     ($f:expr) => {{
+        let f = $f;
         #[cfg(target_arch = "x86_64")]
         {
             #[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
@@ -216,19 +220,19 @@ macro_rules! dispatch {
                 && std::arch::is_x86_feature_detected!("fma")
             {
                 // SAFETY: the features were detected on this CPU just above.
-                unsafe { avx512($f) }
+                unsafe { avx512(f) }
             } else if std::arch::is_x86_feature_detected!("avx2")
                 && std::arch::is_x86_feature_detected!("fma")
             {
                 // SAFETY: as above.
-                unsafe { avx2($f) }
+                unsafe { avx2(f) }
             } else {
-                ($f)()
+                f()
             }
         }
         #[cfg(not(target_arch = "x86_64"))]
         {
-            ($f)()
+            f()
         }
     }};
 }

@@ -12,6 +12,6 @@ pub mod metrics;
 pub mod propagator;
 pub mod stability;
 
-pub use engine::{simulate, Engine, RunReport, Sample, SliceRoad};
+pub use engine::{simulate, Engine, LinearKernel, RunReport, Sample, SliceRoad};
 pub use error::SimError;
 pub use metrics::{EnergyAudit, Metrics};

@@ -76,6 +76,8 @@ pub struct Accumulator {
     /// Σ recoverable power when the share varies (semi-active); None: passive share × Σ power.
     pub(crate) recoverable: f64,
     pub(crate) passive_share: Option<f64>,
+    /// Passive runs: the constant (duty, c_s).
+    pub(crate) passive_setting: (f64, f64),
     pub(crate) duty: f64,
     pub(crate) duty2: f64,
     pub(crate) c_s: f64,
@@ -94,6 +96,7 @@ impl Accumulator {
             at_stop: 0,
             recoverable: 0.0,
             passive_share,
+            passive_setting: (0.0, 0.0),
             duty: 0.0,
             duty2: 0.0,
             c_s: 0.0,
@@ -106,35 +109,64 @@ impl Accumulator {
 
     /// Turns sums into metrics; `g_j` is the static wheel load (N), `dt` the step (s).
     pub fn finish(&self, g_j: f64, dt: f64) -> Metrics {
-        let n = self.n.max(1) as f64;
-        let s = &self.sums;
-        let rms = |v: f64| (v / n).sqrt();
-        let duty_mean = self.duty / n;
-        let recoverable = match self.passive_share {
-            Some(share) => share * s.power,
-            None => self.recoverable,
+        let mut m = match self.passive_share {
+            Some(share) => {
+                passive_metrics(&self.sums, self.n, share, self.passive_setting, g_j, dt)
+            }
+            None => {
+                let n = self.n.max(1) as f64;
+                let duty_mean = self.duty / n;
+                let mut m =
+                    passive_metrics(&self.sums, self.n, 1.0, (duty_mean, self.c_s / n), g_j, dt);
+                m.mean_recoverable_power = self.recoverable / n;
+                m.mean_winding_loss = (self.sums.power - self.recoverable) / n;
+                m.recoverable_energy = self.recoverable * dt;
+                m.duty_std = (self.duty2 / n - duty_mean * duty_mean).max(0.0).sqrt();
+                m.duty_switches = self.switches;
+                m
+            }
         };
-        Metrics {
-            samples: self.n,
-            rms_body_acc: rms(s.acc2),
-            rms_rel_dynamic_load: rms(s.load2) / g_j,
-            rms_suspension_deflection: rms(s.defl2),
-            rms_inertial_force: rms(s.fr2),
-            peak_inertial_force: s.fr_peak,
-            rms_damper_velocity: rms(s.vd2),
-            rms_hvrs_deflection: rms(s.s2),
-            stop_time_fraction: self.at_stop as f64 / n,
-            impacts: self.impacts,
-            impact_impulse: self.impulse,
-            impact_energy: self.impact_energy,
-            mean_power: s.power / n,
-            mean_recoverable_power: recoverable / n,
-            mean_winding_loss: (s.power - recoverable) / n,
-            recoverable_energy: recoverable * dt,
-            duty_mean,
-            duty_std: (self.duty2 / n - duty_mean * duty_mean).max(0.0).sqrt(),
-            duty_switches: self.switches,
-            c_s_mean: self.c_s / n,
-        }
+        m.stop_time_fraction = self.at_stop as f64 / self.n.max(1) as f64;
+        m.impacts = self.impacts;
+        m.impact_impulse = self.impulse;
+        m.impact_energy = self.impact_energy;
+        m
+    }
+}
+
+/// Metrics of a run with constant damping from its sums over `n` samples: `share` is
+/// R_d/(R_d+R_m), `setting` the (duty, c_s) in force. Shared by single and batched runs.
+pub fn passive_metrics(
+    s: &Sums<f64>,
+    n: u64,
+    share: f64,
+    setting: (f64, f64),
+    g_j: f64,
+    dt: f64,
+) -> Metrics {
+    let nf = n.max(1) as f64;
+    let rms = |v: f64| (v / nf).sqrt();
+    let recoverable = share * s.power;
+    Metrics {
+        samples: n,
+        rms_body_acc: rms(s.acc2),
+        rms_rel_dynamic_load: rms(s.load2) / g_j,
+        rms_suspension_deflection: rms(s.defl2),
+        rms_inertial_force: rms(s.fr2),
+        peak_inertial_force: s.fr_peak,
+        rms_damper_velocity: rms(s.vd2),
+        rms_hvrs_deflection: rms(s.s2),
+        stop_time_fraction: 0.0,
+        impacts: 0,
+        impact_impulse: 0.0,
+        impact_energy: 0.0,
+        mean_power: s.power / nf,
+        mean_recoverable_power: recoverable / nf,
+        mean_winding_loss: (s.power - recoverable) / nf,
+        recoverable_energy: recoverable * dt,
+        duty_mean: setting.0,
+        duty_std: 0.0,
+        duty_switches: 0,
+        c_s_mean: setting.1,
     }
 }

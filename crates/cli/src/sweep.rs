@@ -1,0 +1,240 @@
+//! `hvrs sweep` and `hvrs merge`: a sweep spec (or the embedded default) run in parallel to a
+//! CSV, with progress on stderr, Ctrl-C that keeps every finished row, resume, shards, and a
+//! summary of the best configurations and the Pareto front.
+
+use std::io::{IsTerminal, Write};
+use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+use std::time::Instant;
+
+use hvrs_sweep::driver::{run_to_file, Options};
+use hvrs_sweep::summary::{pareto_path, summarise, write_front};
+use hvrs_sweep::{parse_shard, Sweep, SweepError};
+
+use crate::settings::read_toml_file;
+use crate::CliError;
+
+/// Arguments of `hvrs sweep`.
+#[derive(Debug, clap::Args)]
+pub struct SweepArgs {
+    /// Sweep spec (TOML); without it, the embedded default sweep (paper bench, k_h × c_h × L_h).
+    pub spec: Option<String>,
+    /// Output CSV.
+    #[arg(long, default_value = "sweep.csv")]
+    pub out: PathBuf,
+    /// Run only slice i of n (0-based), e.g. --shard 2/8, for array jobs.
+    #[arg(long)]
+    pub shard: Option<String>,
+    /// Continue an interrupted run from OUT.partial.
+    #[arg(long)]
+    pub resume: bool,
+    /// Worker threads (default: RAYON_NUM_THREADS or all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Configurations per parallel task.
+    #[arg(long, default_value_t = 64)]
+    pub chunk: u64,
+    /// No progress output.
+    #[arg(long)]
+    pub quiet: bool,
+    /// Print the embedded default spec and exit.
+    #[arg(long)]
+    pub print_default: bool,
+}
+
+/// Arguments of `hvrs merge`.
+#[derive(Debug, clap::Args)]
+pub struct MergeArgs {
+    /// Shard outputs of one sweep.
+    #[arg(required = true)]
+    pub inputs: Vec<PathBuf>,
+    /// Merged output.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+impl From<SweepError> for CliError {
+    fn from(e: SweepError) -> Self {
+        match e {
+            SweepError::Interrupted { .. } => CliError {
+                code: 130,
+                message: e.to_string(),
+            },
+            other => CliError::input(other.to_string()),
+        }
+    }
+}
+
+fn progress_printer(quiet: bool) -> impl FnMut(u64, u64) {
+    let tty = std::io::stderr().is_terminal();
+    let start = Instant::now();
+    let mut last = Instant::now();
+    let mut first_done = None;
+    move |done: u64, total: u64| {
+        if quiet {
+            return;
+        }
+        let base = *first_done.get_or_insert(done);
+        let el = start.elapsed().as_secs_f64().max(1e-9);
+        let rate = (done - base) as f64 / el;
+        let eta = if rate > 0.0 {
+            (total - done) as f64 / rate
+        } else {
+            f64::NAN
+        };
+        let pct = if total > 0 {
+            100.0 * done as f64 / total as f64
+        } else {
+            100.0
+        };
+        let mut err = std::io::stderr().lock();
+        if tty {
+            let width = 30;
+            let fill = ((pct / 100.0) * width as f64) as usize;
+            let _ = write!(
+                err,
+                "\r[{}{}] {done}/{total} configs  {rate:.0} configs/s  ETA {eta:.0} s ",
+                "#".repeat(fill),
+                " ".repeat(width - fill)
+            );
+            if done == total {
+                let _ = writeln!(err);
+            }
+        } else if last.elapsed().as_secs_f64() >= 5.0 || done == total {
+            last = Instant::now();
+            let _ = writeln!(err, "progress: {done}/{total} configs ({pct:.1} %), {rate:.0} configs/s, ETA {eta:.0} s");
+        }
+    }
+}
+
+/// Runs `hvrs sweep`.
+pub fn run(args: &SweepArgs) -> Result<(), CliError> {
+    if args.print_default {
+        print!("{}", hvrs_sweep::spec::DEFAULT_SWEEP);
+        return Ok(());
+    }
+    let sweep = match &args.spec {
+        Some(path) => {
+            let text = read_toml_file(path)?;
+            Sweep::from_toml(&text).map_err(|e| CliError::input(format!("{path}: {e}")))?
+        }
+        None => Sweep::default_sweep(),
+    };
+    let shard = args.shard.as_deref().map(parse_shard).transpose()?;
+    if args.chunk == 0 {
+        return Err(CliError::input(
+            "--chunk = 0 is out of range: must be ≥ 1".into(),
+        ));
+    }
+    let cancel = Arc::new(AtomicBool::new(false));
+    let _ = signal_hook::flag::register(signal_hook::consts::SIGINT, Arc::clone(&cancel));
+    let _ = signal_hook::flag::register(signal_hook::consts::SIGTERM, Arc::clone(&cancel));
+    let threads = args.threads.unwrap_or(0);
+    if args.threads == Some(0) {
+        return Err(CliError::input(
+            "--threads = 0 is out of range: must be ≥ 1".into(),
+        ));
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| CliError::input(format!("cannot start threads: {e}")))?;
+    let opts = Options {
+        shard,
+        resume: args.resume,
+        chunk: args.chunk,
+    };
+    if !args.quiet {
+        eprintln!(
+            "hvrs sweep '{}': {} configurations{} on {} threads ({}) -> {}",
+            sweep.name,
+            sweep.count,
+            shard.map_or(String::new(), |(i, n)| format!(", shard {i}/{n}")),
+            pool.current_num_threads(),
+            hvrs_integrator::kernel::instruction_set(),
+            args.out.display()
+        );
+    }
+    let mut progress = progress_printer(args.quiet);
+    let report = pool.install(|| run_to_file(&sweep, &args.out, opts, &cancel, &mut progress))?;
+    let mut out = std::io::stdout().lock();
+    let rate = report.computed as f64 / report.seconds.max(1e-9);
+    let _ = writeln!(
+        out,
+        "{} configurations computed in {:.2} s ({rate:.0} configs/s); rows {}..{} in {}",
+        report.computed,
+        report.seconds,
+        report.range.start,
+        report.range.end,
+        args.out.display()
+    );
+    if let Some(r) = report.reference.time {
+        let _ = writeln!(
+            out,
+            "reference (time domain): σ z̈_s = {:.4} m/s², σ F_d/G_j = {:.4}, σ s_d = {:.5} m, recoverable power = {:.2} W",
+            r.rms_body_acc, r.rms_rel_dynamic_load, r.rms_suspension_deflection, r.mean_recoverable_power
+        );
+    }
+    if let Some(r) = report.reference.stationary {
+        let _ = writeln!(
+            out,
+            "reference (stationary):  σ z̈_s = {:.4} m/s², σ F_d/G_j = {:.4}, σ s_d = {:.5} m, recoverable power = {:.2} W",
+            r.rms_body_acc, r.rms_rel_dynamic_load, r.rms_suspension_deflection, r.mean_recoverable_power
+        );
+    }
+    if shard.is_none() {
+        print_summary(&args.out, &mut out)?;
+    }
+    Ok(())
+}
+
+fn print_summary(path: &std::path::Path, out: &mut dyn Write) -> Result<(), CliError> {
+    let s = summarise(path)?;
+    let failed: Vec<String> = s.failed.iter().map(|(k, n)| format!("{n} {k}")).collect();
+    let _ = writeln!(
+        out,
+        "{} ok{}",
+        s.ok,
+        if failed.is_empty() {
+            String::new()
+        } else {
+            format!(", {}", failed.join(", "))
+        }
+    );
+    let cols: Vec<String> = s.front_rows.1.split(',').map(String::from).collect();
+    for (name, idx, value, line) in &s.best {
+        let fields: Vec<&str> = line.split(',').collect();
+        let status = cols.iter().position(|c| c == "status").unwrap_or(1);
+        let params: Vec<String> = (1..status)
+            .map(|k| format!("{}={}", cols[k], fields.get(k).unwrap_or(&"")))
+            .collect();
+        let _ = writeln!(
+            out,
+            "best {name:<32} {value:>12.5}  at #{idx} ({})",
+            params.join(", ")
+        );
+    }
+    let front = pareto_path(path);
+    write_front(&s, &front)?;
+    let _ = writeln!(
+        out,
+        "Pareto front over (σ z̈_s, σ F_d/G_j, σ s_d, recoverable power): {} configurations -> {}",
+        s.front.len(),
+        front.display()
+    );
+    Ok(())
+}
+
+/// Runs `hvrs merge`.
+pub fn merge(args: &MergeArgs) -> Result<(), CliError> {
+    let n = hvrs_sweep::output::merge(&args.inputs, &args.out)?;
+    let mut out = std::io::stdout().lock();
+    let _ = writeln!(
+        out,
+        "merged {} files: {n} rows -> {}",
+        args.inputs.len(),
+        args.out.display()
+    );
+    print_summary(&args.out, &mut out)
+}

@@ -1,0 +1,92 @@
+//! Linear passive configurations advanced side by side, one per SIMD lane (structure of
+//! arrays), with the same kernel as a single run: a configuration's row has the same bits
+//! batched or alone, and on any instruction set.
+
+use hvrs_integrator::kernel::{accumulate, step, Cols, Lane, Lanes, Sums, KR};
+use hvrs_integrator::metrics::passive_metrics;
+use hvrs_integrator::{LinearKernel, Metrics};
+
+/// Configurations per batch: two AVX-512 registers, four AVX2 registers per row.
+pub const LANES: usize = 16;
+
+/// Outcome of one lane: metrics and final state, or None when the state left the finite range.
+pub type LaneResult = Option<(Metrics, [f64; 7])>;
+
+/// Runs up to [`LANES`] kernels that share the damper layout (`lower`, `has_node`) over the same
+/// held inputs `w` from road height `z0`, counting samples from `warmup`.
+pub fn run_batch(
+    kernels: &[LinearKernel],
+    w: &[f64],
+    z0: f64,
+    warmup: u64,
+    dt: f64,
+) -> Vec<LaneResult> {
+    hvrs_integrator::dispatch!(|| run_batch_impl(kernels, w, z0, warmup, dt))
+}
+
+#[inline(always)]
+fn run_batch_impl(
+    kernels: &[LinearKernel],
+    w: &[f64],
+    z0: f64,
+    warmup: u64,
+    dt: f64,
+) -> Vec<LaneResult> {
+    let n = kernels.len();
+    assert!(n > 0 && n <= LANES, "batch of {n}");
+    let lower = kernels[0].lower;
+    let has_node = kernels[0].has_node;
+    // Unused lanes repeat the first kernel; their results are dropped.
+    let pick = |l: usize| &kernels[l.min(n - 1)];
+    let mut cols: Cols<Lanes<LANES>> = [[Lanes::splat(0.0); KR]; 9];
+    for (j, col) in cols.iter_mut().enumerate() {
+        for (r, cell) in col.iter_mut().enumerate() {
+            for l in 0..LANES {
+                cell.0[l] = pick(l).cols[j][r];
+            }
+        }
+    }
+    let mut c_s = Lanes::splat(0.0);
+    for l in 0..LANES {
+        c_s.0[l] = pick(l).c_s;
+    }
+    let zero = Lanes::<LANES>::splat(0.0);
+    let mut x = [zero; 7];
+    x[6] = Lanes::splat(z0);
+    let mut sums = Sums::<Lanes<LANES>>::zero();
+    let warm = (warmup as usize).min(w.len());
+    for &wn in &w[..warm] {
+        step(&cols, &mut x, Lanes::splat(wn));
+    }
+    for &wn in &w[warm..] {
+        let before = x;
+        let y = step(&cols, &mut x, Lanes::splat(wn));
+        accumulate(&mut sums, &before, &y, lower, c_s, has_node);
+    }
+    let counted = (w.len() - warm) as u64;
+    (0..n)
+        .map(|l| {
+            let lane = |v: &Lanes<LANES>| v.0[l];
+            let s = Sums {
+                acc2: lane(&sums.acc2),
+                load2: lane(&sums.load2),
+                defl2: lane(&sums.defl2),
+                fr2: lane(&sums.fr2),
+                fr_peak: lane(&sums.fr_peak),
+                vd2: lane(&sums.vd2),
+                s2: lane(&sums.s2),
+                power: lane(&sums.power),
+            };
+            let xf: [f64; 7] = std::array::from_fn(|i| x[i].0[l]);
+            let finite =
+                xf.iter().all(|v| v.is_finite()) && xf.iter().map(|v| v * v).sum::<f64>() < 1e12;
+            let k = &kernels[l];
+            finite.then(|| {
+                (
+                    passive_metrics(&s, counted, k.share, (k.duty, k.c_s), k.g_j, dt),
+                    xf,
+                )
+            })
+        })
+        .collect()
+}

@@ -1,0 +1,186 @@
+//! After a sweep: the best configuration per metric and the Pareto front over (σ z̈_s,
+//! σ F_d/G_j, σ s_d: lower is better; recoverable power: higher is better), read back from the
+//! output file so that a resumed or merged sweep summarises the same way.
+
+use std::fs::File;
+use std::io::{BufRead, BufReader, Write};
+use std::path::{Path, PathBuf};
+
+use crate::error::SweepError;
+
+/// Objectives: (column, true when larger is better).
+pub const OBJECTIVES: [(&str, bool); 4] = [
+    ("rms_body_acc", false),
+    ("rms_rel_dynamic_load", false),
+    ("rms_suspension_deflection", false),
+    ("mean_recoverable_power", true),
+];
+
+/// A sweep's summary.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Summary {
+    /// Column prefix used: "" (time domain) or "stat_".
+    pub prefix: String,
+    /// Rows with status ok.
+    pub ok: u64,
+    /// Rows by failing status kind (invalid, refused, diverged, failed).
+    pub failed: Vec<(String, u64)>,
+    /// Per objective: (column, index, value, whole row).
+    pub best: Vec<(String, u64, f64, String)>,
+    /// Indices on the Pareto front, ascending.
+    pub front: Vec<u64>,
+    /// Header line and the front's rows.
+    pub front_rows: (String, String, Vec<String>),
+}
+
+fn dominates(a: &[f64; 4], b: &[f64; 4]) -> bool {
+    let mut strictly = false;
+    for k in 0..4 {
+        if a[k] > b[k] {
+            return false;
+        }
+        if a[k] < b[k] {
+            strictly = true;
+        }
+    }
+    strictly
+}
+
+fn split_csv(line: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut cur = String::new();
+    let mut quoted = false;
+    let mut chars = line.chars().peekable();
+    while let Some(c) = chars.next() {
+        match (c, quoted) {
+            ('"', true) if chars.peek() == Some(&'"') => {
+                cur.push('"');
+                chars.next();
+            }
+            ('"', _) => quoted = !quoted,
+            (',', false) => out.push(std::mem::take(&mut cur)),
+            _ => cur.push(c),
+        }
+    }
+    out.push(cur);
+    out
+}
+
+/// Summarises a complete sweep output.
+pub fn summarise(path: &Path) -> Result<Summary, SweepError> {
+    let rerr =
+        |e: std::io::Error| SweepError::Output(format!("cannot read {}: {e}", path.display()));
+    let f = File::open(path).map_err(rerr)?;
+    let mut lines = BufReader::new(f).lines();
+    let magic = lines.next().transpose().map_err(rerr)?.unwrap_or_default();
+    if !magic.starts_with("# hvrs-sweep v1 ") {
+        return Err(SweepError::Output(format!(
+            "{} is not an hvrs sweep output",
+            path.display()
+        )));
+    }
+    let header = lines.next().transpose().map_err(rerr)?.unwrap_or_default();
+    let cols: Vec<&str> = header.split(',').collect();
+    let prefix = if cols.contains(&"rms_body_acc") {
+        ""
+    } else {
+        "stat_"
+    };
+    let pos = |name: &str| cols.iter().position(|c| *c == format!("{prefix}{name}"));
+    let obj_pos: Vec<usize> = OBJECTIVES
+        .iter()
+        .map(|(n, _)| {
+            pos(n).ok_or_else(|| {
+                SweepError::Output(format!("{} lacks column {prefix}{n}", path.display()))
+            })
+        })
+        .collect::<Result<_, _>>()?;
+    let status_pos = cols.iter().position(|c| *c == "status").unwrap_or(1);
+    let mut ok = 0;
+    let mut failed: Vec<(String, u64)> = Vec::new();
+    let mut best: Vec<Option<(u64, f64, String)>> = vec![None; 4];
+    let mut front: Vec<(u64, [f64; 4], String)> = Vec::new();
+    for l in lines {
+        let l = l.map_err(rerr)?;
+        let f = split_csv(&l);
+        let status = f.get(status_pos).cloned().unwrap_or_default();
+        if status != "ok" {
+            let kind = status.split(':').next().unwrap_or("failed").to_string();
+            match failed.iter_mut().find(|(k, _)| *k == kind) {
+                Some(e) => e.1 += 1,
+                None => failed.push((kind, 1)),
+            }
+            continue;
+        }
+        let idx: u64 = f[0].parse().unwrap_or(0);
+        let vals: Vec<f64> = obj_pos
+            .iter()
+            .map(|&p| f.get(p).and_then(|v| v.parse().ok()).unwrap_or(f64::NAN))
+            .collect();
+        if vals.iter().any(|v| !v.is_finite()) {
+            continue;
+        }
+        ok += 1;
+        let key: [f64; 4] =
+            std::array::from_fn(|k| if OBJECTIVES[k].1 { -vals[k] } else { vals[k] });
+        for k in 0..4 {
+            if best[k].as_ref().is_none_or(|b| {
+                let bk = if OBJECTIVES[k].1 { -b.1 } else { b.1 };
+                key[k] < bk
+            }) {
+                best[k] = Some((idx, vals[k], l.clone()));
+            }
+        }
+        if !front
+            .iter()
+            .any(|(_, p, _)| dominates(p, &key) || p == &key)
+        {
+            front.retain(|(_, p, _)| !dominates(&key, p));
+            front.push((idx, key, l));
+        }
+    }
+    front.sort_by_key(|(i, _, _)| *i);
+    Ok(Summary {
+        prefix: prefix.to_string(),
+        ok,
+        failed,
+        best: OBJECTIVES
+            .iter()
+            .zip(best)
+            .filter_map(|((n, _), b)| b.map(|(i, v, l)| (format!("{prefix}{n}"), i, v, l)))
+            .collect(),
+        front: front.iter().map(|(i, _, _)| *i).collect(),
+        front_rows: (
+            magic,
+            header,
+            front.into_iter().map(|(_, _, l)| l).collect(),
+        ),
+    })
+}
+
+/// `FILE.pareto.csv` beside a sweep output.
+pub fn pareto_path(out: &Path) -> PathBuf {
+    let stem = out
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    out.with_file_name(format!("{stem}.pareto.csv"))
+}
+
+/// Writes the front (same columns as the sweep) atomically.
+pub fn write_front(summary: &Summary, path: &Path) -> Result<(), SweepError> {
+    let werr =
+        |e: std::io::Error| SweepError::Output(format!("cannot write {}: {e}", path.display()));
+    let tmp = crate::output::partial_path(path);
+    let mut f = File::create(&tmp).map_err(werr)?;
+    let (magic, header, rows) = &summary.front_rows;
+    let mut text = format!("{magic}\n{header}\n");
+    for r in rows {
+        text.push_str(r);
+        text.push('\n');
+    }
+    f.write_all(text.as_bytes())
+        .and_then(|_| f.sync_all())
+        .map_err(werr)?;
+    std::fs::rename(&tmp, path).map_err(werr)
+}
