@@ -5,8 +5,15 @@ use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use hvrs_benches::config;
 use hvrs_integrator::{Engine, SliceRoad};
 
+/// (benchmark name, preset, overrides)
+type Case = (
+    &'static str,
+    &'static str,
+    &'static [(&'static str, &'static str)],
+);
+
 fn bench_runs(c: &mut Criterion) {
-    let cases: &[(&str, &str, &[(&str, &str)])] = &[
+    let cases: &[Case] = &[
         ("hvrs-free/exact", "paper-bench", &[("l_h", "inf")]),
         (
             "hvrs-free/rk4",
