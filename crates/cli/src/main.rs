@@ -1,6 +1,7 @@
 //! `hvrs`: simulate and sweep energy-regenerative suspensions with an HVRS.
 
 mod atomic;
+mod freq;
 mod settings;
 mod simulate;
 mod sweep;
@@ -57,6 +58,8 @@ enum Command {
     Sweep(Box<sweep::SweepArgs>),
     /// Join shard outputs of one sweep into the file a single run would give.
     Merge(sweep::MergeArgs),
+    /// Frequency responses relative to road velocity (one configuration or a sweep).
+    Freq(Box<freq::FreqArgs>),
     /// List the built-in parameter sets.
     Presets,
 }
@@ -67,6 +70,7 @@ fn main() {
         Command::Simulate(a) => simulate::run(a),
         Command::Sweep(a) => sweep::run(a),
         Command::Merge(a) => sweep::merge(a),
+        Command::Freq(a) => freq::run(a),
         Command::Presets => {
             for (name, what) in hvrs_model::presets::PRESETS {
                 println!("{name:<26} {what}");

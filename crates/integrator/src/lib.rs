@@ -6,6 +6,7 @@
 
 pub mod engine;
 pub mod error;
+pub mod freq;
 pub mod kernel;
 pub mod lyapunov;
 pub mod metrics;

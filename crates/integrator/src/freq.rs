@@ -1,0 +1,149 @@
+//! Frequency responses relative to road velocity ż_r (SPEC §5, Eqs. 5–16 in matrix form):
+//! `(−ω² M + jω C + K) X = (k_road + jω c_road) Z_r`, divided by jω Z_r. The stroke-limited
+//! HVRS response weights the HVRS and traditional magnitudes with P(H) = min(1, M_h/S_h)
+//! (Eqs. 17–24), M_h = M·L_h/L_s with M the peak deflection response of the traditional layout.
+
+use std::f64::consts::PI;
+
+use hvrs_model::config::{Config, Kind};
+use hvrs_model::plant::{Mode, Plant};
+use nalgebra::{Complex, Matrix3, Vector3};
+use serde::Serialize;
+
+/// Response channels, in output order, with units of |H| (per m/s of road velocity).
+pub const CHANNELS: [(&str, &str); 7] = [
+    ("body_acc", "1/s"),
+    ("rel_dynamic_load", "s/m"),
+    ("suspension_deflection", "s"),
+    ("damper_velocity", "–"),
+    ("inertial_force", "N·s/m"),
+    ("hvrs_velocity", "–"),
+    ("hvrs_deflection", "s"),
+];
+
+/// |H| of every channel on a frequency grid.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Response {
+    /// Frequencies, Hz.
+    pub freq: Vec<f64>,
+    /// One magnitude vector per entry of [`CHANNELS`].
+    pub mag: Vec<Vec<f64>>,
+}
+
+impl Response {
+    /// The magnitudes of a channel by name.
+    pub fn channel(&self, name: &str) -> Option<&[f64]> {
+        CHANNELS.iter().position(|(n, _)| *n == name).map(|i| self.mag[i].as_slice())
+    }
+}
+
+/// A log-spaced grid of `n` frequencies from `f0` to `f1`, Hz.
+pub fn log_grid(f0: f64, f1: f64, n: usize) -> Vec<f64> {
+    (0..n)
+        .map(|k| match k {
+            0 => f0,
+            _ if k == n - 1 => f1,
+            _ => f0 * (f1 / f0).powf(k as f64 / (n - 1) as f64),
+        })
+        .collect()
+}
+
+fn c(v: f64) -> Complex<f64> {
+    Complex::new(v, 0.0)
+}
+
+/// Responses of the free (unlimited, passive) linear system of a configuration.
+pub fn response(cfg: &Config, freq: &[f64]) -> Response {
+    let plant = Plant::new(cfg);
+    let c_s = cfg.absorber.c_s();
+    let form = plant.matrix_form(Mode::Free, c_s);
+    let g_j = cfg.vehicle.static_wheel_load();
+    let (k_u, c_u, m_r) = (cfg.vehicle.k_u, cfg.vehicle.c_u, cfg.absorber.m_r);
+    let hvrs = cfg.kind == Kind::Hvrs;
+    let alpha = if hvrs { cfg.hvrs.inertance_split } else { 0.0 };
+    let lower = plant.damper_lower_end();
+    let mut mag = vec![Vec::with_capacity(freq.len()); CHANNELS.len()];
+    for &f in freq {
+        let w = 2.0 * PI * f;
+        let jw = Complex::new(0.0, w);
+        let a: Matrix3<Complex<f64>> = form.m.map(c) * (jw * jw) + form.c.map(c) * jw + form.k.map(c);
+        let rhs: Vector3<Complex<f64>> = form.k_road.map(c) + form.c_road.map(c) * jw;
+        let x = a.lu().solve(&rhs).unwrap_or_else(Vector3::zeros);
+        // Per unit road velocity: divide displacements by jω.
+        let per_v = |v: Complex<f64>| v / jw;
+        let (xs, xh, xu) = (x[0], if hvrs { x[1] } else { x[2] }, x[2]);
+        let xl = x[lower];
+        let vals = [
+            per_v(jw * jw * xs),
+            per_v((c(k_u) + jw * c_u) * (c(1.0) - xu)) / g_j,
+            per_v(xs - xu),
+            per_v(jw * (xl - xs)),
+            per_v(jw * jw * ((xh - xs) * ((1.0 - alpha) * m_r) + (xu - xs) * (alpha * m_r))),
+            if hvrs { per_v(jw * (xh - xu)) } else { c(0.0) },
+            if hvrs { per_v(xh - xu) } else { c(0.0) },
+        ];
+        for (m, v) in mag.iter_mut().zip(vals) {
+            m.push(v.norm());
+        }
+    }
+    Response { freq: freq.to_vec(), mag }
+}
+
+/// Stroke-limited HVRS responses (Eqs. 17–24) with suspension stroke `l_s` (m): the HVRS works
+/// with probability P(H) = min(1, M_h/S_h); the rest of the time the traditional layout acts.
+/// Returns the weighted response and P(H) per frequency.
+pub fn stroke_limited(cfg: &Config, freq: &[f64], l_s: f64) -> (Response, Vec<f64>) {
+    let free = response(cfg, freq);
+    if cfg.kind != Kind::Hvrs || cfg.hvrs.l_h.is_infinite() {
+        return (free, vec![1.0; freq.len()]);
+    }
+    let mut trad_cfg = cfg.clone();
+    trad_cfg.kind = Kind::Traditional;
+    let trad = response(&trad_cfg, freq);
+    let m_peak = trad.mag[2].iter().copied().fold(0.0, f64::max);
+    let m_h = m_peak * cfg.hvrs.l_h / l_s;
+    let s_h = &free.mag[6];
+    let p: Vec<f64> = s_h.iter().map(|&s| if s <= m_h { 1.0 } else { m_h / s }).collect();
+    let mag = free
+        .mag
+        .iter()
+        .zip(&trad.mag)
+        .enumerate()
+        .map(|(ch, (h, t))| {
+            h.iter()
+                .zip(t)
+                .zip(&p)
+                // Eq. 24: the HVRS channels exist only while the HVRS works.
+                .map(|((h, t), p)| if ch >= 5 { h * p } else { h * p + t * (1.0 - p) })
+                .collect()
+        })
+        .collect();
+    (Response { freq: freq.to_vec(), mag }, p)
+}
+
+/// Local maxima of a magnitude curve: (frequency, value), in frequency order.
+pub fn peaks(freq: &[f64], mag: &[f64]) -> Vec<(f64, f64)> {
+    (1..mag.len().saturating_sub(1))
+        .filter(|&i| mag[i] > mag[i - 1] && mag[i] >= mag[i + 1])
+        .map(|i| {
+            // Parabolic refinement in log-frequency.
+            let (y0, y1, y2) = (mag[i - 1], mag[i], mag[i + 1]);
+            let den = y0 - 2.0 * y1 + y2;
+            let d = if den != 0.0 { 0.5 * (y0 - y2) / den } else { 0.0 };
+            let lf = freq[i].ln() + d * (freq[i + 1].ln() - freq[i - 1].ln()) / 2.0;
+            (lf.exp(), y1 - 0.25 * (y0 - y2) * d)
+        })
+        .collect()
+}
+
+/// Frequencies where two curves on the same grid cross (log-linear interpolation).
+pub fn crossings(freq: &[f64], a: &[f64], b: &[f64]) -> Vec<f64> {
+    let d: Vec<f64> = a.iter().zip(b).map(|(x, y)| x - y).collect();
+    (1..d.len())
+        .filter(|&i| d[i - 1] != 0.0 && d[i - 1].signum() != d[i].signum())
+        .map(|i| {
+            let t = d[i - 1] / (d[i - 1] - d[i]);
+            (freq[i - 1].ln() + t * (freq[i].ln() - freq[i - 1].ln())).exp()
+        })
+        .collect()
+}
