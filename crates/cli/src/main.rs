@@ -1,6 +1,7 @@
 //! `hvrs`: simulate and sweep energy-regenerative suspensions with an HVRS.
 
 mod atomic;
+mod bench;
 mod freq;
 mod settings;
 mod simulate;
@@ -60,6 +61,8 @@ enum Command {
     Merge(sweep::MergeArgs),
     /// Frequency responses relative to road velocity (one configuration or a sweep).
     Freq(Box<freq::FreqArgs>),
+    /// Measure throughput on this machine.
+    Bench(bench::BenchArgs),
     /// List the built-in parameter sets.
     Presets,
 }
@@ -71,6 +74,7 @@ fn main() {
         Command::Sweep(a) => sweep::run(a),
         Command::Merge(a) => sweep::merge(a),
         Command::Freq(a) => freq::run(a),
+        Command::Bench(a) => bench::run(a),
         Command::Presets => {
             for (name, what) in hvrs_model::presets::PRESETS {
                 println!("{name:<26} {what}");

@@ -309,11 +309,11 @@ impl Engine {
         recorder: Option<Recorder<'_>>,
         decimate: u64,
     ) -> Result<RunReport, SimError> {
-        crate::dispatch!(|| self.run_impl(road, recorder, decimate))
+        run_dispatched(self, road, recorder, decimate)
     }
 
     #[inline(always)]
-    fn run_impl(
+    pub(crate) fn run_impl(
         &mut self,
         road: &mut dyn RoadSource,
         mut recorder: Option<Recorder<'_>>,
@@ -603,6 +603,10 @@ impl Engine {
         }
         Ok(events)
     }
+}
+
+crate::simd_dispatch! {
+    fn run_dispatched(engine: &mut Engine, road: &mut dyn RoadSource, recorder: Option<Recorder<'_>>, decimate: u64) -> Result<RunReport, SimError> => Engine::run_impl
 }
 
 /// Plastic impact of the node on its stop (SPEC §2): the impulse P along J = (0, 1, −1) that

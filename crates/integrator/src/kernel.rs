@@ -200,39 +200,37 @@ pub fn instruction_set() -> &'static str {
     }
 }
 
-/// Calls `f` compiled for the best instruction set this CPU has (same results on all of them).
+/// Defines `fn $name(args) -> ret` that calls the `#[inline(always)]` function `$inner` from a
+/// copy compiled for AVX-512 or AVX2+FMA when the CPU has them (detected at run time), so that
+/// the fused multiply-adds are single instructions; results are the same bits on every path.
 #[macro_export]
-macro_rules! dispatch {
-    ($f:expr) => {{
-        let f = $f;
-        #[cfg(target_arch = "x86_64")]
-        {
-            #[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
-            unsafe fn avx512<R>(f: impl FnOnce() -> R) -> R {
-                f()
-            }
-            #[target_feature(enable = "avx2,fma")]
-            unsafe fn avx2<R>(f: impl FnOnce() -> R) -> R {
-                f()
-            }
-            if std::arch::is_x86_feature_detected!("avx512f")
-                && std::arch::is_x86_feature_detected!("avx512vl")
-                && std::arch::is_x86_feature_detected!("fma")
+macro_rules! simd_dispatch {
+    ($(#[$m:meta])* $vis:vis fn $name:ident($($arg:ident : $ty:ty),* $(,)?) -> $ret:ty => $inner:path) => {
+        $(#[$m])*
+        $vis fn $name($($arg: $ty),*) -> $ret {
+            #[cfg(target_arch = "x86_64")]
             {
-                // SAFETY: the features were detected on this CPU just above.
-                unsafe { avx512(f) }
-            } else if std::arch::is_x86_feature_detected!("avx2")
-                && std::arch::is_x86_feature_detected!("fma")
-            {
-                // SAFETY: as above.
-                unsafe { avx2(f) }
-            } else {
-                f()
+                #[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
+                unsafe fn v512($($arg: $ty),*) -> $ret {
+                    $inner($($arg),*)
+                }
+                #[target_feature(enable = "avx2,fma")]
+                unsafe fn v256($($arg: $ty),*) -> $ret {
+                    $inner($($arg),*)
+                }
+                if std::arch::is_x86_feature_detected!("avx512f")
+                    && std::arch::is_x86_feature_detected!("avx512vl")
+                    && std::arch::is_x86_feature_detected!("fma")
+                {
+                    // SAFETY: the features were detected on this CPU just above.
+                    return unsafe { v512($($arg),*) };
+                }
+                if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+                    // SAFETY: as above.
+                    return unsafe { v256($($arg),*) };
+                }
             }
+            $inner($($arg),*)
         }
-        #[cfg(not(target_arch = "x86_64"))]
-        {
-            f()
-        }
-    }};
+    };
 }

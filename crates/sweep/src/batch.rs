@@ -12,16 +12,11 @@ pub const LANES: usize = 16;
 /// Outcome of one lane: metrics and final state, or None when the state left the finite range.
 pub type LaneResult = Option<(Metrics, [f64; 7])>;
 
-/// Runs up to [`LANES`] kernels that share the damper layout (`lower`, `has_node`) over the same
-/// held inputs `w` from road height `z0`, counting samples from `warmup`.
-pub fn run_batch(
-    kernels: &[LinearKernel],
-    w: &[f64],
-    z0: f64,
-    warmup: u64,
-    dt: f64,
-) -> Vec<LaneResult> {
-    hvrs_integrator::dispatch!(|| run_batch_impl(kernels, w, z0, warmup, dt))
+// Runs up to LANES kernels sharing the damper layout (`lower`, `has_node`) over the same held
+// inputs `w` from road height `z0`, counting samples from `warmup`.
+hvrs_integrator::simd_dispatch! {
+    #[doc = "Runs up to [`LANES`] kernels that share the damper layout over the same held inputs."]
+    pub fn run_batch(kernels: &[LinearKernel], w: &[f64], z0: f64, warmup: u64, dt: f64) -> Vec<LaneResult> => run_batch_impl
 }
 
 #[inline(always)]

@@ -49,6 +49,11 @@ impl SharedRoad {
         })
     }
 
+    /// The held inputs and the initial road height.
+    pub fn inputs(&self) -> (&[f64], f64) {
+        (&self.inputs, self.z0)
+    }
+
     fn fits(&self, cfg: &Config) -> bool {
         self.spec == cfg.road
             && self.dt.to_bits() == cfg.sim.dt.to_bits()
