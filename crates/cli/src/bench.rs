@@ -22,11 +22,17 @@ pub struct BenchArgs {
 /// Runs the command.
 pub fn run(args: &BenchArgs) -> Result<(), CliError> {
     if args.configs < 64 {
-        return Err(CliError::input(format!("--configs = {} is out of range: must be ≥ 64", args.configs)));
+        return Err(CliError::input(format!(
+            "--configs = {} is out of range: must be ≥ 64",
+            args.configs
+        )));
     }
     let t: f64 = args.t_end.parse().unwrap_or(f64::NAN);
     if !(t >= 0.1 && t <= 3600.0) {
-        return Err(CliError::input(format!("--t-end = {} is out of range: 0.1..=3600 s", args.t_end)));
+        return Err(CliError::input(format!(
+            "--t-end = {} is out of range: 0.1..=3600 s",
+            args.t_end
+        )));
     }
     let mut o = std::io::stdout().lock();
     let _ = writeln!(
@@ -48,8 +54,14 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
         None
     };
     for (k, f) in many.iter().enumerate() {
-        let scale = one.as_ref().map_or(String::new(), |o| format!("  ({:.2}× one thread)", f.rate / o[k].rate));
-        let _ = writeln!(o, "  {:<44} {:>12.3e} {}  [{} threads]{scale}", f.name, f.rate, f.unit, f.threads);
+        let scale = one.as_ref().map_or(String::new(), |o| {
+            format!("  ({:.2}× one thread)", f.rate / o[k].rate)
+        });
+        let _ = writeln!(
+            o,
+            "  {:<44} {:>12.3e} {}  [{} threads]{scale}",
+            f.name, f.rate, f.unit, f.threads
+        );
     }
     Ok(())
 }

@@ -4,7 +4,9 @@
 use std::io::Write;
 use std::path::PathBuf;
 
-use hvrs_integrator::freq::{crossings, log_grid, peaks, response, stroke_limited, Response, CHANNELS};
+use hvrs_integrator::freq::{
+    crossings, log_grid, peaks, response, stroke_limited, Response, CHANNELS,
+};
 use hvrs_model::config::Kind;
 
 use crate::atomic::AtomicFile;
@@ -50,28 +52,47 @@ pub fn run(args: &FreqArgs) -> Result<(), CliError> {
         )));
     }
     if !(2..=1_000_000).contains(&args.points) {
-        return Err(CliError::input(format!("--points = {} is out of range: 2..=1000000", args.points)));
+        return Err(CliError::input(format!(
+            "--points = {} is out of range: 2..=1000000",
+            args.points
+        )));
     }
     if !(args.l_s > 0.0 && args.l_s.is_finite()) {
-        return Err(CliError::input(format!("--l-s = {} is out of range: must be > 0", args.l_s)));
+        return Err(CliError::input(format!(
+            "--l-s = {} is out of range: must be > 0",
+            args.l_s
+        )));
     }
     let f = log_grid(args.f_min, args.f_max, args.points);
     let names: Vec<&str> = CHANNELS.iter().map(|c| c.0).collect();
     if let Some(spec) = &args.sweep {
-        let sweep = hvrs_sweep::Sweep::from_toml(&read_toml_file(spec)?).map_err(|e| CliError::input(format!("{spec}: {e}")))?;
-        let out = args.out.clone().unwrap_or_else(|| PathBuf::from("freq.csv"));
+        let sweep = hvrs_sweep::Sweep::from_toml(&read_toml_file(spec)?)
+            .map_err(|e| CliError::input(format!("{spec}: {e}")))?;
+        let out = args
+            .out
+            .clone()
+            .unwrap_or_else(|| PathBuf::from("freq.csv"));
         let mut file = AtomicFile::create(&out).map_err(CliError::input)?;
         write_line(&mut file, &format!("index,freq_hz,{},p_h", names.join(",")))?;
         for i in 0..sweep.count {
-            let Ok(cfg) = sweep.config_at(i) else { continue };
+            let Ok(cfg) = sweep.config_at(i) else {
+                continue;
+            };
             let (r, p) = stroke_limited(&cfg, &f, args.l_s);
             for k in 0..f.len() {
                 let vals: Vec<String> = r.mag.iter().map(|m| format!("{}", m[k])).collect();
-                write_line(&mut file, &format!("{i},{},{},{}", f[k], vals.join(","), p[k]))?;
+                write_line(
+                    &mut file,
+                    &format!("{i},{},{},{}", f[k], vals.join(","), p[k]),
+                )?;
             }
         }
         file.commit().map_err(CliError::input)?;
-        println!("frequency responses of {} configurations -> {}", sweep.count, out.display());
+        println!(
+            "frequency responses of {} configurations -> {}",
+            sweep.count,
+            out.display()
+        );
         return Ok(());
     }
     let (_, cfg) = args.cfg.config()?;
@@ -84,17 +105,39 @@ pub fn run(args: &FreqArgs) -> Result<(), CliError> {
     let _ = writeln!(o, "{}", crate::simulate::describe(&cfg));
     let show = |o: &mut dyn Write, label: &str, r: &Response| {
         let acc = r.channel("body_acc").unwrap_or(&[]);
-        let pk: Vec<String> = peaks(&r.freq, acc).iter().take(3).map(|(f, v)| format!("{f:.2} Hz (|H| = {v:.2} 1/s)")).collect();
-        let _ = writeln!(o, "  {label:<28} main frequencies of z̈_s/ż_r: {}", pk.join(", "));
+        let pk: Vec<String> = peaks(&r.freq, acc)
+            .iter()
+            .take(3)
+            .map(|(f, v)| format!("{f:.2} Hz (|H| = {v:.2} 1/s)"))
+            .collect();
+        let _ = writeln!(
+            o,
+            "  {label:<28} main frequencies of z̈_s/ż_r: {}",
+            pk.join(", ")
+        );
     };
     show(&mut o, "traditional", &trad);
     if cfg.kind == Kind::Hvrs {
         show(&mut o, "HVRS free", &free);
         show(&mut o, "HVRS stroke-limited (P(H))", &lim);
-        for (ch, label) in [("body_acc", "z̈_s"), ("rel_dynamic_load", "F_d/G_j"), ("suspension_deflection", "s_d")] {
-            let (a, b) = (lim.channel(ch).unwrap_or(&[]), trad.channel(ch).unwrap_or(&[]));
-            let x: Vec<String> = crossings(&f, a, b).iter().map(|f| format!("{f:.2}")).collect();
-            let _ = writeln!(o, "  crossings of {label:<8} HVRS vs traditional, Hz: {}", x.join(", "));
+        for (ch, label) in [
+            ("body_acc", "z̈_s"),
+            ("rel_dynamic_load", "F_d/G_j"),
+            ("suspension_deflection", "s_d"),
+        ] {
+            let (a, b) = (
+                lim.channel(ch).unwrap_or(&[]),
+                trad.channel(ch).unwrap_or(&[]),
+            );
+            let x: Vec<String> = crossings(&f, a, b)
+                .iter()
+                .map(|f| format!("{f:.2}"))
+                .collect();
+            let _ = writeln!(
+                o,
+                "  crossings of {label:<8} HVRS vs traditional, Hz: {}",
+                x.join(", ")
+            );
         }
     }
     if let Some(out) = &args.out {

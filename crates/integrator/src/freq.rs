@@ -33,7 +33,10 @@ pub struct Response {
 impl Response {
     /// The magnitudes of a channel by name.
     pub fn channel(&self, name: &str) -> Option<&[f64]> {
-        CHANNELS.iter().position(|(n, _)| *n == name).map(|i| self.mag[i].as_slice())
+        CHANNELS
+            .iter()
+            .position(|(n, _)| *n == name)
+            .map(|i| self.mag[i].as_slice())
     }
 }
 
@@ -66,7 +69,8 @@ pub fn response(cfg: &Config, freq: &[f64]) -> Response {
     for &f in freq {
         let w = 2.0 * PI * f;
         let jw = Complex::new(0.0, w);
-        let a: Matrix3<Complex<f64>> = form.m.map(c) * (jw * jw) + form.c.map(c) * jw + form.k.map(c);
+        let a: Matrix3<Complex<f64>> =
+            form.m.map(c) * (jw * jw) + form.c.map(c) * jw + form.k.map(c);
         let rhs: Vector3<Complex<f64>> = form.k_road.map(c) + form.c_road.map(c) * jw;
         let x = a.lu().solve(&rhs).unwrap_or_else(Vector3::zeros);
         // Per unit road velocity: divide displacements by jω.
@@ -86,7 +90,10 @@ pub fn response(cfg: &Config, freq: &[f64]) -> Response {
             m.push(v.norm());
         }
     }
-    Response { freq: freq.to_vec(), mag }
+    Response {
+        freq: freq.to_vec(),
+        mag,
+    }
 }
 
 /// Stroke-limited HVRS responses (Eqs. 17–24) with suspension stroke `l_s` (m): the HVRS works
@@ -103,7 +110,10 @@ pub fn stroke_limited(cfg: &Config, freq: &[f64], l_s: f64) -> (Response, Vec<f6
     let m_peak = trad.mag[2].iter().copied().fold(0.0, f64::max);
     let m_h = m_peak * cfg.hvrs.l_h / l_s;
     let s_h = &free.mag[6];
-    let p: Vec<f64> = s_h.iter().map(|&s| if s <= m_h { 1.0 } else { m_h / s }).collect();
+    let p: Vec<f64> = s_h
+        .iter()
+        .map(|&s| if s <= m_h { 1.0 } else { m_h / s })
+        .collect();
     let mag = free
         .mag
         .iter()
@@ -114,11 +124,23 @@ pub fn stroke_limited(cfg: &Config, freq: &[f64], l_s: f64) -> (Response, Vec<f6
                 .zip(t)
                 .zip(&p)
                 // Eq. 24: the HVRS channels exist only while the HVRS works.
-                .map(|((h, t), p)| if ch >= 5 { h * p } else { h * p + t * (1.0 - p) })
+                .map(|((h, t), p)| {
+                    if ch >= 5 {
+                        h * p
+                    } else {
+                        h * p + t * (1.0 - p)
+                    }
+                })
                 .collect()
         })
         .collect();
-    (Response { freq: freq.to_vec(), mag }, p)
+    (
+        Response {
+            freq: freq.to_vec(),
+            mag,
+        },
+        p,
+    )
 }
 
 /// Local maxima of a magnitude curve: (frequency, value), in frequency order.
@@ -129,7 +151,11 @@ pub fn peaks(freq: &[f64], mag: &[f64]) -> Vec<(f64, f64)> {
             // Parabolic refinement in log-frequency.
             let (y0, y1, y2) = (mag[i - 1], mag[i], mag[i + 1]);
             let den = y0 - 2.0 * y1 + y2;
-            let d = if den != 0.0 { 0.5 * (y0 - y2) / den } else { 0.0 };
+            let d = if den != 0.0 {
+                0.5 * (y0 - y2) / den
+            } else {
+                0.0
+            };
             let lf = freq[i].ln() + d * (freq[i + 1].ln() - freq[i - 1].ln()) / 2.0;
             (lf.exp(), y1 - 0.25 * (y0 - y2) * d)
         })

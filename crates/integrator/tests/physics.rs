@@ -537,18 +537,26 @@ fn skyhook_commands_quantised_duty_within_its_range() {
 fn modal_frequencies_match_the_spec() {
     let modes = |preset: &str, sets: &[(&str, &str)]| -> Vec<f64> {
         let p = Plant::new(&cfg(preset, sets));
-        let mut f: Vec<f64> = hvrs_integrator::stability::eigenvalues(&p.mode_system(Mode::Free, 1274.7).abar)
-            .iter()
-            .filter(|l| l.im > 1e-6)
-            .map(|l| l.norm() / (2.0 * std::f64::consts::PI))
-            .collect();
+        let mut f: Vec<f64> =
+            hvrs_integrator::stability::eigenvalues(&p.mode_system(Mode::Free, 1274.7).abar)
+                .iter()
+                .filter(|l| l.im > 1e-6)
+                .map(|l| l.norm() / (2.0 * std::f64::consts::PI))
+                .collect();
         f.sort_by(f64::total_cmp);
         f
     };
     let t = modes("paper-bench-traditional", &[]);
     let h = modes("paper-bench", &[("l_h", "inf")]);
-    for (got, want) in t.iter().zip([1.13, 7.23]).chain(h.iter().zip([1.21, 3.32, 11.6])) {
-        assert!((got - want).abs() / want < 0.02, "mode {got:.3} Hz vs SPEC {want} Hz (t {t:?}, h {h:?})");
+    for (got, want) in t
+        .iter()
+        .zip([1.13, 7.23])
+        .chain(h.iter().zip([1.21, 3.32, 11.6]))
+    {
+        assert!(
+            (got - want).abs() / want < 0.02,
+            "mode {got:.3} Hz vs SPEC {want} Hz (t {t:?}, h {h:?})"
+        );
     }
     // m_r = 0: the node's real eigenvalue near −(c_s + c_h)/m_h ≈ −5900 1/s.
     let p = Plant::new(&cfg("paper-bench", &[("m_r", "0")]));
@@ -582,7 +590,11 @@ fn frequency_response_integrates_to_the_lyapunov_variance() {
         row[ZS] = 1.0;
         row[ZU] = -1.0;
         let want = output_rms(&p, &row, 0.0);
-        assert!((var.sqrt() - want).abs() / want < 2e-3, "{preset}: ∫|H|²S = {} vs Lyapunov {want}", var.sqrt());
+        assert!(
+            (var.sqrt() - want).abs() / want < 2e-3,
+            "{preset}: ∫|H|²S = {} vs Lyapunov {want}",
+            var.sqrt()
+        );
     }
 }
 
@@ -604,6 +616,9 @@ fn stroke_limited_response_weights_between_hvrs_and_traditional() {
     assert_eq!(unlimited, free);
     // The traditional body-acceleration response peaks at its two main frequencies.
     let pk = peaks(&f, &acc(&t));
-    assert!(pk.len() >= 2 && (pk[0].0 - 1.1).abs() < 0.2 && (pk[1].0 - 7.0).abs() < 1.0, "{pk:?}");
+    assert!(
+        pk.len() >= 2 && (pk[0].0 - 1.1).abs() < 0.2 && (pk[1].0 - 7.0).abs() < 1.0,
+        "{pk:?}"
+    );
     assert!(!crossings(&f, &acc(&free), &acc(&t)).is_empty());
 }

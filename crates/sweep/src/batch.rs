@@ -6,8 +6,8 @@ use hvrs_integrator::kernel::{accumulate, step, Cols, Lane, Lanes, Sums, KR};
 use hvrs_integrator::metrics::passive_metrics;
 use hvrs_integrator::{LinearKernel, Metrics};
 
-/// Configurations per batch: two AVX-512 registers, four AVX2 registers per row.
-pub const LANES: usize = 16;
+/// Configurations per batch: one AVX-512 register (two AVX2) per row; wider batches spill registers.
+pub const LANES: usize = 8;
 
 /// Outcome of one lane: metrics and final state, or None when the state left the finite range.
 pub type LaneResult = Option<(Metrics, [f64; 7])>;

@@ -43,7 +43,12 @@ pub fn linear_batched(configs: &[Config]) -> f64 {
     let road = SharedRoad::new(&configs[0]).expect("road");
     let kernels: Vec<LinearKernel> = configs
         .iter()
-        .map(|c| Engine::new(c).expect("engine").linear_kernel().expect("linear"))
+        .map(|c| {
+            Engine::new(c)
+                .expect("engine")
+                .linear_kernel()
+                .expect("linear")
+        })
         .collect();
     let (w, z0) = road.inputs();
     let t = Instant::now();
@@ -57,7 +62,10 @@ pub fn linear_batched(configs: &[Config]) -> f64 {
 pub fn scalar_runs(configs: &[Config]) -> f64 {
     let road = SharedRoad::new(&configs[0]).expect("road");
     let (w, z0) = road.inputs();
-    let mut engines: Vec<Engine> = configs.iter().map(|c| Engine::new(c).expect("engine")).collect();
+    let mut engines: Vec<Engine> = configs
+        .iter()
+        .map(|c| Engine::new(c).expect("engine"))
+        .collect();
     // Warm the propagator caches: the figure is the step rate, set-up is reported apart.
     let warm: Vec<f64> = w.iter().take(1000).copied().collect();
     engines.par_iter_mut().for_each(|e| {
@@ -96,7 +104,11 @@ pub fn all(n: usize, t_end: &str) -> Vec<Figure> {
     };
     let free = [("l_h", "inf"), ("t_end", t_end)];
     vec![
-        fig("HVRS passive, exact, batched lanes", linear_batched(&variants("paper-bench", &free, n)), "config-steps/s"),
+        fig(
+            "HVRS passive, exact, batched lanes",
+            linear_batched(&variants("paper-bench", &free, n)),
+            "config-steps/s",
+        ),
         fig(
             "traditional passive, exact, batched lanes",
             linear_batched(&variants("paper-bench-traditional", &[("t_end", t_end)], n)),
@@ -104,7 +116,11 @@ pub fn all(n: usize, t_end: &str) -> Vec<Figure> {
         ),
         fig(
             "HVRS passive, RK4 (scalar)",
-            scalar_runs(&variants("paper-bench", &[("l_h", "inf"), ("method", "rk4"), ("t_end", t_end)], n / 4)),
+            scalar_runs(&variants(
+                "paper-bench",
+                &[("l_h", "inf"), ("method", "rk4"), ("t_end", t_end)],
+                n / 4,
+            )),
             "config-steps/s",
         ),
         fig(
@@ -114,7 +130,11 @@ pub fn all(n: usize, t_end: &str) -> Vec<Figure> {
         ),
         fig(
             "HVRS skyhook (PWM), exact",
-            scalar_runs(&variants("paper-bench-skyhook", &[("l_h", "inf"), ("t_end", t_end)], n / 4)),
+            scalar_runs(&variants(
+                "paper-bench-skyhook",
+                &[("l_h", "inf"), ("t_end", t_end)],
+                n / 4,
+            )),
             "config-steps/s",
         ),
         fig("exact stationary RMS", stationary(n * 20), "configs/s"),

@@ -41,18 +41,30 @@ fn tmp(name: &str) -> PathBuf {
 }
 
 fn pool(n: usize) -> rayon::ThreadPool {
-    rayon::ThreadPoolBuilder::new().num_threads(n).build().expect("pool")
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(n)
+        .build()
+        .expect("pool")
 }
 
 #[test]
 fn rows_are_identical_whatever_threads_and_chunking() {
     let sweep = Sweep::from_toml(SMALL).expect("spec");
     let no = AtomicBool::new(false);
-    let a = pool(1).install(|| collect(&sweep, 0..sweep.count, 64, &no)).expect("1 thread");
-    let b = pool(2).install(|| collect(&sweep, 0..sweep.count, 7, &no)).expect("2 threads");
-    let c = pool(2).install(|| collect(&sweep, 0..sweep.count, 1, &no)).expect("chunk 1");
+    let a = pool(1)
+        .install(|| collect(&sweep, 0..sweep.count, 64, &no))
+        .expect("1 thread");
+    let b = pool(2)
+        .install(|| collect(&sweep, 0..sweep.count, 7, &no))
+        .expect("2 threads");
+    let c = pool(2)
+        .install(|| collect(&sweep, 0..sweep.count, 1, &no))
+        .expect("chunk 1");
     assert_eq!(a.1, b.1);
-    assert_eq!(a.1, c.1, "chunk 1 means no batching: scalar and batched lanes agree to the bit");
+    assert_eq!(
+        a.1, c.1,
+        "chunk 1 means no batching: scalar and batched lanes agree to the bit"
+    );
     assert_eq!(a.1.len(), 45);
 }
 
@@ -63,7 +75,9 @@ fn a_batched_row_equals_the_single_run_of_its_configuration() {
     let (_, rows) = collect(&sweep, 0..sweep.count, 64, &no).expect("rows");
     for row in rows.iter().filter(|r| r.index % 3 == 0) {
         // l_h = inf rows: linear, batched across lanes in the sweep.
-        let single = simulate(&sweep.config_at(row.index).expect("cfg")).expect("run").metrics;
+        let single = simulate(&sweep.config_at(row.index).expect("cfg"))
+            .expect("run")
+            .metrics;
         assert_eq!(row.time, Some(single), "row {}", row.index);
     }
 }
@@ -88,7 +102,10 @@ fn shards_merged_give_the_single_run_file_byte_for_byte() {
     parts.reverse();
     let merged = d.join("merged.csv");
     merge(&parts, &merged).expect("merge");
-    assert_eq!(std::fs::read(&whole).expect("w"), std::fs::read(&merged).expect("m"));
+    assert_eq!(
+        std::fs::read(&whole).expect("w"),
+        std::fs::read(&merged).expect("m")
+    );
     // Missing shard is refused.
     let e = merge(&parts[..3], &d.join("bad.csv")).expect_err("incomplete");
     assert!(e.to_string().contains("missing"), "{e}");
@@ -105,7 +122,9 @@ fn resume_after_interruption_gives_the_uninterrupted_file() {
         chunk: 2,
         ..Options::default()
     };
-    pool(1).install(|| run_to_file(&sweep, &whole, opts, &no, &mut |_, _| {})).expect("whole");
+    pool(1)
+        .install(|| run_to_file(&sweep, &whole, opts, &no, &mut |_, _| {}))
+        .expect("whole");
     let cut = d.join("cut.csv");
     let stop = AtomicBool::new(false);
     let r = pool(1).install(|| {
@@ -124,9 +143,17 @@ fn resume_after_interruption_gives_the_uninterrupted_file() {
     std::fs::write(&partial, bytes).expect("torn");
     // Resuming without --resume is refused rather than overwriting finished rows.
     assert!(run_to_file(&sweep, &cut, opts, &no, &mut |_, _| {}).is_err());
-    let resumed = Options { resume: true, ..opts };
-    pool(2).install(|| run_to_file(&sweep, &cut, resumed, &no, &mut |_, _| {})).expect("resume");
-    assert_eq!(std::fs::read(&whole).expect("w"), std::fs::read(&cut).expect("c"));
+    let resumed = Options {
+        resume: true,
+        ..opts
+    };
+    pool(2)
+        .install(|| run_to_file(&sweep, &cut, resumed, &no, &mut |_, _| {}))
+        .expect("resume");
+    assert_eq!(
+        std::fs::read(&whole).expect("w"),
+        std::fs::read(&cut).expect("c")
+    );
     // A partial file from another spec is refused.
     let other = Sweep::from_toml(&SMALL.replace("45000.0", "46000.0")).expect("spec");
     std::fs::write(&partial, std::fs::read(&whole).expect("w")).expect("copy");
@@ -152,15 +179,25 @@ values = ["iso-filtered", "csv"]
     let sweep = Sweep::from_toml(spec).expect("spec");
     let no = AtomicBool::new(false);
     let (_, rows) = collect(&sweep, 0..sweep.count, 64, &no).expect("rows");
-    let status: Vec<&str> = rows.iter().map(|r| r.status.split(':').next().unwrap_or("")).collect();
-    assert_eq!(status, vec!["ok", "invalid", "refused", "invalid"], "{rows:?}");
+    let status: Vec<&str> = rows
+        .iter()
+        .map(|r| r.status.split(':').next().unwrap_or(""))
+        .collect();
+    assert_eq!(
+        status,
+        vec!["ok", "invalid", "refused", "invalid"],
+        "{rows:?}"
+    );
     assert!(rows[2].status.contains("RK4 stability limit"));
     let d = tmp("failing");
     let out = d.join("f.csv");
     run_to_file(&sweep, &out, Options::default(), &no, &mut |_, _| {}).expect("file");
     let s = summarise(&out).expect("summary");
     assert_eq!(s.ok, 1);
-    assert!(s.failed.contains(&("invalid".to_string(), 2)) && s.failed.contains(&("refused".to_string(), 1)));
+    assert!(
+        s.failed.contains(&("invalid".to_string(), 2))
+            && s.failed.contains(&("refused".to_string(), 1))
+    );
 }
 
 #[test]
@@ -188,7 +225,10 @@ fn bad_specs_are_refused_naming_the_field() {
             format!("{base}{extra}")
         };
         let e = Sweep::from_toml(&text).expect_err(extra);
-        assert!(e.to_string().contains(want), "{extra}: expected '{want}' in '{e}'");
+        assert!(
+            e.to_string().contains(want),
+            "{extra}: expected '{want}' in '{e}'"
+        );
     }
     for bad in ["3/2", "1/0", "a/b", "2"] {
         assert!(hvrs_sweep::parse_shard(bad).is_err(), "{bad}");
@@ -197,7 +237,12 @@ fn bad_specs_are_refused_naming_the_field() {
 
 #[test]
 fn axis_forms_give_the_values_a_designer_expects() {
-    let spec = |axis: &str| Sweep::from_toml(&format!("[baseline]\npreset = \"paper-bench\"\n[[axis]]\nparam = \"c_h\"\n{axis}")).expect("spec");
+    let spec = |axis: &str| {
+        Sweep::from_toml(&format!(
+            "[baseline]\npreset = \"paper-bench\"\n[[axis]]\nparam = \"c_h\"\n{axis}"
+        ))
+        .expect("spec")
+    };
     let s = spec("start = 0.0\nstop = 1.0\nstep = 0.1\n");
     assert_eq!(s.count, 11, "0..1 step 0.1 is exactly 11 points");
     let s = spec("start = 10.0\nstop = 1000.0\ncount = 3\nscale = \"log\"\n");
@@ -213,7 +258,11 @@ fn axis_forms_give_the_values_a_designer_expects() {
         })
         .collect();
     strata.sort();
-    assert_eq!(strata, (0..10).collect::<Vec<_>>(), "one LHS draw per stratum");
+    assert_eq!(
+        strata,
+        (0..10).collect::<Vec<_>>(),
+        "one LHS draw per stratum"
+    );
     let again = spec("start = 0.0\nstop = 100.0\ncount = 10\nsample = \"lhs\"\n");
     assert_eq!(s.axes[0].values, again.axes[0].values, "seeded");
 }
@@ -222,5 +271,8 @@ fn axis_forms_give_the_values_a_designer_expects() {
 fn the_default_sweep_is_the_documented_grid() {
     let s = Sweep::default_sweep();
     assert_eq!(s.count, 12 * 12 * 12);
-    assert_eq!(s.axes.iter().map(|a| a.param.as_str()).collect::<Vec<_>>(), vec!["k_h", "c_h", "l_h"]);
+    assert_eq!(
+        s.axes.iter().map(|a| a.param.as_str()).collect::<Vec<_>>(),
+        vec!["k_h", "c_h", "l_h"]
+    );
 }
