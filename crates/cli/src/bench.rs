@@ -28,7 +28,7 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
         )));
     }
     let t: f64 = args.t_end.parse().unwrap_or(f64::NAN);
-    if !(t >= 0.1 && t <= 3600.0) {
+    if !(0.1..=3600.0).contains(&t) {
         return Err(CliError::input(format!(
             "--t-end = {} is out of range: 0.1..=3600 s",
             args.t_end
