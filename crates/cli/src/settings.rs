@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use hvrs_model::{presets, Config, RawConfig};
+use hvrs_model::{Config, RawConfig};
 
 use crate::CliError;
 
@@ -49,27 +49,13 @@ pub fn read_toml_file(path: &str) -> Result<String, CliError> {
 impl ConfigArgs {
     /// The raw configuration these arguments describe (not yet validated).
     pub fn raw(&self) -> Result<RawConfig, CliError> {
-        let mut raw = match (&self.config, &self.preset) {
-            (Some(file), preset) => {
-                let text = read_toml_file(file)?;
-                let mut r = RawConfig::from_toml(&text)
-                    .map_err(|e| CliError::input(format!("{file}: {e}")))?;
-                if let Some(p) = preset {
-                    r = r.over(&presets::preset(p)?);
-                } else if let Some(p) = r.preset.clone() {
-                    r = r.over(&presets::preset(&p)?);
-                }
-                r.preset = None;
-                r
-            }
-            (None, Some(p)) => presets::preset(p)?,
-            (None, None) => presets::preset("paper-bench")?,
-        };
+        let text = self.config.as_deref().map(read_toml_file).transpose()?;
+        let mut overrides = Vec::new();
         for s in &self.sets {
             let (k, v) = s
                 .split_once('=')
                 .ok_or_else(|| CliError::input(format!("--set '{s}': expected KEY=VALUE")))?;
-            raw.set_str(k.trim(), v.trim())?;
+            overrides.push((k.to_string(), v.to_string()));
         }
         for (key, val) in [
             ("dt", &self.dt),
@@ -78,10 +64,18 @@ impl ConfigArgs {
             ("method", &self.method),
         ] {
             if let Some(v) = val {
-                raw.set_str(key, v)?;
+                overrides.push((key.to_string(), v.clone()));
             }
         }
-        Ok(raw)
+        RawConfig::compose(self.preset.as_deref(), text.as_deref(), &overrides).map_err(|e| match (
+            &self.config,
+            e,
+        ) {
+            (Some(file), e @ hvrs_model::ModelError::Parse(_)) => {
+                CliError::input(format!("{file}: {e}"))
+            }
+            (_, e) => e.into(),
+        })
     }
 
     /// The validated configuration.

@@ -4,7 +4,7 @@ use std::io::Write;
 use std::path::PathBuf;
 
 use hvrs_integrator::{Engine, Sample};
-use hvrs_model::config::{Config, RoadSpec};
+use hvrs_model::config::Config;
 use serde_json::json;
 
 use crate::settings::ConfigArgs;
@@ -32,53 +32,7 @@ pub struct SimulateArgs {
 
 /// A one-line description of the configuration.
 pub fn describe(cfg: &Config) -> String {
-    let road = match &cfg.road {
-        RoadSpec::IsoFiltered {
-            class,
-            speed,
-            seed,
-            intensity,
-            ..
-        } => format!(
-            "ISO class {} filtered noise ({} intensity) at {:.0} km/h, seed {seed}",
-            class.letter(),
-            format!("{intensity:?}").to_lowercase(),
-            speed * 3.6
-        ),
-        RoadSpec::IsoHarmonic {
-            class,
-            speed,
-            harmonics,
-            seed,
-            ..
-        } => {
-            format!(
-                "ISO class {} harmonic ({harmonics} harmonics) at {:.0} km/h, seed {seed}",
-                class.letter(),
-                speed * 3.6
-            )
-        }
-        RoadSpec::Sine {
-            amplitude,
-            frequency,
-        } => format!("sine {:.1} mm at {frequency} Hz", amplitude * 1e3),
-        RoadSpec::Csv { file, speed } => format!("profile {file} at {:.0} km/h", speed * 3.6),
-        RoadSpec::Flat => "flat".into(),
-    };
-    format!(
-        "{:?} layout, c_s = {:.1} N·s/m, m_r = {:.2} kg, L_h = {} m, {:?} method, dt = {} s, {} steps; road: {road}",
-        cfg.kind,
-        cfg.absorber.c_s(),
-        cfg.absorber.m_r,
-        cfg.hvrs.l_h,
-        cfg.sim.method,
-        cfg.sim.dt,
-        cfg.sim.steps
-    )
-    .replace("Hvrs", "HVRS")
-    .replace("Traditional", "traditional")
-    .replace("Exact", "exact")
-    .replace("Rk4", "RK4")
+    cfg.describe()
 }
 
 /// Runs the command.

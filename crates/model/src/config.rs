@@ -404,6 +404,58 @@ impl Config {
         Config::from_raw(&RawConfig::from_toml(text)?)
     }
 
+    /// One line: layout, damping, inertance, stroke, method, step and road, as the CLI prints it.
+    pub fn describe(&self) -> String {
+        let cfg = self;
+        let road = match &cfg.road {
+            RoadSpec::IsoFiltered {
+                class,
+                speed,
+                seed,
+                intensity,
+                ..
+            } => format!(
+                "ISO class {} filtered noise ({} intensity) at {:.0} km/h, seed {seed}",
+                class.letter(),
+                format!("{intensity:?}").to_lowercase(),
+                speed * 3.6
+            ),
+            RoadSpec::IsoHarmonic {
+                class,
+                speed,
+                harmonics,
+                seed,
+                ..
+            } => {
+                format!(
+                    "ISO class {} harmonic ({harmonics} harmonics) at {:.0} km/h, seed {seed}",
+                    class.letter(),
+                    speed * 3.6
+                )
+            }
+            RoadSpec::Sine {
+                amplitude,
+                frequency,
+            } => format!("sine {:.1} mm at {frequency} Hz", amplitude * 1e3),
+            RoadSpec::Csv { file, speed } => format!("profile {file} at {:.0} km/h", speed * 3.6),
+            RoadSpec::Flat => "flat".into(),
+        };
+        format!(
+            "{:?} layout, c_s = {:.1} N·s/m, m_r = {:.2} kg, L_h = {} m, {:?} method, dt = {} s, {} steps; road: {road}",
+            cfg.kind,
+            cfg.absorber.c_s(),
+            cfg.absorber.m_r,
+            cfg.hvrs.l_h,
+            cfg.sim.method,
+            cfg.sim.dt,
+            cfg.sim.steps
+        )
+        .replace("Hvrs", "HVRS")
+        .replace("Traditional", "traditional")
+        .replace("Exact", "exact")
+        .replace("Rk4", "RK4")
+    }
+
     /// The sprung-mass natural frequency without inerter, `√(k_s/m_s)/2π`, Hz (f_s0).
     pub fn f_s0(&self) -> f64 {
         (self.vehicle.k_s / self.vehicle.m_s).sqrt() / (2.0 * PI)

@@ -311,6 +311,32 @@ impl RawConfig {
         toml::from_str(text).map_err(|e| ModelError::Parse(one_line(&e.to_string())))
     }
 
+    /// The configuration a user describes: a preset (default `paper-bench` when neither preset
+    /// nor TOML is given), then TOML text (which may name its own preset), then `key=value`
+    /// overrides. The CLI and the Python API both build configurations through this.
+    pub fn compose(
+        preset: Option<&str>,
+        toml_text: Option<&str>,
+        overrides: &[(String, String)],
+    ) -> Result<RawConfig, ModelError> {
+        let mut raw = match (toml_text, preset) {
+            (Some(text), p) => {
+                let mut r = RawConfig::from_toml(text)?;
+                if let Some(name) = p.map(str::to_string).or(r.preset.clone()) {
+                    r = r.over(&crate::presets::preset(&name)?);
+                }
+                r.preset = None;
+                r
+            }
+            (None, Some(p)) => crate::presets::preset(p)?,
+            (None, None) => crate::presets::preset("paper-bench")?,
+        };
+        for (k, v) in overrides {
+            raw.set_str(k.trim(), v.trim())?;
+        }
+        Ok(raw)
+    }
+
     /// Serialises back to TOML (used to store a sweep's baseline and a run's provenance).
     pub fn to_toml(&self) -> String {
         toml::to_string(self).unwrap_or_default()

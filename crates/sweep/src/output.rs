@@ -134,36 +134,45 @@ fn num(v: f64) -> String {
     format!("{v}")
 }
 
-fn change(v: f64, r: f64) -> String {
+/// One value of a row, typed (the CSV writes its text, Python keeps the number).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Cell {
+    /// A number.
+    Num(f64),
+    /// A word (status, a word-valued axis).
+    Text(String),
+    /// No value (a failed configuration's metrics, an undefined change).
+    Empty,
+}
+
+fn change_cell(v: f64, r: f64) -> Cell {
     if r == 0.0 || !r.is_finite() {
-        String::new()
+        Cell::Empty
     } else {
-        num((v - r) / r)
+        Cell::Num((v - r) / r)
     }
 }
 
-/// Formats one row as a CSV line (without newline).
-pub fn format_row(sweep: &Sweep, row: &Row, reference: &Reference) -> String {
-    let mut f: Vec<String> = vec![row.index.to_string()];
-    f.extend(
-        sweep
-            .values_at(row.index)
-            .iter()
-            .map(|v| quote(&v.to_string())),
-    );
-    f.push(quote(&row.status));
+/// The values of one row, in [`columns`] order.
+pub fn cells(sweep: &Sweep, row: &Row, reference: &Reference) -> Vec<Cell> {
+    let mut f: Vec<Cell> = vec![Cell::Num(row.index as f64)];
+    f.extend(sweep.values_at(row.index).iter().map(|v| match v {
+        crate::spec::AxisValue::Num(x) => Cell::Num(*x),
+        crate::spec::AxisValue::Text(s) => Cell::Text(s.clone()),
+    }));
+    f.push(Cell::Text(row.status.clone()));
     if matches!(sweep.analysis, Analysis::Time | Analysis::Both) {
         match &row.time {
             Some(m) => {
-                f.extend(TIME_COLUMNS.iter().map(|c| num(time_value(m, c))));
+                f.extend(TIME_COLUMNS.iter().map(|c| Cell::Num(time_value(m, c))));
                 for c in CHANGED {
-                    f.push(reference.time.map_or(String::new(), |r| {
-                        change(time_value(m, c), time_value(&r, c))
+                    f.push(reference.time.map_or(Cell::Empty, |r| {
+                        change_cell(time_value(m, c), time_value(&r, c))
                     }));
                 }
             }
             None => f.extend(std::iter::repeat_n(
-                String::new(),
+                Cell::Empty,
                 TIME_COLUMNS.len() + CHANGED.len(),
             )),
         }
@@ -171,20 +180,35 @@ pub fn format_row(sweep: &Sweep, row: &Row, reference: &Reference) -> String {
     if matches!(sweep.analysis, Analysis::Stationary | Analysis::Both) {
         match &row.stationary {
             Some(s) => {
-                f.extend(STAT_COLUMNS.iter().map(|c| num(stat_value(s, c))));
+                f.extend(STAT_COLUMNS.iter().map(|c| Cell::Num(stat_value(s, c))));
                 for c in CHANGED {
-                    f.push(reference.stationary.map_or(String::new(), |r| {
-                        change(stat_value(s, c), stat_value(&r, c))
+                    f.push(reference.stationary.map_or(Cell::Empty, |r| {
+                        change_cell(stat_value(s, c), stat_value(&r, c))
                     }));
                 }
             }
             None => f.extend(std::iter::repeat_n(
-                String::new(),
+                Cell::Empty,
                 STAT_COLUMNS.len() + CHANGED.len(),
             )),
         }
     }
-    f.join(",")
+    f
+}
+
+/// Formats one row as a CSV line (without newline).
+pub fn format_row(sweep: &Sweep, row: &Row, reference: &Reference) -> String {
+    let text: Vec<String> = cells(sweep, row, reference)
+        .into_iter()
+        .enumerate()
+        .map(|(k, c)| match c {
+            Cell::Num(v) if k == 0 => format!("{}", v as u64),
+            Cell::Num(v) => num(v),
+            Cell::Text(s) => quote(&s),
+            Cell::Empty => String::new(),
+        })
+        .collect();
+    text.join(",")
 }
 
 /// The working file of an output.

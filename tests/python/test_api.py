@@ -1,0 +1,202 @@
+"""The Python API: every public function, its errors, and equality with the CLI."""
+
+import io
+import json
+import math
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import hvrs
+from conftest import run_cli
+
+SMALL = """
+name = "py grid"
+analysis = "both"
+[baseline]
+preset = "paper-bench"
+[baseline.sim]
+t_end = 2.0
+[reference]
+kind = "traditional"
+[[axis]]
+param = "k_h"
+values = [20000.0, 45000.0]
+[[axis]]
+param = "l_h"
+values = ["inf", 0.006]
+[[axis]]
+param = "m_r"
+values = [58.78, 0.0]
+"""
+
+
+def test_presets_and_parameters():
+    p = hvrs.presets()
+    assert "paper-bench" in p and "paper-bench-traditional" in p
+    assert "hvrs.k_h" in hvrs.parameters() and "kind" in hvrs.parameters()
+    assert hvrs.instruction_set()
+
+
+def test_config_forms_agree():
+    a = hvrs.simulate("paper-bench", t_end=1, k_h=40000)
+    b = hvrs.simulate({"preset": "paper-bench", "k_h": 40000}, t_end=1)
+    c = hvrs.simulate(hvrs.Config("paper-bench").with_(k_h=40000), t_end=1)
+    d = hvrs.simulate('preset = "paper-bench"\n[hvrs]\nk_h = 40000.0\n', t_end=1)
+    assert a.metrics == b.metrics == c.metrics == d.metrics
+    assert "HVRS" in hvrs.Config("paper-bench").describe()
+    assert "k_h" in hvrs.Config("paper-bench").to_toml()
+
+
+def test_simulate_series_are_numpy_and_consistent():
+    r = hvrs.simulate(t_end=2, decimate=4)
+    s = r.series
+    assert isinstance(s["t"], np.ndarray) and s["t"].dtype == np.float64
+    assert len(s["t"]) == 500 and s["t"][1] == pytest.approx(0.004)
+    np.testing.assert_allclose(s["s_d"], s["z_s"] - s["z_u"], rtol=0, atol=1e-15)
+    full = hvrs.simulate(t_end=2)
+    assert math.isclose(np.sqrt(np.mean(full.series["a_s"] ** 2)), full.metrics["rms_body_acc"], rel_tol=1e-12)
+    df = full.to_pandas()
+    assert df.index.name == "t" and "f_d_rel" in df
+    quiet = hvrs.simulate(t_end=2, record=False)
+    assert quiet.series == {} and quiet.metrics == full.metrics
+
+
+def test_simulate_matches_cli_json(hvrs_bin):
+    out = run_cli(hvrs_bin, "simulate", "--json", "--t-end", "3", "--set", "c_h=400")
+    cli = json.loads(out.stdout)["metrics"]
+    py = hvrs.simulate(t_end=3, c_h=400).metrics
+    for k, v in cli.items():
+        assert py[k] == v, k
+
+
+def test_energy_audit_and_array_road():
+    r = hvrs.simulate(t_end=2, energy_audit=True)
+    assert abs(r.audit["residual"]) < 1e-8 * r.audit["road_work"]
+    t, z = hvrs.road_profile("paper-bench", t_end=2)
+    a = hvrs.simulate(t_end=2, road=0.5 * z)
+    b = hvrs.simulate(t_end=2)
+    assert a.metrics["rms_body_acc"] < b.metrics["rms_body_acc"]
+
+
+def test_bad_input_raises_value_error_with_the_cli_message():
+    cases = [
+        (dict(m_s=-1), "vehicle.m_s = -1"),
+        (dict(d_u=0), "absorber.d_u = 0"),
+        (dict(l_h=0), "hvrs.l_h = 0"),
+        (dict(dt=0), "sim.dt = 0"),
+        (dict(nonsense=1), "unknown parameter 'nonsense'"),
+        (dict(method="rk4", m_r=0), "RK4 stability limit"),
+    ]
+    for kw, msg in cases:
+        with pytest.raises(ValueError, match=msg.replace("(", r"\(").replace(".", r"\.")):
+            hvrs.simulate(t_end=1, **kw)
+    with pytest.raises(ValueError, match="road: 3 heights given"):
+        hvrs.simulate(t_end=1, road=np.zeros(3))
+    with pytest.raises(ValueError, match="preset = 'nope'"):
+        hvrs.simulate("nope")
+    with pytest.raises(ValueError, match="unknown parameter"):
+        hvrs.sweep('[baseline]\npreset = "paper-bench"\n[[axis]]\nparam = "zz"\nvalues = [1.0]\n')
+    with pytest.raises(ValueError, match="out of range"):
+        hvrs.sweep(SMALL, shard=(3, 2))
+    with pytest.raises(ValueError, match="every frequency"):
+        hvrs.freq_response(freqs=[0.0, 1.0])
+
+
+def test_sweep_equals_cli_output_bit_for_bit(hvrs_bin, tmp_path):
+    spec = tmp_path / "s.toml"
+    spec.write_text(SMALL)
+    out = tmp_path / "s.csv"
+    r = run_cli(hvrs_bin, "sweep", str(spec), "--out", str(out), "--quiet")
+    assert r.returncode == 0, r.stderr
+    cli = pd.read_csv(out, comment="#", float_precision="round_trip", keep_default_na=False, na_values=[""])
+    py = hvrs.sweep(SMALL)
+    assert list(cli.columns) == list(py.columns)
+    for c in cli.columns:
+        if not pd.api.types.is_numeric_dtype(py[c]):
+            assert cli[c].astype(str).tolist() == py[c].astype(str).tolist(), c
+        else:
+            np.testing.assert_array_equal(cli[c].to_numpy(dtype=float), py[c].to_numpy(dtype=float), err_msg=c)
+    assert (py["status"] == "ok").all(), "m_r = 0 is stiff but the exact method runs it"
+    d = hvrs.sweep(SMALL, as_pandas=False)
+    assert isinstance(d["rms_body_acc"], np.ndarray)
+    assert hvrs.sweep_info(SMALL)["configs"] == 8
+
+
+def test_threads_and_shards_give_identical_rows():
+    a = hvrs.sweep(SMALL, threads=1)
+    b = hvrs.sweep(SMALL, threads=2)
+    pd.testing.assert_frame_equal(a, b)
+    parts = pd.concat([hvrs.sweep(SMALL, shard=(i, 3)) for i in range(3)], ignore_index=True)
+    pd.testing.assert_frame_equal(a, parts)
+
+
+def test_gil_is_released_during_a_sweep():
+    counter = {"n": 0}
+    done = threading.Event()
+
+    def work():
+        hvrs.sweep(None, threads=1)
+        done.set()
+
+    t = threading.Thread(target=work)
+    t.start()
+    start = time.time()
+    while not done.is_set() and time.time() - start < 30:
+        counter["n"] += 1
+    t.join()
+    assert counter["n"] > 1000, "the main thread must run while Rust computes"
+
+
+def test_ctrl_c_stops_a_long_sweep_within_a_second():
+    code = (
+        "import hvrs, sys\n"
+        "spec = hvrs.DEFAULT_SWEEP.replace('count = 12', 'count = 40')\n"
+        "print('start', flush=True)\n"
+        "try:\n"
+        "    hvrs.sweep(spec)\n"
+        "except KeyboardInterrupt:\n"
+        "    print('interrupted', flush=True); sys.exit(42)\n"
+    )
+    p = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    assert p.stdout.readline().strip() == "start"
+    time.sleep(1.0)
+    sent = time.time()
+    p.send_signal(signal.SIGINT)
+    rc = p.wait(timeout=10)
+    assert rc == 42 and time.time() - sent < 2.0, (rc, time.time() - sent)
+
+
+def test_freq_response_and_stationary_shapes():
+    f = np.geomspace(0.5, 50, 100)
+    r = hvrs.freq_response("paper-bench", f)
+    assert set(r) >= {"freq", "body_acc", "rel_dynamic_load", "suspension_deflection", "damper_velocity", "inertial_force", "hvrs_velocity", "hvrs_deflection", "p_h"}
+    lim = hvrs.freq_response("paper-bench", f, stroke_limited=True)
+    assert np.all((lim["p_h"] > 0) & (lim["p_h"] <= 1)) and np.any(lim["p_h"] < 1)
+    s = hvrs.stationary_rms("paper-bench", l_h=float("inf"))
+    assert s["rms_body_acc"] == pytest.approx(1.8912, rel=0.005)
+
+
+def test_mcap_read_back_with_the_mcap_package(hvrs_bin, tmp_path):
+    from mcap.reader import make_reader
+
+    out = tmp_path / "run.mcap"
+    r = run_cli(hvrs_bin, "simulate", "--t-end", "1", "--decimate", "10", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    with open(out, "rb") as fh:
+        reader = make_reader(fh)
+        summary = reader.get_summary()
+        assert len(summary.channels) == 7
+        assert {c.topic for c in summary.channels.values()} == {"/body", "/wheel", "/damper", "/hvrs", "/road", "/electrical", "/control"}
+        assert all(s.encoding == "jsonschema" for s in summary.schemas.values())
+        assert summary.statistics.message_count == 7 * 100
+        for schema, channel, message in reader.iter_messages(topics=["/body"]):
+            body = json.loads(message.data)
+            assert set(json.loads(schema.data)["properties"]) == set(body)
+            assert message.log_time == round(body["t"] * 1e9)

@@ -1,0 +1,99 @@
+"""Independent cross-checks with scipy on the same inputs (issue 4, item 5)."""
+
+import math
+
+import numpy as np
+import pytest
+import scipy.integrate
+import scipy.linalg
+import scipy.signal
+
+import hvrs
+from model import matrices, state_space
+
+
+@pytest.mark.parametrize("hvrs_layout", [False, True])
+def test_stationary_rms_against_scipy_lyapunov(hvrs_layout):
+    preset = "paper-bench" if hvrs_layout else "paper-bench-traditional"
+    A, B, info = state_space(hvrs_layout)
+    n = info["n"]
+    dt = 0.001
+    # Held-noise discretisation (Van Loan) and the discrete Lyapunov equation.
+    big = np.zeros((A.shape[0] + 1, A.shape[0] + 1))
+    big[:-1, :-1] = A
+    big[:-1, -1] = B
+    E = scipy.linalg.expm(big * dt)
+    Phi, gam = E[:-1, :-1], E[:-1, -1]
+    var_w = 1.0 / dt
+    P = scipy.linalg.solve_discrete_lyapunov(Phi, np.outer(gam, gam) * var_w)
+    sd = np.zeros(A.shape[0])
+    sd[0], sd[n - 1] = 1.0, -1.0
+    acc_row, acc_w = A[n], B[n]
+    got = hvrs.stationary_rms(preset, l_h=float("inf"))
+    assert got["rms_suspension_deflection"] == pytest.approx(math.sqrt(sd @ P @ sd), rel=1e-9)
+    assert got["rms_body_acc"] == pytest.approx(math.sqrt(acc_row @ P @ acc_row + acc_w**2 * var_w), rel=1e-9)
+    # The continuous Lyapunov equation is the dt → 0 limit for the deflection (no feedthrough).
+    Pc = scipy.linalg.solve_continuous_lyapunov(A, -np.outer(B, B))
+    assert got["rms_suspension_deflection"] == pytest.approx(math.sqrt(sd @ Pc @ sd), rel=0.01)
+
+
+@pytest.mark.parametrize("hvrs_layout", [False, True])
+def test_frequency_response_against_a_direct_complex_solve(hvrs_layout):
+    preset = "paper-bench" if hvrs_layout else "paper-bench-traditional"
+    M, C, K, fk, fc, p, c_s, m_r = matrices(hvrs_layout)
+    f = np.geomspace(0.2, 60, 300)
+    got = hvrs.freq_response(preset, f)
+    g_j = (p["m_s"] + p["m_u"]) * 9.80665
+    for k, fi in enumerate(f):
+        w = 2 * math.pi * fi
+        x = np.linalg.solve(-(w**2) * M + 1j * w * C + K, fk + 1j * w * fc)
+        xs, xu = x[0], x[-1]
+        lower = x[1]  # node (HVRS) or wheel (traditional): the damper's lower end
+        assert got["body_acc"][k] == pytest.approx(abs(-(w**2) * xs / (1j * w)), rel=1e-9)
+        assert got["suspension_deflection"][k] == pytest.approx(abs((xs - xu) / (1j * w)), rel=1e-9)
+        assert got["rel_dynamic_load"][k] == pytest.approx(abs((p["k_u"] + 1j * w * p["c_u"]) * (1 - xu) / (1j * w)) / g_j, rel=1e-9)
+        assert got["damper_velocity"][k] == pytest.approx(abs(lower - xs), rel=1e-9)
+        assert got["inertial_force"][k] == pytest.approx(m_r * w * abs(lower - xs), rel=1e-9)
+
+
+@pytest.mark.parametrize("hvrs_layout", [False, True])
+def test_twenty_second_run_against_solve_ivp(hvrs_layout):
+    preset = "paper-bench" if hvrs_layout else "paper-bench-traditional"
+    kw = dict(l_h=float("inf"), road={"kind": "sine", "amplitude": 0.01, "frequency": 2.0}, t_end=20)
+    run = hvrs.simulate(preset, **kw)
+    t, z = hvrs.road_profile(preset, l_h=float("inf"), road__kind="sine", road__amplitude=0.01, road__frequency=2.0, t_end=20)
+    dt = t[1] - t[0]
+    slope = np.diff(z) / dt  # the held road velocity of each step
+    A, B, info = state_space(hvrs_layout, n00=0.0)
+    n = info["n"]
+
+    def rhs(tt, x):
+        k = min(int(tt / dt), len(slope) - 1)
+        return A @ x + B * slope[k] / info["b"]
+
+    x0 = np.zeros(A.shape[0])
+    x0[-1] = z[0]
+    sol = scipy.integrate.solve_ivp(rhs, (0, 20), x0, t_eval=t, rtol=1e-10, atol=1e-12, max_step=dt)
+    xs = sol.y
+    acc = (A[n] @ xs[:, :-1]) + B[n] * slope / info["b"]
+    sd = xs[0, :-1] - xs[n - 1, :-1]
+    assert run.metrics["rms_suspension_deflection"] == pytest.approx(np.sqrt(np.mean(sd**2)), rel=1e-6)
+    assert run.metrics["rms_body_acc"] == pytest.approx(np.sqrt(np.mean(acc**2)), rel=1e-6)
+
+
+def test_road_spectrum_against_scipy_welch():
+    t, z = hvrs.road_profile("paper-bench", road__kind="iso-harmonic", road__harmonics=2000, t_end=600)
+    v = 60 / 3.6
+    fs = 1 / (t[1] - t[0])
+    f, pxx = scipy.signal.welch(z, fs=fs, nperseg=2**15)
+    n = f / v
+    g = pxx * v  # spatial PSD, m³
+    g0 = 256e-6
+    lo = 0.05
+    while lo < 2.0:
+        hi = lo * 2 ** (1 / 3)
+        sel = (n >= lo) & (n < hi)
+        got = np.sum(g[sel]) * (n[1] - n[0])
+        want = g0 * 0.01 * (1 / lo - 1 / hi)
+        assert got / want == pytest.approx(1.0, abs=0.10), (lo, hi)
+        lo = hi

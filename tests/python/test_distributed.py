@@ -1,0 +1,25 @@
+"""hvrs.distributed.sweep on a real dask.distributed LocalCluster (2 worker processes, loopback)."""
+
+import pandas as pd
+import pytest
+
+import hvrs
+import hvrs.distributed
+from test_api import SMALL
+
+
+@pytest.fixture(scope="module")
+def client():
+    distributed = pytest.importorskip("distributed")
+    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None)
+    c = distributed.Client(cluster)
+    yield c
+    c.close()
+    cluster.close()
+
+
+def test_distributed_sweep_equals_the_local_one(client):
+    local = hvrs.sweep(SMALL)
+    remote = hvrs.distributed.sweep(SMALL, client, shards=5)
+    pd.testing.assert_frame_equal(local, remote)
+    assert remote.attrs["reference"] == local.attrs["reference"]
