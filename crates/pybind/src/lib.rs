@@ -303,6 +303,12 @@ fn freq_response<'py>(
     Ok(d)
 }
 
+/// Two numpy arrays, e.g. (t, z_r).
+type ArrayPair<'py> = (
+    Bound<'py, numpy::PyArray1<f64>>,
+    Bound<'py, numpy::PyArray1<f64>>,
+);
+
 /// Road heights z_r(t_n) of the configuration's road on its time grid: (t, z_r).
 #[pyfunction]
 #[pyo3(signature = (preset=None, toml=None, overrides=Vec::new()))]
@@ -311,10 +317,7 @@ fn road_heights<'py>(
     preset: Option<&str>,
     toml: Option<&str>,
     overrides: Vec<(String, String)>,
-) -> PyResult<(
-    Bound<'py, numpy::PyArray1<f64>>,
-    Bound<'py, numpy::PyArray1<f64>>,
-)> {
+) -> PyResult<ArrayPair<'py>> {
     let (_, cfg) = config(preset, toml, overrides)?;
     let z = hvrs_model::road::heights(&cfg.road, cfg.sim.dt, cfg.sim.steps).map_err(bad)?;
     let t: Vec<f64> = (0..z.len()).map(|n| n as f64 * cfg.sim.dt).collect();
