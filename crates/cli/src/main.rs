@@ -3,8 +3,10 @@
 mod atomic;
 mod bench;
 mod freq;
+mod plot;
 mod settings;
 mod simulate;
+mod svg;
 mod sweep;
 mod timeseries;
 
@@ -61,6 +63,9 @@ enum Command {
     Merge(sweep::MergeArgs),
     /// Frequency responses relative to road velocity (one configuration or a sweep).
     Freq(Box<freq::FreqArgs>),
+    /// SVG figures from sweep, frequency-response and run files.
+    #[command(subcommand)]
+    Plot(plot::PlotKind),
     /// Measure throughput on this machine.
     Bench(bench::BenchArgs),
     /// List the built-in parameter sets.
@@ -75,6 +80,7 @@ fn main() {
         Command::Merge(a) => sweep::merge(a),
         Command::Freq(a) => freq::run(a),
         Command::Bench(a) => bench::run(a),
+        Command::Plot(k) => plot::run(k),
         Command::Presets => {
             for (name, what) in hvrs_model::presets::PRESETS {
                 println!("{name:<26} {what}");

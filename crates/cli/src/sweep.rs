@@ -66,7 +66,7 @@ impl From<SweepError> for CliError {
     }
 }
 
-fn progress_printer(quiet: bool) -> impl FnMut(u64, u64) {
+fn progress_printer(quiet: bool, banner: String) -> impl FnMut(u64, u64) {
     let tty = std::io::stderr().is_terminal();
     let start = Instant::now();
     let mut last = Instant::now();
@@ -74,6 +74,10 @@ fn progress_printer(quiet: bool) -> impl FnMut(u64, u64) {
     move |done: u64, total: u64| {
         if quiet {
             return;
+        }
+        if first_done.is_none() {
+            // Only now is the output accepted: a refused run prints its error alone.
+            eprintln!("{banner}");
         }
         let base = *first_done.get_or_insert(done);
         let el = start.elapsed().as_secs_f64().max(1e-9);
@@ -145,18 +149,16 @@ pub fn run(args: &SweepArgs) -> Result<(), CliError> {
         resume: args.resume,
         chunk: args.chunk,
     };
-    if !args.quiet {
-        eprintln!(
-            "hvrs sweep '{}': {} configurations{} on {} threads ({}) -> {}",
-            sweep.name,
-            sweep.count,
-            shard.map_or(String::new(), |(i, n)| format!(", shard {i}/{n}")),
-            pool.current_num_threads(),
-            hvrs_integrator::kernel::instruction_set(),
-            args.out.display()
-        );
-    }
-    let mut progress = progress_printer(args.quiet);
+    let banner = format!(
+        "hvrs sweep '{}': {} configurations{} on {} threads ({}) -> {}",
+        sweep.name,
+        sweep.count,
+        shard.map_or(String::new(), |(i, n)| format!(", shard {i}/{n}")),
+        pool.current_num_threads(),
+        hvrs_integrator::kernel::instruction_set(),
+        args.out.display()
+    );
+    let mut progress = progress_printer(args.quiet, banner);
     let report = pool.install(|| run_to_file(&sweep, &args.out, opts, &cancel, &mut progress))?;
     let mut out = std::io::stdout().lock();
     let rate = report.computed as f64 / report.seconds.max(1e-9);

@@ -1,0 +1,351 @@
+//! `hvrs sweep`, `merge`, `freq` and `plot` as a user drives them, kills included.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn bin() -> &'static str {
+    env!("CARGO_BIN_EXE_hvrs")
+}
+
+fn hvrs(args: &[&str]) -> Output {
+    Command::new(bin()).args(args).output().expect("run hvrs")
+}
+
+fn tmpdir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("hvrs-swcli-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("tmp");
+    d
+}
+
+/// About 1500 stroke-limited 20 s runs: a few seconds, long enough to be killed mid-way.
+const LONG: &str = r#"
+[baseline]
+preset = "paper-bench"
+[[axis]]
+param = "k_h"
+start = 15000.0
+stop = 60000.0
+count = 30
+[[axis]]
+param = "c_h"
+start = 100.0
+stop = 1500.0
+count = 50
+"#;
+
+fn s(p: &Path) -> &str {
+    p.to_str().expect("utf-8 path")
+}
+
+#[test]
+fn killed_sweeps_resume_to_the_uninterrupted_file() {
+    let d = tmpdir("kill");
+    let spec = d.join("long.toml");
+    std::fs::write(&spec, LONG).expect("spec");
+    let whole = d.join("whole.csv");
+    let o = hvrs(&[
+        "sweep",
+        s(&spec),
+        "--out",
+        s(&whole),
+        "--quiet",
+        "--chunk",
+        "8",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let want = std::fs::read(&whole).expect("whole");
+    let out = d.join("cut.csv");
+    let partial = d.join("cut.csv.partial");
+    // Kill with SIGKILL at three different moments, resuming each time.
+    let mut kills = 0;
+    for (k, delay_ms) in [250u64, 600, 400].into_iter().enumerate() {
+        let mut args = vec![
+            "sweep",
+            s(&spec),
+            "--out",
+            s(&out),
+            "--quiet",
+            "--chunk",
+            "8",
+        ];
+        if k > 0 {
+            args.push("--resume");
+        }
+        let mut child = Command::new(bin())
+            .args(&args)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("spawn");
+        std::thread::sleep(Duration::from_millis(delay_ms));
+        if child.try_wait().expect("wait").is_none() {
+            child.kill().expect("SIGKILL");
+            kills += 1;
+        }
+        let _ = child.wait();
+        if out.exists() {
+            break;
+        }
+        assert!(partial.exists(), "finished rows stay on disk after a kill");
+    }
+    assert!(kills >= 1, "the sweep must have been killed at least once");
+    if !out.exists() {
+        let o = hvrs(&[
+            "sweep",
+            s(&spec),
+            "--out",
+            s(&out),
+            "--quiet",
+            "--chunk",
+            "8",
+            "--resume",
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    assert_eq!(
+        std::fs::read(&out).expect("out"),
+        want,
+        "resumed file equals the uninterrupted one"
+    );
+    assert!(!partial.exists());
+}
+
+#[test]
+fn sigint_flushes_finished_rows_and_exits_cleanly() {
+    let d = tmpdir("int");
+    let spec = d.join("long.toml");
+    std::fs::write(&spec, LONG).expect("spec");
+    let out = d.join("int.csv");
+    let child = Command::new(bin())
+        .args([
+            "sweep",
+            s(&spec),
+            "--out",
+            s(&out),
+            "--quiet",
+            "--chunk",
+            "8",
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn");
+    std::thread::sleep(Duration::from_millis(500));
+    let pid = child.id().to_string();
+    let sent = Instant::now();
+    let _ = Command::new("kill").args(["-INT", &pid]).status();
+    let o = child.wait_with_output().expect("wait");
+    if o.status.success() {
+        return; // finished before the signal arrived: nothing to check
+    }
+    assert_eq!(
+        o.status.code(),
+        Some(130),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(sent.elapsed() < Duration::from_secs(5));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("--resume"), "{err}");
+    let text = std::fs::read_to_string(d.join("int.csv.partial")).expect("partial");
+    assert!(
+        text.ends_with('\n') && text.lines().count() > 2,
+        "complete rows flushed"
+    );
+    let o = hvrs(&[
+        "sweep",
+        s(&spec),
+        "--out",
+        s(&out),
+        "--quiet",
+        "--chunk",
+        "8",
+        "--resume",
+    ]);
+    assert!(o.status.success());
+}
+
+#[test]
+fn sweep_bad_input_is_refused_without_output() {
+    let d = tmpdir("bad");
+    let spec = d.join("s.toml");
+    std::fs::write(
+        &spec,
+        "[baseline]\npreset = \"paper-bench\"\n[[axis]]\nparam = \"k_h\"\nvalues = []\n",
+    )
+    .expect("w");
+    let out = d.join("o.csv");
+    for (args, want) in [
+        (vec!["sweep", s(&spec), "--out", s(&out)], "is empty"),
+        (
+            vec!["sweep", "--shard", "3/2", "--out", s(&out)],
+            "must be < n = 2",
+        ),
+        (
+            vec!["sweep", "--threads", "0", "--out", s(&out)],
+            "--threads = 0",
+        ),
+        (
+            vec!["sweep", "--out", "/nonexistent/dir/o.csv"],
+            "does not exist",
+        ),
+        (
+            vec!["sweep", "--out", s(&d.join("o.parquet"))],
+            "extension must be .csv",
+        ),
+        (
+            vec!["merge", s(&spec), "--out", s(&out)],
+            "not an hvrs sweep output",
+        ),
+    ] {
+        let o = hvrs(&args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+        assert!(err.contains(want), "{args:?}: expected '{want}' in {err}");
+    }
+    let left: Vec<_> = std::fs::read_dir(&d)
+        .expect("dir")
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name())
+        .collect();
+    assert_eq!(left.len(), 1, "only the spec: {left:?}");
+}
+
+#[test]
+fn freq_and_plots_produce_figures_with_their_series() {
+    let d = tmpdir("plot");
+    let f = d.join("f.csv");
+    let o = hvrs(&["freq", "--out", s(&f)]);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success() && text.contains("main frequencies") && text.contains("crossings"),
+        "{text}"
+    );
+    let fig = d.join("f.svg");
+    assert!(hvrs(&["plot", "freq", s(&f), "--out", s(&fig)])
+        .status
+        .success());
+    let svg = std::fs::read_to_string(&fig).expect("svg");
+    for want in [
+        "traditional",
+        "HVRS free",
+        "HVRS stroke-limited",
+        "frequency (Hz)",
+        "<polyline",
+    ] {
+        assert!(svg.contains(want), "freq figure lacks {want}");
+    }
+    assert_eq!(svg.matches("<polyline").count(), 3);
+    let sw = d.join("s.csv");
+    let spec = d.join("s.toml");
+    std::fs::write(&spec, "[baseline]\npreset = \"paper-bench\"\n[baseline.sim]\nt_end = 1.0\n[[axis]]\nparam = \"k_h\"\nvalues = [20000.0, 30000.0, 40000.0]\n[[axis]]\nparam = \"c_h\"\nvalues = [100.0, 300.0]\n").expect("w");
+    assert!(hvrs(&["sweep", s(&spec), "--out", s(&sw), "--quiet"])
+        .status
+        .success());
+    let heat = d.join("h.svg");
+    assert!(hvrs(&[
+        "plot",
+        "heatmap",
+        s(&sw),
+        "--x",
+        "k_h",
+        "--y",
+        "c_h",
+        "--out",
+        s(&heat)
+    ])
+    .status
+    .success());
+    let svg = std::fs::read_to_string(&heat).expect("svg");
+    assert_eq!(
+        svg.matches("<title>").count(),
+        6,
+        "one cell per configuration"
+    );
+    let par = d.join("p.svg");
+    assert!(hvrs(&["plot", "pareto", s(&sw), "--out", s(&par)])
+        .status
+        .success());
+    assert!(std::fs::read_to_string(&par)
+        .expect("svg")
+        .contains("Pareto front"));
+    let run = d.join("r.csv");
+    assert!(hvrs(&["simulate", "--t-end", "1", "--out", s(&run)])
+        .status
+        .success());
+    let ser = d.join("t.svg");
+    assert!(hvrs(&[
+        "plot",
+        "series",
+        s(&run),
+        "--columns",
+        "a_s,f_d_rel",
+        "--out",
+        s(&ser)
+    ])
+    .status
+    .success());
+    assert_eq!(
+        std::fs::read_to_string(&ser)
+            .expect("svg")
+            .matches("<polyline")
+            .count(),
+        2
+    );
+    // Bad requests: a column the file lacks, a file that is not a sweep, a non-SVG output.
+    for (args, want) in [
+        (
+            vec![
+                "plot",
+                "heatmap",
+                s(&sw),
+                "--x",
+                "k_h",
+                "--y",
+                "nope",
+                "--out",
+                s(&d.join("x.svg")),
+            ],
+            "column 'nope' is not in",
+        ),
+        (
+            vec![
+                "plot",
+                "heatmap",
+                s(&run),
+                "--x",
+                "t",
+                "--y",
+                "a_s",
+                "--out",
+                s(&d.join("x.svg")),
+            ],
+            "not an hvrs sweep output",
+        ),
+        (
+            vec!["plot", "freq", s(&f), "--out", s(&d.join("x.png"))],
+            "written as .svg",
+        ),
+        (
+            vec![
+                "plot",
+                "series",
+                s(&run),
+                "--columns",
+                "zz",
+                "--out",
+                s(&d.join("x.svg")),
+            ],
+            "column 'zz'",
+        ),
+    ] {
+        let o = hvrs(&args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(want), "{args:?}: {err}");
+    }
+    assert!(!d.join("x.svg").exists() && !d.join("x.png").exists());
+}
