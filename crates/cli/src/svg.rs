@@ -385,10 +385,9 @@ pub fn heatmap(
             fmt_tick(lo + t * (hi - lo))
         );
     }
-    let _ = write!(
+    let _ = writeln!(
         out,
-        r#"<text transform="translate({:.1},{:.1}) rotate(-90)" text-anchor="middle">{}</text></svg>
-"#,
+        r#"<text transform="translate({:.1},{:.1}) rotate(-90)" text-anchor="middle">{}</text></svg>"#,
         W - 14.0,
         T + bh / 2.0,
         esc(z_label)
