@@ -14,7 +14,7 @@ use nalgebra::Vector3;
 use crate::error::SimError;
 use crate::kernel::{self, Cols, KR};
 use crate::metrics::{Accumulator, EnergyAudit, Metrics};
-use crate::propagator::{augment, dyadic_expm1, dyadic_quadrature, rk4_step, tops, Top, LEVELS};
+use crate::propagator::{augment, dyadic_expm1, dyadic_quadrature, dyadic_rk4, tops, Top, LEVELS};
 use crate::stability;
 
 /// Most stop events accepted inside one step before the run is declared chattering.
@@ -67,10 +67,8 @@ pub struct RunReport {
 
 struct ModeEntry {
     sys: ModeSystem,
-    /// Exact: E_j tops; RK4: empty.
+    /// Step tables, top rows of Φ(dt/2^j) − I (exact) or T₄(Ā dt/2^j) − I (RK4).
     table: Vec<Top>,
-    /// Exact: Ā top for RK4.
-    a_top: Top,
     /// Kernel columns: full exact step (zero for RK4) and outputs (z̈_s, F_d, F_r).
     cols: Cols<f64>,
     /// Audit: W tables for road power, dissipation, damper power.
@@ -179,7 +177,7 @@ impl Engine {
         &self.cfg
     }
 
-    /// For a passive configuration without stop events, run by the exact method without audit:
+    /// For a passive configuration without stop events, run without audit (either method):
     /// its step kernel, so that many of them can be batched across SIMD lanes.
     pub fn linear_kernel(&mut self) -> Option<LinearKernel> {
         let sim = self.cfg.sim;
@@ -256,6 +254,7 @@ impl Engine {
             let sys = self.plant.mode_system(mode, c_s);
             let dt = self.cfg.sim.dt;
             let needs_exact = self.cfg.sim.method == Method::Exact || self.cfg.sim.energy_audit;
+            // (The audit integrates the exact trajectory from each step's start, whatever the method.)
             let e = if needs_exact {
                 dyadic_expm1(&sys.abar, dt)
             } else {
@@ -270,10 +269,9 @@ impl Engine {
             } else {
                 Vec::new()
             };
-            let table = if self.cfg.sim.method == Method::Exact {
-                tops(&e)
-            } else {
-                Vec::new()
+            let table = match self.cfg.sim.method {
+                Method::Exact => tops(&e),
+                Method::Rk4 => tops(&dyadic_rk4(&sys.abar, dt)),
             };
             let mut cols: Cols<f64> = [[0.0; KR]; 9];
             for (j, col) in cols.iter_mut().enumerate() {
@@ -286,12 +284,10 @@ impl Engine {
                 col[8] = sys.tyre_load[j];
                 col[9] = sys.inertial_force[j];
             }
-            let a_top = sys.abar.fixed_view::<7, 9>(0, 0).into_owned();
             let share = hvrs_model::config::Absorber::recoverable_share(r_d, self.cfg.absorber.r_m);
             self.cache[idx] = Some(Box::new(ModeEntry {
                 sys,
                 table,
-                a_top,
                 cols,
                 energy,
                 share,
@@ -337,7 +333,6 @@ impl Engine {
         let lower_v = 3 + lower;
         let period = self.controller.period_steps().max(1) as u64;
         let has_node = self.cfg.kind == Kind::Hvrs;
-        let exact = sim.method == Method::Exact;
         let mut switches = 0u64;
         let decimate = decimate.max(1);
         let mut xa: [f64; 7] = x.into();
@@ -363,11 +358,7 @@ impl Engine {
             }
             let (c_s, share, duty) = (cur.c_s, cur.share, cur.duty);
             let before = xa;
-            let y = if exact {
-                kernel::step(&cur.cols, &mut xa, w)
-            } else {
-                kernel::outputs(&cur.cols, &xa, w)
-            };
+            let y = kernel::step(&cur.cols, &mut xa, w);
             if n >= sim.warmup_steps {
                 acc.n += 1;
                 kernel::accumulate(&mut acc.sums, &before, &y, lower, c_s, has_node);
@@ -406,7 +397,7 @@ impl Engine {
             }
             // The full step is taken unless an event fires inside it, or another method or the
             // audit needs the dyadic machinery.
-            let full_ok = exact && audit.is_none() && !near_event(&cur.events, &xa, w, true);
+            let full_ok = audit.is_none() && !near_event(&cur.events, &xa, w, true);
             if full_ok {
                 if self.has_events {
                     x = State::from(xa);
@@ -540,7 +531,6 @@ impl Engine {
     ) -> Result<u32, SimError> {
         let total: u64 = 1 << LEVELS;
         let dt = self.cfg.sim.dt;
-        let exact = self.cfg.sim.method == Method::Exact;
         let mut p = 0u64;
         let mut refine = 0u32;
         let mut events = 0u32;
@@ -554,11 +544,7 @@ impl Engine {
             let chunk = total >> lvl;
             let z = augment(x, w);
             let e = self.entry(*mode, slot);
-            let xn = if exact {
-                *x + e.table[lvl as usize] * z
-            } else {
-                rk4_step(&e.a_top, x, w, dt / (1u64 << lvl) as f64)
-            };
+            let xn = *x + e.table[lvl as usize] * z;
             let fired = if e.sys.events.is_empty() {
                 None
             } else {

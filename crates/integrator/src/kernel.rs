@@ -141,19 +141,6 @@ pub fn step<L: Lane>(cols: &Cols<L>, x: &mut [L; 7], w: L) -> [L; 3] {
     [acc[7], acc[8], acc[9]]
 }
 
-/// Outputs only (no state update): for methods other than the exact one.
-#[inline(always)]
-pub fn outputs<L: Lane>(cols: &Cols<L>, x: &[L; 7], w: L) -> [L; 3] {
-    let z = [x[0], x[1], x[2], x[3], x[4], x[5], x[6], w];
-    let mut acc = [cols[8][7], cols[8][8], cols[8][9]];
-    for j in 0..8 {
-        for r in 0..3 {
-            acc[r] = cols[j][7 + r].fma(z[j], acc[r]);
-        }
-    }
-    acc
-}
-
 /// Adds one sample to the sums; `lower` is the damper's lower end (1 node, 2 wheel).
 #[inline(always)]
 pub fn accumulate<L: Lane>(

@@ -76,21 +76,19 @@ pub fn tops(e: &[Mat9]) -> Vec<Top> {
         .collect()
 }
 
-/// One classic RK4 step of size h of `ẋ = Ā_top z` with the input held.
-#[inline]
-pub fn rk4_step(a: &Top, x: &State, w: f64, h: f64) -> State {
-    let f = |x: &State| -> State {
-        let mut z = Z::zeros();
-        z.fixed_rows_mut::<NX>(0).copy_from(x);
-        z[7] = w;
-        z[8] = 1.0;
-        a * z
-    };
-    let k1 = f(x);
-    let k2 = f(&(x + k1 * (h / 2.0)));
-    let k3 = f(&(x + k2 * (h / 2.0)));
-    let k4 = f(&(x + k3 * h));
-    x + (k1 + (k2 + k3) * 2.0 + k4) * (h / 6.0)
+/// RK4 as a matrix: for the linear mode `ż = Ā z` with the input held, one classic RK4 step of
+/// size τ maps z to `T₄(τĀ) z`, `T₄(X) = I + X + X²/2 + X³/6 + X⁴/24` exactly (the four stages
+/// expand to this polynomial). Returns `T₄(Ā dt/2^j) − I` for j = 0..=LEVELS, so RK4 shares the
+/// step kernel, the event bisection and the SIMD lanes with the exact method.
+pub fn dyadic_rk4(abar: &Mat9, dt: f64) -> Vec<Mat9> {
+    let id = Mat9::identity();
+    (0..=LEVELS)
+        .map(|j| {
+            let x = abar * (dt / (1u64 << j) as f64);
+            // Horner: X (I + X/2 (I + X/3 (I + X/4))).
+            x * (id + x * (id + x * (id + x / 4.0) / 3.0) / 2.0)
+        })
+        .collect()
 }
 
 /// Builds z = (x, w, 1).
