@@ -193,6 +193,7 @@ fn simulate<'py>(
         0
     };
     let result = py.detach(move || -> Result<_, String> {
+        let t0 = std::time::Instant::now();
         let mut engine = Engine::new(&cfg).map_err(|e| e.to_string())?;
         let mut src: Box<dyn RoadSource> = match heights {
             Some(h) => Box::new(Prescribed::new(move |n| h[n as usize], cfg.sim.dt)),
@@ -237,10 +238,11 @@ fn simulate<'py>(
         let report = engine
             .run(src.as_mut(), recorder, decimate)
             .map_err(|e| e.to_string())?;
-        Ok((report, cols))
+        Ok((report, cols, t0.elapsed().as_secs_f64()))
     });
-    let (report, cols) = result.map_err(bad)?;
+    let (report, cols, rust_seconds) = result.map_err(bad)?;
     let out = PyDict::new(py);
+    out.set_item("rust_seconds", rust_seconds)?;
     out.set_item("metrics", to_dict(py, &report.metrics)?)?;
     match report.audit {
         Some(a) => out.set_item("audit", to_dict(py, &a)?)?,

@@ -38,8 +38,17 @@ pub fn variants(preset: &str, sets: &[(&str, &str)], n: usize) -> Vec<Config> {
         .collect()
 }
 
-/// Batched exact steps of linear passive configurations.
+/// Best of three: throughput figures on a shared machine vary by ±10 % run to run.
+fn best_of_three(mut f: impl FnMut() -> f64) -> f64 {
+    (0..3).map(|_| f()).fold(0.0, f64::max)
+}
+
+/// Batched steps of linear passive configurations (best of three).
 pub fn linear_batched(configs: &[Config]) -> f64 {
+    best_of_three(|| linear_batched_once(configs))
+}
+
+fn linear_batched_once(configs: &[Config]) -> f64 {
     let road = SharedRoad::new(&configs[0]).expect("road");
     let kernels: Vec<LinearKernel> = configs
         .iter()

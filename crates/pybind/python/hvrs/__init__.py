@@ -112,6 +112,8 @@ class Run:
     metrics: Dict[str, float]
     audit: Optional[Dict[str, float]]
     series: Dict[str, np.ndarray]
+    #: Seconds spent in Rust (set-up, road, run, recording), GIL released.
+    rust_seconds: float = 0.0
 
     def to_pandas(self) -> Any:
         """The time series as a DataFrame indexed by time (s)."""
@@ -150,7 +152,7 @@ def simulate(
             raise ValueError(f"road: expected a 1-D array of heights, got shape {heights.shape}")
     cfg = _config(config, extra)
     out = _core.simulate(*_args(cfg), road=heights, record=record, decimate=decimate)
-    return Run(metrics=out["metrics"], audit=out["audit"], series=out["series"])
+    return Run(metrics=out["metrics"], audit=out["audit"], series=out["series"], rust_seconds=out["rust_seconds"])
 
 
 def stationary_rms(config: ConfigLike = None, **params: Any) -> Dict[str, float]:
