@@ -188,7 +188,18 @@ pub fn run(args: &SweepArgs) -> Result<(), CliError> {
     if shard.is_none() {
         print_summary(&args.out, &mut out)?;
     }
+    if let Some(kb) = peak_rss_kb() {
+        let _ = writeln!(out, "peak memory (VmHWM): {:.1} MB", kb as f64 / 1024.0);
+    }
     Ok(())
+}
+
+/// The process's peak resident set size, from /proc (Linux), in kB.
+fn peak_rss_kb() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    s.lines()
+        .find_map(|l| l.strip_prefix("VmHWM:"))
+        .and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
 }
 
 fn print_summary(path: &std::path::Path, out: &mut dyn Write) -> Result<(), CliError> {
@@ -204,7 +215,7 @@ fn print_summary(path: &std::path::Path, out: &mut dyn Write) -> Result<(), CliE
             format!(", {}", failed.join(", "))
         }
     );
-    let cols: Vec<String> = s.front_rows.1.split(',').map(String::from).collect();
+    let cols: Vec<String> = s.head.1.split(',').map(String::from).collect();
     for (name, idx, value, line) in &s.best {
         let fields: Vec<&str> = line.split(',').collect();
         let status = cols.iter().position(|c| c == "status").unwrap_or(1);

@@ -349,3 +349,28 @@ fn freq_and_plots_produce_figures_with_their_series() {
     }
     assert!(!d.join("x.svg").exists() && !d.join("x.png").exists());
 }
+
+#[test]
+fn a_million_configurations_of_exact_rms_stay_under_256_mb() {
+    let d = tmpdir("load");
+    let spec = d.join("m.toml");
+    std::fs::write(
+        &spec,
+        "analysis = \"stationary\"\n[baseline]\npreset = \"paper-bench\"\n[baseline.hvrs]\nl_h = inf\n[[axis]]\nparam = \"k_h\"\nstart = 10000.0\nstop = 100000.0\ncount = 1000\n[[axis]]\nparam = \"c_h\"\nstart = 50.0\nstop = 2000.0\ncount = 1000\nscale = \"log\"\n",
+    )
+    .expect("spec");
+    let out = d.join("m.csv");
+    let o = hvrs(&["sweep", s(&spec), "--out", s(&out), "--quiet"]);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(text.contains("1000000 configurations computed"), "{text}");
+    let mb: f64 = text
+        .lines()
+        .find_map(|l| l.strip_prefix("peak memory (VmHWM): "))
+        .and_then(|v| v.trim_end_matches(" MB").parse().ok())
+        .expect("peak memory line");
+    println!("load test: 1000000 configurations, peak memory {mb:.1} MB");
+    assert!(mb < 256.0, "peak memory {mb} MB");
+    let rows = std::fs::read_to_string(&out).expect("csv").lines().count();
+    assert_eq!(rows, 1_000_002);
+}

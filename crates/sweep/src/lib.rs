@@ -7,6 +7,7 @@ pub mod bench;
 pub mod driver;
 pub mod error;
 pub mod output;
+pub mod pareto;
 pub mod run;
 pub mod spec;
 pub mod summary;

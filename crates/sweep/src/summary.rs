@@ -29,21 +29,10 @@ pub struct Summary {
     pub best: Vec<(String, u64, f64, String)>,
     /// Indices on the Pareto front, ascending.
     pub front: Vec<u64>,
-    /// Header line and the front's rows.
-    pub front_rows: (String, String, Vec<String>),
-}
-
-fn dominates(a: &[f64; 4], b: &[f64; 4]) -> bool {
-    let mut strictly = false;
-    for k in 0..4 {
-        if a[k] > b[k] {
-            return false;
-        }
-        if a[k] < b[k] {
-            strictly = true;
-        }
-    }
-    strictly
+    /// The sweep file's first line and header.
+    pub head: (String, String),
+    /// The file summarised.
+    pub source: PathBuf,
 }
 
 fn split_csv(line: &str) -> Vec<String> {
@@ -99,7 +88,8 @@ pub fn summarise(path: &Path) -> Result<Summary, SweepError> {
     let mut ok = 0;
     let mut failed: Vec<(String, u64)> = Vec::new();
     let mut best: Vec<Option<(u64, f64, String)>> = vec![None; 4];
-    let mut front: Vec<(u64, [f64; 4], String)> = Vec::new();
+    // Only indices and objectives are kept: memory stays small for millions of rows.
+    let mut points: Vec<(u64, [f64; 4])> = Vec::new();
     for l in lines {
         let l = l.map_err(rerr)?;
         let f = split_csv(&l);
@@ -131,15 +121,17 @@ pub fn summarise(path: &Path) -> Result<Summary, SweepError> {
                 best[k] = Some((idx, vals[k], l.clone()));
             }
         }
-        if !front
-            .iter()
-            .any(|(_, p, _)| dominates(p, &key) || p == &key)
-        {
-            front.retain(|(_, p, _)| !dominates(&key, p));
-            front.push((idx, key, l));
-        }
+        points.push((idx, key));
     }
-    front.sort_by_key(|(i, _, _)| *i);
+    let keys: Vec<[f64; 4]> = points.iter().map(|p| p.1).collect();
+    let mask = crate::pareto::front_mask(&keys);
+    let mut front: Vec<u64> = points
+        .iter()
+        .zip(mask)
+        .filter(|(_, on)| *on)
+        .map(|(p, _)| p.0)
+        .collect();
+    front.sort_unstable();
     Ok(Summary {
         prefix: prefix.to_string(),
         ok,
@@ -149,12 +141,9 @@ pub fn summarise(path: &Path) -> Result<Summary, SweepError> {
             .zip(best)
             .filter_map(|((n, _), b)| b.map(|(i, v, l)| (format!("{prefix}{n}"), i, v, l)))
             .collect(),
-        front: front.iter().map(|(i, _, _)| *i).collect(),
-        front_rows: (
-            magic,
-            header,
-            front.into_iter().map(|(_, _, l)| l).collect(),
-        ),
+        front,
+        head: (magic, header),
+        source: path.to_path_buf(),
     })
 }
 
@@ -167,20 +156,35 @@ pub fn pareto_path(out: &Path) -> PathBuf {
     out.with_file_name(format!("{stem}.pareto.csv"))
 }
 
-/// Writes the front (same columns as the sweep) atomically.
+/// Writes the front rows (same columns as the sweep, copied from it) atomically.
 pub fn write_front(summary: &Summary, path: &Path) -> Result<(), SweepError> {
     let werr =
         |e: std::io::Error| SweepError::Output(format!("cannot write {}: {e}", path.display()));
+    let rerr = |e: std::io::Error| {
+        SweepError::Output(format!("cannot read {}: {e}", summary.source.display()))
+    };
     let tmp = crate::output::partial_path(path);
-    let mut f = File::create(&tmp).map_err(werr)?;
-    let (magic, header, rows) = &summary.front_rows;
-    let mut text = format!("{magic}\n{header}\n");
-    for r in rows {
-        text.push_str(r);
-        text.push('\n');
+    let mut w = std::io::BufWriter::new(File::create(&tmp).map_err(werr)?);
+    let (magic, header) = &summary.head;
+    writeln!(w, "{magic}\n{header}").map_err(werr)?;
+    let mut want = summary.front.iter().peekable();
+    for l in BufReader::new(File::open(&summary.source).map_err(rerr)?)
+        .lines()
+        .skip(2)
+    {
+        let l = l.map_err(rerr)?;
+        let Some(&&next) = want.peek() else { break };
+        let idx: u64 = l
+            .split(',')
+            .next()
+            .and_then(|f| f.parse().ok())
+            .unwrap_or(u64::MAX);
+        if idx == next {
+            writeln!(w, "{l}").map_err(werr)?;
+            want.next();
+        }
     }
-    f.write_all(text.as_bytes())
-        .and_then(|_| f.sync_all())
-        .map_err(werr)?;
+    let f = w.into_inner().map_err(|e| werr(e.into_error()))?;
+    f.sync_all().map_err(werr)?;
     std::fs::rename(&tmp, path).map_err(werr)
 }
