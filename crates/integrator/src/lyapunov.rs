@@ -13,7 +13,7 @@ use nalgebra::{DMatrix, DVector, SMatrix, SVector};
 use serde::Serialize;
 
 use crate::error::SimError;
-use crate::propagator::dyadic_expm1;
+use crate::propagator::expm1;
 
 /// 7×7 covariance.
 pub type Cov = SMatrix<f64, NX, NX>;
@@ -53,6 +53,85 @@ pub fn discrete_covariance(phi: &Cov, gamma: &SVector<f64, NX>, var_w: f64) -> O
         a *= a;
     }
     None
+}
+
+/// Number of symmetric unknowns of a 7×7 covariance.
+const NSYM: usize = NX * (NX + 1) / 2;
+
+/// Discrete stationary covariance by a direct solve of `P − Φ P Φᵀ = γ γᵀ var_w` for the 28
+/// symmetric unknowns (fixed size, on the stack); states outside `active` are held at zero.
+pub fn discrete_covariance_direct(
+    phi: &Cov,
+    gamma: &SVector<f64, NX>,
+    var_w: f64,
+    active: &[usize],
+) -> Option<Cov> {
+    let mut pos = [[0usize; NX]; NX];
+    let mut r = 0;
+    for i in 0..NX {
+        for j in i..NX {
+            pos[i][j] = r;
+            pos[j][i] = r;
+            r += 1;
+        }
+    }
+    let mut on = [false; NX];
+    for &i in active {
+        on[i] = true;
+    }
+    // Augmented system [A | b], one row per unknown P_ij (i ≤ j).
+    let mut m = [[0.0f64; NSYM + 1]; NSYM];
+    for i in 0..NX {
+        for j in i..NX {
+            let row = &mut m[pos[i][j]];
+            row[pos[i][j]] += 1.0;
+            if !(on[i] && on[j]) {
+                continue;
+            }
+            // (Φ P Φᵀ)_ij = Σ_kl Φ_ik Φ_jl P_kl over the active states.
+            for &k in active {
+                let fik = phi[(i, k)];
+                if fik != 0.0 {
+                    for &l in active {
+                        row[pos[k][l]] -= fik * phi[(j, l)];
+                    }
+                }
+            }
+            row[NSYM] = gamma[i] * gamma[j] * var_w;
+        }
+    }
+    // Gaussian elimination with partial pivoting.
+    for c in 0..NSYM {
+        let piv = (c..NSYM).max_by(|&a, &b| m[a][c].abs().total_cmp(&m[b][c].abs()))?;
+        if m[piv][c] == 0.0 {
+            return None;
+        }
+        m.swap(c, piv);
+        let pivot_row = m[c];
+        for row in m.iter_mut().skip(c + 1) {
+            let f = row[c] / pivot_row[c];
+            if f != 0.0 {
+                for k in c..=NSYM {
+                    row[k] -= f * pivot_row[k];
+                }
+            }
+        }
+    }
+    let mut x = [0.0f64; NSYM];
+    for c in (0..NSYM).rev() {
+        let mut v = m[c][NSYM];
+        for k in c + 1..NSYM {
+            v -= m[c][k] * x[k];
+        }
+        x[c] = v / m[c][c];
+    }
+    let mut p = Cov::zeros();
+    for i in 0..NX {
+        for j in 0..NX {
+            p[(i, j)] = x[pos[i][j]];
+        }
+    }
+    p.iter().all(|v| v.is_finite()).then_some(p)
 }
 
 /// Continuous stationary covariance on the active states (Kronecker solve).
@@ -103,12 +182,15 @@ pub fn stationary_rms(cfg: &Config) -> Result<StationaryRms, SimError> {
     let c_s = cfg.absorber.c_s();
     let sys = plant.mode_system(Mode::Free, c_s);
     let dt = cfg.sim.dt;
-    let e0 = dyadic_expm1(&sys.abar, dt)[0];
+    let e0 = expm1(&sys.abar, dt);
     let phi = Cov::identity() + e0.fixed_view::<NX, NX>(0, 0);
     let gamma: SVector<f64, NX> = e0.fixed_view::<NX, 1>(0, W).into_owned();
     let var_w = q / dt;
-    let p =
-        discrete_covariance(&phi, &gamma, var_w).ok_or(SimError::Diverged { t: f64::INFINITY })?;
+    let active: Vec<usize> = (0..NX)
+        .filter(|&i| plant.has_node() || (i != ZH && i != VH))
+        .collect();
+    let p = discrete_covariance_direct(&phi, &gamma, var_w, &active)
+        .ok_or(SimError::Diverged { t: f64::INFINITY })?;
     let mut sd = Row9::zeros();
     sd[ZS] = 1.0;
     sd[ZU] = -1.0;

@@ -50,6 +50,42 @@ pub fn dyadic_expm1(abar: &Mat9, dt: f64) -> Vec<Mat9> {
     levels
 }
 
+/// `Φ(dt) − I` alone, by scaling to ‖Ā τ‖ ≤ 1e−2, Taylor, and doubling on E (no tables kept):
+/// what the stationary statistics need. The input rows of Ā are zero, so E = [[E_A, E_B], [0, 0]]
+/// and every product is a 7×7 and a 7×2 block (E² = [[E_A², E_A E_B], [0, 0]]).
+pub fn expm1(abar: &Mat9, dt: f64) -> Mat9 {
+    let norm = abar.abs().row_sum().amax() * dt;
+    let s = if norm > 1e-2 {
+        (norm / 1e-2).log2().ceil() as i32
+    } else {
+        0
+    };
+    let tau = dt / 2f64.powi(s);
+    let a: SMatrix<f64, NX, NX> = abar.fixed_view::<NX, NX>(0, 0) * tau;
+    let b: SMatrix<f64, NX, 2> = abar.fixed_view::<NX, 2>(0, NX) * tau;
+    // Taylor: E_A = Σ_{k≥1} A^k/k!, E_B = Σ_{k≥1} A^{k−1} B/k!.
+    let (mut ta, mut tb) = (a, b);
+    let (mut ea, mut eb) = (a, b);
+    for k in 2..30 {
+        tb = a * tb / k as f64;
+        ta = ta * a / k as f64;
+        ea += ta;
+        eb += tb;
+        if ta.amax() <= 1e-18 * ea.amax().max(1e-300) && tb.amax() <= 1e-18 * eb.amax().max(1e-300)
+        {
+            break;
+        }
+    }
+    for _ in 0..s {
+        eb = eb * 2.0 + ea * eb;
+        ea = ea * 2.0 + ea * ea;
+    }
+    let mut e = Mat9::zeros();
+    e.fixed_view_mut::<NX, NX>(0, 0).copy_from(&ea);
+    e.fixed_view_mut::<NX, 2>(0, NX).copy_from(&eb);
+    e
+}
+
 /// Van Loan integrals `W_j = ∫₀^{dt/2^j} Φ(s)ᵀ Q Φ(s) ds` of a quadratic form Q, for all levels,
 /// by doubling `W(2τ) = W(τ) + Φ(τ)ᵀ W(τ) Φ(τ)`.
 pub fn dyadic_quadrature(abar: &Mat9, q: &Mat9, e: &[Mat9], dt: f64) -> Vec<Mat9> {

@@ -622,3 +622,31 @@ fn stroke_limited_response_weights_between_hvrs_and_traditional() {
     );
     assert!(!crossings(&f, &acc(&free), &acc(&t)).is_empty());
 }
+
+#[test]
+fn direct_and_doubling_lyapunov_solutions_agree() {
+    use hvrs_integrator::lyapunov::{discrete_covariance, discrete_covariance_direct};
+    use hvrs_integrator::propagator::{dyadic_expm1, expm1};
+    for preset in ["paper-bench-traditional", "paper-bench"] {
+        let c = cfg(preset, &[("l_h", "inf")]);
+        let p = Plant::new(&c);
+        let sys = p.mode_system(Mode::Free, c.absorber.c_s());
+        let (e_fast, e_table) = (expm1(&sys.abar, 1e-3), dyadic_expm1(&sys.abar, 1e-3)[0]);
+        assert!(
+            (e_fast - e_table).amax() < 1e-13 * e_table.amax().max(1.0),
+            "two exponentials agree"
+        );
+        let phi = nalgebra::SMatrix::<f64, 7, 7>::identity() + e_fast.fixed_view::<7, 7>(0, 0);
+        let gamma: nalgebra::SVector<f64, 7> = e_fast.fixed_view::<7, 1>(0, 7).into_owned();
+        let active: Vec<usize> = (0..7)
+            .filter(|&i| p.has_node() || (i != 1 && i != 4))
+            .collect();
+        let a = discrete_covariance(&phi, &gamma, 1000.0).expect("doubling");
+        let b = discrete_covariance_direct(&phi, &gamma, 1000.0, &active).expect("direct");
+        assert!(
+            (a - b).amax() < 1e-9 * a.amax(),
+            "{preset}: {}",
+            (a - b).amax() / a.amax()
+        );
+    }
+}

@@ -87,8 +87,13 @@ pub fn scalar_runs(configs: &[Config]) -> f64 {
     (configs.len() * configs[0].sim.steps as usize) as f64 / t.elapsed().as_secs_f64()
 }
 
-/// Exact stationary RMS, configurations per second (configuration built and validated each time).
+/// Exact stationary RMS, configurations per second (configuration built and validated each
+/// time; best of three).
 pub fn stationary(n: usize) -> f64 {
+    best_of_three(|| stationary_once(n))
+}
+
+fn stationary_once(n: usize) -> f64 {
     let sweep = crate::Sweep::from_toml(&format!(
         "analysis = \"stationary\"\n[baseline]\npreset = \"paper-bench\"\n[baseline.hvrs]\nl_h = inf\n[[axis]]\nparam = \"k_h\"\nstart = 10000.0\nstop = 100000.0\ncount = {n}\n"
     ))
