@@ -60,6 +60,7 @@ const NSYM: usize = NX * (NX + 1) / 2;
 
 /// Discrete stationary covariance by a direct solve of `P − Φ P Φᵀ = γ γᵀ var_w` for the 28
 /// symmetric unknowns (fixed size, on the stack); states outside `active` are held at zero.
+#[allow(clippy::needless_range_loop)]
 pub fn discrete_covariance_direct(
     phi: &Cov,
     gamma: &SVector<f64, NX>,
