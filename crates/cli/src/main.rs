@@ -2,8 +2,10 @@
 
 mod atomic;
 mod bench;
+mod dyno;
 mod freq;
 mod plot;
+mod reproduce;
 mod settings;
 mod simulate;
 mod svg;
@@ -66,6 +68,10 @@ enum Command {
     /// SVG figures from sweep, frequency-response and run files.
     #[command(subcommand)]
     Plot(plot::PlotKind),
+    /// The damper test rig of Section 5.4 (force loops, peak inertial force).
+    Dyno(Box<dyno::DynoArgs>),
+    /// Regenerate the paper's figures and tables into a folder with report.html.
+    Reproduce(reproduce::ReproduceArgs),
     /// Measure throughput on this machine.
     Bench(bench::BenchArgs),
     /// List the built-in parameter sets.
@@ -81,6 +87,8 @@ fn main() {
         Command::Freq(a) => freq::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Plot(k) => plot::run(k),
+        Command::Dyno(a) => dyno::run(a),
+        Command::Reproduce(a) => reproduce::run(a),
         Command::Presets => {
             for (name, what) in hvrs_model::presets::PRESETS {
                 println!("{name:<26} {what}");

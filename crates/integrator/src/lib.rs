@@ -4,6 +4,7 @@
 //! located inside the step; an optional audit accounts every joule exactly.
 #![warn(missing_docs)]
 
+pub mod dyno;
 pub mod engine;
 pub mod error;
 pub mod freq;
@@ -11,6 +12,7 @@ pub mod kernel;
 pub mod lyapunov;
 pub mod metrics;
 pub mod propagator;
+pub mod spectrum;
 pub mod stability;
 
 pub use engine::{simulate, Engine, LinearKernel, RunReport, Sample, SliceRoad};
