@@ -10,10 +10,14 @@ use crate::CliError;
 /// What to plot.
 #[derive(Debug, clap::Subcommand)]
 pub enum PlotKind {
-    /// Overlaid responses of a `hvrs freq --out` file for one channel.
+    /// Overlaid responses for one channel: a `hvrs freq --out` file (traditional, free and
+    /// stroke-limited HVRS), or a `hvrs freq --sweep` file with the configurations in --index.
     Freq {
-        /// The CSV written by `hvrs freq --out`.
+        /// The CSV written by `hvrs freq`.
         file: PathBuf,
+        /// Configurations to overlay from a sweep's frequency-response file, e.g. 0,12,40.
+        #[arg(long)]
+        index: Option<String>,
         /// Channel (body_acc, rel_dynamic_load, suspension_deflection, damper_velocity,
         /// inertial_force, hvrs_velocity, hvrs_deflection).
         #[arg(long, default_value = "body_acc")]
@@ -160,18 +164,30 @@ impl Table {
     }
 }
 
-fn save(out: &Path, svg: &str) -> Result<(), CliError> {
+/// Writes a figure as `NAME.svg` and `NAME.png` (both atomically; nothing if either fails).
+pub fn save_figure(out: &Path, svg: &str) -> Result<PathBuf, CliError> {
     if out.extension().and_then(|e| e.to_str()) != Some("svg") {
         return Err(CliError::input(format!(
-            "--out {}: figures are written as .svg",
+            "--out {}: give a .svg name (a .png twin is written beside it)",
             out.display()
         )));
     }
+    let png_path = out.with_extension("png");
+    let png = crate::svg::to_png(svg).map_err(CliError::input)?;
     let mut f = AtomicFile::create(out).map_err(CliError::input)?;
+    let mut g = AtomicFile::create(&png_path).map_err(CliError::input)?;
     std::io::Write::write_all(f.writer(), svg.as_bytes())
         .map_err(|e| CliError::input(format!("cannot write {}: {e}", out.display())))?;
+    std::io::Write::write_all(g.writer(), &png)
+        .map_err(|e| CliError::input(format!("cannot write {}: {e}", png_path.display())))?;
     f.commit().map_err(CliError::input)?;
-    println!("figure written to {}", out.display());
+    g.commit().map_err(CliError::input)?;
+    Ok(png_path)
+}
+
+fn save(out: &Path, svg: &str) -> Result<(), CliError> {
+    let png = save_figure(out, svg)?;
+    println!("figure written to {} and {}", out.display(), png.display());
     Ok(())
 }
 
@@ -221,21 +237,59 @@ pub fn label(name: &str) -> String {
 /// Runs `hvrs plot`.
 pub fn run(kind: &PlotKind) -> Result<(), CliError> {
     match kind {
-        PlotKind::Freq { file, channel, out } => {
+        PlotKind::Freq {
+            file,
+            index,
+            channel,
+            out,
+        } => {
             let t = Table::read(file)?;
             let f = t.numbers("freq_hz")?;
             let mut series = vec![];
-            for (pre, name) in [
-                ("trad", "traditional"),
-                ("hvrs", "HVRS free"),
-                ("limited", "HVRS stroke-limited"),
-            ] {
-                let v = t.numbers(&format!("{pre}_{channel}"))?;
-                series.push(Series {
-                    name: name.into(),
-                    points: f.iter().copied().zip(v).collect(),
-                    scatter: false,
-                });
+            if t.header.first().map(String::as_str) == Some("index") {
+                let idx = t.numbers("index")?;
+                let v = t.numbers(channel)?;
+                let list = index.as_ref().ok_or_else(|| {
+                    CliError::input(format!(
+                        "{} holds a sweep's responses: choose configurations with --index",
+                        file.display()
+                    ))
+                })?;
+                for x in list.split(',') {
+                    let w: u64 = x.trim().parse().map_err(|_| {
+                        CliError::input(format!(
+                            "--index '{x}': expected whole numbers, e.g. 0,12,40"
+                        ))
+                    })?;
+                    let points: Vec<(f64, f64)> = (0..t.rows.len())
+                        .filter(|&k| idx[k] as u64 == w)
+                        .map(|k| (f[k], v[k]))
+                        .collect();
+                    if points.is_empty() {
+                        return Err(CliError::input(format!(
+                            "--index {w}: no such configuration in {}",
+                            file.display()
+                        )));
+                    }
+                    series.push(Series {
+                        name: format!("configuration #{w}"),
+                        points,
+                        scatter: false,
+                    });
+                }
+            } else {
+                for (pre, name) in [
+                    ("trad", "traditional"),
+                    ("hvrs", "HVRS free"),
+                    ("limited", "HVRS stroke-limited"),
+                ] {
+                    let v = t.numbers(&format!("{pre}_{channel}"))?;
+                    series.push(Series {
+                        name: name.into(),
+                        points: f.iter().copied().zip(v).collect(),
+                        scatter: false,
+                    });
+                }
             }
             let svg = line_plot(
                 &format!("|{channel} / road velocity|"),

@@ -548,6 +548,9 @@ pub fn run(args: &ReproduceArgs) -> Result<(), CliError> {
         for fig in &figs {
             std::fs::write(stage.join(&fig.file), &fig.svg)
                 .map_err(|e| werr(&stage.join(&fig.file), e))?;
+            let png = crate::svg::to_png(&fig.svg).map_err(CliError::input)?;
+            let png_path = stage.join(fig.file.replace(".svg", ".png"));
+            std::fs::write(&png_path, png).map_err(|e| werr(&png_path, e))?;
         }
         std::fs::write(stage.join("report.md"), &md).map_err(|e| werr(&stage, e))?;
         std::fs::write(stage.join("report.html"), &html).map_err(|e| werr(&stage, e))?;
@@ -566,7 +569,7 @@ pub fn run(args: &ReproduceArgs) -> Result<(), CliError> {
     }
     result?;
     println!(
-        "{} figures, report.html, report.md and tables.json written to {}",
+        "{} figures (SVG and PNG), report.html, report.md and tables.json written to {}",
         figs.len(),
         out.display()
     );

@@ -394,3 +394,29 @@ pub fn heatmap(
     );
     out
 }
+
+/// The embedded font (DejaVu Sans, see assets/DejaVuSans-LICENSE.txt): PNG figures need no
+/// system font library or installed font.
+const FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
+
+/// Rasterises one of our SVG figures to PNG at twice its nominal size.
+pub fn to_png(svg: &str) -> Result<Vec<u8>, String> {
+    use resvg::{tiny_skia, usvg};
+    let mut opt = usvg::Options {
+        font_family: "DejaVu Sans".into(),
+        ..usvg::Options::default()
+    };
+    opt.fontdb_mut().load_font_data(FONT.to_vec());
+    let tree = usvg::Tree::from_str(svg, &opt).map_err(|e| format!("cannot render figure: {e}"))?;
+    let size = tree.size().to_int_size();
+    let mut pixmap =
+        tiny_skia::Pixmap::new(size.width() * 2, size.height() * 2).ok_or("figure has no size")?;
+    resvg::render(
+        &tree,
+        tiny_skia::Transform::from_scale(2.0, 2.0),
+        &mut pixmap.as_mut(),
+    );
+    pixmap
+        .encode_png()
+        .map_err(|e| format!("cannot encode PNG: {e}"))
+}

@@ -67,6 +67,12 @@ fn reproduce_writes_every_figure_and_the_tables() {
             svg.starts_with("<svg") && svg.contains("<polyline"),
             "{file} has no curve"
         );
+        let png = std::fs::read(out.join(file.replace(".svg", ".png")))
+            .unwrap_or_else(|_| panic!("{file}: PNG missing"));
+        assert!(
+            png.starts_with(b"\x89PNG") && png.len() > 5_000,
+            "{file}: PNG empty"
+        );
         for w in *wants {
             assert!(svg.contains(w), "{file} lacks '{w}'");
         }

@@ -239,12 +239,61 @@ fn freq_and_plots_produce_figures_with_their_series() {
         assert!(svg.contains(want), "freq figure lacks {want}");
     }
     assert_eq!(svg.matches("<polyline").count(), 3);
+    let png = std::fs::read(d.join("f.png")).expect("png twin");
+    assert!(
+        png.starts_with(b"\x89PNG") && png.len() > 10_000,
+        "a real PNG"
+    );
     let sw = d.join("s.csv");
     let spec = d.join("s.toml");
     std::fs::write(&spec, "[baseline]\npreset = \"paper-bench\"\n[baseline.sim]\nt_end = 1.0\n[[axis]]\nparam = \"k_h\"\nvalues = [20000.0, 30000.0, 40000.0]\n[[axis]]\nparam = \"c_h\"\nvalues = [100.0, 300.0]\n").expect("w");
     assert!(hvrs(&["sweep", s(&spec), "--out", s(&sw), "--quiet"])
         .status
         .success());
+    let fs = d.join("fs.csv");
+    assert!(hvrs(&[
+        "freq",
+        "--sweep",
+        s(&spec),
+        "--points",
+        "50",
+        "--out",
+        s(&fs)
+    ])
+    .status
+    .success());
+    let over = d.join("over.svg");
+    let o = hvrs(&[
+        "plot",
+        "freq",
+        s(&fs),
+        "--index",
+        "0,5",
+        "--channel",
+        "suspension_deflection",
+        "--out",
+        s(&over),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let svg = std::fs::read_to_string(&over).expect("svg");
+    assert!(
+        svg.contains("configuration #0")
+            && svg.contains("configuration #5")
+            && svg.matches("<polyline").count() == 2
+    );
+    let o = hvrs(&[
+        "plot",
+        "freq",
+        s(&fs),
+        "--index",
+        "99",
+        "--out",
+        s(&d.join("x.svg")),
+    ]);
+    assert!(
+        o.status.code() == Some(2)
+            && String::from_utf8_lossy(&o.stderr).contains("no such configuration")
+    );
     let heat = d.join("h.svg");
     assert!(hvrs(&[
         "plot",
@@ -327,7 +376,7 @@ fn freq_and_plots_produce_figures_with_their_series() {
         ),
         (
             vec!["plot", "freq", s(&f), "--out", s(&d.join("x.png"))],
-            "written as .svg",
+            "give a .svg name",
         ),
         (
             vec![
