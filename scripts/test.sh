@@ -1,10 +1,14 @@
 #!/usr/bin/env bash
 # The whole test suite, Rust and Python: the README's test command. Installs what it needs.
+# HVRS_FUZZ_SECONDS sets the fuzzing time per target (default 3 s; CI uses 60 s).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+rm -f target/tmp/reliability-*.txt
 echo "== cargo test (workspace)"
 cargo test --workspace --locked
 if [ -f scripts/test-python.sh ]; then
   echo "== python tests"
   bash scripts/test-python.sh
 fi
+echo "== reliability report"
+cat target/tmp/reliability-*.txt 2>/dev/null || echo "(no reliability report written)"

@@ -91,6 +91,12 @@ fn killed_sweeps_resume_to_the_uninterrupted_file() {
         assert!(partial.exists(), "finished rows stay on disk after a kill");
     }
     assert!(kills >= 1, "the sweep must have been killed at least once");
+    let report = |name: &str, line: String| {
+        let _ = std::fs::write(
+            Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("reliability-{name}.txt")),
+            line + "\n",
+        );
+    };
     if !out.exists() {
         let o = hvrs(&[
             "sweep",
@@ -419,6 +425,12 @@ fn a_million_configurations_of_exact_rms_stay_under_256_mb() {
         .and_then(|v| v.trim_end_matches(" MB").parse().ok())
         .expect("peak memory line");
     println!("load test: 1000000 configurations, peak memory {mb:.1} MB");
+    let _ = std::fs::write(
+        Path::new(env!("CARGO_TARGET_TMPDIR")).join("reliability-load.txt"),
+        format!(
+            "load: 1000000 configurations (exact RMS), peak memory {mb:.1} MB (limit 256 MB)\n"
+        ),
+    );
     assert!(mb < 256.0, "peak memory {mb} MB");
     let rows = std::fs::read_to_string(&out).expect("csv").lines().count();
     assert_eq!(rows, 1_000_002);

@@ -295,14 +295,19 @@ impl Sweep {
                 .map(|a| &a.values[index as usize])
                 .collect(),
             Combine::Grid => {
+                // Mixed radix, first axis slowest; a sweep without axes is its baseline alone.
                 let mut rest = index;
-                let mut out = vec![&self.axes[0].values[0]; self.axes.len()];
+                let mut digits = vec![0usize; self.axes.len()];
                 for (k, a) in self.axes.iter().enumerate().rev() {
                     let n = a.values.len() as u64;
-                    out[k] = &a.values[(rest % n) as usize];
+                    digits[k] = (rest % n) as usize;
                     rest /= n;
                 }
-                out
+                self.axes
+                    .iter()
+                    .zip(digits)
+                    .map(|(a, d)| &a.values[d])
+                    .collect()
             }
         }
     }
@@ -462,7 +467,7 @@ fn build_axis(a: &RawAxis, i: usize, seed: u64, baseline: &RawConfig) -> Result<
                 .collect(),
             (Some(kind), _) => {
                 let mut rng = Xoshiro256PlusPlus::seed_from_u64(
-                    seed ^ ((i as u64 + 1) * 0x9E37_79B9_7F4A_7C15),
+                    seed ^ (i as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15),
                 );
                 match kind {
                     Sampling::Random => (0..n).map(|_| map(rng.random::<f64>())).collect(),

@@ -1,0 +1,475 @@
+//! The reliability suite (issue 6): one table of bad inputs across the CLI, configuration and
+//! sweep TOML, road CSV and output paths — each must give one line naming the field and value,
+//! exit code 2, no panic and no file left behind — plus bounded fuzzing of the parsers and a
+//! sweep in which a known fraction of configurations diverges. Counts go to
+//! `$CARGO_TARGET_TMPDIR/reliability-*.txt`; `scripts/test.sh` prints them at the end.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::time::{Duration, Instant};
+
+fn bin() -> &'static str {
+    env!("CARGO_BIN_EXE_hvrs")
+}
+
+fn report(name: &str, line: &str) {
+    let p = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("reliability-{name}.txt"));
+    let _ = std::fs::write(p, format!("{line}\n"));
+}
+
+fn tmpdir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("hvrs-rel-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("tmp");
+    d
+}
+
+fn listing(d: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(d)
+        .map(|r| {
+            r.filter_map(|e| e.ok())
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .collect()
+        })
+        .unwrap_or_default();
+    v.sort();
+    v
+}
+
+/// Files the table's cases read. `{D}` in a case stands for this folder.
+fn fixtures(d: &Path) {
+    let w = |n: &str, b: &[u8]| std::fs::write(d.join(n), b).expect("fixture");
+    w(
+        "unknown.toml",
+        b"preset = \"paper-bench\"\n[vehicle]\nmass = 3\n",
+    );
+    w(
+        "type.toml",
+        b"preset = \"paper-bench\"\n[vehicle]\nm_s = \"heavy\"\n",
+    );
+    w("syntax.toml", b"[vehicle\n");
+    w("binary.toml", &[0, 159, 146, 150, 255, 0]);
+    w("empty.csv", b"");
+    w("binary.csv", &[0, 159, 146, 150, 255]);
+    w("back.csv", b"distance,height\n0,0\n2,0.01\n1,0.0\n");
+    w("onecol.csv", b"0\n1\n");
+    w("short.csv", b"0,0\n1,0.001\n");
+    w("nan.csv", b"0,0\n1,nan\n");
+    w("words.csv", b"distance,height\n0,0\nten,1\n");
+    w(
+        "empty_axis.toml",
+        b"[baseline]\npreset = \"paper-bench\"\n[[axis]]\nparam = \"k_h\"\nvalues = []\n",
+    );
+    w("huge.toml", b"[baseline]\npreset = \"paper-bench\"\n[[axis]]\nparam = \"k_h\"\nstart = 1.0\nstop = 2.0\ncount = 1000\n[[axis]]\nparam = \"c_h\"\nstart = 1.0\nstop = 2.0\ncount = 1000\n[[axis]]\nparam = \"m_h\"\nstart = 0.1\nstop = 1.0\ncount = 1000\n");
+    w("zero_count.toml", b"[baseline]\npreset = \"paper-bench\"\n[[axis]]\nparam = \"k_h\"\nstart = 1.0\nstop = 2.0\ncount = 0\n");
+    w(
+        "bad_axis.toml",
+        b"[baseline]\npreset = \"paper-bench\"\n[[axis]]\nparam = \"k_q\"\nvalues = [1.0]\n",
+    );
+    w("nonphys.toml", b"[baseline]\npreset = \"paper-bench\"\n[[axis]]\nparam = \"m_s\"\nstart = -100.0\nstop = 100.0\ncount = 3\n");
+    w(
+        "spec_typo.toml",
+        b"[baseline]\npreset = \"paper-bench\"\nsweep_size = 3\n",
+    );
+    w("ok.toml", b"[baseline]\npreset = \"paper-bench\"\n[baseline.sim]\nt_end = 0.5\n[[axis]]\nparam = \"k_h\"\nvalues = [20000.0, 30000.0]\n");
+    w("not_sweep.csv", b"a,b\n1,2\n");
+    std::fs::create_dir_all(d.join("ro")).expect("ro");
+}
+
+/// (arguments with {D} for the fixture folder, text the message must contain)
+const TABLE: &[(&str, &str)] = &[
+    ("simulate --set m_s=-1", "vehicle.m_s = -1"),
+    ("simulate --set m_u=0", "vehicle.m_u = 0"),
+    ("simulate --set m_h=0", "hvrs.m_h = 0"),
+    ("simulate --set k_s=nan", "vehicle.k_s = NaN"),
+    ("simulate --set k_u=inf", "vehicle.k_u = inf"),
+    ("simulate --set k_h=-3e4", "hvrs.k_h = -30000"),
+    ("simulate --set c_u=-1", "vehicle.c_u = -1"),
+    ("simulate --set d_u=0", "absorber.d_u = 0"),
+    ("simulate --set d_u=1.5", "absorber.d_u = 1.5"),
+    ("simulate --set r_d=5", "absorber.r_d = 5"),
+    ("simulate --set c_s=1e9", "absorber.c_s = 1000000000"),
+    ("simulate --set l_h=0", "hvrs.l_h = 0"),
+    ("simulate --set l_h=-0.01", "hvrs.l_h = -0.01"),
+    (
+        "simulate --set inertance_split=2",
+        "hvrs.inertance_split = 2",
+    ),
+    ("simulate --dt 0", "sim.dt = 0"),
+    ("simulate --dt -1e-3", "sim.dt = -0.001"),
+    ("simulate --t-end 0.0001", "sim.t_end = 0.0001"),
+    ("simulate --t-end 1e12", "sim.t_end = 1000000000000"),
+    ("simulate --method rk4 --set m_r=0", "RK4 stability limit"),
+    ("simulate --method rk4 --dt 0.01", "RK4 stability limit"),
+    ("simulate --set period=0.0015", "control.period = 0.0015"),
+    ("simulate --set pwm_levels=0", "control.pwm_levels = 0"),
+    (
+        "simulate --set duty_min=0.9 --set duty_max=0.5",
+        "control.duty_max = 0.5",
+    ),
+    ("simulate --set nonsense=1", "unknown parameter 'nonsense'"),
+    ("simulate --set k_h", "expected KEY=VALUE"),
+    ("simulate --set k_h=abc", "hvrs.k_h = 'abc' is not a number"),
+    ("simulate --set seed=-4", "road.seed = '-4'"),
+    ("simulate --set road.class=Z", "road.class = 'Z'"),
+    ("simulate --set speed_kmh=0", "road.speed_kmh = 0"),
+    ("simulate --method euler", "sim.method = 'euler'"),
+    ("simulate --preset nope", "preset = 'nope'"),
+    ("simulate --decimate 0", "--decimate = 0"),
+    ("simulate {D}/unknown.toml", "unknown field `mass`"),
+    ("simulate {D}/type.toml", "m_s"),
+    ("simulate {D}/syntax.toml", "syntax.toml"),
+    ("simulate {D}/binary.toml", "not a text file"),
+    ("simulate {D}/missing.toml", "cannot read"),
+    ("simulate {D}", "is a directory"),
+    (
+        "simulate --set road.kind=csv --set road.file={D}/empty.csv",
+        "at least 2 data rows",
+    ),
+    (
+        "simulate --set road.kind=csv --set road.file={D}/binary.csv",
+        "not a text file",
+    ),
+    (
+        "simulate --set road.kind=csv --set road.file={D}/back.csv",
+        "line 4: distance 1 m is not greater",
+    ),
+    (
+        "simulate --set road.kind=csv --set road.file={D}/onecol.csv",
+        "expected 2 columns",
+    ),
+    (
+        "simulate --set road.kind=csv --set road.file={D}/short.csv",
+        "profile covers 1.000 m",
+    ),
+    (
+        "simulate --set road.kind=csv --set road.file={D}/nan.csv",
+        "non-finite",
+    ),
+    (
+        "simulate --set road.kind=csv --set road.file={D}/words.csv",
+        "line 3: 'ten,1' is not two numbers",
+    ),
+    (
+        "simulate --set road.kind=csv --set road.file={D}",
+        "is a directory",
+    ),
+    (
+        "simulate --set road.kind=csv --set road.file={D}/none.csv",
+        "cannot read",
+    ),
+    ("simulate --out {D}/nofolder/run.csv", "does not exist"),
+    (
+        "simulate --out {D}/run.txt",
+        "extension must be .csv or .mcap",
+    ),
+    ("simulate --out {D}", "is a directory"),
+    ("sweep {D}/empty_axis.toml --out {D}/o.csv", "is empty"),
+    (
+        "sweep {D}/huge.toml --out {D}/o.csv",
+        "1000000000 configurations",
+    ),
+    ("sweep {D}/zero_count.toml --out {D}/o.csv", "count: = 0"),
+    (
+        "sweep {D}/bad_axis.toml --out {D}/o.csv",
+        "unknown parameter 'k_q'",
+    ),
+    (
+        "sweep {D}/nonphys.toml --out {D}/o.csv",
+        "vehicle.m_s = -100",
+    ),
+    (
+        "sweep {D}/spec_typo.toml --out {D}/o.csv",
+        "unknown field `sweep_size`",
+    ),
+    ("sweep --shard 3/2 --out {D}/o.csv", "must be < n = 2"),
+    ("sweep --shard 1/0 --out {D}/o.csv", "n must be ≥ 1"),
+    ("sweep --threads 0 --out {D}/o.csv", "--threads = 0"),
+    ("sweep --out {D}/o.parquet", "extension must be .csv"),
+    (
+        "sweep {D}/ok.toml --out {D}/nofolder/o.csv",
+        "does not exist",
+    ),
+    (
+        "sweep {D}/ok.toml --resume --out {D}/not_sweep.csv",
+        "different sweep spec",
+    ),
+    (
+        "merge {D}/not_sweep.csv --out {D}/m.csv",
+        "not an hvrs sweep output",
+    ),
+    ("freq --f-min 0", "--f-min = 0"),
+    ("freq --points 1", "--points = 1"),
+    (
+        "plot heatmap {D}/not_sweep.csv --x a --y b --out {D}/h.svg",
+        "not an hvrs sweep output",
+    ),
+    (
+        "plot series {D}/not_sweep.csv --columns z --out {D}/h.svg",
+        "column 't' is not in",
+    ),
+    ("dyno --backlash 1", "--backlash = 1"),
+    ("reproduce --out {D}", "is not an earlier hvrs report"),
+];
+
+fn run_case(args: &str, d: &Path) -> Output {
+    let argv: Vec<String> = args
+        .split_whitespace()
+        .map(|a| a.replace("{D}", &d.display().to_string()))
+        .collect();
+    Command::new(bin()).args(&argv).output().expect("run")
+}
+
+#[test]
+fn every_bad_input_is_one_line_exit_2_and_leaves_nothing() {
+    let d = tmpdir("table");
+    fixtures(&d);
+    let before = listing(&d);
+    let mut tried = 0;
+    for (args, want) in TABLE {
+        let o = run_case(args, &d);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args}: {err}");
+        assert_eq!(
+            err.trim_end().lines().count(),
+            1,
+            "{args}: one line, got {err}"
+        );
+        assert!(err.contains(want), "{args}: expected '{want}' in {err}");
+        assert!(!err.contains("panicked"), "{args}");
+        assert_eq!(listing(&d), before, "{args} left a file behind");
+        tried += 1;
+    }
+    // An unwritable folder (permission bits bind only non-root users) and a full disk.
+    let ro = d.join("ro");
+    let mut perm = std::fs::metadata(&ro).expect("meta").permissions();
+    std::os::unix::fs::PermissionsExt::set_mode(&mut perm, 0o555);
+    std::fs::set_permissions(&ro, perm).expect("chmod");
+    let o = Command::new(bin())
+        .args(["simulate", "--t-end", "0.1", "--out"])
+        .arg(ro.join("x.csv"))
+        .output()
+        .expect("run");
+    if o.status.code() == Some(2) {
+        assert!(String::from_utf8_lossy(&o.stderr).contains("cannot write in folder"));
+        tried += 1;
+    }
+    // File-size limit with SIGXFSZ ignored: writes fail with EFBIG, as on a full disk.
+    let full = d.join("full.csv");
+    let o = Command::new("sh")
+        .arg("-c")
+        .arg(format!(
+            "trap '' XFSZ; ulimit -f 16; exec '{}' simulate --t-end 5 --out '{}'",
+            bin(),
+            full.display()
+        ))
+        .output()
+        .expect("sh");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "full disk: {err}");
+    assert!(
+        err.contains("cannot write") && err.trim_end().lines().count() == 1,
+        "{err}"
+    );
+    assert!(
+        !full.exists() && listing(&d).iter().all(|f| !f.contains("full.csv")),
+        "no partial output: {:?}",
+        listing(&d)
+    );
+    tried += 1;
+    report(
+        "bad-inputs",
+        &format!("bad inputs tried: {tried} (one line, exit code 2, no file left, no panic)"),
+    );
+}
+
+/// A small xorshift generator: the fuzzer is deterministic for a seed.
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        self.0
+    }
+    fn below(&mut self, n: usize) -> usize {
+        (self.next() % n.max(1) as u64) as usize
+    }
+}
+
+const TOKENS: &[&str] = &[
+    "=",
+    "[",
+    "]",
+    "[[axis]]",
+    "\"",
+    "inf",
+    "nan",
+    "-1e308",
+    "1e400",
+    "0",
+    "-0",
+    "preset",
+    "\"paper-bench\"",
+    "k_h",
+    "values = []",
+    "count = 18446744073709551615",
+    "\n",
+    ",",
+    "#",
+    "\u{0}",
+    "é",
+    "start = 1.0",
+    "stop = -1.0",
+    "scale = \"log\"",
+    "sample = \"lhs\"",
+];
+
+fn mutate(rng: &mut Rng, seed: &str) -> String {
+    let mut s: Vec<char> = seed.chars().collect();
+    for _ in 0..=rng.below(6) {
+        match rng.below(5) {
+            0 if !s.is_empty() => {
+                let i = rng.below(s.len());
+                s.remove(i);
+            }
+            1 => {
+                let i = rng.below(s.len() + 1);
+                let t = TOKENS[rng.below(TOKENS.len())];
+                for (k, c) in t.chars().enumerate() {
+                    s.insert(i + k, c);
+                }
+            }
+            2 if !s.is_empty() => {
+                let i = rng.below(s.len());
+                s[i] = char::from_u32((rng.next() % 0x80) as u32).unwrap_or('x');
+            }
+            3 if !s.is_empty() => s.truncate(rng.below(s.len())),
+            _ => {
+                let i = rng.below(s.len() + 1);
+                s.insert(i, char::from(b'0' + (rng.next() % 10) as u8));
+            }
+        }
+    }
+    s.into_iter().collect()
+}
+
+/// Inputs the fuzzer once crashed on: replayed first, every run.
+const REGRESSIONS: &[&str] = &[
+    // A sampled second axis overflowed the per-axis seed multiplication (fixed: wrapping_mul).
+    // A sweep without axes indexed axes[0] (fixed: it is its baseline alone).
+    "[baseline]\npreset = \"paper-bench\"\n",
+    "[baseline]\npreset = \"paper-bench\"\n[[axis]]\nparam = \"m_r\"\nstart = 0.30\nstop = 60.0\nstep = 20.0\n[[axis]]\nparam = \"k_h\"\nsample = \"lhs\"\nstart = 1e4\nstop = 5e4\ncount = 4\n",
+];
+
+fn fuzz(name: &str, seeds: &[&str], target: &dyn Fn(&str)) -> (u64, f64) {
+    for r in REGRESSIONS {
+        if std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| target(r))).is_err() {
+            panic!("{name}: regression input panics again: {r:?}");
+        }
+    }
+    let secs: f64 = std::env::var("HVRS_FUZZ_SECONDS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(3.0);
+    let mut rng = Rng(0x5EED_0000 ^ name.len() as u64);
+    let start = Instant::now();
+    let mut n = 0u64;
+    while start.elapsed() < Duration::from_secs_f64(secs) {
+        let pick = rng.below(seeds.len());
+        let input = mutate(&mut rng, seeds[pick]);
+        if std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| target(&input))).is_err() {
+            panic!("{name}: panic on input {input:?}");
+        }
+        n += 1;
+    }
+    (n, start.elapsed().as_secs_f64())
+}
+
+const CONFIG_SEEDS: &[&str] = &[
+    "preset = \"paper-bench\"\n[hvrs]\nk_h = 40000.0\nl_h = 0.01\n[road]\nkind = \"sine\"\namplitude = 0.01\nfrequency = 2.0\n[sim]\nt_end = 1.0\n",
+    "kind = \"traditional\"\n[vehicle]\nm_s = 300.0\nm_u = 40.0\nk_s = 2e4\nk_u = 1.8e5\nc_u = 50.0\n[absorber]\nc_s = 1200.0\nm_r = 50.0\ni_r = 16.0\nr_g = 0.03\nk_e = 0.05\nk_t = 0.4\nr_m = 1.0\nr_r = 20.0\n[sim]\ndt = 0.001\nt_end = 1.0\n",
+    "preset = \"paper-bench-skyhook\"\n[control]\npwm_levels = 8\nduty_min = 0.1\nperiod = 0.002\n",
+];
+
+const SWEEP_SEEDS: &[&str] = &[
+    "analysis = \"stationary\"\n[baseline]\npreset = \"paper-bench\"\n[[axis]]\nparam = \"k_h\"\nstart = 1e4\nstop = 1e5\ncount = 3\nscale = \"log\"\n",
+    "combine = \"zip\"\n[baseline]\npreset = \"paper-bench\"\n[reference]\nkind = \"traditional\"\n[[axis]]\nparam = \"c_h\"\nvalues = [100.0, 200.0]\n[[axis]]\nparam = \"l_h\"\nvalues = [\"inf\", 0.01]\n",
+    "[baseline]\npreset = \"paper-bench\"\n[[axis]]\nparam = \"m_r\"\nstart = 0.0\nstop = 60.0\nstep = 20.0\n[[axis]]\nparam = \"k_h\"\nsample = \"lhs\"\nstart = 1e4\nstop = 5e4\ncount = 4\n",
+];
+
+const CSV_SEEDS: &[&str] = &[
+    "distance,height\n0,0\n1,0.001\n2,-0.002\n3,0.0005\n",
+    "# measured\n0;0\n0.5;0.01\n1.0;0.02\n",
+    "0\t0\n10\t1e-3\n20\t-1e-3\n",
+];
+
+#[test]
+fn fuzzed_configs_sweeps_and_road_csvs_never_panic() {
+    let (n1, t1) = fuzz("config", CONFIG_SEEDS, &|s| {
+        if let Ok(raw) = hvrs_model::RawConfig::from_toml(s) {
+            if let Ok(cfg) = hvrs_model::Config::from_raw(&raw) {
+                let _ = cfg.describe();
+            }
+        }
+    });
+    let (n2, t2) = fuzz("sweep", SWEEP_SEEDS, &|s| {
+        if let Ok(sw) = hvrs_sweep::Sweep::from_toml(s) {
+            for i in 0..sw.count.min(3) {
+                let _ = sw.config_at(i);
+            }
+        }
+    });
+    let (n3, t3) = fuzz("road-csv", CSV_SEEDS, &|s| {
+        if let Ok(p) = hvrs_model::road::Profile::parse(s) {
+            let _ = p.resample(10.0, 0.01, 20);
+        }
+    });
+    println!("fuzz: config {n1} inputs in {t1:.1} s, sweep {n2} in {t2:.1} s, road CSV {n3} in {t3:.1} s");
+    report(
+        "fuzz",
+        &format!("fuzzing: {:.0} s, {} executions (config {n1}, sweep spec {n2}, road CSV {n3}), 0 crashes", t1 + t2 + t3, n1 + n2 + n3),
+    );
+    assert!(n1 > 100 && n2 > 10 && n3 > 100);
+}
+
+#[test]
+fn a_sweep_with_a_known_fraction_of_diverging_roads_completes_with_the_right_counts() {
+    let d = tmpdir("diverge");
+    // A measured profile that blows up: heights of 1e300 m overflow the tyre force to infinity.
+    let mut bad = String::from("distance,height\n");
+    let mut good = bad.clone();
+    for i in 0..=400 {
+        let x = i as f64;
+        good.push_str(&format!("{x},{}\n", 0.002 * (x / 3.0).sin()));
+        bad.push_str(&format!("{x},{}\n", if i > 50 { 1e300 } else { 0.0 }));
+    }
+    std::fs::write(d.join("good.csv"), good).expect("w");
+    std::fs::write(d.join("bad.csv"), bad).expect("w");
+    let spec = format!(
+        "[baseline]\npreset = \"paper-bench\"\n[baseline.road]\nkind = \"csv\"\nfile = \"{g}\"\n[baseline.sim]\nt_end = 10.0\n[[axis]]\nparam = \"road.file\"\nvalues = [\"{g}\", \"{b}\", \"{g}\", \"{b}\", \"{g}\"]\n[[axis]]\nparam = \"k_h\"\nvalues = [20000.0, 30000.0, 40000.0, 50000.0]\n",
+        g = d.join("good.csv").display(),
+        b = d.join("bad.csv").display()
+    );
+    std::fs::write(d.join("s.toml"), spec).expect("w");
+    let out = d.join("o.csv");
+    let o = Command::new(bin())
+        .args(["sweep", "--quiet", "--out"])
+        .arg(&out)
+        .arg(d.join("s.toml"))
+        .output()
+        .expect("run");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&out).expect("csv");
+    let diverged = text
+        .lines()
+        .filter(|l| l.contains("diverged: diverged at t = "))
+        .count();
+    let ok = text.lines().skip(2).filter(|l| l.contains(",ok,")).count();
+    assert_eq!(
+        (diverged, ok),
+        (8, 12),
+        "2 of 5 roads diverge for each of 4 k_h"
+    );
+    assert!(String::from_utf8_lossy(&o.stdout).contains("12 ok, 8 diverged"));
+}
