@@ -116,6 +116,12 @@ fn killed_sweeps_resume_to_the_uninterrupted_file() {
         "resumed file equals the uninterrupted one"
     );
     assert!(!partial.exists());
+    report(
+        "kills",
+        format!(
+            "kills survived: {kills} SIGKILL + resume, file byte-identical to an uninterrupted run"
+        ),
+    );
 }
 
 #[test]
