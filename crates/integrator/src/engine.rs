@@ -14,7 +14,9 @@ use nalgebra::Vector3;
 use crate::error::SimError;
 use crate::kernel::{self, Cols, KR};
 use crate::metrics::{Accumulator, EnergyAudit, Metrics};
-use crate::propagator::{augment, dyadic_expm1, dyadic_quadrature, dyadic_rk4, tops, Top, LEVELS};
+use crate::propagator::{
+    augment, dyadic_expm1, dyadic_quadrature, dyadic_rk4, expm1, rk4_matrix, tops, Top, LEVELS,
+};
 use crate::stability;
 
 /// Most stop events accepted inside one step before the run is declared chattering.
@@ -181,11 +183,8 @@ impl Engine {
     /// its step kernel, so that many of them can be batched across SIMD lanes.
     pub fn linear_kernel(&mut self) -> Option<LinearKernel> {
         let sim = self.cfg.sim;
-        if self.has_events
-            || self.controller.is_active()
-            || sim.method != Method::Exact
-            || sim.energy_audit
-        {
+        // Both methods are a fixed matrix per step (exact: Φ; RK4: T₄), so both batch.
+        if self.has_events || self.controller.is_active() || sim.energy_audit {
             return None;
         }
         let e = self.entry(Mode::Free, 0);
@@ -253,14 +252,16 @@ impl Engine {
             let (c_s, r_d, duty) = self.slot_c_s(slot);
             let sys = self.plant.mode_system(mode, c_s);
             let dt = self.cfg.sim.dt;
-            let needs_exact = self.cfg.sim.method == Method::Exact || self.cfg.sim.energy_audit;
-            // (The audit integrates the exact trajectory from each step's start, whatever the method.)
-            let e = if needs_exact {
+            let audit = self.cfg.sim.energy_audit;
+            // The audit integrates the exact trajectory from each step's start, whatever the
+            // method, and needs every level at once; otherwise only the full step is built now
+            // and the bisection levels when an event first needs them (see `with_table`).
+            let e = if audit {
                 dyadic_expm1(&sys.abar, dt)
             } else {
                 Vec::new()
             };
-            let energy = if self.cfg.sim.energy_audit {
+            let energy = if audit {
                 let f = &sys.energy;
                 let r = dyadic_quadrature(&sys.abar, &f.road_power, &e, dt);
                 let d = dyadic_quadrature(&sys.abar, &f.dissipation, &e, dt);
@@ -269,16 +270,20 @@ impl Engine {
             } else {
                 Vec::new()
             };
-            let table = match self.cfg.sim.method {
-                Method::Exact => tops(&e),
-                Method::Rk4 => tops(&dyadic_rk4(&sys.abar, dt)),
+            let full_step = match self.cfg.sim.method {
+                Method::Exact => expm1(&sys.abar, dt),
+                Method::Rk4 => rk4_matrix(&sys.abar, dt),
             };
+            let table = match (audit, self.cfg.sim.method) {
+                (true, Method::Exact) => tops(&e),
+                (true, Method::Rk4) => tops(&dyadic_rk4(&sys.abar, dt)),
+                (false, _) => Vec::new(),
+            };
+            let e0: Top = full_step.fixed_view::<7, 9>(0, 0).into_owned();
             let mut cols: Cols<f64> = [[0.0; KR]; 9];
             for (j, col) in cols.iter_mut().enumerate() {
-                if let Some(e0) = table.first() {
-                    for r in 0..7 {
-                        col[r] = e0[(r, j)];
-                    }
+                for r in 0..7 {
+                    col[r] = e0[(r, j)];
                 }
                 col[7] = sys.body_acc[j];
                 col[8] = sys.tyre_load[j];
@@ -293,6 +298,32 @@ impl Engine {
                 share,
                 duty,
             }));
+        }
+        self.cache[idx].as_deref().expect("entry just built")
+    }
+
+    /// The entry with its bisection levels, built on first use: level 0 is the full step the
+    /// kernel takes (same bits), levels 1.. halve it down to dt/2^LEVELS.
+    fn with_table(&mut self, mode: Mode, slot: usize) -> &ModeEntry {
+        let idx = mode.index() * self.slots + slot;
+        self.entry(mode, slot);
+        let dt = self.cfg.sim.dt;
+        let method = self.cfg.sim.method;
+        if let Some(e) = self.cache[idx].as_deref_mut() {
+            if e.table.is_empty() {
+                let mut levels = match method {
+                    Method::Exact => tops(&dyadic_expm1(&e.sys.abar, dt)),
+                    Method::Rk4 => tops(&dyadic_rk4(&e.sys.abar, dt)),
+                };
+                let mut full = Top::zeros();
+                for j in 0..9 {
+                    for r in 0..7 {
+                        full[(r, j)] = e.cols[j][r];
+                    }
+                }
+                levels[0] = full;
+                e.table = levels;
+            }
         }
         self.cache[idx].as_deref().expect("entry just built")
     }
@@ -543,7 +574,7 @@ impl Engine {
             let lvl = align.max(refine);
             let chunk = total >> lvl;
             let z = augment(x, w);
-            let e = self.entry(*mode, slot);
+            let e = self.with_table(*mode, slot);
             let xn = *x + e.table[lvl as usize] * z;
             let fired = if e.sys.events.is_empty() {
                 None

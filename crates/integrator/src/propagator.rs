@@ -117,14 +117,17 @@ pub fn tops(e: &[Mat9]) -> Vec<Top> {
 /// expand to this polynomial). Returns `T₄(Ā dt/2^j) − I` for j = 0..=LEVELS, so RK4 shares the
 /// step kernel, the event bisection and the SIMD lanes with the exact method.
 pub fn dyadic_rk4(abar: &Mat9, dt: f64) -> Vec<Mat9> {
-    let id = Mat9::identity();
     (0..=LEVELS)
-        .map(|j| {
-            let x = abar * (dt / (1u64 << j) as f64);
-            // Horner: X (I + X/2 (I + X/3 (I + X/4))).
-            x * (id + x * (id + x * (id + x / 4.0) / 3.0) / 2.0)
-        })
+        .map(|j| rk4_matrix(abar, dt / (1u64 << j) as f64))
         .collect()
+}
+
+/// `T₄(τĀ) − I`, one RK4 step of size τ as a matrix.
+pub fn rk4_matrix(abar: &Mat9, tau: f64) -> Mat9 {
+    let id = Mat9::identity();
+    let x = abar * tau;
+    // Horner: X (I + X/2 (I + X/3 (I + X/4))).
+    x * (id + x * (id + x * (id + x / 4.0) / 3.0) / 2.0)
 }
 
 /// Builds z = (x, w, 1).

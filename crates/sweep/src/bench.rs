@@ -129,11 +129,11 @@ pub fn all(n: usize, t_end: &str) -> Vec<Figure> {
             "config-steps/s",
         ),
         fig(
-            "HVRS passive, RK4 (scalar)",
-            scalar_runs(&variants(
+            "HVRS passive, RK4, batched lanes",
+            linear_batched(&variants(
                 "paper-bench",
                 &[("l_h", "inf"), ("method", "rk4"), ("t_end", t_end)],
-                n / 4,
+                n,
             )),
             "config-steps/s",
         ),
