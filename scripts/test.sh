@@ -4,11 +4,10 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 rm -f target/tmp/reliability-*.txt
+echo "== python package and tests"
+bash scripts/test-python.sh
 echo "== cargo test (workspace)"
-cargo test --workspace --locked
-if [ -f scripts/test-python.sh ]; then
-  echo "== python tests"
-  bash scripts/test-python.sh
-fi
+# The reliability table also drives the Python API through the interpreter just built.
+HVRS_PYTHON="$PWD/.venv/bin/python" cargo test --workspace --locked
 echo "== reliability report"
 cat target/tmp/reliability-*.txt 2>/dev/null || echo "(no reliability report written)"

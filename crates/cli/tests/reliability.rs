@@ -212,6 +212,26 @@ const TABLE: &[(&str, &str)] = &[
     ("reproduce --out {D}", "is not an earlier hvrs report"),
 ];
 
+/// Bad inputs through the Python API (run when HVRS_PYTHON names an interpreter with hvrs
+/// installed, as scripts/test.sh arranges): (call, text of the ValueError).
+const PY_TABLE: &[(&str, &str)] = &[
+    ("hvrs.simulate(m_s=-1)", "vehicle.m_s = -1"),
+    ("hvrs.simulate(d_u=0)", "absorber.d_u = 0"),
+    ("hvrs.simulate(l_h=0)", "hvrs.l_h = 0"),
+    ("hvrs.simulate(dt=0)", "sim.dt = 0"),
+    ("hvrs.simulate(t_end=1e-5)", "sim.t_end = 0.00001"),
+    ("hvrs.simulate(method='rk4', m_r=0)", "RK4 stability limit"),
+    ("hvrs.simulate(nonsense=1)", "unknown parameter 'nonsense'"),
+    ("hvrs.simulate('nope')", "preset = 'nope'"),
+    ("hvrs.simulate(road=__import__('numpy').zeros(3))", "road: 3 heights given"),
+    ("hvrs.simulate(decimate=0)", "decimate = 0"),
+    ("hvrs.sweep('[baseline]\\npreset = \"paper-bench\"\\n[[axis]]\\nparam = \"k_h\"\\nvalues = []\\n')", "is empty"),
+    ("hvrs.sweep(None, shard=(3, 2))", "must be < n = 2"),
+    ("hvrs.sweep(None, threads=0)", "threads = 0"),
+    ("hvrs.freq_response(freqs=[0.0])", "every frequency"),
+    ("hvrs.stationary_rms(road__kind='sine', road__amplitude=0.01, road__frequency=1.0)", "needs the iso-filtered road"),
+];
+
 fn run_case(args: &str, d: &Path) -> Output {
     let argv: Vec<String> = args
         .split_whitespace()
@@ -277,9 +297,37 @@ fn every_bad_input_is_one_line_exit_2_and_leaves_nothing() {
         listing(&d)
     );
     tried += 1;
+    let mut python = 0;
+    if let Ok(py) = std::env::var("HVRS_PYTHON") {
+        for (call, want) in PY_TABLE {
+            let code = format!("import hvrs\ntry:\n    {call}\nexcept ValueError as e:\n    print(e); raise SystemExit(2)\n");
+            let o = Command::new(&py)
+                .arg("-c")
+                .arg(&code)
+                .current_dir(&d)
+                .output()
+                .expect("python");
+            let msg = String::from_utf8_lossy(&o.stdout);
+            assert_eq!(
+                o.status.code(),
+                Some(2),
+                "{call}: {msg} {}",
+                String::from_utf8_lossy(&o.stderr)
+            );
+            assert!(
+                msg.contains(want) && msg.trim_end().lines().count() == 1,
+                "{call}: expected '{want}' in {msg}"
+            );
+            python += 1;
+        }
+        assert_eq!(listing(&d), before, "Python calls left a file behind");
+    }
     report(
         "bad-inputs",
-        &format!("bad inputs tried: {tried} (one line, exit code 2, no file left, no panic)"),
+        &format!(
+            "bad inputs tried: {} ({tried} CLI/TOML/CSV/output, {python} Python API): one line, exit code 2 or ValueError, no file left, no panic",
+            tried + python
+        ),
     );
 }
 

@@ -60,7 +60,21 @@ fn killed_sweeps_resume_to_the_uninterrupted_file() {
     let partial = d.join("cut.csv.partial");
     // Kill with SIGKILL at three different moments, resuming each time.
     let mut kills = 0;
-    for (k, delay_ms) in [250u64, 600, 400].into_iter().enumerate() {
+    // Random moments: a different draw each run (seeded from the clock), printed for replay.
+    let mut seed = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(1, |d| d.as_nanos() as u64)
+        | 1;
+    let delays: Vec<u64> = (0..3)
+        .map(|_| {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            150 + seed % 550
+        })
+        .collect();
+    println!("kill delays (ms): {delays:?}");
+    for (k, delay_ms) in delays.into_iter().enumerate() {
         let mut args = vec![
             "sweep",
             s(&spec),
