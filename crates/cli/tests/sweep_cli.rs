@@ -455,3 +455,33 @@ fn a_million_configurations_of_exact_rms_stay_under_256_mb() {
     let rows = std::fs::read_to_string(&out).expect("csv").lines().count();
     assert_eq!(rows, 1_000_002);
 }
+
+#[test]
+fn the_same_spec_gives_the_same_bytes_with_one_and_two_threads() {
+    let d = tmpdir("threads");
+    let spec = d.join("t.toml");
+    std::fs::write(
+        &spec,
+        "analysis = \"both\"\n[baseline]\npreset = \"paper-bench\"\n[baseline.sim]\nt_end = 2.0\n[reference]\nkind = \"traditional\"\n[[axis]]\nparam = \"k_h\"\nvalues = [20000.0, 30000.0, 40000.0]\n[[axis]]\nparam = \"l_h\"\nvalues = [\"inf\", 0.008]\n[[axis]]\nparam = \"control.law\"\nvalues = [\"passive\", \"skyhook\"]\n",
+    )
+    .expect("spec");
+    let (one, two) = (d.join("one.csv"), d.join("two.csv"));
+    for (out, threads) in [(&one, "1"), (&two, "2")] {
+        let o = hvrs(&[
+            "sweep",
+            s(&spec),
+            "--out",
+            s(out),
+            "--quiet",
+            "--threads",
+            threads,
+            "--chunk",
+            "3",
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    assert_eq!(
+        std::fs::read(&one).expect("one"),
+        std::fs::read(&two).expect("two")
+    );
+}
