@@ -5,36 +5,10 @@ use std::collections::BTreeMap;
 use std::io::{BufWriter, Write};
 use std::path::Path;
 
-use hvrs_integrator::Sample;
-use hvrs_model::plant::{VH, VS, VU, ZH, ZR, ZS, ZU};
+use hvrs_integrator::{Sample, SERIES_COLUMNS};
 use serde_json::{json, Value};
 
 use crate::atomic::AtomicFile;
-
-/// CSV column names, in order.
-pub const CSV_COLUMNS: &[&str] = &[
-    "t",
-    "z_s",
-    "z_h",
-    "z_u",
-    "v_s",
-    "v_h",
-    "v_u",
-    "z_r",
-    "v_r",
-    "a_s",
-    "f_d",
-    "f_d_rel",
-    "s_d",
-    "s_h",
-    "f_r",
-    "v_d",
-    "c_s",
-    "duty",
-    "p_elec",
-    "p_recoverable",
-    "mode",
-];
 
 /// MCAP channels: topic and the fields each message carries (all numbers except `mode`).
 pub const MCAP_CHANNELS: &[(&str, &[&str])] = &[
@@ -79,29 +53,7 @@ pub fn open(path: &Path, g_j: f64) -> Result<Box<dyn SeriesWriter>, String> {
 }
 
 fn values(s: &Sample, g_j: f64) -> [f64; 20] {
-    let x = &s.x;
-    [
-        s.t,
-        x[ZS],
-        x[ZH],
-        x[ZU],
-        x[VS],
-        x[VH],
-        x[VU],
-        x[ZR],
-        s.road_velocity,
-        s.body_acc,
-        s.tyre_load,
-        s.tyre_load / g_j,
-        x[ZS] - x[ZU],
-        x[ZH] - x[ZU],
-        s.inertial_force,
-        s.damper_velocity,
-        s.c_s,
-        s.duty,
-        s.power,
-        s.recoverable_power,
-    ]
+    s.values(g_j)
 }
 
 fn mode_name(s: &Sample) -> String {
@@ -117,7 +69,7 @@ struct CsvSeries {
 impl CsvSeries {
     fn new(path: &Path, g_j: f64) -> Result<Self, String> {
         let mut file = AtomicFile::create(path)?;
-        writeln!(file.writer(), "{}", CSV_COLUMNS.join(",")).map_err(|e| e.to_string())?;
+        writeln!(file.writer(), "{},mode", SERIES_COLUMNS.join(",")).map_err(|e| e.to_string())?;
         Ok(CsvSeries {
             file,
             g_j,
@@ -208,7 +160,7 @@ impl SeriesWriter for McapSeries {
                 "p_winding" => json!(s.power - s.recoverable_power),
                 "p_recoverable" => json!(s.recoverable_power),
                 other => {
-                    let i = CSV_COLUMNS.iter().position(|c| *c == other).unwrap_or(0);
+                    let i = SERIES_COLUMNS.iter().position(|c| *c == other).unwrap_or(0);
                     json!(v[i])
                 }
             }

@@ -51,6 +51,59 @@ pub struct Sample {
     pub mode: Mode,
 }
 
+/// Names of [`Sample::values`], in order: the columns of every time-series output.
+pub const SERIES_COLUMNS: [&str; 20] = [
+    "t",
+    "z_s",
+    "z_h",
+    "z_u",
+    "v_s",
+    "v_h",
+    "v_u",
+    "z_r",
+    "v_r",
+    "a_s",
+    "f_d",
+    "f_d_rel",
+    "s_d",
+    "s_h",
+    "f_r",
+    "v_d",
+    "c_s",
+    "duty",
+    "p_elec",
+    "p_recoverable",
+];
+
+impl Sample {
+    /// The sample as the numbers of [`SERIES_COLUMNS`] (SI); `g_j` is the static wheel load, N.
+    pub fn values(&self, g_j: f64) -> [f64; 20] {
+        let x = &self.x;
+        [
+            self.t,
+            x[0],
+            x[1],
+            x[2],
+            x[3],
+            x[4],
+            x[5],
+            x[6],
+            self.road_velocity,
+            self.body_acc,
+            self.tyre_load,
+            self.tyre_load / g_j,
+            x[0] - x[2],
+            x[1] - x[2],
+            self.inertial_force,
+            self.damper_velocity,
+            self.c_s,
+            self.duty,
+            self.power,
+            self.recoverable_power,
+        ]
+    }
+}
+
 /// A callback that receives samples; an `Err` stops the run (e.g. a full disk).
 pub type Recorder<'a> = &'a mut dyn FnMut(&Sample) -> Result<(), String>;
 

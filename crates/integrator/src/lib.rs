@@ -15,6 +15,6 @@ pub mod propagator;
 pub mod spectrum;
 pub mod stability;
 
-pub use engine::{simulate, Engine, LinearKernel, RunReport, Sample, SliceRoad};
+pub use engine::{simulate, Engine, LinearKernel, RunReport, Sample, SliceRoad, SERIES_COLUMNS};
 pub use error::SimError;
 pub use metrics::{EnergyAudit, Metrics};

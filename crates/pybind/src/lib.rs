@@ -6,7 +6,7 @@
 use std::sync::atomic::AtomicBool;
 
 use hvrs_integrator::lyapunov::stationary_rms;
-use hvrs_integrator::{freq, Engine, Sample};
+use hvrs_integrator::{freq, Engine, Sample, SERIES_COLUMNS};
 use hvrs_model::config::Config;
 use hvrs_model::road::{Prescribed, RoadSource};
 use hvrs_model::RawConfig;
@@ -129,29 +129,6 @@ fn describe(
     Ok((cfg.describe(), raw.to_toml()))
 }
 
-const SERIES: [&str; 20] = [
-    "t",
-    "z_s",
-    "z_h",
-    "z_u",
-    "v_s",
-    "v_h",
-    "v_u",
-    "z_r",
-    "v_r",
-    "a_s",
-    "f_d",
-    "f_d_rel",
-    "s_d",
-    "s_h",
-    "f_r",
-    "v_d",
-    "c_s",
-    "duty",
-    "p_elec",
-    "p_recoverable",
-];
-
 /// Runs one configuration; returns metrics, optional energy audit and the time series (numpy).
 #[pyfunction]
 #[pyo3(signature = (preset=None, toml=None, overrides=Vec::new(), road=None, record=true, decimate=1))]
@@ -201,33 +178,11 @@ fn simulate<'py>(
                 hvrs_model::road::source(&cfg.road, cfg.sim.dt, steps).map_err(|e| e.to_string())?
             }
         };
-        let mut cols: Vec<Vec<f64>> = (0..SERIES.len())
+        let mut cols: Vec<Vec<f64>> = (0..SERIES_COLUMNS.len())
             .map(|_| Vec::with_capacity(n_rec))
             .collect();
         let mut rec = |s: &Sample| -> Result<(), String> {
-            let x = &s.x;
-            let v = [
-                s.t,
-                x[0],
-                x[1],
-                x[2],
-                x[3],
-                x[4],
-                x[5],
-                x[6],
-                s.road_velocity,
-                s.body_acc,
-                s.tyre_load,
-                s.tyre_load / g_j,
-                x[0] - x[2],
-                x[1] - x[2],
-                s.inertial_force,
-                s.damper_velocity,
-                s.c_s,
-                s.duty,
-                s.power,
-                s.recoverable_power,
-            ];
+            let v = s.values(g_j);
             for (c, x) in cols.iter_mut().zip(v) {
                 c.push(x);
             }
@@ -250,7 +205,7 @@ fn simulate<'py>(
     }
     let series = PyDict::new(py);
     if record {
-        for (name, c) in SERIES.iter().zip(cols) {
+        for (name, c) in SERIES_COLUMNS.iter().zip(cols) {
             series.set_item(*name, c.into_pyarray(py))?;
         }
     }
