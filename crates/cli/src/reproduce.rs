@@ -77,8 +77,8 @@ fn freq_fig(
     }
 }
 
-/// A run's metrics and first seconds of body acceleration, load and deflection.
-fn run_traced(c: &Config, keep_s: f64) -> Result<(Metrics, Vec<[f64; 4]>), CliError> {
+/// A run's metrics and its trace of body acceleration, load and deflection.
+fn run_traced(c: &Config) -> Result<(Metrics, Vec<[f64; 4]>), CliError> {
     let mut engine = Engine::new(c)?;
     let mut road = hvrs_model::road::source(&c.road, c.sim.dt, c.sim.steps)?;
     let g_j = c.vehicle.static_wheel_load();
@@ -88,9 +88,7 @@ fn run_traced(c: &Config, keep_s: f64) -> Result<(Metrics, Vec<[f64; 4]>), CliEr
         Ok(())
     };
     let r = engine.run(road.as_mut(), Some(&mut rec), 1)?;
-    let full = trace;
-    let _ = keep_s;
-    Ok((r.metrics, full))
+    Ok((r.metrics, trace))
 }
 
 fn psd(trace: &[[f64; 4]], k: usize, fs: f64) -> (Vec<f64>, Vec<f64>) {
@@ -292,7 +290,7 @@ pub fn run(args: &ReproduceArgs) -> Result<(), CliError> {
     ];
     let mut sims = Vec::new();
     for (name, c) in &cases {
-        let (m, trace) = run_traced(c, 5.0)?;
+        let (m, trace) = run_traced(c)?;
         let st = if c.kind == Kind::Hvrs {
             let mut free = c.clone();
             free.hvrs.l_h = f64::INFINITY;

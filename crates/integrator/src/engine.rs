@@ -433,8 +433,7 @@ impl Engine {
             }
             if self.has_events && near_event(&cur.events, &xa, w, false) {
                 x = State::from(xa);
-                switches +=
-                    self.settle(&mut x, &mut mode, slot, w, &mut acc, audit.as_mut())? as u64;
+                switches += self.settle(&mut x, &mut mode, slot, w, &mut acc)? as u64;
                 xa = x.into();
             }
             if (mode, slot) != (cur.mode, cur.slot) {
@@ -547,7 +546,6 @@ impl Engine {
         slot: usize,
         w: f64,
         acc: &mut Accumulator,
-        _audit: Option<&mut EnergyAudit>,
     ) -> Result<u32, SimError> {
         let mut count = 0;
         'outer: for _ in 0..8 {
@@ -661,7 +659,7 @@ impl Engine {
             if let Some(ev) = fired {
                 self.switch(x, ev.next, ev.impact, &mass, acc);
                 *mode = ev.next;
-                events += 1 + self.settle(x, mode, slot, w, acc, None)?;
+                events += 1 + self.settle(x, mode, slot, w, acc)?;
                 refine = 0;
                 if events > MAX_EVENTS_PER_STEP {
                     return Err(SimError::Chatter {

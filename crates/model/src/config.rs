@@ -387,7 +387,7 @@ impl Config {
         let hvrs = validate_hvrs(raw, kind)?;
         let road = validate_road(raw)?;
         let sim = validate_sim(raw)?;
-        let control = validate_control(raw, &absorber, sim.dt)?;
+        let control = validate_control(raw, sim.dt)?;
         Ok(Config {
             kind,
             vehicle,
@@ -676,11 +676,7 @@ fn validate_sim(raw: &RawConfig) -> Result<SimSpec, ModelError> {
     })
 }
 
-fn validate_control(
-    raw: &RawConfig,
-    absorber: &Absorber,
-    dt: f64,
-) -> Result<ControlSpec, ModelError> {
+fn validate_control(raw: &RawConfig, dt: f64) -> Result<ControlSpec, ModelError> {
     let c = &raw.control;
     let law = c.law.unwrap_or(ControlLaw::Passive);
     let needs_sky = matches!(law, ControlLaw::Skyhook | ControlLaw::Hybrid);
@@ -722,7 +718,6 @@ fn validate_control(
             &format!("a whole multiple of sim.dt = {dt} s"),
         ));
     }
-    let _ = absorber;
     Ok(ControlSpec {
         law,
         c_sky,
