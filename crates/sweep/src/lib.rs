@@ -6,6 +6,7 @@ pub mod batch;
 pub mod bench;
 pub mod driver;
 pub mod error;
+pub mod freqsum;
 pub mod output;
 pub mod pareto;
 pub mod run;

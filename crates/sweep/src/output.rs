@@ -118,6 +118,9 @@ pub fn columns(sweep: &Sweep) -> Vec<String> {
         c.extend(STAT_COLUMNS.iter().map(|s| format!("stat_{s}")));
         c.extend(CHANGED.iter().map(|s| format!("stat_chg_{s}")));
     }
+    if sweep.frequencies {
+        c.extend(crate::freqsum::FREQ_COLUMNS.iter().map(|s| s.to_string()));
+    }
     c
 }
 
@@ -190,6 +193,21 @@ pub fn cells(sweep: &Sweep, row: &Row, reference: &Reference) -> Vec<Cell> {
             None => f.extend(std::iter::repeat_n(
                 Cell::Empty,
                 STAT_COLUMNS.len() + CHANGED.len(),
+            )),
+        }
+    }
+    if sweep.frequencies {
+        match &row.freq {
+            Some(v) => f.extend(v.iter().map(|x| {
+                if x.is_finite() {
+                    Cell::Num(*x)
+                } else {
+                    Cell::Empty
+                }
+            })),
+            None => f.extend(std::iter::repeat_n(
+                Cell::Empty,
+                crate::freqsum::FREQ_COLUMNS.len(),
             )),
         }
     }

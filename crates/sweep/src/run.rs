@@ -23,6 +23,8 @@ pub struct Row {
     pub time: Option<Metrics>,
     /// Exact stationary RMS of the linear system.
     pub stationary: Option<StationaryRms>,
+    /// Main frequencies, peaks and crossings with the reference ([`crate::freqsum::FREQ_COLUMNS`]).
+    pub freq: Option<[f64; 7]>,
 }
 
 /// The baseline's road inputs, shared by every configuration with the same road (paired runs).
@@ -89,6 +91,11 @@ pub fn compute_rows(sweep: &Sweep, shared: Option<&SharedRoad>, range: Range<u64
     let time = matches!(sweep.analysis, Analysis::Time | Analysis::Both);
     let stat = matches!(sweep.analysis, Analysis::Stationary | Analysis::Both);
     let mut rows: Vec<Row> = Vec::with_capacity((range.end - range.start) as usize);
+    let grid = crate::freqsum::grid();
+    let reference_acc = match (sweep.frequencies, Config::from_raw(&sweep.reference)) {
+        (true, Ok(r)) => Some(crate::freqsum::body_acc(&r, &grid)),
+        _ => None,
+    };
     // Linear passive configurations on the shared road wait here to be batched.
     let mut pending: Vec<(usize, LinearKernel, u64, f64)> = Vec::new();
     for index in range {
@@ -97,6 +104,7 @@ pub fn compute_rows(sweep: &Sweep, shared: Option<&SharedRoad>, range: Range<u64
             status: "ok".into(),
             time: None,
             stationary: None,
+            freq: None,
         };
         let cfg = match sweep.config_at(index) {
             Ok(c) => c,
@@ -106,6 +114,13 @@ pub fn compute_rows(sweep: &Sweep, shared: Option<&SharedRoad>, range: Range<u64
                 continue;
             }
         };
+        if let Some(r) = &reference_acc {
+            row.freq = Some(crate::freqsum::summary(
+                &grid,
+                &crate::freqsum::body_acc(&cfg, &grid),
+                r,
+            ));
+        }
         if stat {
             match stationary_rms(&cfg) {
                 Ok(s) => row.stationary = Some(s),

@@ -96,6 +96,9 @@ pub struct RawSweep {
     pub analysis: Option<Analysis>,
     /// Give configuration i the road seed `road.seed + i` instead of one shared road.
     pub road_per_config: Option<bool>,
+    /// Add main frequencies, peaks and crossings of the body-acceleration response to each row
+    /// (default: yes unless the analysis is stationary only).
+    pub frequencies: Option<bool>,
     /// The configuration every axis starts from.
     pub baseline: RawConfig,
     /// Overrides on the baseline that make the reference of the relative changes.
@@ -149,6 +152,8 @@ pub struct Sweep {
     pub analysis: Analysis,
     /// One road seed per configuration.
     pub road_per_config: bool,
+    /// Frequency summary columns.
+    pub frequencies: bool,
     /// Number of configurations.
     pub count: u64,
     /// FNV-1a hash of the canonical spec, stored in outputs.
@@ -281,6 +286,9 @@ impl Sweep {
             combine,
             analysis: raw.analysis.unwrap_or_default(),
             road_per_config: raw.road_per_config.unwrap_or(false),
+            frequencies: raw
+                .frequencies
+                .unwrap_or(raw.analysis.unwrap_or_default() != Analysis::Stationary),
             count,
             hash,
         })

@@ -276,3 +276,30 @@ fn the_default_sweep_is_the_documented_grid() {
         vec!["k_h", "c_h", "l_h"]
     );
 }
+
+#[test]
+fn rows_carry_main_frequencies_and_crossings_with_the_reference() {
+    let sweep = Sweep::from_toml(SMALL).expect("spec");
+    let no = AtomicBool::new(false);
+    let (_, rows) = collect(&sweep, 0..sweep.count, 64, &no).expect("rows");
+    // l_h = inf rows are the free HVRS: main frequencies near 1.2 and 11.6 Hz (SPEC §3 modes).
+    let free = rows[0].freq.expect("summary");
+    assert!(
+        (free[0] - 1.24).abs() < 0.1 && (free[2] - 11.5).abs() < 1.0,
+        "{free:?}"
+    );
+    assert!(
+        free[4].is_finite(),
+        "the HVRS curve crosses the traditional reference"
+    );
+    let cols = hvrs_sweep::output::columns(&sweep);
+    assert!(
+        cols.iter().any(|c| c == "f1_body_acc_hz")
+            && cols.iter().any(|c| c == "cross3_body_acc_hz")
+    );
+    // A stationary-only screening skips them unless asked for.
+    let stat = Sweep::from_toml("analysis = \"stationary\"\n[baseline]\npreset = \"paper-bench\"\n[[axis]]\nparam = \"k_h\"\nvalues = [2e4]\n").expect("spec");
+    assert!(!hvrs_sweep::output::columns(&stat)
+        .iter()
+        .any(|c| c.starts_with("f1_")));
+}

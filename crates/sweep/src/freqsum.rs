@@ -1,0 +1,47 @@
+//! Per-configuration frequency summary for sweep rows (SPEC §5): the first and second main
+//! frequencies and peak values of |z̈_s/ż_r| and the frequencies where it crosses the
+//! reference configuration's curve — for an HVRS with a stroke limit, of the P(H)-weighted
+//! response (Eqs. 17–24) with a suspension stroke L_s = 0.1 m (the paper's u_h = 0.1 at 10 mm).
+
+use hvrs_integrator::freq::{crossings, log_grid, peaks, stroke_limited};
+use hvrs_model::config::Config;
+
+/// Column names, in order (NaN/empty where a configuration has fewer peaks or crossings).
+pub const FREQ_COLUMNS: [&str; 7] = [
+    "f1_body_acc_hz",
+    "peak1_body_acc",
+    "f2_body_acc_hz",
+    "peak2_body_acc",
+    "cross1_body_acc_hz",
+    "cross2_body_acc_hz",
+    "cross3_body_acc_hz",
+];
+
+/// Suspension stroke used for P(H), m.
+pub const SUSPENSION_STROKE: f64 = 0.1;
+
+/// The frequency grid, Hz: 400 log-spaced points over 0.2–40 Hz.
+pub fn grid() -> Vec<f64> {
+    log_grid(0.2, 40.0, 400)
+}
+
+/// |z̈_s/ż_r| (1/s) of a configuration on [`grid`].
+pub fn body_acc(cfg: &Config, f: &[f64]) -> Vec<f64> {
+    let (r, _) = stroke_limited(cfg, f, SUSPENSION_STROKE);
+    r.channel("body_acc")
+        .map(<[f64]>::to_vec)
+        .unwrap_or_default()
+}
+
+/// The summary of one response against the reference's.
+pub fn summary(f: &[f64], mag: &[f64], reference: &[f64]) -> [f64; 7] {
+    let mut out = [f64::NAN; 7];
+    for (k, (fk, pk)) in peaks(f, mag).into_iter().take(2).enumerate() {
+        out[2 * k] = fk;
+        out[2 * k + 1] = pk;
+    }
+    for (k, c) in crossings(f, mag, reference).into_iter().take(3).enumerate() {
+        out[4 + k] = c;
+    }
+    out
+}
