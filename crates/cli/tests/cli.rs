@@ -1,34 +1,8 @@
 //! The command line as a user meets it: outputs, files, and every bad input answered with one
 //! line, exit code 2 and no file left behind.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn hvrs(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_hvrs"))
-        .args(args)
-        .output()
-        .expect("run hvrs")
-}
-
-fn tmpdir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("hvrs-cli-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("tmp");
-    d
-}
-
-fn files_in(d: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(d)
-        .map(|r| {
-            r.filter_map(|e| e.ok())
-                .map(|e| e.file_name().to_string_lossy().into_owned())
-                .collect()
-        })
-        .unwrap_or_default();
-    v.sort();
-    v
-}
+mod common;
+use common::{hvrs, listing, tmpdir};
 
 #[test]
 fn simulate_prints_the_metrics_table_for_the_built_in_paper_set() {
@@ -77,7 +51,7 @@ fn csv_time_series_has_every_signal_and_decimation() {
     assert!(header.starts_with("t,z_s,z_h,z_u") && header.ends_with("mode"));
     assert_eq!(lines.count(), 100, "1000 steps decimated by 10");
     assert_eq!(
-        files_in(&d),
+        listing(&d),
         vec!["run.csv".to_string()],
         "no temporary file left"
     );

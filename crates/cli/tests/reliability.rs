@@ -4,37 +4,12 @@
 //! sweep in which a known fraction of configurations diverges. Counts go to
 //! `$CARGO_TARGET_TMPDIR/reliability-*.txt`; `scripts/test.sh` prints them at the end.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
 
-fn bin() -> &'static str {
-    env!("CARGO_BIN_EXE_hvrs")
-}
-
-fn report(name: &str, line: &str) {
-    let p = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("reliability-{name}.txt"));
-    let _ = std::fs::write(p, format!("{line}\n"));
-}
-
-fn tmpdir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("hvrs-rel-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("tmp");
-    d
-}
-
-fn listing(d: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(d)
-        .map(|r| {
-            r.filter_map(|e| e.ok())
-                .map(|e| e.file_name().to_string_lossy().into_owned())
-                .collect()
-        })
-        .unwrap_or_default();
-    v.sort();
-    v
-}
+mod common;
+use common::{bin, listing, report, tmpdir};
 
 /// Files the table's cases read. `{D}` in a case stands for this folder.
 fn fixtures(d: &Path) {

@@ -1,22 +1,8 @@
 //! `hvrs reproduce` and `hvrs dyno`: every figure there with its series, the tables in the
 //! direction the paper reports, nothing half-written on bad input.
 
-use std::path::PathBuf;
-use std::process::Command;
-
-fn hvrs(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_hvrs"))
-        .args(args)
-        .output()
-        .expect("run hvrs")
-}
-
-fn tmpdir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("hvrs-repro-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("tmp");
-    d
-}
+mod common;
+use common::{hvrs, tmpdir};
 
 #[test]
 fn reproduce_writes_every_figure_and_the_tables() {

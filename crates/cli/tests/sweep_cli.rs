@@ -1,23 +1,11 @@
 //! `hvrs sweep`, `merge`, `freq` and `plot` as a user drives them, kills included.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::path::Path;
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-fn bin() -> &'static str {
-    env!("CARGO_BIN_EXE_hvrs")
-}
-
-fn hvrs(args: &[&str]) -> Output {
-    Command::new(bin()).args(args).output().expect("run hvrs")
-}
-
-fn tmpdir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("hvrs-swcli-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("tmp");
-    d
-}
+mod common;
+use common::{bin, hvrs, report, tmpdir};
 
 /// About 1500 stroke-limited 20 s runs: a few seconds, long enough to be killed mid-way.
 const LONG: &str = r#"
@@ -105,12 +93,6 @@ fn killed_sweeps_resume_to_the_uninterrupted_file() {
         assert!(partial.exists(), "finished rows stay on disk after a kill");
     }
     assert!(kills >= 1, "the sweep must have been killed at least once");
-    let report = |name: &str, line: String| {
-        let _ = std::fs::write(
-            Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("reliability-{name}.txt")),
-            line + "\n",
-        );
-    };
     if !out.exists() {
         let o = hvrs(&[
             "sweep",
@@ -132,7 +114,7 @@ fn killed_sweeps_resume_to_the_uninterrupted_file() {
     assert!(!partial.exists());
     report(
         "kills",
-        format!(
+        &format!(
             "kills survived: {kills} SIGKILL + resume, file byte-identical to an uninterrupted run"
         ),
     );
@@ -445,11 +427,9 @@ fn a_million_configurations_of_exact_rms_stay_under_256_mb() {
         .and_then(|v| v.trim_end_matches(" MB").parse().ok())
         .expect("peak memory line");
     println!("load test: 1000000 configurations, peak memory {mb:.1} MB");
-    let _ = std::fs::write(
-        Path::new(env!("CARGO_TARGET_TMPDIR")).join("reliability-load.txt"),
-        format!(
-            "load: 1000000 configurations (exact RMS), peak memory {mb:.1} MB (limit 256 MB)\n"
-        ),
+    report(
+        "load",
+        &format!("load: 1000000 configurations (exact RMS), peak memory {mb:.1} MB (limit 256 MB)"),
     );
     assert!(mb < 256.0, "peak memory {mb} MB");
     let rows = std::fs::read_to_string(&out).expect("csv").lines().count();
