@@ -129,6 +129,28 @@ def test_sweep_equals_cli_output_bit_for_bit(hvrs_bin, tmp_path):
     assert hvrs.sweep_info(SMALL)["configs"] == 8
 
 
+def test_parquet_output_reads_in_pandas_as_the_python_sweep(hvrs_bin, tmp_path):
+    """`hvrs sweep --out x.parquet` is a typed table pyarrow reads: same values, bit for bit."""
+    import pyarrow.parquet as pq
+
+    spec = tmp_path / "s.toml"
+    spec.write_text(SMALL)
+    out = tmp_path / "s.parquet"
+    r = run_cli(hvrs_bin, "sweep", str(spec), "--out", str(out), "--quiet")
+    assert r.returncode == 0, r.stderr
+    meta = pq.read_metadata(out)
+    assert meta.num_rows == 8
+    assert meta.metadata[b"hvrs.sweep"].startswith(b"# hvrs-sweep v1 spec=")
+    table = pd.read_parquet(out)
+    py = hvrs.sweep(SMALL)
+    assert list(table.columns) == list(py.columns)
+    assert table["index"].dtype == np.int64
+    assert table["status"].tolist() == py["status"].tolist()
+    for c in py.columns:
+        if c != "status":
+            np.testing.assert_array_equal(table[c].to_numpy(dtype=float), py[c].to_numpy(dtype=float), err_msg=c)
+
+
 def test_threads_and_shards_give_identical_rows():
     a = hvrs.sweep(SMALL, threads=1)
     b = hvrs.sweep(SMALL, threads=2)

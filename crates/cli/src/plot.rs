@@ -28,7 +28,7 @@ pub enum PlotKind {
     },
     /// Heatmap of a sweep metric over two swept parameters (other axes fixed with --where).
     Heatmap {
-        /// Sweep output CSV.
+        /// Sweep table (CSV or Parquet).
         file: PathBuf,
         /// Parameter on the x axis.
         #[arg(long)]
@@ -48,7 +48,7 @@ pub enum PlotKind {
     },
     /// Scatter of two metrics of every ok row, Pareto-front rows highlighted.
     Pareto {
-        /// Sweep output CSV.
+        /// Sweep table (CSV or Parquet).
         file: PathBuf,
         /// Metric on x.
         #[arg(long, default_value = "rms_body_acc")]
@@ -82,29 +82,28 @@ pub struct Table {
     pub rows: Vec<Vec<String>>,
 }
 
-fn split(line: &str) -> Vec<String> {
-    let mut out = vec![];
-    let mut cur = String::new();
-    let mut q = false;
-    for c in line.chars() {
-        match c {
-            '"' => q = !q,
-            ',' if !q => out.push(std::mem::take(&mut cur)),
-            _ => cur.push(c),
-        }
-    }
-    out.push(cur);
-    out
-}
+use hvrs_sweep::table::{split_csv as split, Format, TableLines};
 
 impl Table {
-    /// Reads a CSV file.
+    /// Reads a CSV file, or a Parquet sweep table.
     pub fn read(path: &Path) -> Result<Table, CliError> {
         let p = path.display().to_string();
         if path.is_dir() {
             return Err(CliError::input(format!(
                 "{p} is a directory, expected a CSV file"
             )));
+        }
+        if Format::sniff(path)? == Format::Parquet {
+            let mut lines = TableLines::open(path)?.skip(1);
+            let header = split(&lines.next().transpose()?.unwrap_or_default());
+            let rows = lines
+                .map(|l| l.map(|l| split(&l)))
+                .collect::<Result<_, _>>()?;
+            return Ok(Table {
+                path: p,
+                header,
+                rows,
+            });
         }
         let bytes =
             std::fs::read(path).map_err(|e| CliError::input(format!("cannot read {p}: {e}")))?;

@@ -20,7 +20,7 @@ use crate::CliError;
 pub struct SweepArgs {
     /// Sweep spec (TOML); without it, the embedded default sweep (paper bench, k_h × c_h × L_h).
     pub spec: Option<String>,
-    /// Output CSV.
+    /// Output table: `.csv` or `.parquet` (rows stream to OUT.partial until the sweep completes).
     #[arg(long, default_value = "sweep.csv")]
     pub out: PathBuf,
     /// Run only slice i of n (0-based), e.g. --shard 2/8, for array jobs.
@@ -46,10 +46,10 @@ pub struct SweepArgs {
 /// Arguments of `hvrs merge`.
 #[derive(Debug, clap::Args)]
 pub struct MergeArgs {
-    /// Shard outputs of one sweep.
+    /// Shard outputs of one sweep (CSV or Parquet, mixed as you like).
     #[arg(required = true)]
     pub inputs: Vec<PathBuf>,
-    /// Merged output.
+    /// Merged output: `.csv` or `.parquet`.
     #[arg(long)]
     pub out: PathBuf,
 }

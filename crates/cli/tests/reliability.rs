@@ -48,6 +48,7 @@ fn fixtures(d: &Path) {
     );
     w("ok.toml", b"[baseline]\npreset = \"paper-bench\"\n[baseline.sim]\nt_end = 0.5\n[[axis]]\nparam = \"k_h\"\nvalues = [20000.0, 30000.0]\n");
     w("not_sweep.csv", b"a,b\n1,2\n");
+    w("fake.parquet", b"PAR1 this is not a parquet file PAR1");
     std::fs::create_dir_all(d.join("ro")).expect("ro");
 }
 
@@ -75,7 +76,7 @@ const TABLE: &[(&str, &str)] = &[
     ("simulate --t-end 0.0001", "sim.t_end = 0.0001"),
     ("simulate --t-end 1e12", "sim.t_end = 1000000000000"),
     ("simulate --method rk4 --set m_r=0", "RK4 stability limit"),
-    ("simulate --method rk4 --dt 0.01", "RK4 stability limit"),
+    ("simulate --method rk4 --dt 0.05", "RK4 stability limit"),
     ("simulate --set period=0.0015", "control.period = 0.0015"),
     ("simulate --set pwm_levels=0", "control.pwm_levels = 0"),
     (
@@ -160,7 +161,8 @@ const TABLE: &[(&str, &str)] = &[
     ("sweep --shard 3/2 --out {D}/o.csv", "must be < n = 2"),
     ("sweep --shard 1/0 --out {D}/o.csv", "n must be ≥ 1"),
     ("sweep --threads 0 --out {D}/o.csv", "--threads = 0"),
-    ("sweep --out {D}/o.parquet", "extension must be .csv"),
+    ("sweep --out {D}/o.txt", "use .csv or .parquet"),
+    ("merge {D}/fake.parquet --out {D}/m.csv", "fake.parquet"),
     (
         "sweep {D}/ok.toml --out {D}/nofolder/o.csv",
         "does not exist",

@@ -15,9 +15,20 @@ fn amplification(z: Complex<f64>) -> f64 {
     (Complex::new(1.0, 0.0) + z + z2 / 2.0 + z2 * z / 6.0 + z2 * z2 / 24.0).norm()
 }
 
+/// Eigenvalues below this fraction of the fastest are numerical zeros: a locked mode's
+/// constrained coordinate is a double zero eigenvalue (a Jordan block), which rounding splits
+/// into ±√ε·‖A‖ (≈ ±3e-7 1/s on the paper bench), and R(λh) of such a λ must not decide the limit.
+pub const NEUTRAL_FRACTION: f64 = 1e-6;
+
+fn physical(eigs: &[Complex<f64>]) -> impl Iterator<Item = &Complex<f64>> {
+    let fastest = eigs.iter().map(|l| l.norm()).fold(0.0, f64::max);
+    eigs.iter()
+        .filter(move |l| l.norm() > NEUTRAL_FRACTION * fastest)
+}
+
 /// True when RK4 with step h is stable for all eigenvalues (neutral ones allowed).
 pub fn rk4_stable(eigs: &[Complex<f64>], h: f64) -> bool {
-    eigs.iter().all(|l| amplification(l * h) <= 1.0 + 1e-9)
+    physical(eigs).all(|l| amplification(l * h) <= 1.0 + 1e-9)
 }
 
 /// Largest stable RK4 step (bisection, relative accuracy 1e−6) and the eigenvalue limiting it.
@@ -45,10 +56,32 @@ pub fn rk4_limit(eigs: &[Complex<f64>]) -> (f64, Complex<f64>) {
             hi = mid;
         }
     }
-    let limiting = eigs
-        .iter()
+    let limiting = physical(eigs)
         .copied()
         .find(|l| amplification(l * hi) > 1.0 + 1e-9)
         .unwrap_or(fastest);
     (lo, limiting)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hvrs_model::plant::Plant;
+    use hvrs_model::{presets, Config};
+
+    #[test]
+    fn the_limit_of_every_mode_is_set_by_a_physical_eigenvalue() {
+        let cfg = Config::from_raw(&presets::preset("paper-bench").expect("preset")).expect("cfg");
+        let plant = Plant::new(&cfg);
+        for mode in plant.modes() {
+            let eigs = eigenvalues(&plant.mode_system(mode, cfg.absorber.c_s()).abar);
+            let (limit, lam) = rk4_limit(&eigs);
+            let fastest = eigs.iter().map(|l| l.norm()).fold(0.0, f64::max);
+            println!("{mode:?}: {eigs:?} limit {limit} at {lam}");
+            assert!(lam.norm() > 1e-3 * fastest, "{mode:?}: limited by {lam}");
+            // Just inside the limit is stable, just beyond it is not.
+            assert!(rk4_stable(&eigs, limit * 0.999), "{mode:?}");
+            assert!(!rk4_stable(&eigs, limit * 1.001), "{mode:?}");
+        }
+    }
 }

@@ -12,6 +12,7 @@ pub mod pareto;
 pub mod run;
 pub mod spec;
 pub mod summary;
+pub mod table;
 
 pub use driver::{parse_shard, run_to_file, Options};
 pub use error::SweepError;

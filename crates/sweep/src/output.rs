@@ -4,7 +4,7 @@
 //! file after checking its hash, and `merge` joins shard files into the file one run would give.
 
 use std::fs::{File, OpenOptions};
-use std::io::{BufRead, BufReader, Read, Seek, SeekFrom, Write};
+use std::io::{Read, Seek, SeekFrom, Write};
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
@@ -14,6 +14,7 @@ use hvrs_integrator::Metrics;
 use crate::error::SweepError;
 use crate::run::{Reference, Row};
 use crate::spec::{Analysis, Sweep};
+use crate::table::{finish_table, quote, Format, TableLines};
 
 /// Time-domain metric columns, in order.
 pub const TIME_COLUMNS: &[&str] = &[
@@ -122,14 +123,6 @@ pub fn columns(sweep: &Sweep) -> Vec<String> {
         c.extend(crate::freqsum::FREQ_COLUMNS.iter().map(|s| s.to_string()));
     }
     c
-}
-
-fn quote(s: &str) -> String {
-    if s.contains([',', '"', '\n']) {
-        format!("\"{}\"", s.replace('"', "\"\"").replace('\n', " "))
-    } else {
-        s.to_string()
-    }
 }
 
 fn num(v: f64) -> String {
@@ -324,8 +317,7 @@ impl CsvSink {
         self.file.sync_all().map_err(|e| {
             SweepError::Output(format!("cannot write {}: {e}", self.partial.display()))
         })?;
-        std::fs::rename(&self.partial, &self.out)
-            .map_err(|e| SweepError::Output(format!("cannot create {}: {e}", self.out.display())))
+        finish_table(&self.partial, &self.out)
     }
 }
 
@@ -336,17 +328,7 @@ fn check_target(out: &Path) -> Result<(), SweepError> {
             out.display()
         )));
     }
-    let ext = out
-        .extension()
-        .and_then(|e| e.to_str())
-        .unwrap_or("")
-        .to_ascii_lowercase();
-    if ext != "csv" {
-        return Err(SweepError::Output(format!(
-            "--out {}: extension must be .csv (Parquet output is not built yet)",
-            out.display()
-        )));
-    }
+    Format::of(out)?;
     let dir = match out.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
         _ => PathBuf::from("."),
@@ -361,12 +343,10 @@ fn check_target(out: &Path) -> Result<(), SweepError> {
 }
 
 fn check_header(path: &Path, sweep: &Sweep) -> Result<(), SweepError> {
-    let f = File::open(path)
-        .map_err(|e| SweepError::Output(format!("cannot read {}: {e}", path.display())))?;
-    let mut first = String::new();
-    BufReader::new(f)
-        .read_line(&mut first)
-        .map_err(|e| SweepError::Output(format!("cannot read {}: {e}", path.display())))?;
+    let first = TableLines::open(path)?
+        .next()
+        .transpose()?
+        .unwrap_or_default();
     let want = magic_line(sweep);
     if first.trim_end() != want {
         return Err(SweepError::Output(format!(
@@ -420,15 +400,8 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<u64, SweepError> {
     let mut parts: Vec<(u64, u64, PathBuf)> = Vec::new();
     let mut head: Option<(String, String)> = None;
     for p in inputs {
-        let f = File::open(p)
-            .map_err(|e| SweepError::Output(format!("cannot read {}: {e}", p.display())))?;
-        let mut lines = BufReader::new(f).lines();
-        let mut next_line = || -> Result<Option<String>, SweepError> {
-            lines
-                .next()
-                .transpose()
-                .map_err(|e| SweepError::Output(format!("cannot read {}: {e}", p.display())))
-        };
+        let mut lines = TableLines::open(p)?;
+        let mut next_line = || lines.next().transpose();
         let magic = next_line()?.unwrap_or_default();
         if !magic.starts_with("# hvrs-sweep v1 ") {
             return Err(SweepError::Output(format!(
@@ -505,17 +478,12 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<u64, SweepError> {
         |e: std::io::Error| SweepError::Output(format!("cannot write {}: {e}", partial.display()));
     writeln!(w, "{magic}\n{cols}").map_err(werr)?;
     for (_, _, p) in &parts {
-        let f = File::open(p)
-            .map_err(|e| SweepError::Output(format!("cannot read {}: {e}", p.display())))?;
-        for l in BufReader::new(f).lines().skip(2) {
-            let l =
-                l.map_err(|e| SweepError::Output(format!("cannot read {}: {e}", p.display())))?;
-            writeln!(w, "{l}").map_err(werr)?;
+        for l in TableLines::open(p)?.skip(2) {
+            writeln!(w, "{}", l?).map_err(werr)?;
         }
     }
     let f = w.into_inner().map_err(|e| werr(e.into_error()))?;
     f.sync_all().map_err(werr)?;
-    std::fs::rename(&partial, out)
-        .map_err(|e| SweepError::Output(format!("cannot create {}: {e}", out.display())))?;
+    finish_table(&partial, out)?;
     Ok(total)
 }

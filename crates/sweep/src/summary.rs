@@ -3,10 +3,11 @@
 //! output file so that a resumed or merged sweep summarises the same way.
 
 use std::fs::File;
-use std::io::{BufRead, BufReader, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use crate::error::SweepError;
+use crate::table::{split_csv, TableLines};
 
 /// Objectives: (column, true when larger is better).
 pub const OBJECTIVES: [(&str, bool); 4] = [
@@ -35,40 +36,17 @@ pub struct Summary {
     pub source: PathBuf,
 }
 
-fn split_csv(line: &str) -> Vec<String> {
-    let mut out = Vec::new();
-    let mut cur = String::new();
-    let mut quoted = false;
-    let mut chars = line.chars().peekable();
-    while let Some(c) = chars.next() {
-        match (c, quoted) {
-            ('"', true) if chars.peek() == Some(&'"') => {
-                cur.push('"');
-                chars.next();
-            }
-            ('"', _) => quoted = !quoted,
-            (',', false) => out.push(std::mem::take(&mut cur)),
-            _ => cur.push(c),
-        }
-    }
-    out.push(cur);
-    out
-}
-
 /// Summarises a complete sweep output.
 pub fn summarise(path: &Path) -> Result<Summary, SweepError> {
-    let rerr =
-        |e: std::io::Error| SweepError::Output(format!("cannot read {}: {e}", path.display()));
-    let f = File::open(path).map_err(rerr)?;
-    let mut lines = BufReader::new(f).lines();
-    let magic = lines.next().transpose().map_err(rerr)?.unwrap_or_default();
+    let mut lines = TableLines::open(path)?;
+    let magic = lines.next().transpose()?.unwrap_or_default();
     if !magic.starts_with("# hvrs-sweep v1 ") {
         return Err(SweepError::Output(format!(
             "{} is not an hvrs sweep output",
             path.display()
         )));
     }
-    let header = lines.next().transpose().map_err(rerr)?.unwrap_or_default();
+    let header = lines.next().transpose()?.unwrap_or_default();
     let cols: Vec<&str> = header.split(',').collect();
     let prefix = if cols.contains(&"rms_body_acc") {
         ""
@@ -91,7 +69,7 @@ pub fn summarise(path: &Path) -> Result<Summary, SweepError> {
     // Only indices and objectives are kept: memory stays small for millions of rows.
     let mut points: Vec<(u64, [f64; 4])> = Vec::new();
     for l in lines {
-        let l = l.map_err(rerr)?;
+        let l = l?;
         let f = split_csv(&l);
         let status = f.get(status_pos).cloned().unwrap_or_default();
         if status != "ok" {
@@ -147,32 +125,30 @@ pub fn summarise(path: &Path) -> Result<Summary, SweepError> {
     })
 }
 
-/// `FILE.pareto.csv` beside a sweep output.
+/// `FILE.pareto.csv` (or `.pareto.parquet`, in the sweep's own format) beside a sweep output.
 pub fn pareto_path(out: &Path) -> PathBuf {
     let stem = out
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_default();
-    out.with_file_name(format!("{stem}.pareto.csv"))
+    let ext = match crate::table::Format::of(out) {
+        Ok(crate::table::Format::Parquet) => "parquet",
+        _ => "csv",
+    };
+    out.with_file_name(format!("{stem}.pareto.{ext}"))
 }
 
 /// Writes the front rows (same columns as the sweep, copied from it) atomically.
 pub fn write_front(summary: &Summary, path: &Path) -> Result<(), SweepError> {
     let werr =
         |e: std::io::Error| SweepError::Output(format!("cannot write {}: {e}", path.display()));
-    let rerr = |e: std::io::Error| {
-        SweepError::Output(format!("cannot read {}: {e}", summary.source.display()))
-    };
     let tmp = crate::output::partial_path(path);
     let mut w = std::io::BufWriter::new(File::create(&tmp).map_err(werr)?);
     let (magic, header) = &summary.head;
     writeln!(w, "{magic}\n{header}").map_err(werr)?;
     let mut want = summary.front.iter().peekable();
-    for l in BufReader::new(File::open(&summary.source).map_err(rerr)?)
-        .lines()
-        .skip(2)
-    {
-        let l = l.map_err(rerr)?;
+    for l in TableLines::open(&summary.source)?.skip(2) {
+        let l = l?;
         let Some(&&next) = want.peek() else { break };
         let idx: u64 = l
             .split(',')
@@ -186,5 +162,5 @@ pub fn write_front(summary: &Summary, path: &Path) -> Result<(), SweepError> {
     }
     let f = w.into_inner().map_err(|e| werr(e.into_error()))?;
     f.sync_all().map_err(werr)?;
-    std::fs::rename(&tmp, path).map_err(werr)
+    crate::table::finish_table(&tmp, path)
 }
