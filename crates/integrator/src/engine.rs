@@ -11,7 +11,11 @@ use hvrs_model::plant::{Mat3, Mat9, Mode, ModeSystem, Plant, State, VH, VS, VU, 
 use hvrs_model::road::RoadSource;
 use nalgebra::Vector3;
 
+use std::sync::Arc;
+
+use crate::damping::DampingFamily;
 use crate::error::SimError;
+use crate::flow::Flow;
 use crate::kernel::{self, Cols, KR};
 use crate::metrics::{Accumulator, EnergyAudit, Metrics};
 use crate::propagator::{
@@ -125,12 +129,17 @@ struct ModeEntry {
     /// Step tables, top rows of Φ(dt/2^j) − I (exact) or T₄(Ā dt/2^j) − I (RK4).
     table: Vec<Top>,
     /// Kernel columns: full exact step (zero for RK4) and outputs (z̈_s, F_d, F_r).
-    cols: Cols<f64>,
+    cols: Arc<Cols<f64>>,
+    /// Event rows over z with their impact flags, shared with the step loop.
+    event_rows: Arc<[([f64; 9], bool)]>,
     /// Audit: W tables for road power, dissipation, damper power.
     energy: Vec<[Mat9; 3]>,
     /// R_d of this damping setting (recoverable share), Ω.
     share: f64,
     duty: f64,
+    /// The in-step series for event location: None until first needed, then Some(None) when
+    /// it does not converge for this mode (the dyadic bisection is used instead).
+    flow: Option<Option<Flow>>,
 }
 
 /// The step kernel of a linear passive configuration and what its metrics need.
@@ -152,12 +161,21 @@ pub struct LinearKernel {
     pub g_j: f64,
 }
 
+/// A duty level of a semi-active run without stops: its kernel and what its metrics need.
+#[derive(Debug, Clone, PartialEq)]
+struct Level {
+    cols: Cols<f64>,
+    c_s: f64,
+    share: f64,
+    duty: f64,
+}
+
 /// The current mode's kernel and event rows, kept in the loop's locals.
 struct Current {
     mode: Mode,
     slot: usize,
-    cols: Cols<f64>,
-    events: Vec<([f64; 9], bool)>,
+    cols: Arc<Cols<f64>>,
+    events: Arc<[([f64; 9], bool)]>,
     c_s: f64,
     share: f64,
     duty: f64,
@@ -192,6 +210,13 @@ pub struct Engine {
     cache: Vec<Option<Box<ModeEntry>>>,
     g_j: f64,
     has_events: bool,
+    /// Semi-active without stops, exact, no audit: duty levels come from the damping family.
+    use_family: bool,
+    /// The kernel over c_s in [c_min, c_max]: None until first needed, Some(None) if it does
+    /// not converge (each level is then built exactly).
+    family: Option<Option<DampingFamily>>,
+    /// Per duty slot, from the family, built on first use.
+    levels: Vec<Option<Box<Level>>>,
 }
 
 impl Engine {
@@ -213,9 +238,16 @@ impl Engine {
             cache: (0..slots * Mode::ALL.len()).map(|_| None).collect(),
             g_j: cfg.vehicle.static_wheel_load(),
             has_events: false,
+            use_family: false,
+            family: None,
+            levels: (0..slots).map(|_| None).collect(),
         };
         let mut engine = engine;
         engine.has_events = engine.plant.modes().len() > 1;
+        engine.use_family = engine.controller.is_active()
+            && !engine.has_events
+            && cfg.sim.method == Method::Exact
+            && !cfg.sim.energy_audit;
         if cfg.sim.method == Method::Rk4 {
             engine.check_rk4()?;
         }
@@ -242,7 +274,7 @@ impl Engine {
         }
         let e = self.entry(Mode::Free, 0);
         Some(LinearKernel {
-            cols: e.cols,
+            cols: *e.cols,
             c_s: e.sys.c_s,
             share: e.share,
             duty: e.duty,
@@ -332,24 +364,22 @@ impl Engine {
                 (true, Method::Rk4) => tops(&dyadic_rk4(&sys.abar, dt)),
                 (false, _) => Vec::new(),
             };
-            let e0: Top = full_step.fixed_view::<7, 9>(0, 0).into_owned();
-            let mut cols: Cols<f64> = [[0.0; KR]; 9];
-            for (j, col) in cols.iter_mut().enumerate() {
-                for r in 0..7 {
-                    col[r] = e0[(r, j)];
-                }
-                col[7] = sys.body_acc[j];
-                col[8] = sys.tyre_load[j];
-                col[9] = sys.inertial_force[j];
-            }
+            let cols = Arc::new(kernel_cols(&full_step, &sys));
+            let event_rows = sys
+                .events
+                .iter()
+                .map(|ev| (ev.row.into(), ev.impact))
+                .collect();
             let share = hvrs_model::config::Absorber::recoverable_share(r_d, self.cfg.absorber.r_m);
             self.cache[idx] = Some(Box::new(ModeEntry {
                 sys,
                 table,
                 cols,
+                event_rows,
                 energy,
                 share,
                 duty,
+                flow: None,
             }));
         }
         self.cache[idx].as_deref().expect("entry just built")
@@ -379,6 +409,30 @@ impl Engine {
             }
         }
         self.cache[idx].as_deref().expect("entry just built")
+    }
+
+    /// True when every mode of this duty slot has a converged in-step series (built here on
+    /// first use from the exact step), so events can be located by [`Engine::advance_series`].
+    fn series_ready(&mut self, slot: usize) -> bool {
+        let dt = self.cfg.sim.dt;
+        let mut ready = true;
+        for mode in self.plant.modes() {
+            self.entry(mode, slot);
+            let idx = mode.index() * self.slots + slot;
+            if let Some(e) = self.cache[idx].as_deref_mut() {
+                if e.flow.is_none() {
+                    let mut full = Top::zeros();
+                    for j in 0..9 {
+                        for r in 0..7 {
+                            full[(r, j)] = e.cols[j][r];
+                        }
+                    }
+                    e.flow = Some(Flow::new(&e.sys.abar, &full, dt));
+                }
+                ready &= matches!(e.flow, Some(Some(_)));
+            }
+        }
+        ready
     }
 
     /// Runs the configuration over a road source, calling `recorder` every `decimate` steps.
@@ -416,6 +470,11 @@ impl Engine {
         let lower = self.plant.damper_lower_end();
         let lower_v = 3 + lower;
         let period = self.controller.period_steps().max(1) as u64;
+        let mut until_control = 0u64;
+        // Duty levels of a semi-active run without stops, taken out of the engine for the loop
+        // (put back at the end; a failed run only loses the cache).
+        let mut levels = std::mem::take(&mut self.levels);
+        let mut family = self.use_family;
         let has_node = self.cfg.kind == Kind::Hvrs;
         let mut switches = 0u64;
         let decimate = decimate.max(1);
@@ -424,7 +483,8 @@ impl Engine {
         for n in 0..sim.steps {
             let t = n as f64 * dt;
             let w = road.next_input();
-            if active && n % period == 0 {
+            if active && until_control == 0 {
+                until_control = period;
                 let new_slot = self.controller.level(xa[VS], xa[lower_v]) as usize + 1;
                 if new_slot != slot && n > 0 {
                     acc.switches += 1;
@@ -436,12 +496,26 @@ impl Engine {
                 switches += self.settle(&mut x, &mut mode, slot, w, &mut acc)? as u64;
                 xa = x.into();
             }
-            if (mode, slot) != (cur.mode, cur.slot) {
+            until_control = until_control.saturating_sub(1);
+            if family && slot > 0 && levels[slot].is_none() {
+                levels[slot] = self.build_level(slot);
+                // No converged family: every level is built exactly instead.
+                family = levels[slot].is_some();
+            }
+            let level = if family && slot > 0 {
+                levels[slot].as_deref()
+            } else {
+                None
+            };
+            if level.is_none() && (mode, slot) != (cur.mode, cur.slot) {
                 cur = self.current(mode, slot);
             }
-            let (c_s, share, duty) = (cur.c_s, cur.share, cur.duty);
+            let (cols, c_s, share, duty) = match level {
+                Some(l) => (&l.cols, l.c_s, l.share, l.duty),
+                None => (&*cur.cols, cur.c_s, cur.share, cur.duty),
+            };
             let before = xa;
-            let y = kernel::step(&cur.cols, &mut xa, w);
+            let y = kernel::step(cols, &mut xa, w);
             if n >= sim.warmup_steps {
                 acc.n += 1;
                 kernel::accumulate(&mut acc.sums, &before, &y, lower, c_s, has_node);
@@ -460,7 +534,7 @@ impl Engine {
                     let z = augment(&xb, w);
                     let vd = before[lower_v] - before[VS];
                     let p = c_s * vd * vd;
-                    let zr_dot = self.entry(mode, slot).sys.abar.row(ZR).transpose().dot(&z);
+                    let zr_dot = self.entry(mode, 0).sys.abar.row(ZR).transpose().dot(&z);
                     rec(&Sample {
                         t,
                         x: xb,
@@ -489,15 +563,25 @@ impl Engine {
                 }
             } else {
                 x = State::from(before);
-                switches +=
-                    self.advance(&mut x, &mut mode, slot, w, t, &mut acc, audit.as_mut())? as u64;
+                let series =
+                    audit.is_none() && sim.method == Method::Exact && self.series_ready(slot);
+                switches += if series {
+                    self.advance_series(&mut x, &mut mode, slot, w, t, &mut acc)?
+                } else {
+                    self.advance(&mut x, &mut mode, slot, w, t, &mut acc, audit.as_mut())?
+                } as u64;
                 xa = x.into();
             }
-            let size: f64 = xa.iter().map(|v| v * v).sum();
-            if size.is_nan() || size >= 1e12 {
-                return Err(SimError::Diverged { t: t + dt });
+            // Checked every 8 steps (and at the end): a diverging state stays non-finite or
+            // large, and the check is a serial chain the step itself does not need.
+            if n & 7 == 7 || n + 1 == sim.steps {
+                let size: f64 = xa.iter().map(|v| v * v).sum();
+                if size.is_nan() || size >= 1e12 {
+                    return Err(SimError::Diverged { t: t + dt });
+                }
             }
         }
+        self.levels = levels;
         let x = State::from(xa);
         if let Some(a) = audit.as_mut() {
             a.stored_change = self.stored(&x, mode, slot) - stored0;
@@ -512,23 +596,43 @@ impl Engine {
         })
     }
 
-    /// A copy of what the step loop needs of the current mode and duty level.
+    /// What the step loop needs of the current mode and duty level (shared, not copied).
     fn current(&mut self, mode: Mode, slot: usize) -> Current {
         let e = self.entry(mode, slot);
         Current {
             mode,
             slot,
-            cols: e.cols,
-            events: e
-                .sys
-                .events
-                .iter()
-                .map(|ev| (ev.row.into(), ev.impact))
-                .collect(),
+            cols: e.cols.clone(),
+            events: e.event_rows.clone(),
             c_s: e.sys.c_s,
             share: e.share,
             duty: e.duty,
         }
+    }
+
+    /// A duty slot's level from the damping family (the family built on first use); None
+    /// when the family does not converge for this configuration.
+    #[inline(always)]
+    fn build_level(&mut self, slot: usize) -> Option<Box<Level>> {
+        if self.family.is_none() {
+            let (lo, hi) = self.controller.c_range();
+            let dt = self.cfg.sim.dt;
+            let plant = &self.plant;
+            let mut exact = |c: f64| {
+                let sys = plant.mode_system(Mode::Free, c);
+                kernel_cols(&expm1(&sys.abar, dt), &sys)
+            };
+            self.family = Some(DampingFamily::new(lo, hi, &mut exact));
+        }
+        let (c_s, r_d, duty) = self.slot_c_s(slot);
+        let cols = self.family.as_ref()?.as_ref()?.eval(c_s);
+        let share = hvrs_model::config::Absorber::recoverable_share(r_d, self.cfg.absorber.r_m);
+        Some(Box::new(Level {
+            cols,
+            c_s,
+            share,
+            duty,
+        }))
     }
 
     fn stored(&mut self, x: &State, mode: Mode, slot: usize) -> f64 {
@@ -597,6 +701,73 @@ impl Engine {
         if matches!(mode, Mode::LockedUpper | Mode::LockedLower) {
             x[VH] = x[VU];
             x[ZH] = x[ZU] + mode.side() * self.plant.l_h;
+        }
+    }
+
+    /// Advances one step in which an event fires, by segments: the in-step series of the current
+    /// mode gives each event function as a polynomial in τ, the earliest upward crossing is the
+    /// event (to rounding of τ), the switch is applied there and the rest of the step continues
+    /// in the new mode. Needs [`Engine::series_ready`] for this slot.
+    fn advance_series(
+        &mut self,
+        x: &mut State,
+        mode: &mut Mode,
+        slot: usize,
+        w: f64,
+        t: f64,
+        acc: &mut Accumulator,
+    ) -> Result<u32, SimError> {
+        let dt = self.cfg.sim.dt;
+        let mut tau = 0.0;
+        let mut events = 0u32;
+        loop {
+            let h = dt - tau;
+            let z = augment(x, w);
+            let e = self.entry(*mode, slot);
+            let Some(Some(flow)) = &e.flow else {
+                return Err(SimError::Internal(
+                    "event series used before it was built".into(),
+                ));
+            };
+            let seg = flow.segment(&z);
+            let mut first: Option<(f64, hvrs_model::plant::Event)> = None;
+            for ev in &e.sys.events {
+                if let Some(te) = seg.event_poly(&ev.row, w).first_crossing(h) {
+                    if first.is_none_or(|(t0, _)| te < t0) {
+                        first = Some((te, *ev));
+                    }
+                }
+            }
+            let mass = e.sys.mass;
+            let Some((mut te, ev)) = first else {
+                *x = seg.state(h);
+                self.snap(x, *mode);
+                return Ok(events);
+            };
+            *x = seg.state(te);
+            // The switch happens on the far side of the surface, as the state gives it (not
+            // only the polynomial): otherwise the new mode would see its own exit event at
+            // once and switch back, over and over.
+            let mut nudge = f64::EPSILON * h;
+            while ev.row.dot(&augment(x, w)) <= 0.0 && te < h {
+                te = (te + nudge).min(h);
+                nudge *= 2.0;
+                *x = seg.state(te);
+            }
+            self.snap(x, *mode);
+            self.switch(x, ev.next, ev.impact, &mass, acc);
+            *mode = ev.next;
+            events += 1 + self.settle(x, mode, slot, w, acc)?;
+            tau += te;
+            if events > MAX_EVENTS_PER_STEP {
+                return Err(SimError::Chatter {
+                    t: t + tau,
+                    count: events,
+                });
+            }
+            if tau >= dt {
+                return Ok(events);
+            }
         }
     }
 
@@ -671,6 +842,21 @@ impl Engine {
         }
         Ok(events)
     }
+}
+
+/// Kernel columns of a mode: top rows of the full step Φ(dt) − I (zero for RK4's T₄ − I as
+/// given) and the output rows z̈_s, F_d, F_r over z.
+fn kernel_cols(full_step: &Mat9, sys: &ModeSystem) -> Cols<f64> {
+    let mut cols: Cols<f64> = [[0.0; KR]; 9];
+    for (j, col) in cols.iter_mut().enumerate() {
+        for r in 0..7 {
+            col[r] = full_step[(r, j)];
+        }
+        col[7] = sys.body_acc[j];
+        col[8] = sys.tyre_load[j];
+        col[9] = sys.inertial_force[j];
+    }
+    cols
 }
 
 crate::simd_dispatch! {

@@ -39,4 +39,7 @@ pub enum SimError {
     /// A time-series writer failed.
     #[error("writing time series: {0}")]
     Output(String),
+    /// A broken invariant of the engine: a bug, not a property of the input.
+    #[error("internal error (please report): {0}")]
+    Internal(String),
 }

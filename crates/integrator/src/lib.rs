@@ -4,9 +4,11 @@
 //! located inside the step; an optional audit accounts every joule exactly.
 #![warn(missing_docs)]
 
+pub mod damping;
 pub mod dyno;
 pub mod engine;
 pub mod error;
+pub mod flow;
 pub mod freq;
 pub mod kernel;
 pub mod lyapunov;

@@ -726,3 +726,76 @@ fn dyno_without_backlash_gives_the_linear_damper_force() {
         "the HVRS softens the dead-band impacts"
     );
 }
+
+#[test]
+fn series_event_location_agrees_with_dyadic_bisection() {
+    // The energy audit runs the dyadic bisection (events to dt/2^24); without it, events are
+    // located by the in-step Taylor series to rounding. A wrong root, a wrong state at the
+    // event or a lost switch would move these statistics far more than the tolerances.
+    let series = simulate(&cfg("paper-bench", &[])).expect("series").metrics;
+    let dyadic = simulate(&cfg("paper-bench", &[("energy_audit", "true")]))
+        .expect("dyadic")
+        .metrics;
+    for (name, a, b) in [
+        ("σ z̈_s", series.rms_body_acc, dyadic.rms_body_acc),
+        (
+            "σ F_d",
+            series.rms_rel_dynamic_load,
+            dyadic.rms_rel_dynamic_load,
+        ),
+        (
+            "σ s_d",
+            series.rms_suspension_deflection,
+            dyadic.rms_suspension_deflection,
+        ),
+        ("impulse", series.impact_impulse, dyadic.impact_impulse),
+        (
+            "stop time",
+            series.stop_time_fraction,
+            dyadic.stop_time_fraction,
+        ),
+        (
+            "power",
+            series.mean_recoverable_power,
+            dyadic.mean_recoverable_power,
+        ),
+    ] {
+        assert!((a - b).abs() <= 2e-3 * b.abs(), "{name}: {a} vs {b}");
+    }
+    assert!(series.impacts > 200);
+    assert!(series.impacts.abs_diff(dyadic.impacts) * 50 <= dyadic.impacts);
+}
+
+#[test]
+fn skyhook_levels_from_the_damping_family_equal_exact_levels() {
+    // Without stops, duty levels come from the Chebyshev family in c_s; the audit builds every
+    // level by its own matrix exponential. The runs agree to rounding, switch for switch.
+    let sets = [("l_h", "inf")];
+    let family = simulate(&cfg("paper-bench-skyhook", &sets))
+        .expect("family")
+        .metrics;
+    let exact = simulate(&cfg(
+        "paper-bench-skyhook",
+        &[("l_h", "inf"), ("energy_audit", "true")],
+    ))
+    .expect("exact")
+    .metrics;
+    assert_eq!(family.duty_switches, exact.duty_switches);
+    assert!(family.duty_switches > 1000);
+    for (name, a, b) in [
+        ("σ z̈_s", family.rms_body_acc, exact.rms_body_acc),
+        (
+            "σ F_d",
+            family.rms_rel_dynamic_load,
+            exact.rms_rel_dynamic_load,
+        ),
+        (
+            "power",
+            family.mean_recoverable_power,
+            exact.mean_recoverable_power,
+        ),
+        ("duty", family.duty_mean, exact.duty_mean),
+    ] {
+        assert!((a - b).abs() <= 1e-11 * b.abs(), "{name}: {a} vs {b}");
+    }
+}

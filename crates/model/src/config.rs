@@ -85,16 +85,18 @@ impl Absorber {
         self.motor_constant * d_u / (self.r_r + self.r_m * d_u)
     }
 
-    /// Inverse of Eqs. 25–26: the duty that gives damping c_s (may fall outside [0, 1]).
+    /// Inverse of Eqs. 25–26: the duty that gives damping c_s (may fall outside [0, 1]):
+    /// d = R_r / R_d with R_d = K/c_s − R_m, i.e. d = R_r c_s / (K − R_m c_s), one division.
+    #[inline]
     pub fn duty_for(&self, c_s: f64) -> f64 {
         if c_s <= 0.0 {
             return 0.0;
         }
-        let r_d = self.motor_constant / c_s - self.r_m;
-        if r_d <= 0.0 {
+        let den = self.motor_constant - self.r_m * c_s;
+        if den <= 0.0 {
             f64::INFINITY
         } else {
-            self.r_r / r_d
+            self.r_r * c_s / den
         }
     }
 

@@ -43,114 +43,187 @@ fn best_of_three(mut f: impl FnMut() -> f64) -> f64 {
     (0..3).map(|_| f()).fold(0.0, f64::max)
 }
 
-/// Batched steps of linear passive configurations (best of three).
-pub fn linear_batched(configs: &[Config]) -> f64 {
-    best_of_three(|| linear_batched_once(configs))
+/// A throughput measurement with its set-up done: `run` does the measured work once (what the
+/// criterion benchmarks time), `units` says how many config-steps or configurations that is.
+pub trait Workload: Sync {
+    /// The measured work, once.
+    fn run(&self);
+    /// Config-steps (or configurations) in one `run`.
+    fn units(&self) -> u64;
+    /// Units per second of one timed `run`.
+    fn rate(&self) -> f64 {
+        let t = Instant::now();
+        self.run();
+        self.units() as f64 / t.elapsed().as_secs_f64()
+    }
 }
 
-fn linear_batched_once(configs: &[Config]) -> f64 {
-    let road = SharedRoad::new(&configs[0]).expect("road");
-    let kernels: Vec<LinearKernel> = configs
-        .iter()
-        .map(|c| {
-            Engine::new(c)
-                .expect("engine")
-                .linear_kernel()
-                .expect("linear")
-        })
-        .collect();
-    let (w, z0) = road.inputs();
-    let t = Instant::now();
-    kernels.par_chunks(LANES).for_each(|part| {
-        std::hint::black_box(run_batch(part, w, z0, 0, configs[0].sim.dt));
-    });
-    (configs.len() * w.len()) as f64 / t.elapsed().as_secs_f64()
+/// Linear passive configurations batched across SIMD lanes (exact or RK4).
+pub struct LinearBatched {
+    kernels: Vec<LinearKernel>,
+    road: SharedRoad,
+    dt: f64,
 }
 
-/// Scalar engine runs (stroke-limited, semi-active, RK4, ...), in parallel over configurations.
-pub fn scalar_runs(configs: &[Config]) -> f64 {
-    let road = SharedRoad::new(&configs[0]).expect("road");
-    let (w, z0) = road.inputs();
-    let mut engines: Vec<Engine> = configs
-        .iter()
-        .map(|c| Engine::new(c).expect("engine"))
-        .collect();
-    // Warm the propagator caches: the figure is the step rate, set-up is reported apart.
-    let warm: Vec<f64> = w.iter().take(1000).copied().collect();
-    engines.par_iter_mut().for_each(|e| {
-        let _ = e.run(&mut SliceRoad::new(&warm, z0), None, 1);
-    });
-    let t = Instant::now();
-    engines.par_iter_mut().for_each(|e| {
-        std::hint::black_box(e.run(&mut SliceRoad::new(w, z0), None, 1).expect("run"));
-    });
-    (configs.len() * configs[0].sim.steps as usize) as f64 / t.elapsed().as_secs_f64()
+impl LinearBatched {
+    /// Kernels of `configs` (all linear, passive, one road).
+    pub fn new(configs: &[Config]) -> LinearBatched {
+        let kernels = configs
+            .iter()
+            .map(|c| {
+                Engine::new(c)
+                    .expect("engine")
+                    .linear_kernel()
+                    .expect("linear")
+            })
+            .collect();
+        LinearBatched {
+            kernels,
+            road: SharedRoad::new(&configs[0]).expect("road"),
+            dt: configs[0].sim.dt,
+        }
+    }
 }
 
-/// Exact stationary RMS, configurations per second (configuration built and validated each
-/// time; best of three).
-pub fn stationary(n: usize) -> f64 {
-    best_of_three(|| stationary_once(n))
+impl Workload for LinearBatched {
+    fn run(&self) {
+        let (w, z0) = self.road.inputs();
+        self.kernels.par_chunks(LANES).for_each(|part| {
+            std::hint::black_box(run_batch(part, w, z0, 0, self.dt));
+        });
+    }
+    fn units(&self) -> u64 {
+        (self.kernels.len() * self.road.inputs().0.len()) as u64
+    }
 }
 
-fn stationary_once(n: usize) -> f64 {
-    let sweep = crate::Sweep::from_toml(&format!(
-        "analysis = \"stationary\"\n[baseline]\npreset = \"paper-bench\"\n[baseline.hvrs]\nl_h = inf\n[[axis]]\nparam = \"k_h\"\nstart = 10000.0\nstop = 100000.0\ncount = {n}\n"
-    ))
-    .expect("spec");
-    let t = Instant::now();
-    (0..n).into_par_iter().with_min_len(256).for_each(|i| {
-        let i = i as u64;
-        let cfg = sweep.config_at(i).expect("cfg");
-        std::hint::black_box(hvrs_integrator::lyapunov::stationary_rms(&cfg).expect("rms"));
-    });
-    n as f64 / t.elapsed().as_secs_f64()
+/// Engine runs one configuration at a time (stroke-limited, semi-active, ...) in parallel over
+/// configurations, each engine built fresh as a sweep builds it.
+pub struct ScalarRuns {
+    configs: Vec<Config>,
+    road: SharedRoad,
 }
 
-/// All figures of `hvrs bench` with `n` configurations each (20 s at 1 ms unless `t_end` set).
-pub fn all(n: usize, t_end: &str) -> Vec<Figure> {
-    let th = rayon::current_num_threads();
-    let fig = |name: &str, rate: f64, unit| Figure {
-        name: name.into(),
-        rate,
-        unit,
-        threads: th,
-    };
+impl ScalarRuns {
+    /// Runs of `configs` on the road of the first.
+    pub fn new(configs: &[Config]) -> ScalarRuns {
+        ScalarRuns {
+            configs: configs.to_vec(),
+            road: SharedRoad::new(&configs[0]).expect("road"),
+        }
+    }
+}
+
+impl Workload for ScalarRuns {
+    fn run(&self) {
+        let (w, z0) = self.road.inputs();
+        self.configs.par_iter().for_each(|c| {
+            let mut e = Engine::new(c).expect("engine");
+            std::hint::black_box(e.run(&mut SliceRoad::new(w, z0), None, 1).expect("run"));
+        });
+    }
+    fn units(&self) -> u64 {
+        self.configs.iter().map(|c| c.sim.steps).sum()
+    }
+}
+
+/// Exact stationary RMS of `n` free HVRS configurations over k_h, each configuration built and
+/// validated from the sweep spec as a sweep does.
+pub struct Stationary {
+    sweep: crate::Sweep,
+}
+
+impl Stationary {
+    /// A stationary sweep of `n` configurations.
+    pub fn new(n: usize) -> Stationary {
+        let sweep = crate::Sweep::from_toml(&format!(
+            "analysis = \"stationary\"\n[baseline]\npreset = \"paper-bench\"\n[baseline.hvrs]\nl_h = inf\n[[axis]]\nparam = \"k_h\"\nstart = 10000.0\nstop = 100000.0\ncount = {n}\n"
+        ))
+        .expect("spec");
+        Stationary { sweep }
+    }
+}
+
+impl Workload for Stationary {
+    fn run(&self) {
+        (0..self.sweep.count as usize)
+            .into_par_iter()
+            .with_min_len(256)
+            .for_each(|i| {
+                let cfg = self.sweep.config_at(i as u64).expect("cfg");
+                std::hint::black_box(hvrs_integrator::lyapunov::stationary_rms(&cfg).expect("rms"));
+            });
+    }
+    fn units(&self) -> u64 {
+        self.sweep.count
+    }
+}
+
+/// The workloads behind every figure: (name, unit, workload) with `n` configurations each
+/// (20 s at 1 ms unless `t_end` is set). `hvrs bench` and the criterion benchmarks use these.
+pub fn workloads(n: usize, t_end: &str) -> Vec<(&'static str, &'static str, Box<dyn Workload>)> {
     let free = [("l_h", "inf"), ("t_end", t_end)];
     vec![
-        fig(
+        (
             "HVRS passive, exact, batched lanes",
-            linear_batched(&variants("paper-bench", &free, n)),
             "config-steps/s",
+            Box::new(LinearBatched::new(&variants("paper-bench", &free, n))),
         ),
-        fig(
+        (
             "traditional passive, exact, batched lanes",
-            linear_batched(&variants("paper-bench-traditional", &[("t_end", t_end)], n)),
             "config-steps/s",
+            Box::new(LinearBatched::new(&variants(
+                "paper-bench-traditional",
+                &[("t_end", t_end)],
+                n,
+            ))),
         ),
-        fig(
+        (
             "HVRS passive, RK4, batched lanes",
-            linear_batched(&variants(
+            "config-steps/s",
+            Box::new(LinearBatched::new(&variants(
                 "paper-bench",
                 &[("l_h", "inf"), ("method", "rk4"), ("t_end", t_end)],
                 n,
-            )),
-            "config-steps/s",
+            ))),
         ),
-        fig(
+        (
             "HVRS stroke-limited L_h = 10 mm, exact",
-            scalar_runs(&variants("paper-bench", &[("t_end", t_end)], n / 4)),
             "config-steps/s",
+            Box::new(ScalarRuns::new(&variants(
+                "paper-bench",
+                &[("t_end", t_end)],
+                n / 4,
+            ))),
         ),
-        fig(
+        (
             "HVRS skyhook (PWM), exact",
-            scalar_runs(&variants(
+            "config-steps/s",
+            Box::new(ScalarRuns::new(&variants(
                 "paper-bench-skyhook",
                 &[("l_h", "inf"), ("t_end", t_end)],
                 n / 4,
-            )),
-            "config-steps/s",
+            ))),
         ),
-        fig("exact stationary RMS", stationary(n * 20), "configs/s"),
+        (
+            "exact stationary RMS",
+            "configs/s",
+            Box::new(Stationary::new(n * 20)),
+        ),
     ]
+}
+
+/// All figures of `hvrs bench` with `n` configurations each (20 s at 1 ms unless `t_end` set),
+/// best of three timed runs each.
+pub fn all(n: usize, t_end: &str) -> Vec<Figure> {
+    let threads = rayon::current_num_threads();
+    workloads(n, t_end)
+        .into_iter()
+        .map(|(name, unit, w)| Figure {
+            name: name.into(),
+            rate: best_of_three(|| w.rate()),
+            unit,
+            threads,
+        })
+        .collect()
 }

@@ -68,7 +68,7 @@ fn status_of(e: &SimError) -> String {
         SimError::Model(m) => format!("invalid: {m}"),
         SimError::UnstableStep { .. } => format!("refused: {e}"),
         SimError::Diverged { .. } | SimError::Chatter { .. } => format!("diverged: {e}"),
-        SimError::Output(_) => format!("failed: {e}"),
+        SimError::Output(_) | SimError::Internal(_) => format!("failed: {e}"),
     }
 }
 

@@ -1,0 +1,240 @@
+//! A mode's flow inside one step as a Taylor series, for locating stop events to machine
+//! precision. With the input held, z(τ) = exp(Ā τ) z₀, so x(τ) − x₀ = Σ_{k=1..K} τᵏ u_k with
+//! u_k = Ā u_{k−1} / k; every event function r·z(τ) is then a polynomial in τ whose first
+//! upward crossing is found by sampling and safeguarded Newton. K is chosen per mode so that
+//! the series reproduces the exact step Φ(dt) − I to 1e−13 of each column, else the series is
+//! not used and the engine falls back to dyadic bisection.
+
+use hvrs_model::plant::{Mat9, Row9, State, NX};
+use nalgebra::SMatrix;
+
+use crate::propagator::{Top, Z};
+
+/// Most terms tried for the series.
+pub const MAX_TERMS: usize = 24;
+
+/// Relative agreement with the exact step that the series must reach, per column.
+pub const TOLERANCE: f64 = 1e-13;
+
+/// Sample points per segment used to bracket the first crossing.
+const SAMPLES: usize = 8;
+
+/// The series of one mode over steps up to `dt`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Flow {
+    /// State block of Ā (7×7): u_k = a u_{k−1} / k for k ≥ 2 (the input rows of Ā are zero).
+    a: SMatrix<f64, NX, NX>,
+    /// Top rows of Ā (7×9): u_1 = Ā_top z₀.
+    top: Top,
+    /// Terms used.
+    pub terms: usize,
+}
+
+/// The Taylor vectors of one segment, from its start z₀.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Segment {
+    x0: State,
+    u: [State; MAX_TERMS],
+    n: usize,
+}
+
+impl Flow {
+    /// The series of `ż = Ā z`, if `terms` ≤ MAX_TERMS reproduce the exact step `e_dt` =
+    /// top rows of Φ(dt) − I to [`TOLERANCE`] of each column's largest entry.
+    pub fn new(abar: &Mat9, e_dt: &Top, dt: f64) -> Option<Flow> {
+        let top: Top = abar.fixed_view::<NX, 9>(0, 0).into_owned();
+        let a: SMatrix<f64, NX, NX> = abar.fixed_view::<NX, NX>(0, 0).into_owned();
+        // Σ dtᵏ Āᵏ/k! column by column: term_k = Ā term_{k−1} dt / k.
+        let mut term: Top = top * dt;
+        let mut sum = term;
+        for k in 2..=MAX_TERMS {
+            term = a * term * (dt / k as f64);
+            sum += term;
+            let close = (0..9).all(|j| {
+                let scale = e_dt.column(j).amax();
+                (sum.column(j) - e_dt.column(j)).amax() <= TOLERANCE * scale
+            });
+            if close {
+                return Some(Flow { a, top, terms: k });
+            }
+        }
+        None
+    }
+
+    /// Taylor vectors u_1..u_K from the augmented start z₀.
+    pub fn segment(&self, z0: &Z) -> Segment {
+        let mut u = [State::zeros(); MAX_TERMS];
+        u[0] = self.top * z0;
+        for k in 1..self.terms {
+            u[k] = self.a * u[k - 1] * (1.0 / (k + 1) as f64);
+        }
+        Segment {
+            x0: z0.fixed_rows::<NX>(0).into_owned(),
+            u,
+            n: self.terms,
+        }
+    }
+}
+
+impl Segment {
+    /// The state at τ into the segment (Horner).
+    pub fn state(&self, tau: f64) -> State {
+        let mut acc = self.u[self.n - 1];
+        for k in (0..self.n - 1).rev() {
+            acc = self.u[k] + acc * tau;
+        }
+        self.x0 + acc * tau
+    }
+
+    /// Coefficients c_0..c_K of the event function r·z(τ) (r over z = (x, w, 1)).
+    pub fn event_poly(&self, row: &Row9, w: f64) -> Poly {
+        let r: State = row.fixed_rows::<NX>(0).into_owned();
+        let mut c = [0.0; MAX_TERMS + 1];
+        c[0] = r.dot(&self.x0) + row[NX] * w + row[NX + 1];
+        for k in 0..self.n {
+            c[k + 1] = r.dot(&self.u[k]);
+        }
+        Poly { c, n: self.n + 1 }
+    }
+}
+
+/// A polynomial Σ c_k τᵏ.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Poly {
+    c: [f64; MAX_TERMS + 1],
+    n: usize,
+}
+
+impl Poly {
+    /// From coefficients c_0, c_1, ... (at most MAX_TERMS + 1).
+    pub fn from_coefficients(c: &[f64]) -> Poly {
+        let mut p = Poly {
+            c: [0.0; MAX_TERMS + 1],
+            n: c.len().clamp(1, MAX_TERMS + 1),
+        };
+        p.c[..p.n].copy_from_slice(&c[..p.n]);
+        p
+    }
+
+    /// Value and derivative at τ.
+    pub fn eval(&self, tau: f64) -> (f64, f64) {
+        let (mut v, mut d) = (self.c[self.n - 1], 0.0);
+        for k in (0..self.n - 1).rev() {
+            d = d * tau + v;
+            v = v * tau + self.c[k];
+        }
+        (v, d)
+    }
+
+    /// The first τ in (0, h] where the function crosses from ≤ 0 to > 0, to rounding of τ:
+    /// brackets by sampling, then Newton kept inside the bracket (bisection when it leaves).
+    pub fn first_crossing(&self, h: f64) -> Option<f64> {
+        // Most stops are far: c_0 + Σ max(c_k, 0) hᵏ bounds the function on [0, h] from above.
+        let (mut bound, mut hk) = (self.c[0], 1.0);
+        for k in 1..self.n {
+            hk *= h;
+            bound += self.c[k].max(0.0) * hk;
+        }
+        if bound <= 0.0 {
+            return None;
+        }
+        let mut a = 0.0;
+        let mut ga = self.c[0];
+        let mut bracket = None;
+        for i in 1..=SAMPLES {
+            let b = h * i as f64 / SAMPLES as f64;
+            let gb = self.eval(b).0;
+            if ga <= 0.0 && gb > 0.0 {
+                bracket = Some((a, b));
+                break;
+            }
+            (a, ga) = (b, gb);
+        }
+        let (mut lo, mut hi) = bracket?;
+        let mut tau = hi;
+        let mut converged = false;
+        for _ in 0..64 {
+            let (g, d) = self.eval(tau);
+            if g > 0.0 {
+                hi = tau;
+            } else {
+                lo = tau;
+            }
+            let newton = tau - g / d;
+            let next = if d > 0.0 && newton > lo && newton < hi {
+                newton
+            } else {
+                0.5 * (lo + hi)
+            };
+            if hi - lo <= 4.0 * f64::EPSILON * h {
+                break;
+            }
+            if (next - tau).abs() <= 2.0 * f64::EPSILON * h {
+                converged = true;
+                tau = next;
+                break;
+            }
+            tau = next;
+        }
+        // Newton's fixed point, else the bracket's end past the crossing.
+        Some(if converged { tau } else { hi })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn crossings_of_known_polynomials() {
+        // (τ − 0.3)(τ − 0.7): negative between the roots; rises through 0.7.
+        let p = Poly::from_coefficients(&[0.21, -1.0, 1.0]);
+        let t = p.first_crossing(1.0).expect("crossing");
+        assert!((t - 0.7).abs() < 1e-15, "{t}");
+        // Starting above zero, it must come down first: 0.3 is a downward crossing.
+        assert!(p.first_crossing(0.5).is_none());
+        // A cubic with a crossing close to the start.
+        let q = Poly::from_coefficients(&[-1e-9, 1.0, 0.0, -2.0]);
+        let t = q.first_crossing(0.5).expect("crossing");
+        // The root is 1e-9 + 2e-27; τ is resolved to rounding of the segment length.
+        assert!((t - 1e-9).abs() <= 4.0 * f64::EPSILON * 0.5, "{t}");
+        assert!(Poly::from_coefficients(&[-1.0, 0.5])
+            .first_crossing(1.0)
+            .is_none());
+    }
+
+    #[test]
+    fn the_series_reproduces_the_exact_flow_inside_the_step() {
+        use hvrs_model::plant::{Mode, Plant};
+        use hvrs_model::{presets, Config};
+        let cfg = Config::from_raw(&presets::preset("paper-bench").expect("preset")).expect("cfg");
+        let plant = Plant::new(&cfg);
+        let dt = cfg.sim.dt;
+        for mode in plant.modes() {
+            let sys = plant.mode_system(mode, cfg.absorber.c_s());
+            let e = crate::propagator::expm1(&sys.abar, dt);
+            let top: Top = e.fixed_view::<NX, 9>(0, 0).into_owned();
+            let flow = Flow::new(&sys.abar, &top, dt).expect("series converges");
+            assert!(flow.terms <= 14, "{mode:?}: {} terms", flow.terms);
+            let mut z0 = Z::zeros();
+            for (i, v) in [0.01, -0.004, 0.002, 0.3, -0.5, 0.8, 0.001, 0.2, 1.0]
+                .iter()
+                .enumerate()
+            {
+                z0[i] = *v;
+            }
+            let seg = flow.segment(&z0);
+            for frac in [0.125, 0.37, 1.0] {
+                let tau = dt * frac;
+                let exact = crate::propagator::expm1(&sys.abar, tau) * z0;
+                let want: State = z0.fixed_rows::<NX>(0) + exact.fixed_rows::<NX>(0);
+                let got = seg.state(tau);
+                assert!(
+                    (got - want).amax() <= 1e-13 * want.amax(),
+                    "{mode:?} τ = {tau}: {got} vs {want}"
+                );
+            }
+            let _ = Mode::Free;
+        }
+    }
+}
