@@ -13,6 +13,7 @@ use nalgebra::{DMatrix, DVector, SMatrix, SVector};
 use serde::Serialize;
 
 use crate::error::SimError;
+use crate::kernel::Lanes;
 use crate::propagator::expm1;
 
 /// 7×7 covariance.
@@ -58,6 +59,65 @@ pub fn discrete_covariance(phi: &Cov, gamma: &SVector<f64, NX>, var_w: f64) -> O
 /// Number of symmetric unknowns of a 7×7 covariance.
 const NSYM: usize = NX * (NX + 1) / 2;
 
+/// Columns of the augmented system, padded from NSYM + 1 = 29 to whole SIMD registers.
+const WIDTH: usize = 32;
+
+/// One row of the augmented system as whole 8-wide registers.
+type Row = [Lanes<8>; WIDTH / 8];
+
+crate::simd_dispatch! {
+    fn solve_dispatched(m: &mut [[f64; WIDTH]; NSYM]) -> Option<[f64; NSYM]> => solve_augmented
+}
+
+/// Gaussian elimination with partial pivoting of the augmented system (right-hand side in
+/// column NSYM). Each row update runs over the whole padded width in 8-wide registers; entries
+/// left of the pivot are never read again. Plain multiply and subtract (no FMA): the same bits
+/// on every instruction set.
+#[inline(always)]
+fn solve_augmented(a: &mut [[f64; WIDTH]; NSYM]) -> Option<[f64; NSYM]> {
+    let mut m = [[Lanes([0.0; 8]); WIDTH / 8]; NSYM];
+    for (row, src) in m.iter_mut().zip(a.iter()) {
+        for (q, lane) in row.iter_mut().enumerate() {
+            lane.0.copy_from_slice(&src[q * 8..q * 8 + 8]);
+        }
+    }
+    let at = |row: &Row, c: usize| row[c / 8].0[c % 8];
+    for c in 0..NSYM {
+        let mut piv = c;
+        for r in c + 1..NSYM {
+            if at(&m[r], c).abs() > at(&m[piv], c).abs() {
+                piv = r;
+            }
+        }
+        let p = at(&m[piv], c);
+        if p == 0.0 || p.is_nan() {
+            return None;
+        }
+        m.swap(c, piv);
+        let (top, rest) = m.split_at_mut(c + 1);
+        let pivot_row = &top[c];
+        let inv = 1.0 / p;
+        for row in rest.iter_mut() {
+            let f = at(row, c) * inv;
+            if f != 0.0 {
+                let fl = Lanes([f; 8]);
+                for q in 0..WIDTH / 8 {
+                    row[q] = row[q] - fl * pivot_row[q];
+                }
+            }
+        }
+    }
+    let mut x = [0.0f64; NSYM];
+    for c in (0..NSYM).rev() {
+        let mut v = at(&m[c], NSYM);
+        for k in c + 1..NSYM {
+            v -= at(&m[c], k) * x[k];
+        }
+        x[c] = v / at(&m[c], c);
+    }
+    Some(x)
+}
+
 /// Discrete stationary covariance by a direct solve of `P − Φ P Φᵀ = γ γᵀ var_w` for the 28
 /// symmetric unknowns (fixed size, on the stack); states outside `active` are held at zero.
 #[allow(clippy::needless_range_loop)]
@@ -80,8 +140,8 @@ pub fn discrete_covariance_direct(
     for &i in active {
         on[i] = true;
     }
-    // Augmented system [A | b], one row per unknown P_ij (i ≤ j).
-    let mut m = [[0.0f64; NSYM + 1]; NSYM];
+    // Augmented system [A | b], one row per unknown P_ij (i ≤ j), padded to WIDTH columns.
+    let mut m = [[0.0f64; WIDTH]; NSYM];
     for i in 0..NX {
         for j in i..NX {
             let row = &mut m[pos[i][j]];
@@ -101,31 +161,7 @@ pub fn discrete_covariance_direct(
             row[NSYM] = gamma[i] * gamma[j] * var_w;
         }
     }
-    // Gaussian elimination with partial pivoting.
-    for c in 0..NSYM {
-        let piv = (c..NSYM).max_by(|&a, &b| m[a][c].abs().total_cmp(&m[b][c].abs()))?;
-        if m[piv][c] == 0.0 {
-            return None;
-        }
-        m.swap(c, piv);
-        let pivot_row = m[c];
-        for row in m.iter_mut().skip(c + 1) {
-            let f = row[c] / pivot_row[c];
-            if f != 0.0 {
-                for k in c..=NSYM {
-                    row[k] -= f * pivot_row[k];
-                }
-            }
-        }
-    }
-    let mut x = [0.0f64; NSYM];
-    for c in (0..NSYM).rev() {
-        let mut v = m[c][NSYM];
-        for k in c + 1..NSYM {
-            v -= m[c][k] * x[k];
-        }
-        x[c] = v / m[c][c];
-    }
+    let x = solve_dispatched(&mut m)?;
     let mut p = Cov::zeros();
     for i in 0..NX {
         for j in 0..NX {
