@@ -74,6 +74,7 @@ crate::simd_dispatch! {
 /// left of the pivot are never read again. Plain multiply and subtract (no FMA): the same bits
 /// on every instruction set.
 #[inline(always)]
+#[allow(clippy::needless_range_loop)]
 fn solve_augmented(a: &mut [[f64; WIDTH]; NSYM]) -> Option<[f64; NSYM]> {
     let mut m = [[Lanes([0.0; 8]); WIDTH / 8]; NSYM];
     for (row, src) in m.iter_mut().zip(a.iter()) {
