@@ -215,6 +215,8 @@ pub struct Engine {
     /// The kernel over c_s in [c_min, c_max]: None until first needed, Some(None) if it does
     /// not converge (each level is then built exactly).
     family: Option<Option<DampingFamily>>,
+    /// Per duty slot: whether every mode has a converged in-step series (None: not yet known).
+    series: Vec<Option<bool>>,
     /// Per duty slot, from the family, built on first use.
     levels: Vec<Option<Box<Level>>>,
 }
@@ -240,6 +242,7 @@ impl Engine {
             has_events: false,
             use_family: false,
             family: None,
+            series: vec![None; slots],
             levels: (0..slots).map(|_| None).collect(),
         };
         let mut engine = engine;
@@ -414,6 +417,9 @@ impl Engine {
     /// True when every mode of this duty slot has a converged in-step series (built here on
     /// first use from the exact step), so events can be located by [`Engine::advance_series`].
     fn series_ready(&mut self, slot: usize) -> bool {
+        if let Some(r) = self.series[slot] {
+            return r;
+        }
         let dt = self.cfg.sim.dt;
         let mut ready = true;
         for mode in self.plant.modes() {
@@ -432,6 +438,7 @@ impl Engine {
                 ready &= matches!(e.flow, Some(Some(_)));
             }
         }
+        self.series[slot] = Some(ready);
         ready
     }
 
