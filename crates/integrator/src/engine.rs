@@ -171,21 +171,21 @@ struct Level {
 }
 
 /// The current mode's kernel and event rows, kept in the loop's locals.
-struct Current {
-    mode: Mode,
-    slot: usize,
-    cols: Arc<Cols<f64>>,
-    events: Arc<[([f64; 9], bool)]>,
-    c_s: f64,
-    share: f64,
-    duty: f64,
+pub(crate) struct Current {
+    pub(crate) mode: Mode,
+    pub(crate) slot: usize,
+    pub(crate) cols: Arc<Cols<f64>>,
+    pub(crate) events: Arc<[([f64; 9], bool)]>,
+    pub(crate) c_s: f64,
+    pub(crate) share: f64,
+    pub(crate) duty: f64,
 }
 
 /// True when an event function is on or past its surface at (x, w): at the end of a step
 /// (`strict`: positive) or at its start (non-negative). Impact events need outward motion,
 /// which `settle` and `advance` check exactly; this is the cheap screen.
 #[inline(always)]
-fn near_event(events: &[([f64; 9], bool)], x: &[f64; 7], w: f64, strict: bool) -> bool {
+pub(crate) fn near_event(events: &[([f64; 9], bool)], x: &[f64; 7], w: f64, strict: bool) -> bool {
     events.iter().any(|(row, _)| {
         let mut g = row[8] + row[7] * w;
         for i in 0..7 {
@@ -255,6 +255,23 @@ impl Engine {
             engine.check_rk4()?;
         }
         Ok(engine)
+    }
+
+    /// True when [`crate::stops::run_batch`] can run this configuration: passive, with stop
+    /// events, exact method, no audit, and a converged in-step series in every mode.
+    pub fn stops_batchable(&mut self) -> bool {
+        self.has_events
+            && !self.controller.is_active()
+            && self.cfg.sim.method == Method::Exact
+            && !self.cfg.sim.energy_audit
+            && self.series_ready(0)
+    }
+
+    /// The passive setting's (recoverable share, duty, c_s) and the static wheel load G_j (N).
+    pub(crate) fn passive_setting(&mut self) -> (f64, f64, f64, f64) {
+        let g_j = self.g_j;
+        let e = self.entry(Mode::Free, 0);
+        (e.share, e.duty, e.sys.c_s, g_j)
     }
 
     /// The plant.
@@ -416,7 +433,7 @@ impl Engine {
 
     /// True when every mode of this duty slot has a converged in-step series (built here on
     /// first use from the exact step), so events can be located by [`Engine::advance_series`].
-    fn series_ready(&mut self, slot: usize) -> bool {
+    pub(crate) fn series_ready(&mut self, slot: usize) -> bool {
         if let Some(r) = self.series[slot] {
             return r;
         }
@@ -604,7 +621,7 @@ impl Engine {
     }
 
     /// What the step loop needs of the current mode and duty level (shared, not copied).
-    fn current(&mut self, mode: Mode, slot: usize) -> Current {
+    pub(crate) fn current(&mut self, mode: Mode, slot: usize) -> Current {
         let e = self.entry(mode, slot);
         Current {
             mode,
@@ -650,7 +667,7 @@ impl Engine {
 
     /// Resolves what must happen at an instant: an impact when the node meets a stop moving
     /// outward, a release when the contact force would have to pull. Returns switches made.
-    fn settle(
+    pub(crate) fn settle(
         &mut self,
         x: &mut State,
         mode: &mut Mode,
@@ -704,7 +721,7 @@ impl Engine {
 
     /// Keeps a locked node exactly on its stop.
     #[inline]
-    fn snap(&self, x: &mut State, mode: Mode) {
+    pub(crate) fn snap(&self, x: &mut State, mode: Mode) {
         if matches!(mode, Mode::LockedUpper | Mode::LockedLower) {
             x[VH] = x[VU];
             x[ZH] = x[ZU] + mode.side() * self.plant.l_h;
@@ -715,7 +732,7 @@ impl Engine {
     /// mode gives each event function as a polynomial in τ, the earliest upward crossing is the
     /// event (to rounding of τ), the switch is applied there and the rest of the step continues
     /// in the new mode. Needs [`Engine::series_ready`] for this slot.
-    fn advance_series(
+    pub(crate) fn advance_series(
         &mut self,
         x: &mut State,
         mode: &mut Mode,

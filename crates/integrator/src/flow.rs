@@ -116,6 +116,15 @@ impl Poly {
         p
     }
 
+    /// Value at τ (Horner).
+    pub fn value(&self, tau: f64) -> f64 {
+        let mut v = self.c[self.n - 1];
+        for k in (0..self.n - 1).rev() {
+            v = v * tau + self.c[k];
+        }
+        v
+    }
+
     /// Value and derivative at τ.
     pub fn eval(&self, tau: f64) -> (f64, f64) {
         let (mut v, mut d) = (self.c[self.n - 1], 0.0);
@@ -143,15 +152,21 @@ impl Poly {
         let mut bracket = None;
         for i in 1..=SAMPLES {
             let b = h * i as f64 / SAMPLES as f64;
-            let gb = self.eval(b).0;
+            let gb = self.value(b);
             if ga <= 0.0 && gb > 0.0 {
-                bracket = Some((a, b));
+                bracket = Some((a, b, ga, gb));
                 break;
             }
             (a, ga) = (b, gb);
         }
-        let (mut lo, mut hi) = bracket?;
-        let mut tau = hi;
+        let (mut lo, mut hi, glo, ghi) = bracket?;
+        // Newton from the secant point of the bracket: two or three steps to rounding.
+        let secant = lo - glo * (hi - lo) / (ghi - glo);
+        let mut tau = if secant > lo && secant < hi {
+            secant
+        } else {
+            hi
+        };
         let mut converged = false;
         for _ in 0..64 {
             let (g, d) = self.eval(tau);

@@ -16,6 +16,7 @@ pub mod metrics;
 pub mod propagator;
 pub mod spectrum;
 pub mod stability;
+pub mod stops;
 
 pub use engine::{simulate, Engine, LinearKernel, RunReport, Sample, SliceRoad, SERIES_COLUMNS};
 pub use error::SimError;

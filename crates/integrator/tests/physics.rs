@@ -799,3 +799,62 @@ fn skyhook_levels_from_the_damping_family_equal_exact_levels() {
         assert!((a - b).abs() <= 1e-11 * b.abs(), "{name}: {a} vs {b}");
     }
 }
+
+#[test]
+fn stop_event_batches_give_the_bits_of_single_runs() {
+    use hvrs_integrator::stops::run_batch;
+    use hvrs_integrator::SliceRoad;
+    // Rigid stops of several widths and stiffnesses, a compliant stop, side by side; and a
+    // partial batch.
+    let sets: Vec<Vec<(&str, &str)>> = vec![
+        vec![],
+        vec![("l_h", "0.004")],
+        vec![("l_h", "0.02"), ("k_h", "30000")],
+        vec![("c_h", "900"), ("m_h", "2.5")],
+        vec![
+            ("end_stop", "compliant"),
+            ("k_stop", "2e6"),
+            ("c_stop", "200"),
+        ],
+    ];
+    let configs: Vec<_> = sets.iter().map(|s| cfg("paper-bench", s)).collect();
+    let c0 = &configs[0];
+    let w: Vec<f64> = {
+        let mut r = road::source(&c0.road, c0.sim.dt, c0.sim.steps).expect("road");
+        (0..c0.sim.steps).map(|_| r.next_input()).collect()
+    };
+    let single: Vec<_> = configs
+        .iter()
+        .map(|c| {
+            let mut e = Engine::new(c).expect("engine");
+            e.run(&mut SliceRoad::new(&w, 0.0), None, 1)
+                .expect("run")
+                .metrics
+        })
+        .collect();
+    assert!(single[0].impacts > 100 && single[1].impacts > single[0].impacts);
+    for take in [configs.len(), 2] {
+        let mut engines: Vec<Engine> = configs[..take]
+            .iter()
+            .map(|c| Engine::new(c).expect("engine"))
+            .collect();
+        assert!(engines.iter_mut().all(|e| e.stops_batchable()));
+        let batch = run_batch(&mut engines, &w, 0.0);
+        for (k, (b, s)) in batch.iter().zip(&single).enumerate() {
+            assert_eq!(
+                b.as_ref().expect("batched"),
+                s,
+                "configuration {k} of {take}"
+            );
+        }
+    }
+    // RK4, the audit and a free HVRS are not batched here.
+    for sets in [
+        vec![("method", "rk4")],
+        vec![("energy_audit", "true")],
+        vec![("l_h", "inf")],
+    ] {
+        let mut e = Engine::new(&cfg("paper-bench", &sets)).expect("engine");
+        assert!(!e.stops_batchable(), "{sets:?}");
+    }
+}

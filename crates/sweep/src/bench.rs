@@ -127,6 +127,41 @@ impl Workload for ScalarRuns {
     }
 }
 
+/// Stroke-limited passive configurations batched across SIMD lanes, as a sweep batches them
+/// (engines built fresh each run).
+pub struct StopsBatched {
+    configs: Vec<Config>,
+    road: SharedRoad,
+}
+
+impl StopsBatched {
+    /// Batches of `configs` on the road of the first.
+    pub fn new(configs: &[Config]) -> StopsBatched {
+        StopsBatched {
+            configs: configs.to_vec(),
+            road: SharedRoad::new(&configs[0]).expect("road"),
+        }
+    }
+}
+
+impl Workload for StopsBatched {
+    fn run(&self) {
+        let (w, z0) = self.road.inputs();
+        self.configs
+            .par_chunks(hvrs_integrator::stops::LANES)
+            .for_each(|part| {
+                let mut engines: Vec<Engine> = part
+                    .iter()
+                    .map(|c| Engine::new(c).expect("engine"))
+                    .collect();
+                std::hint::black_box(hvrs_integrator::stops::run_batch(&mut engines, w, z0));
+            });
+    }
+    fn units(&self) -> u64 {
+        self.configs.iter().map(|c| c.sim.steps).sum()
+    }
+}
+
 /// Exact stationary RMS of `n` free HVRS configurations over k_h, each configuration built and
 /// validated from the sweep spec as a sweep does.
 pub struct Stationary {
@@ -188,9 +223,9 @@ pub fn workloads(n: usize, t_end: &str) -> Vec<(&'static str, &'static str, Box<
             ))),
         ),
         (
-            "HVRS stroke-limited L_h = 10 mm, exact",
+            "HVRS stroke-limited L_h = 10 mm, exact, batched lanes",
             "config-steps/s",
-            Box::new(ScalarRuns::new(&variants(
+            Box::new(StopsBatched::new(&variants(
                 "paper-bench",
                 &[("t_end", t_end)],
                 n / 4,

@@ -98,6 +98,9 @@ pub fn compute_rows(sweep: &Sweep, shared: Option<&SharedRoad>, range: Range<u64
     };
     // Linear passive configurations on the shared road wait here to be batched.
     let mut pending: Vec<(usize, LinearKernel, u64, f64)> = Vec::new();
+    // Stroke-limited passive configurations wait to be batched too, keyed by what a batch must
+    // share: (damper lower end, HVRS layout, warm-up).
+    let mut stops: Vec<(usize, (usize, bool, u64), Engine)> = Vec::new();
     for index in range {
         let mut row = Row {
             index,
@@ -133,6 +136,16 @@ pub fn compute_rows(sweep: &Sweep, shared: Option<&SharedRoad>, range: Range<u64
                 Err(e) => row.status = status_of(&e),
                 Ok(mut engine) => {
                     let batchable = shared.filter(|s| s.fits(&cfg)).is_some();
+                    if batchable && engine.stops_batchable() {
+                        let key = (
+                            engine.plant().damper_lower_end(),
+                            engine.plant().has_node(),
+                            cfg.sim.warmup_steps,
+                        );
+                        stops.push((rows.len(), key, engine));
+                        rows.push(row);
+                        continue;
+                    }
                     match engine.linear_kernel().filter(|_| batchable) {
                         Some(k) => pending.push((rows.len(), k, cfg.sim.warmup_steps, cfg.sim.dt)),
                         None => match run_single(&cfg, shared) {
@@ -146,6 +159,25 @@ pub fn compute_rows(sweep: &Sweep, shared: Option<&SharedRoad>, range: Range<u64
         rows.push(row);
     }
     if let Some(s) = shared {
+        stops.sort_by_key(|(pos, key, _)| (*key, *pos));
+        let mut queue = stops.into_iter().peekable();
+        while let Some((pos, key, engine)) = queue.next() {
+            let (mut at, mut engines) = (vec![pos], vec![engine]);
+            while engines.len() < hvrs_integrator::stops::LANES {
+                let Some((p, _, e)) = queue.next_if(|n| n.1 == key) else {
+                    break;
+                };
+                at.push(p);
+                engines.push(e);
+            }
+            let results = hvrs_integrator::stops::run_batch(&mut engines, &s.inputs, s.z0);
+            for (pos, res) in at.into_iter().zip(results) {
+                match res {
+                    Ok(m) => rows[pos].time = Some(m),
+                    Err(e) => rows[pos].status = status_of(&e),
+                }
+            }
+        }
         // Group by what a batch must share: damper layout and warm-up.
         pending.sort_by_key(|(pos, k, warm, _)| (k.lower, *warm, *pos));
         for group in pending.chunk_by(|a, b| a.1.lower == b.1.lower && a.2 == b.2) {
