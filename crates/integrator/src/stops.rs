@@ -8,7 +8,7 @@
 // Index loops over lanes and rows are the clearest way to show the element-wise structure.
 #![allow(clippy::needless_range_loop)]
 
-use hvrs_model::plant::{Mode, State, ZR};
+use hvrs_model::plant::{Mode, State, VH, VU, ZH, ZR, ZU};
 
 use crate::engine::{Current, Engine};
 use crate::error::SimError;
@@ -123,6 +123,7 @@ fn run_batch_impl(engines: &mut [Engine], w: &[f64], z0: f64) -> Vec<Result<Metr
     x[ZR] = Lanes::splat(z0);
     let mut sums = Sums::<Lanes<LANES>>::zero();
     let mut at_stop = [0u64; LANES];
+    let l_h: Vec<f64> = engines.iter().map(|e| e.plant().l_h).collect();
     let mut counted = 0u64;
     for k in 0..sim.steps {
         let t = k as f64 * dt;
@@ -163,10 +164,10 @@ fn run_batch_impl(engines: &mut [Engine], w: &[f64], z0: f64) -> Vec<Result<Metr
                 continue;
             }
             if !end[l] {
+                // `Engine::snap` on the lane: a locked node stays exactly on its stop.
                 if matches!(mode[l], Mode::LockedUpper | Mode::LockedLower) {
-                    let mut xs = lane_state(&x, l);
-                    engines[l].snap(&mut xs, mode[l]);
-                    set_lane(&mut x, l, &xs);
+                    x[VH].0[l] = x[VU].0[l];
+                    x[ZH].0[l] = x[ZU].0[l] + mode[l].side() * l_h[l];
                 }
                 continue;
             }
