@@ -107,6 +107,22 @@ pub struct Sums<L> {
     pub power: L,
 }
 
+impl<const N: usize> Sums<Lanes<N>> {
+    /// The sums of lane `l` alone.
+    pub fn lane(&self, l: usize) -> Sums<f64> {
+        Sums {
+            acc2: self.acc2.0[l],
+            load2: self.load2.0[l],
+            defl2: self.defl2.0[l],
+            fr2: self.fr2.0[l],
+            fr_peak: self.fr_peak.0[l],
+            vd2: self.vd2.0[l],
+            s2: self.s2.0[l],
+            power: self.power.0[l],
+        }
+    }
+}
+
 impl<L: Lane> Sums<L> {
     /// All zero.
     pub fn zero() -> Self {

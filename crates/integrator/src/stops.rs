@@ -192,20 +192,10 @@ fn run_batch_impl(engines: &mut [Engine], w: &[f64], z0: f64) -> Vec<Result<Metr
             if let Some(e) = failed[l].take() {
                 return Err(e);
             }
-            let lane = |v: &Lanes<LANES>| v.0[l];
             let a = &mut acc[l];
             a.n = counted;
             a.at_stop = at_stop[l];
-            a.sums = Sums {
-                acc2: lane(&sums.acc2),
-                load2: lane(&sums.load2),
-                defl2: lane(&sums.defl2),
-                fr2: lane(&sums.fr2),
-                fr_peak: lane(&sums.fr_peak),
-                vd2: lane(&sums.vd2),
-                s2: lane(&sums.s2),
-                power: lane(&sums.power),
-            };
+            a.sums = sums.lane(l);
             let (_, _, _, g_j) = engines[l].passive_setting();
             Ok(a.finish(g_j, dt))
         })

@@ -61,17 +61,7 @@ fn run_batch_impl(
     let counted = (w.len() - warm) as u64;
     (0..n)
         .map(|l| {
-            let lane = |v: &Lanes<LANES>| v.0[l];
-            let s = Sums {
-                acc2: lane(&sums.acc2),
-                load2: lane(&sums.load2),
-                defl2: lane(&sums.defl2),
-                fr2: lane(&sums.fr2),
-                fr_peak: lane(&sums.fr_peak),
-                vd2: lane(&sums.vd2),
-                s2: lane(&sums.s2),
-                power: lane(&sums.power),
-            };
+            let s = sums.lane(l);
             let xf: [f64; 7] = std::array::from_fn(|i| x[i].0[l]);
             let finite =
                 xf.iter().all(|v| v.is_finite()) && xf.iter().map(|v| v * v).sum::<f64>() < 1e12;
