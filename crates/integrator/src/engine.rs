@@ -16,7 +16,7 @@ use std::sync::Arc;
 use crate::damping::DampingFamily;
 use crate::error::SimError;
 use crate::flow::Flow;
-use crate::kernel::{self, Cols, KR};
+use crate::kernel::{self, Cols, Lane, KR};
 use crate::metrics::{Accumulator, EnergyAudit, Metrics};
 use crate::propagator::{
     augment, dyadic_expm1, dyadic_quadrature, dyadic_rk4, expm1, rk4_matrix, tops, Top, LEVELS,
@@ -181,16 +181,24 @@ pub(crate) struct Current {
     pub(crate) duty: f64,
 }
 
+/// An event function r·z at z = (x, w, 1), for one run or for lanes side by side: the single
+/// and the batched screens share this, so they decide on the same bits.
+#[inline(always)]
+pub(crate) fn event_value<L: Lane>(row: &[L; 9], x: &[L; 7], w: L) -> L {
+    let mut g = row[8] + row[7] * w;
+    for i in 0..7 {
+        g = g + row[i] * x[i];
+    }
+    g
+}
+
 /// True when an event function is on or past its surface at (x, w): at the end of a step
 /// (`strict`: positive) or at its start (non-negative). Impact events need outward motion,
 /// which `settle` and `advance` check exactly; this is the cheap screen.
 #[inline(always)]
-pub(crate) fn near_event(events: &[([f64; 9], bool)], x: &[f64; 7], w: f64, strict: bool) -> bool {
+fn near_event(events: &[([f64; 9], bool)], x: &[f64; 7], w: f64, strict: bool) -> bool {
     events.iter().any(|(row, _)| {
-        let mut g = row[8] + row[7] * w;
-        for i in 0..7 {
-            g += row[i] * x[i];
-        }
+        let g = event_value(row, x, w);
         if strict {
             g > 0.0
         } else {

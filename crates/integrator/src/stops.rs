@@ -10,7 +10,7 @@
 
 use hvrs_model::plant::{Mode, State, VH, VU, ZH, ZR, ZU};
 
-use crate::engine::{Current, Engine};
+use crate::engine::{event_value, Current, Engine};
 use crate::error::SimError;
 use crate::kernel::{accumulate, step, Cols, Lane, Lanes, Sums, KR};
 use crate::metrics::{Accumulator, Metrics};
@@ -53,7 +53,7 @@ fn load_lane(
     c_s.0[l] = cur.c_s;
 }
 
-/// The event screen of every lane, as `near_event` computes it for one run: per lane, whether
+/// The event screen of every lane, as a single run screens its events: per lane, whether
 /// some event function is ≥ 0 (`strict`: > 0).
 #[inline(always)]
 fn screen(
@@ -64,10 +64,7 @@ fn screen(
 ) -> [bool; LANES] {
     let mut hit = [false; LANES];
     for row in rows {
-        let mut g = row[8] + row[7] * w;
-        for i in 0..7 {
-            g = g + row[i] * x[i];
-        }
+        let g = event_value(row, x, w);
         for l in 0..LANES {
             hit[l] |= if strict { g.0[l] > 0.0 } else { g.0[l] >= 0.0 };
         }
