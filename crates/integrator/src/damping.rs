@@ -10,7 +10,7 @@
 
 use std::f64::consts::PI;
 
-use crate::kernel::{Cols, KR};
+use crate::kernel::{Cols, Lane, Lanes, KR};
 
 /// Relative agreement, per kernel entry, with exact evaluations at check points.
 pub const TOLERANCE: f64 = 1e-13;
@@ -21,12 +21,47 @@ const L: usize = 9 * KR;
 /// Degrees tried.
 const DEGREES: [usize; 3] = [12, 18, 26];
 
-/// Chebyshev coefficients of every entry of the kernel columns over [lo, hi].
+/// Entries in one register (AVX-512).
+const CHUNK: usize = 8;
+
+/// Dampings evaluated side by side by [`DampingFamily::eval8`].
+pub const LANES: usize = 8;
+
+/// Entries whose recurrences [`DampingFamily::eval8`] advances together.
+const SUB: usize = 6;
+const _: () = assert!(PER_BLOCK.is_multiple_of(SUB));
+
+/// Registers of entries a block advances together, so that the recurrence's dependent chain of
+/// one register is overlapped by the others (48 entries: the varying part of Φ − I here).
+const BLOCK: usize = 6;
+
+/// Entries per block.
+const PER_BLOCK: usize = CHUNK * BLOCK;
+
+/// A trailing Chebyshev coefficient below this fraction of its entry's size is dropped: each
+/// such term moves the entry by less than that, far inside [`TOLERANCE`].
+const DROP: f64 = 1e-2 * TOLERANCE;
+
+/// Up to [`PER_BLOCK`] kernel entries evaluated together with as many Chebyshev terms as the
+/// first needs: `coef[k][e]`, zero past an entry's own terms and in padding.
+#[derive(Debug, Clone, PartialEq)]
+struct Block {
+    coef: Vec<[f64; PER_BLOCK]>,
+    /// Flat kernel index (column × KR + row) of each entry; entries past its length are padding.
+    entries: Vec<usize>,
+}
+
+/// Chebyshev coefficients of the kernel entries over [lo, hi], packed by the terms each entry
+/// needs: on the paper's set 48 entries of Φ − I take the full degree, the output rows are
+/// affine or constant in c_s, and the constant column is zero (skipped).
 #[derive(Debug, Clone, PartialEq)]
 pub struct DampingFamily {
     lo: f64,
     hi: f64,
-    coef: Vec<[f64; L]>,
+    degree: usize,
+    blocks: Vec<Block>,
+    /// Entries that are zero for every c.
+    zeros: Vec<usize>,
 }
 
 fn flat(m: &Cols<f64>) -> [f64; L] {
@@ -35,6 +70,41 @@ fn flat(m: &Cols<f64>) -> [f64; L] {
         f[j * KR..(j + 1) * KR].copy_from_slice(&m[j]);
     }
     f
+}
+
+/// Packs per-entry coefficients `coef[k][i]`, each entry trimmed to the terms above DROP of
+/// its size `scale[i]`, into blocks of entries needing about as many terms.
+fn pack(coef: &[[f64; L]], scale: &[f64; L]) -> Vec<Block> {
+    let terms = |i: usize| {
+        (0..coef.len())
+            .rev()
+            .find(|&k| coef[k][i].abs() > DROP * scale[i])
+            .map_or(0, |k| k + 1)
+    };
+    let mut order: Vec<(usize, usize)> =
+        (0..L).map(|i| (terms(i), i)).filter(|t| t.0 > 0).collect();
+    // Most terms first; ties by entry, so the packing is the same on every run.
+    order.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
+    order
+        .chunks(PER_BLOCK)
+        .map(|part| {
+            let coef = (0..part[0].0)
+                .map(|k| {
+                    let mut row = [0.0; PER_BLOCK];
+                    for (e, &(t, i)) in part.iter().enumerate() {
+                        if k < t {
+                            row[e] = coef[k][i];
+                        }
+                    }
+                    row
+                })
+                .collect();
+            Block {
+                coef,
+                entries: part.iter().map(|t| t.1).collect(),
+            }
+        })
+        .collect()
 }
 
 impl DampingFamily {
@@ -60,34 +130,43 @@ impl DampingFamily {
                     }
                 }
             }
-            let family = DampingFamily { lo, hi, coef };
             // Each entry is judged against its own size over the range (entries differ by
             // many orders: Φ − I against the output rows).
-            let mut scale = [[0.0f64; KR]; 9];
+            let mut scale = [0.0f64; L];
             for v in &values {
-                for c in 0..9 {
-                    for r in 0..KR {
-                        scale[c][r] = scale[c][r].max(v[c][r].abs());
-                    }
+                for (i, x) in flat(v).iter().enumerate() {
+                    scale[i] = scale[i].max(x.abs());
                 }
             }
-            let within = |c: usize, r: usize, err: f64| err <= TOLERANCE * scale[c][r];
+            let within = |i: usize, err: f64| err <= TOLERANCE * scale[i];
             // Trailing coefficients must be at rounding level, and the interpolant must match
             // exact columns at the ends and between nodes.
-            let tail_small = (0..9).all(|c| {
-                (0..KR).all(|r| (n - 2..n).all(|k| within(c, r, family.coef[k][c * KR + r].abs())))
-            });
+            let tail_small = (0..L).all(|i| (n - 2..n).all(|k| within(i, coef[k][i].abs())));
             if !tail_small {
                 continue;
             }
+            let family = DampingFamily {
+                lo,
+                hi,
+                degree: n,
+                blocks: pack(&coef, &scale),
+                zeros: Vec::new(),
+            };
+            let mut family = family;
+            let kept: Vec<usize> = family
+                .blocks
+                .iter()
+                .flat_map(|b| b.entries.iter().copied())
+                .collect();
+            family.zeros = (0..L).filter(|i| !kept.contains(i)).collect();
             let checks = [
                 lo,
                 hi,
                 0.5 * (lo + hi) + 0.25 * (hi - lo) * (PI / n as f64).cos(),
             ];
             let close = checks.iter().all(|&c| {
-                let (want, got) = (exact(c), family.eval(c));
-                (0..9).all(|j| (0..KR).all(|r| within(j, r, (want[j][r] - got[j][r]).abs())))
+                let (want, got) = (flat(&exact(c)), flat(&family.eval(c)));
+                (0..L).all(|i| within(i, (want[i] - got[i]).abs()))
             });
             if close {
                 return Some(family);
@@ -96,36 +175,134 @@ impl DampingFamily {
         None
     }
 
-    /// The kernel columns at damping c (Clenshaw's recurrence), c in [lo, hi]. Inlined so
-    /// that the step loop's instruction set vectorises it.
+    /// The kernel columns at damping c (Clenshaw's recurrence on a block of entries at a time,
+    /// kept in registers), c in [lo, hi]. Inlined so that a dispatched caller vectorises it.
     #[inline(always)]
     pub fn eval(&self, c: f64) -> Cols<f64> {
         let x2 = 2.0 * (2.0 * c - (self.lo + self.hi)) / (self.hi - self.lo);
-        // b_k = a_k + 2x b_{k+1} − b_{k+2}, kept in two buffers updated in place.
-        let (mut b1, mut b2) = ([0.0; L], [0.0; L]);
-        for k in (1..self.coef.len()).rev() {
-            let a = &self.coef[k];
-            for i in 0..L {
-                let b0 = a[i] + x2 * b1[i] - b2[i];
-                b2[i] = b1[i];
-                b1[i] = b0;
+        let mut out = [0.0; L];
+        for block in &self.blocks {
+            // b_k = 2x b_{k+1} + (a_k − b_{k+2}): the bracket is off the dependent chain.
+            // f = a_0/2 + x b_1 − b_2.
+            let (mut b1, mut b2) = ([0.0; PER_BLOCK], [0.0; PER_BLOCK]);
+            for a in block.coef[1..].iter().rev() {
+                for e in 0..PER_BLOCK {
+                    let b0 = x2 * b1[e] + (a[e] - b2[e]);
+                    b2[e] = b1[e];
+                    b1[e] = b0;
+                }
+            }
+            let a0 = &block.coef[0];
+            let mut f = [0.0; PER_BLOCK];
+            for e in 0..PER_BLOCK {
+                f[e] = 0.5 * a0[e] + 0.5 * x2 * b1[e] - b2[e];
+            }
+            for (&i, &v) in block.entries.iter().zip(&f) {
+                if let Some(o) = out.get_mut(i) {
+                    *o = v;
+                }
             }
         }
-        let a0 = &self.coef[0];
-        let mut out = [[0.0; KR]; 9];
+        let mut cols = [[0.0; KR]; 9];
         for j in 0..9 {
-            for r in 0..KR {
-                let i = j * KR + r;
-                out[j][r] = 0.5 * a0[i] + 0.5 * x2 * b1[i] - b2[i];
-            }
+            cols[j].copy_from_slice(&out[j * KR..(j + 1) * KR]);
         }
-        out
+        cols
     }
 
-    /// Degree used.
-    pub fn degree(&self) -> usize {
-        self.coef.len()
+    /// [`DampingFamily::eval`] at eight dampings at once, one per SIMD lane, into `out` (the
+    /// same bits per lane as `eval`: the same operations in the same order, none fused).
+    #[inline(always)]
+    pub fn eval8(&self, c: &[f64; LANES], out: &mut [Cols<f64>; LANES]) {
+        let mut x2 = Lanes([0.0; LANES]);
+        for l in 0..LANES {
+            x2.0[l] = 2.0 * (2.0 * c[l] - (self.lo + self.hi)) / (self.hi - self.lo);
+        }
+        let half = Lanes::<LANES>::splat(0.5);
+        // Lane l's entry i (column × KR + row) is out[l * L + i].
+        let out = out.as_flattened_mut().as_flattened_mut();
+        for &i in &self.zeros {
+            for l in 0..LANES {
+                out[l * L + i] = 0.0;
+            }
+        }
+        for block in &self.blocks {
+            for e0 in (0..block.entries.len()).step_by(SUB) {
+                let f = sub_block(&block.coef, e0, x2, half);
+                for (e, &i) in block.entries[e0..].iter().take(SUB).enumerate() {
+                    for l in 0..LANES {
+                        out[l * L + i] = f[e].0[l];
+                    }
+                }
+            }
+        }
     }
+
+    /// [`DampingFamily::eval8`] compiled for the best instruction set of this CPU (same bits on
+    /// every one), for callers outside a dispatched loop.
+    pub fn eval8_dispatched(&self, c: &[f64; LANES], out: &mut [Cols<f64>; LANES]) {
+        eval8_best(self, c, out)
+    }
+
+    /// Degree used (number of Chebyshev terms of the entries that need the most).
+    pub fn degree(&self) -> usize {
+        self.degree
+    }
+
+    /// Kernel entries evaluated (the others are zero for every c).
+    pub fn entries(&self) -> usize {
+        self.blocks.iter().map(|b| b.entries.len()).sum()
+    }
+
+    /// Chebyshev terms per evaluation, summed over entries (padding included): the work of one
+    /// evaluation against `degree() × 90` unpacked.
+    pub fn terms(&self) -> usize {
+        self.blocks.iter().map(|b| b.coef.len() * PER_BLOCK).sum()
+    }
+}
+
+/// Clenshaw's recurrence for entries e0..e0+SUB of a block at eight x2 = 2x: the operations of
+/// [`DampingFamily::eval`] per lane. The three-term rotation is unrolled by two so that b_{k+1}
+/// and b_{k+2} swap roles instead of being copied.
+#[inline(always)]
+fn sub_block(
+    coef: &[[f64; PER_BLOCK]],
+    e0: usize,
+    x2: Lanes<LANES>,
+    half: Lanes<LANES>,
+) -> [Lanes<LANES>; SUB] {
+    let zero = Lanes::<LANES>::splat(0.0);
+    let (mut b1, mut b2) = ([zero; SUB], [zero; SUB]);
+    let a = |k: usize, e: usize| Lanes::splat(coef[k][e0 + e]);
+    let mut k = coef.len() - 1;
+    // Invariant: b1 = b_{k+1}, b2 = b_{k+2}.
+    while k >= 2 {
+        for e in 0..SUB {
+            b2[e] = x2 * b1[e] + (a(k, e) - b2[e]);
+        }
+        for e in 0..SUB {
+            b1[e] = x2 * b2[e] + (a(k - 1, e) - b1[e]);
+        }
+        k -= 2;
+    }
+    if k == 1 {
+        for e in 0..SUB {
+            let b0 = x2 * b1[e] + (a(1, e) - b2[e]);
+            b2[e] = b1[e];
+            b1[e] = b0;
+        }
+    }
+    // Plain loops, not closures handed to std: those may be compiled outside the caller's
+    // instruction set.
+    let mut f = [zero; SUB];
+    for e in 0..SUB {
+        f[e] = half * a(0, e) + half * x2 * b1[e] - b2[e];
+    }
+    f
+}
+
+crate::simd_dispatch! {
+    fn eval8_best(family: &DampingFamily, c: &[f64; LANES], out: &mut [Cols<f64>; LANES]) -> () => DampingFamily::eval8
 }
 
 #[cfg(test)]
@@ -153,6 +330,41 @@ mod tests {
             }
         }
         assert!(DampingFamily::new(1.0, 1.0, &mut f).is_none());
+    }
+
+    #[test]
+    fn eight_lanes_give_the_bits_of_one_and_constant_entries_need_one_term() {
+        // Entries of every kind: zero, constant, affine and entire in c.
+        let mut f = |c: f64| {
+            let mut cols = [[0.0; KR]; 9];
+            for j in 0..9 {
+                for r in 0..KR {
+                    cols[j][r] = match (j + r) % 4 {
+                        0 => 0.0,
+                        1 => 0.25 * (r as f64 + 1.0),
+                        2 => 1e-3 * c - j as f64,
+                        _ => (-2e-4 * c * (j + 1) as f64).exp() * (r as f64 - 4.5),
+                    };
+                }
+            }
+            cols
+        };
+        let fam = DampingFamily::new(10.0, 3000.0, &mut f).expect("converges");
+        assert!(fam.entries() < 90 && fam.entries() > 60, "{}", fam.entries());
+        assert!(fam.terms() < fam.degree() * 90, "{} terms", fam.terms());
+        let c = [10.0, 11.5, 400.0, 1234.5, 2000.0, 2999.0, 3000.0, 77.0];
+        let mut out = [[[f64::NAN; KR]; 9]; LANES];
+        fam.eval8_dispatched(&c, &mut out);
+        for (l, &cl) in c.iter().enumerate() {
+            let (one, want) = (fam.eval(cl), f(cl));
+            for j in 0..9 {
+                for r in 0..KR {
+                    assert_eq!(out[l][j][r].to_bits(), one[j][r].to_bits(), "lane {l}");
+                    let tol = 1e-12 * want[j][r].abs().max(1.0);
+                    assert!((one[j][r] - want[j][r]).abs() <= tol, "{cl}: {j},{r}");
+                }
+            }
+        }
     }
 
     #[test]

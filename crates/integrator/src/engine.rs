@@ -21,6 +21,7 @@ use crate::metrics::{Accumulator, EnergyAudit, Metrics};
 use crate::propagator::{
     augment, dyadic_expm1, dyadic_quadrature, dyadic_rk4, expm1, rk4_matrix, tops, Top, LEVELS,
 };
+use crate::semiactive::{LevelChunk, LevelTable};
 use crate::stability;
 
 /// Most stop events accepted inside one step before the run is declared chattering.
@@ -161,15 +162,6 @@ pub struct LinearKernel {
     pub g_j: f64,
 }
 
-/// A duty level of a semi-active run without stops: its kernel and what its metrics need.
-#[derive(Debug, Clone, PartialEq)]
-struct Level {
-    cols: Cols<f64>,
-    c_s: f64,
-    share: f64,
-    duty: f64,
-}
-
 /// The current mode's kernel and event rows, kept in the loop's locals.
 pub(crate) struct Current {
     pub(crate) mode: Mode,
@@ -226,7 +218,7 @@ pub struct Engine {
     /// Per duty slot: whether every mode has a converged in-step series (None: not yet known).
     series: Vec<Option<bool>>,
     /// Per duty slot, from the family, built on first use.
-    levels: Vec<Option<Box<Level>>>,
+    levels: LevelTable,
 }
 
 impl Engine {
@@ -251,7 +243,7 @@ impl Engine {
             use_family: false,
             family: None,
             series: vec![None; slots],
-            levels: (0..slots).map(|_| None).collect(),
+            levels: LevelTable::new(slots),
         };
         let mut engine = engine;
         engine.has_events = engine.plant.modes().len() > 1;
@@ -273,6 +265,36 @@ impl Engine {
             && self.cfg.sim.method == Method::Exact
             && !self.cfg.sim.energy_audit
             && self.series_ready(0)
+    }
+
+    /// True when [`crate::semiactive::run_group`] can run this configuration: semi-active,
+    /// without stop events, exact method, no audit, and a converged damping family.
+    pub fn pwm_groupable(&mut self) -> bool {
+        if !self.use_family {
+            return false;
+        }
+        self.ensure_family();
+        matches!(self.family, Some(Some(_)))
+    }
+
+    /// The controller.
+    pub(crate) fn controller(&self) -> &Controller {
+        &self.controller
+    }
+
+    /// Static wheel load G_j, N.
+    pub(crate) fn static_wheel_load(&self) -> f64 {
+        self.g_j
+    }
+
+    /// The duty levels built so far, taken out for a run's loop (put back with `put_levels`).
+    pub(crate) fn take_levels(&mut self) -> LevelTable {
+        std::mem::take(&mut self.levels)
+    }
+
+    /// Keeps the duty levels for the next run.
+    pub(crate) fn put_levels(&mut self, levels: LevelTable) {
+        self.levels = levels;
     }
 
     /// The passive setting's (recoverable share, duty, c_s) and the static wheel load G_j (N).
@@ -475,6 +497,16 @@ impl Engine {
         recorder: Option<Recorder<'_>>,
         decimate: u64,
     ) -> Result<RunReport, SimError> {
+        // Semi-active without stops: the dedicated loop (the same bits as the general one).
+        if recorder.is_none() && self.pwm_groupable() {
+            let (metrics, x) = crate::semiactive::run_one(self, road)?;
+            return Ok(RunReport {
+                metrics,
+                audit: None,
+                final_state: State::from(x),
+                mode_switches: 0,
+            });
+        }
         run_dispatched(self, road, recorder, decimate)
     }
 
@@ -529,13 +561,12 @@ impl Engine {
                 xa = x.into();
             }
             until_control = until_control.saturating_sub(1);
-            if family && slot > 0 && levels[slot].is_none() {
-                levels[slot] = self.build_level(slot);
+            if family && slot > 0 && levels.get(slot).is_none() {
                 // No converged family: every level is built exactly instead.
-                family = levels[slot].is_some();
+                family = levels.build(slot, |first, chunk| self.family_chunk(first, chunk));
             }
             let level = if family && slot > 0 {
-                levels[slot].as_deref()
+                levels.get(slot)
             } else {
                 None
             };
@@ -543,11 +574,11 @@ impl Engine {
                 cur = self.current(mode, slot);
             }
             let (cols, c_s, share, duty) = match level {
-                Some(l) => (&l.cols, l.c_s, l.share, l.duty),
+                Some(l) => (l.cols, l.c_s, l.share, l.duty),
                 None => (&*cur.cols, cur.c_s, cur.share, cur.duty),
             };
             let before = xa;
-            let y = kernel::step(cols, &mut xa, w);
+            let y = kernel::step_one(cols, &mut xa, w);
             if n >= sim.warmup_steps {
                 acc.n += 1;
                 kernel::accumulate(&mut acc.sums, &before, &y, lower, c_s, has_node);
@@ -642,10 +673,8 @@ impl Engine {
         }
     }
 
-    /// A duty slot's level from the damping family (the family built on first use); None
-    /// when the family does not converge for this configuration.
-    #[inline(always)]
-    fn build_level(&mut self, slot: usize) -> Option<Box<Level>> {
+    /// Builds the damping family over the PWM range, once.
+    fn ensure_family(&mut self) {
         if self.family.is_none() {
             let (lo, hi) = self.controller.c_range();
             let dt = self.cfg.sim.dt;
@@ -656,15 +685,34 @@ impl Engine {
             };
             self.family = Some(DampingFamily::new(lo, hi, &mut exact));
         }
-        let (c_s, r_d, duty) = self.slot_c_s(slot);
-        let cols = self.family.as_ref()?.as_ref()?.eval(c_s);
-        let share = hvrs_model::config::Absorber::recoverable_share(r_d, self.cfg.absorber.r_m);
-        Some(Box::new(Level {
-            cols,
-            c_s,
-            share,
-            duty,
-        }))
+    }
+
+    /// Fills `chunk` with the levels of the duty slots from `first` on, from the damping family
+    /// (built on first use); false when the family does not converge for this configuration.
+    /// Slots outside the PWM range (never commanded) get the kernel at c_min.
+    pub(crate) fn family_chunk(&mut self, first: usize, chunk: &mut LevelChunk) -> bool {
+        self.ensure_family();
+        let Some(Some(family)) = &self.family else {
+            return false;
+        };
+        let (lo, hi) = self.controller.c_range();
+        let mut c = [lo; crate::semiactive::CHUNK];
+        for (l, cl) in c.iter_mut().enumerate() {
+            let slot = first + l;
+            if slot == 0 || slot >= self.slots {
+                continue;
+            }
+            let (c_s, r_d, duty) = self.slot_c_s(slot);
+            if (lo..=hi).contains(&c_s) {
+                *cl = c_s;
+                chunk.c_s[l] = c_s;
+                chunk.duty[l] = duty;
+                chunk.share[l] =
+                    hvrs_model::config::Absorber::recoverable_share(r_d, self.cfg.absorber.r_m);
+            }
+        }
+        family.eval8_dispatched(&c, &mut chunk.cols);
+        true
     }
 
     fn stored(&mut self, x: &State, mode: Mode, slot: usize) -> f64 {

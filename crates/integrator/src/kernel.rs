@@ -141,20 +141,194 @@ impl<L: Lane> Sums<L> {
 }
 
 /// Outputs at z and the state after a full step: `x ← x + E₀ z`, y = (z̈_s, F_d, F_r).
+///
+/// Every row is summed in two fused chains joined by one add: the constant, road and
+/// displacement terms in one, the row's own state (zero for an output row) and the velocity
+/// terms in the other. The next step then waits for 4 dependent multiply-adds instead of 8, and
+/// all ten rows follow one pattern, so a single run can take them as one SIMD register
+/// ([`step_one`]) with the same bits as a batch lane.
 #[inline(always)]
 pub fn step<L: Lane>(cols: &Cols<L>, x: &mut [L; 7], w: L) -> [L; 3] {
     let z = [x[0], x[1], x[2], x[3], x[4], x[5], x[6], w];
-    // The constant column starts every row; then the eight z columns, fused, in order.
-    let mut acc = cols[8];
-    for j in 0..8 {
+    let zero = L::splat(0.0);
+    let mut a = [zero; KR];
+    let mut b = [zero; KR];
+    for r in 0..KR {
+        a[r] = cols[7][r].fma(w, cols[8][r]);
+    }
+    b[..7].copy_from_slice(&x[..]);
+    for j in [0, 1, 2, 6] {
         for r in 0..KR {
-            acc[r] = cols[j][r].fma(z[j], acc[r]);
+            a[r] = cols[j][r].fma(z[j], a[r]);
+        }
+    }
+    for j in [3, 4, 5] {
+        for r in 0..KR {
+            b[r] = cols[j][r].fma(z[j], b[r]);
         }
     }
     for r in 0..7 {
-        x[r] = x[r] + acc[r];
+        x[r] = a[r] + b[r];
     }
-    [acc[7], acc[8], acc[9]]
+    [a[7] + b[7], a[8] + b[8], a[9] + b[9]]
+}
+
+/// [`step`] for one configuration with the rows in SIMD registers: rows 0–7 (state and z̈_s)
+/// in one 8-wide register, F_d and F_r in a 2-wide one. Each lane does what [`step`] does for
+/// its row, in the same order, so the bits are the same.
+#[inline(always)]
+pub fn step_one(cols: &Cols<f64>, x: &mut [f64; 7], w: f64) -> [f64; 3] {
+    let mut xe = [x[0], x[1], x[2], x[3], x[4], x[5], x[6], 0.0];
+    let [f_d, f_r] = step_padded(cols, &mut xe, w);
+    x.copy_from_slice(&xe[..7]);
+    [xe[7], f_d, f_r]
+}
+
+/// [`step_one`] on a state padded to 8 entries, kept so by a caller's loop: `xe[..7]` is the
+/// state, `xe[7]` (ignored on entry) receives z̈_s; returns (F_d, F_r). Whole-register loads
+/// and stores let the compiler keep the rows in one 8-wide register.
+#[inline(always)]
+pub fn step_padded(cols: &Cols<f64>, xe: &mut [f64; 8], w: f64) -> [f64; 2] {
+    let head = |j: usize| {
+        let mut v = Lanes([0.0; 8]);
+        v.0.copy_from_slice(&cols[j][..8]);
+        v
+    };
+    let tail = |j: usize| Lanes([cols[j][8], cols[j][9]]);
+    let z = *xe;
+    let mut a = head(7).fma(Lanes::splat(w), head(8));
+    let mut a2 = tail(7).fma(Lanes::splat(w), tail(8));
+    // The output row's own-state term is zero.
+    let mut b = Lanes(z);
+    b.0[7] = 0.0;
+    let mut b2 = Lanes::<2>::splat(0.0);
+    for j in [0, 1, 2, 6] {
+        a = head(j).fma(Lanes::splat(z[j]), a);
+        a2 = tail(j).fma(Lanes::splat(z[j]), a2);
+    }
+    for j in [3, 4, 5] {
+        b = head(j).fma(Lanes::splat(z[j]), b);
+        b2 = tail(j).fma(Lanes::splat(z[j]), b2);
+    }
+    *xe = (a + b).0;
+    (a2 + b2).0
+}
+
+/// The padded single-run step, [`step_padded`], as one instruction set computes it. Compilers
+/// split an 8-row step into uneven pieces once it is inlined into a large loop; these spell the
+/// registers out. Every variant does [`step`]'s operations per row, so all give the same bits.
+pub trait PaddedStep {
+    /// [`step_padded`].
+    ///
+    /// # Safety
+    /// The CPU must have the variant's instruction set (see [`PaddedStep::available`]), and
+    /// the caller should be compiled with it, or the intrinsics are not inlined.
+    unsafe fn step(cols: &Cols<f64>, xe: &mut [f64; 8], w: f64) -> [f64; 2];
+    /// True when this CPU can run the variant.
+    fn available() -> bool;
+}
+
+/// Any CPU: [`step_padded`] as written.
+pub struct PortableStep;
+
+impl PaddedStep for PortableStep {
+    #[inline(always)]
+    unsafe fn step(cols: &Cols<f64>, xe: &mut [f64; 8], w: f64) -> [f64; 2] {
+        step_padded(cols, xe, w)
+    }
+    fn available() -> bool {
+        true
+    }
+}
+
+/// AVX-512: rows 0–7 in one 512-bit register.
+#[cfg(target_arch = "x86_64")]
+pub struct Avx512Step;
+
+#[cfg(target_arch = "x86_64")]
+impl PaddedStep for Avx512Step {
+    #[inline(always)]
+    unsafe fn step(cols: &Cols<f64>, xe: &mut [f64; 8], w: f64) -> [f64; 2] {
+        use std::arch::x86_64::*;
+        // SAFETY: the caller guarantees AVX-512F and FMA; `cols` holds 9 × KR contiguous f64,
+        // so every column's rows 0..8 and 8..10 are in bounds.
+        unsafe {
+            let c = cols.as_ptr() as *const f64;
+            let head = |j: usize| _mm512_loadu_pd(c.add(j * KR));
+            let tail = |j: usize| _mm_loadu_pd(c.add(j * KR + 8));
+            let mut a = _mm512_fmadd_pd(head(7), _mm512_set1_pd(w), head(8));
+            let mut a2 = _mm_fmadd_pd(tail(7), _mm_set1_pd(w), tail(8));
+            // The rows' own states, zero for the output row.
+            let mut b = _mm512_maskz_loadu_pd(0x7f, xe.as_ptr());
+            let mut b2 = _mm_setzero_pd();
+            for j in [0, 1, 2, 6] {
+                a = _mm512_fmadd_pd(head(j), _mm512_set1_pd(xe[j]), a);
+                a2 = _mm_fmadd_pd(tail(j), _mm_set1_pd(xe[j]), a2);
+            }
+            for j in [3, 4, 5] {
+                b = _mm512_fmadd_pd(head(j), _mm512_set1_pd(xe[j]), b);
+                b2 = _mm_fmadd_pd(tail(j), _mm_set1_pd(xe[j]), b2);
+            }
+            let mut out = [0.0; 2];
+            _mm_storeu_pd(out.as_mut_ptr(), _mm_add_pd(a2, b2));
+            _mm512_storeu_pd(xe.as_mut_ptr(), _mm512_add_pd(a, b));
+            out
+        }
+    }
+    fn available() -> bool {
+        std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("fma")
+    }
+}
+
+/// AVX2: rows 0–3 and 4–7 in two 256-bit registers.
+#[cfg(target_arch = "x86_64")]
+pub struct Avx2Step;
+
+#[cfg(target_arch = "x86_64")]
+impl PaddedStep for Avx2Step {
+    #[inline(always)]
+    unsafe fn step(cols: &Cols<f64>, xe: &mut [f64; 8], w: f64) -> [f64; 2] {
+        use std::arch::x86_64::*;
+        // SAFETY: the caller guarantees AVX2 and FMA; every load is inside `cols` or `xe`.
+        unsafe {
+            let c = cols.as_ptr() as *const f64;
+            let lo = |j: usize| _mm256_loadu_pd(c.add(j * KR));
+            let hi = |j: usize| _mm256_loadu_pd(c.add(j * KR + 4));
+            let tail = |j: usize| _mm_loadu_pd(c.add(j * KR + 8));
+            let wv = _mm256_set1_pd(w);
+            let mut a0 = _mm256_fmadd_pd(lo(7), wv, lo(8));
+            let mut a1 = _mm256_fmadd_pd(hi(7), wv, hi(8));
+            let mut a2 = _mm_fmadd_pd(tail(7), _mm_set1_pd(w), tail(8));
+            let mut b0 = _mm256_loadu_pd(xe.as_ptr());
+            // Lanes 4..7 of the state, lane 7 (the output row) zero.
+            let mut b1 = _mm256_blend_pd(
+                _mm256_loadu_pd(xe.as_ptr().add(4)),
+                _mm256_setzero_pd(),
+                0b1000,
+            );
+            let mut b2 = _mm_setzero_pd();
+            for j in [0, 1, 2, 6] {
+                let z = _mm256_set1_pd(xe[j]);
+                a0 = _mm256_fmadd_pd(lo(j), z, a0);
+                a1 = _mm256_fmadd_pd(hi(j), z, a1);
+                a2 = _mm_fmadd_pd(tail(j), _mm_set1_pd(xe[j]), a2);
+            }
+            for j in [3, 4, 5] {
+                let z = _mm256_set1_pd(xe[j]);
+                b0 = _mm256_fmadd_pd(lo(j), z, b0);
+                b1 = _mm256_fmadd_pd(hi(j), z, b1);
+                b2 = _mm_fmadd_pd(tail(j), _mm_set1_pd(xe[j]), b2);
+            }
+            let mut out = [0.0; 2];
+            _mm_storeu_pd(out.as_mut_ptr(), _mm_add_pd(a2, b2));
+            _mm256_storeu_pd(xe.as_mut_ptr(), _mm256_add_pd(a0, b0));
+            _mm256_storeu_pd(xe.as_mut_ptr().add(4), _mm256_add_pd(a1, b1));
+            out
+        }
+    }
+    fn available() -> bool {
+        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+    }
 }
 
 /// Adds one sample to the sums; `lower` is the damper's lower end (1 node, 2 wheel).
@@ -236,4 +410,129 @@ macro_rules! simd_dispatch {
             $inner($($arg),*)
         }
     };
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Numbers spread over many magnitudes and both signs, reproducibly.
+    fn numbers(seed: &mut u64) -> f64 {
+        *seed ^= *seed << 13;
+        *seed ^= *seed >> 7;
+        *seed ^= *seed << 17;
+        let u = (*seed >> 11) as f64 / (1u64 << 53) as f64;
+        (u - 0.5) * 10f64.powi((*seed % 7) as i32 - 3)
+    }
+
+    #[test]
+    fn one_run_in_registers_and_batch_lanes_give_the_step_bits() {
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        for _ in 0..200 {
+            let mut cols: Cols<f64> = [[0.0; KR]; 9];
+            for c in cols.iter_mut().flatten() {
+                *c = numbers(&mut seed);
+            }
+            let x0: [f64; 7] = std::array::from_fn(|_| numbers(&mut seed));
+            let w = numbers(&mut seed);
+            let (mut xa, mut xb) = (x0, x0);
+            let ya = step(&cols, &mut xa, w);
+            let yb = step_one(&cols, &mut xb, w);
+            assert_eq!(xa.map(f64::to_bits), xb.map(f64::to_bits));
+            assert_eq!(ya.map(f64::to_bits), yb.map(f64::to_bits));
+            // Lane 3 of a batch holds this configuration; the others hold noise.
+            let mut lc: Cols<Lanes<8>> = [[Lanes::splat(0.0); KR]; 9];
+            for j in 0..9 {
+                for r in 0..KR {
+                    for l in 0..8 {
+                        lc[j][r].0[l] = if l == 3 {
+                            cols[j][r]
+                        } else {
+                            numbers(&mut seed)
+                        };
+                    }
+                }
+            }
+            let mut lx: [Lanes<8>; 7] = std::array::from_fn(|i| {
+                let mut v = Lanes::splat(numbers(&mut seed));
+                v.0[3] = x0[i];
+                v
+            });
+            let ly = step(&lc, &mut lx, Lanes::splat(w));
+            assert_eq!(
+                xa.map(f64::to_bits),
+                std::array::from_fn(|i| lx[i].0[3].to_bits())
+            );
+            assert_eq!(ya.map(f64::to_bits), ly.map(|v| v.0[3].to_bits()));
+        }
+    }
+
+    /// Every instruction-set variant this CPU has against the generic step, bit for bit.
+    fn variant_matches<K: PaddedStep>() {
+        if !K::available() {
+            return;
+        }
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        for _ in 0..200 {
+            let mut cols: Cols<f64> = [[0.0; KR]; 9];
+            for c in cols.iter_mut().flatten() {
+                *c = numbers(&mut seed);
+            }
+            let x0: [f64; 7] = std::array::from_fn(|_| numbers(&mut seed));
+            let w = numbers(&mut seed);
+            let mut xa = x0;
+            let ya = step(&cols, &mut xa, w);
+            // Whatever the 8th entry holds on entry is ignored.
+            let mut xe = [
+                x0[0],
+                x0[1],
+                x0[2],
+                x0[3],
+                x0[4],
+                x0[5],
+                x0[6],
+                numbers(&mut seed),
+            ];
+            // SAFETY: `available` said this CPU has the instruction set.
+            let [f_d, f_r] = unsafe { K::step(&cols, &mut xe, w) };
+            assert_eq!(
+                xa.map(f64::to_bits),
+                std::array::from_fn(|i| xe[i].to_bits())
+            );
+            assert_eq!(ya.map(f64::to_bits), [xe[7], f_d, f_r].map(f64::to_bits));
+        }
+    }
+
+    #[test]
+    fn every_instruction_set_variant_gives_the_step_bits() {
+        variant_matches::<PortableStep>();
+        #[cfg(target_arch = "x86_64")]
+        {
+            variant_matches::<Avx512Step>();
+            variant_matches::<Avx2Step>();
+        }
+    }
+
+    #[test]
+    fn the_step_is_the_matrix_product() {
+        // x' = x + E z and y = C z, summed exactly in rationals small enough to be exact.
+        let mut cols: Cols<f64> = [[0.0; KR]; 9];
+        for (j, col) in cols.iter_mut().enumerate() {
+            for (r, c) in col.iter_mut().enumerate() {
+                *c = (j as f64 + 1.0) * 0.5 - r as f64 * 0.25;
+            }
+        }
+        let mut x = [1.0, -2.0, 0.5, 4.0, -1.5, 2.0, 0.25];
+        let w = -3.0;
+        let z = [x[0], x[1], x[2], x[3], x[4], x[5], x[6], w, 1.0];
+        let want: Vec<f64> = (0..KR)
+            .map(|r| (0..9).map(|j| cols[j][r] * z[j]).sum::<f64>())
+            .collect();
+        let x0 = x;
+        let y = step_one(&cols, &mut x, w);
+        for r in 0..7 {
+            assert_eq!(x[r], x0[r] + want[r], "row {r}");
+        }
+        assert_eq!(y, [want[7], want[8], want[9]]);
+    }
 }

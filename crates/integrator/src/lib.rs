@@ -14,6 +14,7 @@ pub mod kernel;
 pub mod lyapunov;
 pub mod metrics;
 pub mod propagator;
+pub mod semiactive;
 pub mod spectrum;
 pub mod stability;
 pub mod stops;

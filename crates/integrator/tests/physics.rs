@@ -858,3 +858,94 @@ fn stop_event_batches_give_the_bits_of_single_runs() {
         assert!(!e.stops_batchable(), "{sets:?}");
     }
 }
+
+#[test]
+fn semi_active_groups_give_the_bits_of_single_and_recorded_runs() {
+    use hvrs_integrator::semiactive::{run_group, GROUP};
+    use hvrs_integrator::SliceRoad;
+    // Skyhook, groundhook and hybrid laws, a coarse PWM, a slower control period and a
+    // warm-up: interleaved, alone (the dedicated loop) and recorded (the general loop).
+    let sets: Vec<Vec<(&str, &str)>> = vec![
+        vec![("l_h", "inf")],
+        vec![
+            ("l_h", "inf"),
+            ("control.law", "groundhook"),
+            ("control.c_ground", "1500"),
+        ],
+        vec![
+            ("l_h", "inf"),
+            ("control.law", "hybrid"),
+            ("control.c_ground", "800"),
+        ],
+        vec![
+            ("l_h", "inf"),
+            ("control.pwm_levels", "16"),
+            ("k_h", "45000"),
+        ],
+        vec![
+            ("l_h", "inf"),
+            ("control.period", "0.003"),
+            ("sim.t_warmup", "0.5"),
+        ],
+    ];
+    let configs: Vec<_> = sets.iter().map(|s| cfg("paper-bench-skyhook", s)).collect();
+    let c0 = &configs[0];
+    let w: Vec<f64> = {
+        let mut r = road::source(&c0.road, c0.sim.dt, c0.sim.steps).expect("road");
+        (0..c0.sim.steps).map(|_| r.next_input()).collect()
+    };
+    let single: Vec<_> = configs
+        .iter()
+        .map(|c| {
+            let mut e = Engine::new(c).expect("engine");
+            assert!(e.pwm_groupable());
+            let alone = e.run(&mut SliceRoad::new(&w, 0.0), None, 1).expect("run");
+            // A recorder sends the run through the general loop; a second run of the same
+            // engine reuses its duty levels.
+            let mut samples = 0u64;
+            let mut rec = |_: &hvrs_integrator::Sample| {
+                samples += 1;
+                Ok(())
+            };
+            let recorded = e
+                .run(&mut SliceRoad::new(&w, 0.0), Some(&mut rec), 1)
+                .expect("recorded");
+            assert_eq!(alone.metrics, recorded.metrics, "{:?}", c.control);
+            assert_eq!(alone.final_state, recorded.final_state);
+            assert_eq!(samples, c.sim.steps);
+            alone.metrics
+        })
+        .collect();
+    assert!(single.iter().all(|m| m.duty_switches > 100));
+    assert!(
+        single[3].duty_switches < single[0].duty_switches,
+        "16 levels switch less"
+    );
+    for start in 0..configs.len() {
+        let end = (start + GROUP).min(configs.len());
+        let mut engines: Vec<Engine> = configs[start..end]
+            .iter()
+            .map(|c| Engine::new(c).expect("engine"))
+            .collect();
+        for (k, r) in run_group(&mut engines, &w, 0.0).iter().enumerate() {
+            assert_eq!(
+                r.as_ref().expect("grouped"),
+                &single[start + k],
+                "{start}+{k}"
+            );
+        }
+    }
+    // Too many, stops, the audit or RK4 are refused as a group, with a reason per engine.
+    let mut too_many: Vec<Engine> = (0..=GROUP)
+        .map(|_| Engine::new(c0).expect("engine"))
+        .collect();
+    assert!(run_group(&mut too_many, &w, 0.0).iter().all(|r| r.is_err()));
+    for sets in [
+        vec![],
+        vec![("l_h", "inf"), ("energy_audit", "true")],
+        vec![("l_h", "inf"), ("method", "rk4")],
+    ] {
+        let mut e = Engine::new(&cfg("paper-bench-skyhook", &sets)).expect("engine");
+        assert!(!e.pwm_groupable(), "{sets:?}");
+    }
+}

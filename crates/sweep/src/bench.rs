@@ -3,7 +3,7 @@
 
 use std::time::Instant;
 
-use hvrs_integrator::{Engine, LinearKernel, SliceRoad};
+use hvrs_integrator::{Engine, LinearKernel};
 use hvrs_model::{presets, Config, RawConfig};
 use rayon::prelude::*;
 
@@ -97,30 +97,35 @@ impl Workload for LinearBatched {
     }
 }
 
-/// Engine runs one configuration at a time (stroke-limited, semi-active, ...) in parallel over
-/// configurations, each engine built fresh as a sweep builds it.
-pub struct ScalarRuns {
+/// Semi-active configurations interleaved in groups, as a sweep groups them (engines built
+/// fresh each run, so every run also builds its damping family and duty levels).
+pub struct PwmGrouped {
     configs: Vec<Config>,
     road: SharedRoad,
 }
 
-impl ScalarRuns {
-    /// Runs of `configs` on the road of the first.
-    pub fn new(configs: &[Config]) -> ScalarRuns {
-        ScalarRuns {
+impl PwmGrouped {
+    /// Groups of `configs` on the road of the first.
+    pub fn new(configs: &[Config]) -> PwmGrouped {
+        PwmGrouped {
             configs: configs.to_vec(),
             road: SharedRoad::new(&configs[0]).expect("road"),
         }
     }
 }
 
-impl Workload for ScalarRuns {
+impl Workload for PwmGrouped {
     fn run(&self) {
         let (w, z0) = self.road.inputs();
-        self.configs.par_iter().for_each(|c| {
-            let mut e = Engine::new(c).expect("engine");
-            std::hint::black_box(e.run(&mut SliceRoad::new(w, z0), None, 1).expect("run"));
-        });
+        self.configs
+            .par_chunks(hvrs_integrator::semiactive::GROUP)
+            .for_each(|part| {
+                let mut engines: Vec<Engine> = part
+                    .iter()
+                    .map(|c| Engine::new(c).expect("engine"))
+                    .collect();
+                std::hint::black_box(hvrs_integrator::semiactive::run_group(&mut engines, w, z0));
+            });
     }
     fn units(&self) -> u64 {
         self.configs.iter().map(|c| c.sim.steps).sum()
@@ -232,9 +237,9 @@ pub fn workloads(n: usize, t_end: &str) -> Vec<(&'static str, &'static str, Box<
             ))),
         ),
         (
-            "HVRS skyhook (PWM), exact",
+            "HVRS skyhook (PWM), exact, interleaved groups",
             "config-steps/s",
-            Box::new(ScalarRuns::new(&variants(
+            Box::new(PwmGrouped::new(&variants(
                 "paper-bench-skyhook",
                 &[("l_h", "inf"), ("t_end", t_end)],
                 n / 4,

@@ -101,6 +101,8 @@ pub fn compute_rows(sweep: &Sweep, shared: Option<&SharedRoad>, range: Range<u64
     // Stroke-limited passive configurations wait to be batched too, keyed by what a batch must
     // share: (damper lower end, HVRS layout, warm-up).
     let mut stops: Vec<(usize, (usize, bool, u64), Engine)> = Vec::new();
+    // Semi-active configurations without stops wait to be run in interleaved groups.
+    let mut pwm: Vec<(usize, Engine)> = Vec::new();
     for index in range {
         let mut row = Row {
             index,
@@ -136,6 +138,11 @@ pub fn compute_rows(sweep: &Sweep, shared: Option<&SharedRoad>, range: Range<u64
                 Err(e) => row.status = status_of(&e),
                 Ok(mut engine) => {
                     let batchable = shared.filter(|s| s.fits(&cfg)).is_some();
+                    if batchable && engine.pwm_groupable() {
+                        pwm.push((rows.len(), engine));
+                        rows.push(row);
+                        continue;
+                    }
                     if batchable && engine.stops_batchable() {
                         let key = (
                             engine.plant().damper_lower_end(),
@@ -159,6 +166,21 @@ pub fn compute_rows(sweep: &Sweep, shared: Option<&SharedRoad>, range: Range<u64
         rows.push(row);
     }
     if let Some(s) = shared {
+        // The shared road fixes the step count, so any configurations group together.
+        let mut queue = pwm.into_iter().peekable();
+        while queue.peek().is_some() {
+            let (at, mut engines): (Vec<usize>, Vec<Engine>) = queue
+                .by_ref()
+                .take(hvrs_integrator::semiactive::GROUP)
+                .unzip();
+            let results = hvrs_integrator::semiactive::run_group(&mut engines, &s.inputs, s.z0);
+            for (pos, res) in at.into_iter().zip(results) {
+                match res {
+                    Ok(m) => rows[pos].time = Some(m),
+                    Err(e) => rows[pos].status = status_of(&e),
+                }
+            }
+        }
         stops.sort_by_key(|(pos, key, _)| (*key, *pos));
         let mut queue = stops.into_iter().peekable();
         while let Some((pos, key, engine)) = queue.next() {
