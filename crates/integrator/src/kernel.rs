@@ -150,27 +150,42 @@ impl<L: Lane> Sums<L> {
 #[inline(always)]
 pub fn step<L: Lane>(cols: &Cols<L>, x: &mut [L; 7], w: L) -> [L; 3] {
     let z = [x[0], x[1], x[2], x[3], x[4], x[5], x[6], w];
-    let zero = L::splat(0.0);
-    let mut a = [zero; KR];
-    let mut b = [zero; KR];
-    for r in 0..KR {
+    // The state rows, then the output rows: in SIMD lanes, 14 chains and the 8 inputs fit the
+    // registers where 20 chains would not.
+    let mut a = [L::splat(0.0); 7];
+    let mut b = *x;
+    for r in 0..7 {
         a[r] = cols[7][r].fma(w, cols[8][r]);
     }
-    b[..7].copy_from_slice(&x[..]);
     for j in [0, 1, 2, 6] {
-        for r in 0..KR {
+        for r in 0..7 {
             a[r] = cols[j][r].fma(z[j], a[r]);
         }
     }
     for j in [3, 4, 5] {
-        for r in 0..KR {
+        for r in 0..7 {
             b[r] = cols[j][r].fma(z[j], b[r]);
         }
     }
     for r in 0..7 {
         x[r] = a[r] + b[r];
     }
-    [a[7] + b[7], a[8] + b[8], a[9] + b[9]]
+    let mut ya = [L::splat(0.0); 3];
+    let mut yb = [L::splat(0.0); 3];
+    for k in 0..3 {
+        ya[k] = cols[7][7 + k].fma(w, cols[8][7 + k]);
+    }
+    for j in [0, 1, 2, 6] {
+        for k in 0..3 {
+            ya[k] = cols[j][7 + k].fma(z[j], ya[k]);
+        }
+    }
+    for j in [3, 4, 5] {
+        for k in 0..3 {
+            yb[k] = cols[j][7 + k].fma(z[j], yb[k]);
+        }
+    }
+    [ya[0] + yb[0], ya[1] + yb[1], ya[2] + yb[2]]
 }
 
 /// [`step`] for one configuration with the rows in SIMD registers: rows 0–7 (state and z̈_s)
