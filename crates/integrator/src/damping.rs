@@ -350,7 +350,11 @@ mod tests {
             cols
         };
         let fam = DampingFamily::new(10.0, 3000.0, &mut f).expect("converges");
-        assert!(fam.entries() < 90 && fam.entries() > 60, "{}", fam.entries());
+        assert!(
+            fam.entries() < 90 && fam.entries() > 60,
+            "{}",
+            fam.entries()
+        );
         assert!(fam.terms() < fam.degree() * 90, "{} terms", fam.terms());
         let c = [10.0, 11.5, 400.0, 1234.5, 2000.0, 2999.0, 3000.0, 77.0];
         let mut out = [[[f64::NAN; KR]; 9]; LANES];

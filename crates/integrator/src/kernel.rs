@@ -142,50 +142,22 @@ impl<L: Lane> Sums<L> {
 
 /// Outputs at z and the state after a full step: `x ← x + E₀ z`, y = (z̈_s, F_d, F_r).
 ///
-/// Every row is summed in two fused chains joined by one add: the constant, road and
-/// displacement terms in one, the row's own state (zero for an output row) and the velocity
-/// terms in the other. The next step then waits for 4 dependent multiply-adds instead of 8, and
-/// all ten rows follow one pattern, so a single run can take them as one SIMD register
-/// ([`step_one`]) with the same bits as a batch lane.
+/// Every row is one fused chain: the constant column, then the eight z columns in order. All
+/// ten rows follow this one pattern, so a single run can take them in SIMD registers
+/// ([`step_one`], [`PaddedStep`]) with the same bits as a batch lane.
 #[inline(always)]
 pub fn step<L: Lane>(cols: &Cols<L>, x: &mut [L; 7], w: L) -> [L; 3] {
     let z = [x[0], x[1], x[2], x[3], x[4], x[5], x[6], w];
-    // The state rows, then the output rows: in SIMD lanes, 14 chains and the 8 inputs fit the
-    // registers where 20 chains would not.
-    let mut a = [L::splat(0.0); 7];
-    let mut b = *x;
-    for r in 0..7 {
-        a[r] = cols[7][r].fma(w, cols[8][r]);
-    }
-    for j in [0, 1, 2, 6] {
-        for r in 0..7 {
-            a[r] = cols[j][r].fma(z[j], a[r]);
-        }
-    }
-    for j in [3, 4, 5] {
-        for r in 0..7 {
-            b[r] = cols[j][r].fma(z[j], b[r]);
+    let mut acc = cols[8];
+    for j in 0..8 {
+        for r in 0..KR {
+            acc[r] = cols[j][r].fma(z[j], acc[r]);
         }
     }
     for r in 0..7 {
-        x[r] = a[r] + b[r];
+        x[r] = x[r] + acc[r];
     }
-    let mut ya = [L::splat(0.0); 3];
-    let mut yb = [L::splat(0.0); 3];
-    for k in 0..3 {
-        ya[k] = cols[7][7 + k].fma(w, cols[8][7 + k]);
-    }
-    for j in [0, 1, 2, 6] {
-        for k in 0..3 {
-            ya[k] = cols[j][7 + k].fma(z[j], ya[k]);
-        }
-    }
-    for j in [3, 4, 5] {
-        for k in 0..3 {
-            yb[k] = cols[j][7 + k].fma(z[j], yb[k]);
-        }
-    }
-    [ya[0] + yb[0], ya[1] + yb[1], ya[2] + yb[2]]
+    [acc[7], acc[8], acc[9]]
 }
 
 /// [`step`] for one configuration with the rows in SIMD registers: rows 0–7 (state and z̈_s)
@@ -210,23 +182,19 @@ pub fn step_padded(cols: &Cols<f64>, xe: &mut [f64; 8], w: f64) -> [f64; 2] {
         v
     };
     let tail = |j: usize| Lanes([cols[j][8], cols[j][9]]);
-    let z = *xe;
-    let mut a = head(7).fma(Lanes::splat(w), head(8));
-    let mut a2 = tail(7).fma(Lanes::splat(w), tail(8));
-    // The output row's own-state term is zero.
-    let mut b = Lanes(z);
-    b.0[7] = 0.0;
-    let mut b2 = Lanes::<2>::splat(0.0);
-    for j in [0, 1, 2, 6] {
-        a = head(j).fma(Lanes::splat(z[j]), a);
-        a2 = tail(j).fma(Lanes::splat(z[j]), a2);
+    let mut z = *xe;
+    z[7] = w;
+    let mut acc = head(8);
+    let mut acc2 = tail(8);
+    for j in 0..8 {
+        acc = head(j).fma(Lanes::splat(z[j]), acc);
+        acc2 = tail(j).fma(Lanes::splat(z[j]), acc2);
     }
-    for j in [3, 4, 5] {
-        b = head(j).fma(Lanes::splat(z[j]), b);
-        b2 = tail(j).fma(Lanes::splat(z[j]), b2);
+    for r in 0..7 {
+        xe[r] += acc.0[r];
     }
-    *xe = (a + b).0;
-    (a2 + b2).0
+    xe[7] = acc.0[7];
+    acc2.0
 }
 
 /// The padded single-run step, [`step_padded`], as one instruction set computes it. Compilers
@@ -256,7 +224,7 @@ impl PaddedStep for PortableStep {
     }
 }
 
-/// AVX-512: rows 0–7 in one 512-bit register.
+/// AVX-512: rows 0–7 in one 512-bit register, F_d and F_r in a 128-bit one.
 #[cfg(target_arch = "x86_64")]
 pub struct Avx512Step;
 
@@ -271,22 +239,19 @@ impl PaddedStep for Avx512Step {
             let c = cols.as_ptr() as *const f64;
             let head = |j: usize| _mm512_loadu_pd(c.add(j * KR));
             let tail = |j: usize| _mm_loadu_pd(c.add(j * KR + 8));
-            let mut a = _mm512_fmadd_pd(head(7), _mm512_set1_pd(w), head(8));
-            let mut a2 = _mm_fmadd_pd(tail(7), _mm_set1_pd(w), tail(8));
-            // The rows' own states, zero for the output row.
-            let mut b = _mm512_maskz_loadu_pd(0x7f, xe.as_ptr());
-            let mut b2 = _mm_setzero_pd();
-            for j in [0, 1, 2, 6] {
-                a = _mm512_fmadd_pd(head(j), _mm512_set1_pd(xe[j]), a);
-                a2 = _mm_fmadd_pd(tail(j), _mm_set1_pd(xe[j]), a2);
+            let mut acc = head(8);
+            let mut acc2 = tail(8);
+            for j in 0..8 {
+                let zj = if j < 7 { xe[j] } else { w };
+                acc = _mm512_fmadd_pd(head(j), _mm512_set1_pd(zj), acc);
+                acc2 = _mm_fmadd_pd(tail(j), _mm_set1_pd(zj), acc2);
             }
-            for j in [3, 4, 5] {
-                b = _mm512_fmadd_pd(head(j), _mm512_set1_pd(xe[j]), b);
-                b2 = _mm_fmadd_pd(tail(j), _mm_set1_pd(xe[j]), b2);
-            }
+            // x + acc on the state lanes; the output lane takes acc as it is.
+            let x = _mm512_loadu_pd(xe.as_ptr());
+            let sum = _mm512_mask_add_pd(acc, 0x7f, x, acc);
+            _mm512_storeu_pd(xe.as_mut_ptr(), sum);
             let mut out = [0.0; 2];
-            _mm_storeu_pd(out.as_mut_ptr(), _mm_add_pd(a2, b2));
-            _mm512_storeu_pd(xe.as_mut_ptr(), _mm512_add_pd(a, b));
+            _mm_storeu_pd(out.as_mut_ptr(), acc2);
             out
         }
     }
@@ -310,34 +275,22 @@ impl PaddedStep for Avx2Step {
             let lo = |j: usize| _mm256_loadu_pd(c.add(j * KR));
             let hi = |j: usize| _mm256_loadu_pd(c.add(j * KR + 4));
             let tail = |j: usize| _mm_loadu_pd(c.add(j * KR + 8));
-            let wv = _mm256_set1_pd(w);
-            let mut a0 = _mm256_fmadd_pd(lo(7), wv, lo(8));
-            let mut a1 = _mm256_fmadd_pd(hi(7), wv, hi(8));
-            let mut a2 = _mm_fmadd_pd(tail(7), _mm_set1_pd(w), tail(8));
-            let mut b0 = _mm256_loadu_pd(xe.as_ptr());
-            // Lanes 4..7 of the state, lane 7 (the output row) zero.
-            let mut b1 = _mm256_blend_pd(
-                _mm256_loadu_pd(xe.as_ptr().add(4)),
-                _mm256_setzero_pd(),
-                0b1000,
-            );
-            let mut b2 = _mm_setzero_pd();
-            for j in [0, 1, 2, 6] {
-                let z = _mm256_set1_pd(xe[j]);
+            let (mut a0, mut a1, mut a2) = (lo(8), hi(8), tail(8));
+            for j in 0..8 {
+                let zj = if j < 7 { xe[j] } else { w };
+                let z = _mm256_set1_pd(zj);
                 a0 = _mm256_fmadd_pd(lo(j), z, a0);
                 a1 = _mm256_fmadd_pd(hi(j), z, a1);
-                a2 = _mm_fmadd_pd(tail(j), _mm_set1_pd(xe[j]), a2);
+                a2 = _mm_fmadd_pd(tail(j), _mm_set1_pd(zj), a2);
             }
-            for j in [3, 4, 5] {
-                let z = _mm256_set1_pd(xe[j]);
-                b0 = _mm256_fmadd_pd(lo(j), z, b0);
-                b1 = _mm256_fmadd_pd(hi(j), z, b1);
-                b2 = _mm_fmadd_pd(tail(j), _mm_set1_pd(xe[j]), b2);
-            }
+            let x0 = _mm256_loadu_pd(xe.as_ptr());
+            let x1 = _mm256_loadu_pd(xe.as_ptr().add(4));
+            // x + acc on the state lanes; the output lane (7) takes acc as it is.
+            let s1 = _mm256_blend_pd(_mm256_add_pd(x1, a1), a1, 0b1000);
+            _mm256_storeu_pd(xe.as_mut_ptr(), _mm256_add_pd(x0, a0));
+            _mm256_storeu_pd(xe.as_mut_ptr().add(4), s1);
             let mut out = [0.0; 2];
-            _mm_storeu_pd(out.as_mut_ptr(), _mm_add_pd(a2, b2));
-            _mm256_storeu_pd(xe.as_mut_ptr(), _mm256_add_pd(a0, b0));
-            _mm256_storeu_pd(xe.as_mut_ptr().add(4), _mm256_add_pd(a1, b1));
+            _mm_storeu_pd(out.as_mut_ptr(), a2);
             out
         }
     }

@@ -6,6 +6,8 @@
 use hvrs_model::plant::{Mat9, State, NX};
 use nalgebra::{SMatrix, SVector};
 
+const _: () = assert!(TERMS.is_multiple_of(3));
+
 /// Bisection depth: events are located to dt / 2^LEVELS.
 pub const LEVELS: u32 = 24;
 
@@ -50,40 +52,52 @@ pub fn dyadic_expm1(abar: &Mat9, dt: f64) -> Vec<Mat9> {
     levels
 }
 
-/// `Φ(dt) − I` alone, by scaling to ‖Ā τ‖ ≤ 1e−2, Taylor, and doubling on E (no tables kept):
-/// what the stationary statistics need. The input rows of Ā are zero, so E = [[E_A, E_B], [0, 0]]
-/// and every product is a 7×7 and a 7×2 block (E² = [[E_A², E_A E_B], [0, 0]]).
+/// Scaling target of [`expm1`]: ‖Ā τ‖₁ ≤ THETA before the series.
+const THETA: f64 = 0.25;
+
+/// Taylor terms of [`expm1`]: at ‖X‖ ≤ 1/4 the first omitted term, ‖X‖¹³/13!, is 2e−18.
+const TERMS: usize = 12;
+
+/// `Φ(dt) − I` alone, by scaling to ‖Ā τ‖₁ ≤ 1/4, a 12-term Taylor series evaluated by
+/// Paterson–Stockmeyer, and doubling on E (no tables kept): what kernels and stationary
+/// statistics need. The input rows of Ā are zero, so with X = τĀ = [[A, B], [0, 0]] every power
+/// is X^k = A^{k−1} [A, B]: E = P(A) [A, B] with P(A) = Σ_{k=1}^{12} A^{k−1}/k!, five 7×7
+/// products in powers of A³, and each doubling E ← 2E + E_A E is one 7×7 by 7×9 product.
 pub fn expm1(abar: &Mat9, dt: f64) -> Mat9 {
+    type M7 = SMatrix<f64, NX, NX>;
+    type T = SMatrix<f64, NX, 9>;
     let norm = abar.abs().row_sum().amax() * dt;
-    let s = if norm > 1e-2 {
-        (norm / 1e-2).log2().ceil() as i32
+    let s = if norm > THETA {
+        (norm / THETA).log2().ceil() as i32
     } else {
         0
     };
     let tau = dt / 2f64.powi(s);
-    let a: SMatrix<f64, NX, NX> = abar.fixed_view::<NX, NX>(0, 0) * tau;
-    let b: SMatrix<f64, NX, 2> = abar.fixed_view::<NX, 2>(0, NX) * tau;
-    // Taylor: E_A = Σ_{k≥1} A^k/k!, E_B = Σ_{k≥1} A^{k−1} B/k!.
-    let (mut ta, mut tb) = (a, b);
-    let (mut ea, mut eb) = (a, b);
-    for k in 2..30 {
-        tb = a * tb / k as f64;
-        ta = ta * a / k as f64;
-        ea += ta;
-        eb += tb;
-        if ta.amax() <= 1e-18 * ea.amax().max(1e-300) && tb.amax() <= 1e-18 * eb.amax().max(1e-300)
-        {
-            break;
-        }
+    let top: T = abar.fixed_view::<NX, 9>(0, 0) * tau;
+    let a: M7 = top.fixed_view::<NX, NX>(0, 0).into_owned();
+    let a2 = a * a;
+    let a3 = a2 * a;
+    let id = M7::identity();
+    // c_i = 1/(i+1)!, i = 0..TERMS−1, in blocks of three: P = Σ_q (A³)^q (c_3q + c_3q+1 A + c_3q+2 A²).
+    let mut c = [0.0; TERMS];
+    let mut f = 1.0;
+    for (i, ci) in c.iter_mut().enumerate() {
+        f *= (i + 1) as f64;
+        *ci = 1.0 / f;
     }
+    let block = |q: usize| id * c[3 * q] + a * c[3 * q + 1] + a2 * c[3 * q + 2];
+    let mut p = block(TERMS / 3 - 1);
+    for q in (0..TERMS / 3 - 1).rev() {
+        p = p * a3 + block(q);
+    }
+    let mut e: T = p * top;
     for _ in 0..s {
-        eb = eb * 2.0 + ea * eb;
-        ea = ea * 2.0 + ea * ea;
+        let ea: M7 = e.fixed_view::<NX, NX>(0, 0).into_owned();
+        e = e * 2.0 + ea * e;
     }
-    let mut e = Mat9::zeros();
-    e.fixed_view_mut::<NX, NX>(0, 0).copy_from(&ea);
-    e.fixed_view_mut::<NX, 2>(0, NX).copy_from(&eb);
-    e
+    let mut out = Mat9::zeros();
+    out.fixed_view_mut::<NX, 9>(0, 0).copy_from(&e);
+    out
 }
 
 /// Van Loan integrals `W_j = ∫₀^{dt/2^j} Φ(s)ᵀ Q Φ(s) ds` of a quadratic form Q, for all levels,
@@ -138,4 +152,68 @@ pub fn augment(x: &State, w: f64) -> Z {
     z[7] = w;
     z[8] = 1.0;
     z
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn expm1_of_an_undamped_oscillator_with_a_held_force_is_analytic() {
+        // ẍ = −ω² x + u with u held: Φ(t) − I and the input column are known in closed form.
+        for (omega, dt) in [(3.0f64, 1e-3), (40.0, 1e-3), (400.0, 2e-2), (2.0, 0.0)] {
+            let mut abar = Mat9::zeros();
+            abar[(0, 3)] = 1.0;
+            abar[(3, 0)] = -omega * omega;
+            abar[(3, 7)] = 1.0;
+            let e = expm1(&abar, dt);
+            // cos θ − 1 = −2 sin²(θ/2), without the cancellation.
+            let (cm1, sn) = (-2.0 * (0.5 * omega * dt).sin().powi(2), (omega * dt).sin());
+            let want = [
+                ((0, 0), cm1),
+                ((0, 3), sn / omega),
+                ((3, 0), -omega * sn),
+                ((3, 3), cm1),
+                ((0, 7), -cm1 / (omega * omega)),
+                ((3, 7), sn / omega),
+            ];
+            for ((r, k), v) in want {
+                assert!(
+                    (e[(r, k)] - v).abs() <= 1e-14 * v.abs(),
+                    "ω = {omega}, dt = {dt}, ({r},{k}): {} vs {v}",
+                    e[(r, k)]
+                );
+            }
+            assert!(
+                e.fixed_view::<2, 9>(7, 0).amax() == 0.0,
+                "input rows stay zero"
+            );
+        }
+    }
+
+    #[test]
+    fn expm1_agrees_with_the_dyadic_table_on_a_stiff_coupled_system() {
+        // A dense, stiff, damped 7-state matrix with both inputs: the series-and-doubling
+        // routes (12 terms at 1/4, and many at 1e−2 from dt/2^24) agree to rounding.
+        let mut abar = Mat9::zeros();
+        let mut seed = 0x1234_5678_9abc_def1u64;
+        for r in 0..NX {
+            for k in 0..9 {
+                seed ^= seed << 13;
+                seed ^= seed >> 7;
+                seed ^= seed << 17;
+                abar[(r, k)] = ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 200.0;
+            }
+            abar[(r, r)] -= 900.0;
+        }
+        for dt in [1e-4, 1e-3, 1e-2] {
+            let (a, b) = (expm1(&abar, dt), dyadic_expm1(&abar, dt)[0]);
+            let scale = b.amax();
+            assert!(
+                (a - b).amax() <= 1e-12 * scale,
+                "dt = {dt}: {}",
+                (a - b).amax() / scale
+            );
+        }
+    }
 }
