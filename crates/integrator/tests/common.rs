@@ -1,4 +1,5 @@
-//! Shared helpers: configurations from presets with overrides, and a small Welch PSD.
+//! Shared helpers: configurations from presets with overrides, a configuration's road inputs,
+//! and a small Welch PSD.
 #![allow(dead_code)]
 
 use hvrs_model::{presets, Config, RawConfig};
@@ -10,6 +11,12 @@ pub fn cfg(preset: &str, sets: &[(&str, &str)]) -> Config {
         raw.set_str(k, v).expect("override");
     }
     Config::from_raw(&raw).expect("valid config")
+}
+
+/// The held road inputs w_n of a configuration's whole run, to share between runs.
+pub fn road_inputs(c: &Config) -> Vec<f64> {
+    let mut r = hvrs_model::road::source(&c.road, c.sim.dt, c.sim.steps).expect("road");
+    (0..c.sim.steps).map(|_| r.next_input()).collect()
 }
 
 pub use hvrs_integrator::spectrum::welch;

@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{cfg, welch};
+use common::{cfg, road_inputs, welch};
 use hvrs_integrator::engine::plastic_impact;
 use hvrs_integrator::lyapunov::{continuous_covariance, output_rms, stationary_rms};
 use hvrs_integrator::{simulate, Engine, SimError};
@@ -819,10 +819,7 @@ fn stop_event_batches_give_the_bits_of_single_runs() {
     ];
     let configs: Vec<_> = sets.iter().map(|s| cfg("paper-bench", s)).collect();
     let c0 = &configs[0];
-    let w: Vec<f64> = {
-        let mut r = road::source(&c0.road, c0.sim.dt, c0.sim.steps).expect("road");
-        (0..c0.sim.steps).map(|_| r.next_input()).collect()
-    };
+    let w = road_inputs(c0);
     let single: Vec<_> = configs
         .iter()
         .map(|c| {
@@ -890,10 +887,7 @@ fn semi_active_groups_give_the_bits_of_single_and_recorded_runs() {
     ];
     let configs: Vec<_> = sets.iter().map(|s| cfg("paper-bench-skyhook", s)).collect();
     let c0 = &configs[0];
-    let w: Vec<f64> = {
-        let mut r = road::source(&c0.road, c0.sim.dt, c0.sim.steps).expect("road");
-        (0..c0.sim.steps).map(|_| r.next_input()).collect()
-    };
+    let w = road_inputs(c0);
     let single: Vec<_> = configs
         .iter()
         .map(|c| {

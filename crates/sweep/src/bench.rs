@@ -3,7 +3,7 @@
 
 use std::time::Instant;
 
-use hvrs_integrator::{Engine, LinearKernel};
+use hvrs_integrator::{Engine, LinearKernel, Metrics, SimError};
 use hvrs_model::{presets, Config, RawConfig};
 use rayon::prelude::*;
 
@@ -97,70 +97,42 @@ impl Workload for LinearBatched {
     }
 }
 
-/// Semi-active configurations interleaved in groups, as a sweep groups them (engines built
-/// fresh each run, so every run also builds its damping family and duty levels).
-pub struct PwmGrouped {
+/// How a group of engines is run: [`hvrs_integrator::stops::run_batch`] or
+/// [`hvrs_integrator::semiactive::run_group`].
+pub type GroupRun = fn(&mut [Engine], &[f64], f64) -> Vec<Result<Metrics, SimError>>;
+
+/// Configurations run in groups as a sweep groups them, engines built fresh each run (so a
+/// semi-active run also builds its damping family and duty levels): stroke-limited
+/// configurations in SIMD lanes, semi-active ones interleaved.
+pub struct EngineGroups {
     configs: Vec<Config>,
     road: SharedRoad,
+    size: usize,
+    run: GroupRun,
 }
 
-impl PwmGrouped {
-    /// Groups of `configs` on the road of the first.
-    pub fn new(configs: &[Config]) -> PwmGrouped {
-        PwmGrouped {
+impl EngineGroups {
+    /// Groups of `size` of `configs` on the road of the first, each run by `run`.
+    pub fn new(configs: &[Config], size: usize, run: GroupRun) -> EngineGroups {
+        EngineGroups {
             configs: configs.to_vec(),
             road: SharedRoad::new(&configs[0]).expect("road"),
+            size,
+            run,
         }
     }
 }
 
-impl Workload for PwmGrouped {
+impl Workload for EngineGroups {
     fn run(&self) {
         let (w, z0) = self.road.inputs();
-        self.configs
-            .par_chunks(hvrs_integrator::semiactive::GROUP)
-            .for_each(|part| {
-                let mut engines: Vec<Engine> = part
-                    .iter()
-                    .map(|c| Engine::new(c).expect("engine"))
-                    .collect();
-                std::hint::black_box(hvrs_integrator::semiactive::run_group(&mut engines, w, z0));
-            });
-    }
-    fn units(&self) -> u64 {
-        self.configs.iter().map(|c| c.sim.steps).sum()
-    }
-}
-
-/// Stroke-limited passive configurations batched across SIMD lanes, as a sweep batches them
-/// (engines built fresh each run).
-pub struct StopsBatched {
-    configs: Vec<Config>,
-    road: SharedRoad,
-}
-
-impl StopsBatched {
-    /// Batches of `configs` on the road of the first.
-    pub fn new(configs: &[Config]) -> StopsBatched {
-        StopsBatched {
-            configs: configs.to_vec(),
-            road: SharedRoad::new(&configs[0]).expect("road"),
-        }
-    }
-}
-
-impl Workload for StopsBatched {
-    fn run(&self) {
-        let (w, z0) = self.road.inputs();
-        self.configs
-            .par_chunks(hvrs_integrator::stops::LANES)
-            .for_each(|part| {
-                let mut engines: Vec<Engine> = part
-                    .iter()
-                    .map(|c| Engine::new(c).expect("engine"))
-                    .collect();
-                std::hint::black_box(hvrs_integrator::stops::run_batch(&mut engines, w, z0));
-            });
+        self.configs.par_chunks(self.size).for_each(|part| {
+            let mut engines: Vec<Engine> = part
+                .iter()
+                .map(|c| Engine::new(c).expect("engine"))
+                .collect();
+            std::hint::black_box((self.run)(&mut engines, w, z0));
+        });
     }
     fn units(&self) -> u64 {
         self.configs.iter().map(|c| c.sim.steps).sum()
@@ -230,20 +202,24 @@ pub fn workloads(n: usize, t_end: &str) -> Vec<(&'static str, &'static str, Box<
         (
             "HVRS stroke-limited L_h = 10 mm, exact, batched lanes",
             "config-steps/s",
-            Box::new(StopsBatched::new(&variants(
-                "paper-bench",
-                &[("t_end", t_end)],
-                n / 4,
-            ))),
+            Box::new(EngineGroups::new(
+                &variants("paper-bench", &[("t_end", t_end)], n / 4),
+                hvrs_integrator::stops::LANES,
+                hvrs_integrator::stops::run_batch,
+            )),
         ),
         (
             "HVRS skyhook (PWM), exact, interleaved groups",
             "config-steps/s",
-            Box::new(PwmGrouped::new(&variants(
-                "paper-bench-skyhook",
-                &[("l_h", "inf"), ("t_end", t_end)],
-                n / 4,
-            ))),
+            Box::new(EngineGroups::new(
+                &variants(
+                    "paper-bench-skyhook",
+                    &[("l_h", "inf"), ("t_end", t_end)],
+                    n / 4,
+                ),
+                hvrs_integrator::semiactive::GROUP,
+                hvrs_integrator::semiactive::run_group,
+            )),
         ),
         (
             "exact stationary RMS",
