@@ -348,20 +348,30 @@ pub fn instruction_set() -> &'static str {
 /// Defines `fn $name(args) -> ret` that calls the `#[inline(always)]` function `$inner` from a
 /// copy compiled for AVX-512 or AVX2+FMA when the CPU has them (detected at run time), so that
 /// the fused multiply-adds are single instructions; results are the same bits on every path.
+/// With `, with step` the inner function also takes the [`PaddedStep`] variant of that copy's
+/// instruction set as a last argument.
 #[macro_export]
 macro_rules! simd_dispatch {
     ($(#[$m:meta])* $vis:vis fn $name:ident($($arg:ident : $ty:ty),* $(,)?) -> $ret:ty => $inner:path) => {
-        $(#[$m])*
+        $crate::simd_dispatch!(@copies [$(#[$m])*] $vis $name ($($arg: $ty),*) $ret, $inner, [], [], []);
+    };
+    ($(#[$m:meta])* $vis:vis fn $name:ident($($arg:ident : $ty:ty),* $(,)?) -> $ret:ty => $inner:path, with step) => {
+        $crate::simd_dispatch!(@copies [$(#[$m])*] $vis $name ($($arg: $ty),*) $ret, $inner,
+            [$crate::kernel::Avx512Step], [$crate::kernel::Avx2Step], [$crate::kernel::PortableStep]);
+    };
+    (@copies [$($m:tt)*] $vis:vis $name:ident ($($arg:ident : $ty:ty),*) $ret:ty, $inner:path,
+        [$($e512:tt)*], [$($e256:tt)*], [$($eany:tt)*]) => {
+        $($m)*
         $vis fn $name($($arg: $ty),*) -> $ret {
             #[cfg(target_arch = "x86_64")]
             {
                 #[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
                 unsafe fn v512($($arg: $ty),*) -> $ret {
-                    $inner($($arg),*)
+                    $inner($($arg,)* $($e512)*)
                 }
                 #[target_feature(enable = "avx2,fma")]
                 unsafe fn v256($($arg: $ty),*) -> $ret {
-                    $inner($($arg),*)
+                    $inner($($arg,)* $($e256)*)
                 }
                 if std::arch::is_x86_feature_detected!("avx512f")
                     && std::arch::is_x86_feature_detected!("avx512vl")
@@ -375,7 +385,7 @@ macro_rules! simd_dispatch {
                     return unsafe { v256($($arg),*) };
                 }
             }
-            $inner($($arg),*)
+            $inner($($arg,)* $($eany)*)
         }
     };
 }

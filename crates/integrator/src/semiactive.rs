@@ -10,7 +10,7 @@ use hvrs_model::road::RoadSource;
 
 use crate::engine::Engine;
 use crate::error::SimError;
-use crate::kernel::{self, Cols, PaddedStep, PortableStep};
+use crate::kernel::{self, Cols, PaddedStep};
 use crate::metrics::{Accumulator, Metrics};
 
 /// Runs interleaved in one loop: enough to cover the chain's latency with independent work.
@@ -195,7 +195,7 @@ impl Run {
             return;
         };
         let b = self.x;
-        // SAFETY: `advance_best` picks K for this CPU and compiles its caller for it.
+        // SAFETY: `advance_best` picks K for this CPU and compiles this loop for it.
         let [f_d, f_r] = unsafe { K::step(level.cols, &mut self.x, w) };
         let y = [self.x[7], f_d, f_r];
         let before = [b[0], b[1], b[2], b[3], b[4], b[5], b[6]];
@@ -260,6 +260,7 @@ fn advance<K: PaddedStep>(
     steps: u64,
     dt: f64,
     inputs: &mut Inputs<'_>,
+    _variant: K,
 ) {
     for n in 0..steps {
         let w = inputs.at(n);
@@ -271,36 +272,9 @@ fn advance<K: PaddedStep>(
     }
 }
 
-/// [`advance`] compiled for, and with the step variant of, the best instruction set of this
-/// CPU (detected at run time; the same bits on every one).
-fn advance_best(
-    engines: &mut [Engine],
-    runs: &mut [Run],
-    steps: u64,
-    dt: f64,
-    inputs: &mut Inputs<'_>,
-) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        use crate::kernel::{Avx2Step, Avx512Step};
-        #[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
-        unsafe fn v512(e: &mut [Engine], r: &mut [Run], steps: u64, dt: f64, i: &mut Inputs<'_>) {
-            advance::<Avx512Step>(e, r, steps, dt, i)
-        }
-        #[target_feature(enable = "avx2,fma")]
-        unsafe fn v256(e: &mut [Engine], r: &mut [Run], steps: u64, dt: f64, i: &mut Inputs<'_>) {
-            advance::<Avx2Step>(e, r, steps, dt, i)
-        }
-        if Avx512Step::available() && std::arch::is_x86_feature_detected!("avx512vl") {
-            // SAFETY: the features were detected on this CPU just above.
-            return unsafe { v512(engines, runs, steps, dt, inputs) };
-        }
-        if Avx2Step::available() {
-            // SAFETY: as above.
-            return unsafe { v256(engines, runs, steps, dt, inputs) };
-        }
-    }
-    advance::<PortableStep>(engines, runs, steps, dt, inputs)
+crate::simd_dispatch! {
+    #[doc = "[`advance`] compiled for, and with the step variant of, the best instruction set of this CPU (detected at run time; the same bits on every one)."]
+    fn advance_best(engines: &mut [Engine], runs: &mut [Run], steps: u64, dt: f64, inputs: &mut Inputs<'_>) -> () => advance, with step
 }
 
 /// Ends each run: its level table back to its engine, its metrics or why it stopped.
