@@ -14,7 +14,7 @@ use crate::kernel::{self, Cols, PaddedStep};
 use crate::metrics::{Accumulator, Metrics};
 
 /// Runs interleaved in one loop: enough to cover the chain's latency with independent work.
-pub const GROUP: usize = 2;
+pub const GROUP: usize = 3;
 
 /// Duty levels built together, one per lane of [`DampingFamily::eval8`]: eight consecutive
 /// duty slots, whose kernels a run at neighbouring duties soon needs anyway.
