@@ -689,7 +689,8 @@ impl Engine {
 
     /// Fills `chunk` with the levels of the duty slots from `first` on, from the damping family
     /// (built on first use); false when the family does not converge for this configuration.
-    /// Slots outside the PWM range (never commanded) get the kernel at c_min.
+    /// The kernel is taken at c_s clamped to the family's range (the commanded levels lie in it;
+    /// the clamp only guards rounding); slot 0 and slots past the last are never commanded.
     pub(crate) fn family_chunk(&mut self, first: usize, chunk: &mut LevelChunk) -> bool {
         self.ensure_family();
         let Some(Some(family)) = &self.family else {
@@ -703,13 +704,11 @@ impl Engine {
                 continue;
             }
             let (c_s, r_d, duty) = self.slot_c_s(slot);
-            if (lo..=hi).contains(&c_s) {
-                *cl = c_s;
-                chunk.c_s[l] = c_s;
-                chunk.duty[l] = duty;
-                chunk.share[l] =
-                    hvrs_model::config::Absorber::recoverable_share(r_d, self.cfg.absorber.r_m);
-            }
+            *cl = c_s.clamp(lo, hi);
+            chunk.c_s[l] = c_s;
+            chunk.duty[l] = duty;
+            chunk.share[l] =
+                hvrs_model::config::Absorber::recoverable_share(r_d, self.cfg.absorber.r_m);
         }
         family.eval8_dispatched(&c, &mut chunk.cols);
         true
