@@ -584,11 +584,7 @@ impl Engine {
                 kernel::accumulate(&mut acc.sums, &before, &y, lower, c_s, has_node);
                 acc.at_stop += mode.at_stop() as u64;
                 if active {
-                    let vd = before[lower_v] - before[VS];
-                    acc.recoverable += share * c_s * vd * vd;
-                    acc.duty += duty;
-                    acc.duty2 += duty * duty;
-                    acc.c_s += c_s;
+                    acc.add_setting(before[lower_v] - before[VS], c_s, share, duty);
                 }
             }
             if let Some(rec) = recorder.as_mut() {

@@ -107,6 +107,17 @@ impl Accumulator {
         }
     }
 
+    /// Adds a semi-active sample's setting: the recoverable power share·c_s·v_d² (v_d the damper
+    /// velocity, m/s; c_s in N·s/m), the duty and its square, and c_s. Both semi-active loops
+    /// call this, so they sum the same bits.
+    #[inline(always)]
+    pub(crate) fn add_setting(&mut self, v_d: f64, c_s: f64, share: f64, duty: f64) {
+        self.recoverable += share * c_s * v_d * v_d;
+        self.duty += duty;
+        self.duty2 += duty * duty;
+        self.c_s += c_s;
+    }
+
     /// Turns sums into metrics; `g_j` is the static wheel load (N), `dt` the step (s).
     pub fn finish(&self, g_j: f64, dt: f64) -> Metrics {
         let mut m = match self.passive_share {

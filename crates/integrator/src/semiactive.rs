@@ -204,11 +204,7 @@ impl Run {
             let c_s = level.c_s;
             acc.n += 1;
             kernel::accumulate(&mut acc.sums, &before, &y, self.lower, c_s, self.has_node);
-            let vd = before[lower_v] - before[VS];
-            acc.recoverable += level.share * c_s * vd * vd;
-            acc.duty += level.duty;
-            acc.duty2 += level.duty * level.duty;
-            acc.c_s += c_s;
+            acc.add_setting(before[lower_v] - before[VS], c_s, level.share, level.duty);
         }
         if n & 7 == 7 || n + 1 == steps {
             let size: f64 = self.x[..7].iter().map(|v| v * v).sum();
