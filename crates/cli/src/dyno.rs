@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use hvrs_integrator::dyno::{run as run_rig, DynoLoop, DynoSpec};
 use hvrs_model::config::Config;
 
-use crate::atomic::AtomicFile;
+use crate::atomic::{check_output, AtomicFile};
 use crate::settings::ConfigArgs;
 use crate::svg::{line_plot, Axis, Series};
 use crate::CliError;
@@ -119,33 +119,75 @@ pub fn figures(title: &str, trad: &DynoLoop, hvrs: &DynoLoop) -> (String, String
     )
 }
 
-fn write(path: &Path, text: &str) -> Result<(), CliError> {
-    let mut f = AtomicFile::create(path).map_err(CliError::input)?;
-    f.writer()
-        .write_all(text.as_bytes())
-        .map_err(|e| CliError::input(format!("cannot write {}: {e}", path.display())))?;
-    f.commit().map_err(CliError::input)
+/// What the rig uses of a configuration: the absorber and the HVRS node, nothing else.
+fn check_used(cfg: &ConfigArgs) -> Result<(), CliError> {
+    for (flag, given) in [
+        ("--dt", cfg.dt.is_some()),
+        ("--t-end", cfg.t_end.is_some()),
+        ("--seed", cfg.seed.is_some()),
+        ("--method", cfg.method.is_some()),
+    ] {
+        if given {
+            return Err(CliError::input(format!(
+                "{flag}: dyno does not use it (the rig runs its own fixed-step RK4 over settled cycles); leave it out"
+            )));
+        }
+    }
+    for s in &cfg.sets {
+        let key = s.split_once('=').map_or(s.as_str(), |(k, _)| k);
+        let p = hvrs_model::RawConfig::resolve_key(key)?;
+        use hvrs_model::params::Section;
+        if !matches!(p.def().section, Section::Absorber | Section::Hvrs) {
+            return Err(CliError::input(format!(
+                "--set {}: dyno drives the absorber (and the HVRS node) directly and does not use {} parameters; leave it out",
+                p.def().dotted(),
+                match p.def().section {
+                    Section::Top => "layout".to_string(),
+                    s => format!("[{}]", s.name()),
+                }
+            )));
+        }
+    }
+    Ok(())
 }
+
+/// Largest rig displacement amplitude, m, and frequency, Hz.
+const MAX_AMPLITUDE: f64 = 1.0;
+const MAX_FREQUENCY: f64 = 1000.0;
 
 /// Runs the command.
 pub fn run(args: &DynoArgs) -> Result<(), CliError> {
-    for (name, v, lo) in [
-        ("--amplitude", args.amplitude, 0.0),
-        ("--frequency", args.frequency, 0.0),
+    for (name, v, max, unit) in [
+        ("--amplitude", args.amplitude, MAX_AMPLITUDE, "m"),
+        ("--frequency", args.frequency, MAX_FREQUENCY, "Hz"),
     ] {
-        if !(v > lo && v.is_finite() && v <= 1e3) {
+        if !(v > 0.0 && v <= max) {
             return Err(CliError::input(format!(
-                "{name} = {v} is out of range: must be > 0"
+                "{name} = {} is out of range: must be in (0, {}] {unit}",
+                hvrs_model::fmt::num(v),
+                hvrs_model::fmt::num(max)
             )));
         }
     }
     if !(args.backlash >= 0.0 && args.backlash < args.amplitude) {
         return Err(CliError::input(format!(
-            "--backlash = {} is out of range: 0 ≤ backlash < amplitude",
-            args.backlash
+            "--backlash = {} is out of range: 0 ≤ backlash < amplitude = {} m",
+            hvrs_model::fmt::num(args.backlash),
+            hvrs_model::fmt::num(args.amplitude)
         )));
     }
+    check_used(&args.cfg)?;
     let (_, cfg) = args.cfg.config()?;
+    let reads = args.cfg.reads(&cfg);
+    if let Some(out) = &args.out {
+        check_output(out, &reads, &["csv"])?;
+    }
+    if let Some(prefix) = &args.figure {
+        for kind in ["displacement", "velocity"] {
+            let p = PathBuf::from(format!("{}-{kind}.svg", prefix.display()));
+            check_output(&p, &reads, &["svg"])?;
+        }
+    }
     let (t, h) = loops(
         &cfg,
         args.amplitude,
@@ -155,7 +197,7 @@ pub fn run(args: &DynoArgs) -> Result<(), CliError> {
     );
     if !(t.peak_force().is_finite() && h.peak_force().is_finite()) {
         return Err(CliError::input(
-            "the rig run did not stay finite; lower the backlash contact stiffness".into(),
+            "the rig run did not stay finite; lower the backlash contact stiffness",
         ));
     }
     let mut o = std::io::stdout().lock();
@@ -181,22 +223,35 @@ pub fn run(args: &DynoArgs) -> Result<(), CliError> {
         );
     }
     if let Some(out) = &args.out {
-        let mut text = String::from(
-            "t,displacement,velocity,force_without,force_with,inertial_without,inertial_with\n",
-        );
+        let mut csv = csv::Writer::from_writer(Vec::new());
+        let e = |e: csv::Error| CliError::internal(e.to_string());
+        csv.write_record([
+            "t",
+            "displacement",
+            "velocity",
+            "force_without",
+            "force_with",
+            "inertial_without",
+            "inertial_with",
+        ])
+        .map_err(e)?;
         for k in 0..t.t.len() {
-            text.push_str(&format!(
-                "{},{},{},{},{},{},{}\n",
+            let row = [
                 t.t[k],
                 t.displacement[k],
                 t.velocity[k],
                 t.force[k],
                 h.force[k],
                 t.inertial_force[k],
-                h.inertial_force[k]
-            ));
+                h.inertial_force[k],
+            ];
+            csv.write_record(row.iter().map(|v| format!("{v}")))
+                .map_err(e)?;
         }
-        write(out, &text)?;
+        let bytes = csv
+            .into_inner()
+            .map_err(|x| CliError::internal(x.to_string()))?;
+        AtomicFile::write(out, &bytes)?;
         let _ = writeln!(o, "  loops written to {}", out.display());
     }
     if let Some(prefix) = &args.figure {
@@ -206,8 +261,8 @@ pub fn run(args: &DynoArgs) -> Result<(), CliError> {
             &h,
         );
         let p = prefix.display().to_string();
-        write(Path::new(&format!("{p}-displacement.svg")), &fd)?;
-        write(Path::new(&format!("{p}-velocity.svg")), &fv)?;
+        AtomicFile::write(Path::new(&format!("{p}-displacement.svg")), fd.as_bytes())?;
+        AtomicFile::write(Path::new(&format!("{p}-velocity.svg")), fv.as_bytes())?;
         let _ = writeln!(
             o,
             "  figures written to {p}-displacement.svg, {p}-velocity.svg"

@@ -1,15 +1,17 @@
 //! `hvrs freq`: frequency responses relative to road velocity of one configuration (free and
-//! stroke-limited, beside the traditional layout) or of every configuration of a sweep.
+//! stroke-limited, beside the traditional layout) or of every configuration of a sweep, written
+//! as CSV through the `csv` crate.
 
 use std::io::Write;
 use std::path::PathBuf;
 
 use hvrs_integrator::freq::{
-    crossings, log_grid, peaks, response, stroke_limited, Response, CHANNELS,
+    check_grid, crossings, log_grid, peaks, response, stroke_limited, Response, CHANNELS,
 };
-use hvrs_model::config::Kind;
+use hvrs_model::config::{Config, Kind};
+use hvrs_model::fmt::num;
 
-use crate::atomic::AtomicFile;
+use crate::atomic::{check_output, AtomicFile};
 use crate::settings::{read_toml_file, ConfigArgs};
 use crate::CliError;
 
@@ -39,16 +41,52 @@ pub struct FreqArgs {
     pub out: Option<PathBuf>,
 }
 
-fn write_line(f: &mut AtomicFile, line: &str) -> Result<(), CliError> {
-    writeln!(f.writer(), "{line}").map_err(|e| CliError::input(format!("cannot write: {e}")))
+/// A CSV file being written row by row.
+struct Table {
+    file: AtomicFile,
+    csv: csv::Writer<Vec<u8>>,
 }
 
-/// Runs the command.
-pub fn run(args: &FreqArgs) -> Result<(), CliError> {
+impl Table {
+    fn create(path: &std::path::Path, header: &[String]) -> Result<Table, CliError> {
+        let mut t = Table {
+            file: AtomicFile::create(path)?,
+            csv: csv::Writer::from_writer(Vec::new()),
+        };
+        t.row(header.iter().cloned())?;
+        Ok(t)
+    }
+
+    fn row(&mut self, cells: impl IntoIterator<Item = String>) -> Result<(), CliError> {
+        self.csv
+            .write_record(cells)
+            .map_err(|e| CliError::internal(e.to_string()))?;
+        if self.csv.get_ref().len() >= 1 << 16 {
+            self.drain()?;
+        }
+        Ok(())
+    }
+
+    fn drain(&mut self) -> Result<(), CliError> {
+        let old = std::mem::replace(&mut self.csv, csv::Writer::from_writer(Vec::new()));
+        let bytes = old
+            .into_inner()
+            .map_err(|e| CliError::internal(e.to_string()))?;
+        self.file.write_all(&bytes)
+    }
+
+    fn commit(mut self) -> Result<(), CliError> {
+        self.drain()?;
+        self.file.commit()
+    }
+}
+
+fn check_args(args: &FreqArgs) -> Result<Vec<f64>, CliError> {
     if !(args.f_min > 0.0 && args.f_max > args.f_min && args.f_max.is_finite()) {
         return Err(CliError::input(format!(
             "--f-min = {} / --f-max = {} out of range: need 0 < f_min < f_max",
-            args.f_min, args.f_max
+            num(args.f_min),
+            num(args.f_max)
         )));
     }
     if !(2..=1_000_000).contains(&args.points) {
@@ -59,50 +97,72 @@ pub fn run(args: &FreqArgs) -> Result<(), CliError> {
     }
     if !(args.l_s > 0.0 && args.l_s.is_finite()) {
         return Err(CliError::input(format!(
-            "--l-s = {} is out of range: must be > 0",
-            args.l_s
+            "--l-s = {} is out of range: must be finite and > 0",
+            num(args.l_s)
         )));
     }
     let f = log_grid(args.f_min, args.f_max, args.points);
-    let names: Vec<&str> = CHANNELS.iter().map(|c| c.0).collect();
+    check_grid(&f).map_err(|m| CliError::input(format!("--f-max: {m}")))?;
+    Ok(f)
+}
+
+/// A response whose every value is finite, or the frequency where it is not.
+fn finite(r: Response, what: &str) -> Result<Response, CliError> {
+    match r.first_non_finite() {
+        None => Ok(r),
+        Some(f) => Err(CliError::input(format!(
+            "{what}: the response at {} Hz is not finite (the system is singular there)",
+            num(f)
+        ))),
+    }
+}
+
+/// Runs the command.
+pub fn run(args: &FreqArgs) -> Result<(), CliError> {
+    let f = check_args(args)?;
     if let Some(spec) = &args.sweep {
-        let sweep = hvrs_sweep::Sweep::from_toml(&read_toml_file(spec)?)
-            .map_err(|e| CliError::input(format!("{spec}: {e}")))?;
-        let out = args
-            .out
-            .clone()
-            .unwrap_or_else(|| PathBuf::from("freq.csv"));
-        let mut file = AtomicFile::create(&out).map_err(CliError::input)?;
-        write_line(&mut file, &format!("index,freq_hz,{},p_h", names.join(",")))?;
-        for i in 0..sweep.count {
-            let Ok(cfg) = sweep.config_at(i) else {
-                continue;
-            };
-            let (r, p) = stroke_limited(&cfg, &f, args.l_s);
-            for k in 0..f.len() {
-                let vals: Vec<String> = r.mag.iter().map(|m| format!("{}", m[k])).collect();
-                write_line(
-                    &mut file,
-                    &format!("{i},{},{},{}", f[k], vals.join(","), p[k]),
-                )?;
-            }
-        }
-        file.commit().map_err(CliError::input)?;
-        println!(
-            "frequency responses of {} configurations -> {}",
-            sweep.count,
-            out.display()
-        );
-        return Ok(());
+        return run_sweep(args, spec, &f);
     }
     let (_, cfg) = args.cfg.config()?;
+    if let Some(out) = &args.out {
+        check_output(out, &args.cfg.reads(&cfg), &["csv"])?;
+    }
     let (lim, p) = stroke_limited(&cfg, &f, args.l_s);
-    let free = response(&cfg, &f);
+    let lim = finite(lim, "stroke-limited HVRS")?;
+    let free = finite(response(&cfg, &f), "free HVRS")?;
     let mut trad_cfg = cfg.clone();
     trad_cfg.kind = Kind::Traditional;
-    let trad = response(&trad_cfg, &f);
+    let trad = finite(response(&trad_cfg, &f), "traditional layout")?;
+    print_summary(&cfg, &trad, &free, &lim, &f);
+    if let Some(out) = &args.out {
+        let mut head = vec!["freq_hz".to_string()];
+        for pre in ["trad", "hvrs", "limited"] {
+            head.extend(CHANNELS.iter().map(|c| format!("{pre}_{}", c.0)));
+        }
+        head.push("p_h".into());
+        let mut t = Table::create(out, &head)?;
+        for k in 0..f.len() {
+            let mut row = vec![format!("{}", f[k])];
+            for r in [&trad, &free, &lim] {
+                row.extend(r.mag.iter().map(|m| format!("{}", m[k])));
+            }
+            row.push(format!("{}", p[k]));
+            t.row(row)?;
+        }
+        t.commit()?;
+        let _ = writeln!(
+            std::io::stdout(),
+            "  responses written to {}",
+            out.display()
+        );
+    }
+    Ok(())
+}
+
+/// The main frequencies and crossings a user reads first.
+fn print_summary(cfg: &Config, trad: &Response, free: &Response, lim: &Response, f: &[f64]) {
     let mut o = std::io::stdout().lock();
-    let _ = writeln!(o, "{}", crate::simulate::describe(&cfg));
+    let _ = writeln!(o, "{}", cfg.describe());
     let show = |o: &mut dyn Write, label: &str, r: &Response| {
         let acc = r.channel("body_acc").unwrap_or(&[]);
         let pk: Vec<String> = peaks(&r.freq, acc)
@@ -116,10 +176,10 @@ pub fn run(args: &FreqArgs) -> Result<(), CliError> {
             pk.join(", ")
         );
     };
-    show(&mut o, "traditional", &trad);
+    show(&mut o, "traditional", trad);
     if cfg.kind == Kind::Hvrs {
-        show(&mut o, "HVRS free", &free);
-        show(&mut o, "HVRS stroke-limited (P(H))", &lim);
+        show(&mut o, "HVRS free", free);
+        show(&mut o, "HVRS stroke-limited (P(H))", lim);
         for (ch, label) in [
             ("body_acc", "z̈_s"),
             ("rel_dynamic_load", "F_d/G_j"),
@@ -129,7 +189,7 @@ pub fn run(args: &FreqArgs) -> Result<(), CliError> {
                 lim.channel(ch).unwrap_or(&[]),
                 trad.channel(ch).unwrap_or(&[]),
             );
-            let x: Vec<String> = crossings(&f, a, b)
+            let x: Vec<String> = crossings(f, a, b)
                 .iter()
                 .map(|f| format!("{f:.2}"))
                 .collect();
@@ -140,24 +200,52 @@ pub fn run(args: &FreqArgs) -> Result<(), CliError> {
             );
         }
     }
-    if let Some(out) = &args.out {
-        let mut file = AtomicFile::create(out).map_err(CliError::input)?;
-        let mut head = vec!["freq_hz".to_string()];
-        for pre in ["trad", "hvrs", "limited"] {
-            head.extend(names.iter().map(|n| format!("{pre}_{n}")));
+}
+
+/// The responses of every configuration of a sweep, in long format.
+fn run_sweep(args: &FreqArgs, spec: &str, f: &[f64]) -> Result<(), CliError> {
+    let sweep = hvrs_sweep::Sweep::from_toml(&read_toml_file(spec)?)
+        .map_err(|e| CliError::from(e).context(spec))?;
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("freq.csv"));
+    let mut reads = vec![PathBuf::from(spec)];
+    reads.extend(sweep.inputs.iter().map(|(p, _)| PathBuf::from(p)));
+    check_output(&out, &reads, &["csv"])?;
+    let mut head = vec!["index".to_string(), "freq_hz".to_string()];
+    head.extend(CHANNELS.iter().map(|c| c.0.to_string()));
+    head.push("p_h".into());
+    let mut t = Table::create(&out, &head)?;
+    let mut skipped = 0;
+    for i in 0..sweep.count {
+        let Ok(cfg) = sweep.config_at(i) else {
+            skipped += 1;
+            continue;
+        };
+        let (r, p) = stroke_limited(&cfg, f, args.l_s);
+        if r.first_non_finite().is_some() {
+            skipped += 1;
+            continue;
         }
-        head.push("p_h".into());
-        write_line(&mut file, &head.join(","))?;
         for k in 0..f.len() {
-            let mut row = vec![format!("{}", f[k])];
-            for r in [&trad, &free, &lim] {
-                row.extend(r.mag.iter().map(|m| format!("{}", m[k])));
-            }
+            let mut row = vec![i.to_string(), format!("{}", f[k])];
+            row.extend(r.mag.iter().map(|m| format!("{}", m[k])));
             row.push(format!("{}", p[k]));
-            write_line(&mut file, &row.join(","))?;
+            t.row(row)?;
         }
-        file.commit().map_err(CliError::input)?;
-        let _ = writeln!(o, "  responses written to {}", out.display());
     }
+    t.commit()?;
+    let _ = writeln!(
+        std::io::stdout(),
+        "frequency responses of {} configurations -> {}{}",
+        sweep.count - skipped,
+        out.display(),
+        if skipped > 0 {
+            format!(" ({skipped} invalid or singular configurations left out)")
+        } else {
+            String::new()
+        }
+    );
     Ok(())
 }

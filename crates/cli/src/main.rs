@@ -12,37 +12,14 @@ mod svg;
 mod sweep;
 mod timeseries;
 
+mod error;
+mod parameters;
+
+use std::io::Write;
+
 use clap::{Parser, Subcommand};
-use hvrs_integrator::SimError;
-use hvrs_model::ModelError;
 
-/// A user-facing failure: one line and an exit code (2 for bad input).
-#[derive(Debug)]
-pub struct CliError {
-    /// Exit code.
-    pub code: i32,
-    /// One-line message.
-    pub message: String,
-}
-
-impl CliError {
-    /// Bad input: exit code 2.
-    pub fn input(message: String) -> Self {
-        CliError { code: 2, message }
-    }
-}
-
-impl From<ModelError> for CliError {
-    fn from(e: ModelError) -> Self {
-        CliError::input(e.to_string())
-    }
-}
-
-impl From<SimError> for CliError {
-    fn from(e: SimError) -> Self {
-        CliError::input(e.to_string())
-    }
-}
+pub use error::CliError;
 
 #[derive(Parser, Debug)]
 #[command(
@@ -76,6 +53,8 @@ enum Command {
     Bench(bench::BenchArgs),
     /// List the built-in parameter sets.
     Presets,
+    /// List every parameter: section, unit, allowed range, paper-bench value, meaning.
+    Parameters(parameters::ParametersArgs),
 }
 
 fn main() {
@@ -90,15 +69,22 @@ fn main() {
         Command::Dyno(a) => dyno::run(a),
         Command::Reproduce(a) => reproduce::run(a),
         Command::Presets => {
-            for (name, what) in hvrs_model::presets::PRESETS {
-                println!("{name:<26} {what}");
+            let mut o = std::io::stdout().lock();
+            for p in hvrs_model::presets::PRESETS {
+                // A closed pipe (`hvrs presets | head -1`) is not an error.
+                let _ = writeln!(o, "{:<26} {}", p.name, p.doc);
             }
             Ok(())
         }
+        Command::Parameters(a) => parameters::run(a),
     };
     if let Err(e) = result {
-        eprintln!("hvrs: error: {}", e.message);
-        std::process::exit(e.code);
+        let mut err = std::io::stderr().lock();
+        let _ = writeln!(err, "hvrs: error: {}", e.message);
+        if !e.excerpt.is_empty() {
+            let _ = writeln!(err, "{}", e.excerpt);
+        }
+        std::process::exit(e.code());
     }
 }
 

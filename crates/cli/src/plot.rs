@@ -1,9 +1,15 @@
-//! `hvrs plot`: SVG figures from hvrs outputs: frequency responses (`hvrs freq --out`), a
-//! heatmap of a sweep metric over two swept parameters, the Pareto scatter, run time traces.
+//! `hvrs plot`: SVG figures (with PNG twins) from hvrs outputs, one function per kind:
+//! frequency responses (`hvrs freq --out`), a heatmap of a sweep metric over two swept
+//! parameters, the Pareto scatter, run time traces. Tables are read through `csv` (or the
+//! sweep's Parquet reader), only the columns a figure needs, and with a bound on their size.
 
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-use crate::atomic::AtomicFile;
+use hvrs_model::raw::parse_real;
+use hvrs_sweep::table::{Format, TableReader};
+
+use crate::atomic::{check_output, AtomicFile};
 use crate::svg::{heatmap, line_plot, Axis, Series};
 use crate::CliError;
 
@@ -73,164 +79,208 @@ pub enum PlotKind {
     },
 }
 
-/// A CSV table as read: header and text cells (comment lines skipped).
-pub struct Table {
+/// Most rows a figure reads: more points than pixels many times over.
+pub const MAX_ROWS: usize = 5_000_000;
+
+/// The rows of a table being read, as text fields.
+type Rows = Box<dyn Iterator<Item = Result<Vec<String>, CliError>>>;
+
+/// Some columns of a table, as text, with the header to name what is missing.
+pub struct Columns {
     path: String,
-    /// Column names.
-    pub header: Vec<String>,
-    /// Rows.
-    pub rows: Vec<Vec<String>>,
+    header: Vec<String>,
+    cols: HashMap<String, Vec<String>>,
 }
 
-use hvrs_sweep::table::{split_csv as split, Format, TableLines};
+impl Columns {
+    /// Reads the columns `wanted` of a CSV file (`#` lines are comments) or a sweep table
+    /// (CSV or Parquet); a column that is not there is an error listing those that are.
+    pub fn read(path: &Path, wanted: &[&str]) -> Result<Columns, CliError> {
+        Columns::read_checked(path, wanted, false)
+    }
 
-impl Table {
-    /// Reads a CSV file, or a Parquet sweep table.
-    pub fn read(path: &Path) -> Result<Table, CliError> {
+    /// [`Columns::read`] of a sweep table, refusing any other file before looking for columns.
+    pub fn read_sweep(path: &Path, wanted: &[&str]) -> Result<Columns, CliError> {
+        Columns::read_checked(path, wanted, true)
+    }
+
+    fn read_checked(path: &Path, wanted: &[&str], sweep: bool) -> Result<Columns, CliError> {
         let p = path.display().to_string();
         if path.is_dir() {
             return Err(CliError::input(format!(
                 "{p} is a directory, expected a CSV file"
             )));
         }
-        if Format::sniff(path)? == Format::Parquet {
-            let mut lines = TableLines::open(path)?.skip(1);
-            let header = split(&lines.next().transpose()?.unwrap_or_default());
-            let rows = lines
-                .map(|l| l.map(|l| split(&l)))
-                .collect::<Result<_, _>>()?;
-            return Ok(Table {
-                path: p,
+        let sweep_table = Format::sniff(path)? == Format::Parquet || first_line_is_magic(path);
+        let (header, rows): (Vec<String>, Rows) = if sweep_table {
+            let r = TableReader::open(path)?;
+            let header = r.header.clone();
+            (
                 header,
-                rows,
-            });
+                Box::new(r.map(|x| x.map(|r| r.fields).map_err(CliError::from))),
+            )
+        } else {
+            let file = std::fs::File::open(path)
+                .map_err(|e| CliError::input(format!("cannot read {p}: {e}")))?;
+            let mut r = csv::ReaderBuilder::new()
+                .comment(Some(b'#'))
+                .flexible(true)
+                .from_reader(std::io::BufReader::new(file));
+            let header: Vec<String> = r
+                .headers()
+                .map_err(|e| CliError::input(format!("{p}: {e}")))?
+                .iter()
+                .map(String::from)
+                .collect();
+            if header.is_empty() || header.iter().all(String::is_empty) {
+                return Err(CliError::input(format!("{p} is empty")));
+            }
+            let q = p.clone();
+            (
+                header,
+                Box::new(r.into_records().map(move |x| {
+                    x.map(|r| r.iter().map(String::from).collect())
+                        .map_err(|e| CliError::input(format!("{q}: {e}")))
+                })),
+            )
+        };
+        if sweep && (!sweep_table || !header.iter().any(|h| h == "status")) {
+            return Err(CliError::input(format!(
+                "{p} is not an hvrs sweep output (no index/status columns)"
+            )));
         }
-        let bytes =
-            std::fs::read(path).map_err(|e| CliError::input(format!("cannot read {p}: {e}")))?;
-        let text = String::from_utf8(bytes)
-            .map_err(|_| CliError::input(format!("{p} is not a text file")))?;
-        let mut lines = text
-            .lines()
-            .filter(|l| !l.starts_with('#') && !l.trim().is_empty());
-        let header = split(
-            lines
-                .next()
-                .ok_or_else(|| CliError::input(format!("{p} is empty")))?,
-        );
-        let rows = lines.map(split).collect();
-        Ok(Table {
+        let mut at = Vec::new();
+        for w in wanted {
+            let k = header.iter().position(|h| h == w).ok_or_else(|| {
+                CliError::input(format!(
+                    "column '{w}' is not in {p} (columns: {})",
+                    header.join(", ")
+                ))
+            })?;
+            at.push((w.to_string(), k));
+        }
+        let mut cols: HashMap<String, Vec<String>> =
+            at.iter().map(|(w, _)| (w.clone(), Vec::new())).collect();
+        for (n, row) in rows.enumerate() {
+            if n >= MAX_ROWS {
+                return Err(CliError::input(format!(
+                    "{p} has more than {MAX_ROWS} rows: too many to plot; write it with --decimate"
+                )));
+            }
+            let row = row?;
+            for (w, k) in &at {
+                if let Some(c) = cols.get_mut(w) {
+                    c.push(row.get(*k).cloned().unwrap_or_default());
+                }
+            }
+        }
+        Ok(Columns {
             path: p,
             header,
-            rows,
+            cols,
         })
     }
 
-    /// Index of a column, or a message listing the columns there are.
-    pub fn col(&self, name: &str) -> Result<usize, CliError> {
-        self.header.iter().position(|h| h == name).ok_or_else(|| {
-            CliError::input(format!(
-                "column '{name}' is not in {} (columns: {})",
-                self.path,
-                self.header.join(", ")
-            ))
-        })
+    fn text(&self, name: &str) -> &[String] {
+        self.cols.get(name).map_or(&[], Vec::as_slice)
     }
 
     /// A column as numbers (NaN where empty or not numeric).
-    pub fn numbers(&self, name: &str) -> Result<Vec<f64>, CliError> {
-        let i = self.col(name)?;
-        Ok(self
-            .rows
+    pub fn numbers(&self, name: &str) -> Vec<f64> {
+        self.text(name)
             .iter()
-            .map(|r| {
-                r.get(i)
-                    .and_then(|v| hvrs_model::raw::parse_real(v))
-                    .unwrap_or(f64::NAN)
-            })
-            .collect())
+            .map(|v| parse_real(v).unwrap_or(f64::NAN))
+            .collect()
     }
 
-    fn require_sweep(&self) -> Result<(), CliError> {
-        if self.header.first().map(String::as_str) != Some("index")
-            || !self.header.iter().any(|h| h == "status")
-        {
+    /// A column as numbers, refused when it holds no number at all (a word column).
+    pub fn numeric(&self, name: &str) -> Result<Vec<f64>, CliError> {
+        let v = self.numbers(name);
+        if !v.iter().any(|x| x.is_finite()) {
             return Err(CliError::input(format!(
-                "{} is not an hvrs sweep output (no index/status columns)",
+                "column '{name}' of {} holds no numbers: choose a numeric column",
                 self.path
             )));
         }
-        Ok(())
+        Ok(v)
     }
+}
+
+fn first_line_is_magic(path: &Path) -> bool {
+    use std::io::{BufRead, Read};
+    let mut first = String::new();
+    std::fs::File::open(path)
+        .map(|f| std::io::BufReader::new(f.take(4096)).read_line(&mut first))
+        .is_ok()
+        && first.starts_with(hvrs_sweep::table::MAGIC_PREFIX)
 }
 
 /// Writes a figure as `NAME.svg` and `NAME.png` (both atomically; nothing if either fails).
-pub fn save_figure(out: &Path, svg: &str) -> Result<PathBuf, CliError> {
-    if out.extension().and_then(|e| e.to_str()) != Some("svg") {
-        return Err(CliError::input(format!(
-            "--out {}: give a .svg name (a .png twin is written beside it)",
-            out.display()
-        )));
-    }
+pub fn save_figure(out: &Path, svg: &str, reads: &[PathBuf]) -> Result<PathBuf, CliError> {
+    check_output(out, reads, &["svg"])?;
     let png_path = out.with_extension("png");
+    check_output(&png_path, reads, &["png"])?;
     let png = crate::svg::to_png(svg).map_err(CliError::input)?;
-    let mut f = AtomicFile::create(out).map_err(CliError::input)?;
-    let mut g = AtomicFile::create(&png_path).map_err(CliError::input)?;
-    std::io::Write::write_all(f.writer(), svg.as_bytes())
-        .map_err(|e| CliError::input(format!("cannot write {}: {e}", out.display())))?;
-    std::io::Write::write_all(g.writer(), &png)
-        .map_err(|e| CliError::input(format!("cannot write {}: {e}", png_path.display())))?;
-    f.commit().map_err(CliError::input)?;
-    g.commit().map_err(CliError::input)?;
+    let mut f = AtomicFile::create(out)?;
+    let mut g = AtomicFile::create(&png_path)?;
+    f.write_all(svg.as_bytes())?;
+    g.write_all(&png)?;
+    f.commit()?;
+    g.commit()?;
     Ok(png_path)
 }
 
-fn save(out: &Path, svg: &str) -> Result<(), CliError> {
-    let png = save_figure(out, svg)?;
-    println!("figure written to {} and {}", out.display(), png.display());
+fn save(out: &Path, svg: &str, input: &Path) -> Result<(), CliError> {
+    let png = save_figure(out, svg, &[input.to_path_buf()])?;
+    println_out(&format!(
+        "figure written to {} and {}",
+        out.display(),
+        png.display()
+    ));
     Ok(())
 }
 
-fn unit_of(channel: &str) -> &'static str {
+fn println_out(s: &str) {
+    use std::io::Write;
+    let _ = writeln!(std::io::stdout(), "{s}");
+}
+
+/// Label with unit for a metric, parameter or signal column, from the schemas.
+pub fn label(name: &str) -> String {
+    if name.starts_with("chg_") || name.starts_with("stat_chg_") {
+        return format!("{name} (relative change)");
+    }
+    match (unit_of_column(name), name.starts_with("stat_")) {
+        ("", _) => name.to_string(),
+        (u, true) => format!("{name} ({u}, stationary)"),
+        (u, false) => format!("{name} ({u})"),
+    }
+}
+
+/// The unit of a column name: a metric (also `stat_…`), a parameter, a time-series signal or
+/// a frequency-summary value.
+fn unit_of_column(name: &str) -> &'static str {
+    let bare = name.strip_prefix("stat_").unwrap_or(name);
+    if let Some(m) = hvrs_integrator::Metric::lookup(bare) {
+        return m.def().unit;
+    }
+    if let Some(s) = hvrs_integrator::SERIES.iter().find(|s| s.name == name) {
+        return s.unit;
+    }
+    if let Some(f) = hvrs_sweep::freqsum::FREQ_SUMMARY
+        .iter()
+        .find(|f| f.name == name)
+    {
+        return f.unit;
+    }
+    hvrs_model::Param::lookup(name).map_or("", |p| p.def().unit)
+}
+
+fn unit_of_channel(channel: &str) -> &'static str {
     hvrs_integrator::freq::CHANNELS
         .iter()
         .find(|c| c.0 == channel)
         .map_or("", |c| c.1)
-}
-
-/// Label with unit for a metric or parameter column.
-pub fn label(name: &str) -> String {
-    let unit = match name {
-        "rms_body_acc" | "a_s" => "m/s²",
-        "rms_suspension_deflection"
-        | "rms_hvrs_deflection"
-        | "s_d"
-        | "s_h"
-        | "z_s"
-        | "z_u"
-        | "z_h"
-        | "z_r"
-        | "l_h" => "m",
-        "rms_inertial_force" | "peak_inertial_force" | "f_r" | "f_d" => "N",
-        "mean_power"
-        | "mean_recoverable_power"
-        | "mean_winding_loss"
-        | "p_elec"
-        | "p_recoverable" => "W",
-        "k_h" | "k_s" | "k_u" | "k_stop" => "N/m",
-        "c_h" | "c_s" | "c_u" | "c_sky" | "c_stop" => "N·s/m",
-        "m_r" | "m_h" | "m_s" | "m_u" => "kg",
-        "v_s" | "v_u" | "v_h" | "v_d" | "v_r" | "rms_damper_velocity" => "m/s",
-        "t" => "s",
-        "rms_rel_dynamic_load" | "f_d_rel" | "stop_time_fraction" | "duty" => "–",
-        n if n.starts_with("chg_") || n.starts_with("stat_chg_") => "relative change",
-        n if n.starts_with("stat_") => return label(&n[5..]).replace(')', ", stationary)"),
-        _ => "",
-    };
-    if unit.is_empty() {
-        name.to_string()
-    } else {
-        format!("{name} ({unit})")
-    }
 }
 
 /// Runs `hvrs plot`.
@@ -241,70 +291,7 @@ pub fn run(kind: &PlotKind) -> Result<(), CliError> {
             index,
             channel,
             out,
-        } => {
-            let t = Table::read(file)?;
-            let f = t.numbers("freq_hz")?;
-            let mut series = vec![];
-            if t.header.first().map(String::as_str) == Some("index") {
-                let idx = t.numbers("index")?;
-                let v = t.numbers(channel)?;
-                let list = index.as_ref().ok_or_else(|| {
-                    CliError::input(format!(
-                        "{} holds a sweep's responses: choose configurations with --index",
-                        file.display()
-                    ))
-                })?;
-                for x in list.split(',') {
-                    let w: u64 = x.trim().parse().map_err(|_| {
-                        CliError::input(format!(
-                            "--index '{x}': expected whole numbers, e.g. 0,12,40"
-                        ))
-                    })?;
-                    let points: Vec<(f64, f64)> = (0..t.rows.len())
-                        .filter(|&k| idx[k] as u64 == w)
-                        .map(|k| (f[k], v[k]))
-                        .collect();
-                    if points.is_empty() {
-                        return Err(CliError::input(format!(
-                            "--index {w}: no such configuration in {}",
-                            file.display()
-                        )));
-                    }
-                    series.push(Series {
-                        name: format!("configuration #{w}"),
-                        points,
-                        scatter: false,
-                    });
-                }
-            } else {
-                for (pre, name) in [
-                    ("trad", "traditional"),
-                    ("hvrs", "HVRS free"),
-                    ("limited", "HVRS stroke-limited"),
-                ] {
-                    let v = t.numbers(&format!("{pre}_{channel}"))?;
-                    series.push(Series {
-                        name: name.into(),
-                        points: f.iter().copied().zip(v).collect(),
-                        scatter: false,
-                    });
-                }
-            }
-            let svg = line_plot(
-                &format!("|{channel} / road velocity|"),
-                &Axis {
-                    label: "frequency (Hz)".into(),
-                    log: true,
-                },
-                &Axis {
-                    label: format!("|H| ({})", unit_of(channel)),
-                    log: true,
-                },
-                &series,
-                &[],
-            );
-            save(out, &svg)
-        }
+        } => plot_freq(file, index.as_deref(), channel, out),
         PlotKind::Heatmap {
             file,
             x,
@@ -312,160 +299,248 @@ pub fn run(kind: &PlotKind) -> Result<(), CliError> {
             metric,
             filters,
             out,
-        } => {
-            let t = Table::read(file)?;
-            t.require_sweep()?;
-            let (ix, iy, im) = (t.col(x)?, t.col(y)?, t.col(metric)?);
-            let mut keep: Vec<(usize, String)> = vec![];
-            for f in filters {
-                let (c, v) = f.split_once('=').ok_or_else(|| {
-                    CliError::input(format!("--where '{f}': expected COLUMN=VALUE"))
-                })?;
-                keep.push((t.col(c)?, v.to_string()));
-            }
-            let num = |s: &str| hvrs_model::raw::parse_real(s).unwrap_or(f64::NAN);
-            let rows: Vec<&Vec<String>> = t
-                .rows
-                .iter()
-                .filter(|r| {
-                    keep.iter().all(|(c, v)| {
-                        r.get(*c)
-                            .is_some_and(|x| x == v || (num(x) == num(v) && num(v).is_finite()))
-                    })
-                })
+        } => plot_heatmap(file, x, y, metric, filters, out),
+        PlotKind::Pareto { file, x, y, out } => plot_pareto(file, x, y, out),
+        PlotKind::Series { file, columns, out } => plot_series(file, columns, out),
+    }
+}
+
+fn freq_axis() -> Axis {
+    Axis {
+        label: "frequency (Hz)".into(),
+        log: true,
+    }
+}
+
+/// Responses of one channel: the three layouts of a `hvrs freq --out` file, or chosen
+/// configurations of a `hvrs freq --sweep` file.
+fn plot_freq(file: &Path, index: Option<&str>, channel: &str, out: &Path) -> Result<(), CliError> {
+    let head = Columns::read(file, &["freq_hz"])?;
+    let mut series = vec![];
+    if head.header.first().map(String::as_str) == Some("index") {
+        let t = Columns::read(file, &["freq_hz", "index", channel])?;
+        let (f, idx, v) = (t.numbers("freq_hz"), t.numbers("index"), t.numbers(channel));
+        let list = index.ok_or_else(|| {
+            CliError::input(format!(
+                "{} holds a sweep's responses: choose configurations with --index",
+                file.display()
+            ))
+        })?;
+        for x in list.split(',') {
+            let w: u64 = x.trim().parse().map_err(|_| {
+                CliError::input(format!(
+                    "--index '{x}': expected whole numbers, e.g. 0,12,40"
+                ))
+            })?;
+            let points: Vec<(f64, f64)> = (0..f.len())
+                .filter(|&k| idx[k] as u64 == w)
+                .map(|k| (f[k], v[k]))
                 .collect();
-            let mut xs: Vec<f64> = rows
-                .iter()
-                .map(|r| num(&r[ix]))
-                .filter(|v| v.is_finite())
-                .collect();
-            let mut ys: Vec<f64> = rows
-                .iter()
-                .map(|r| num(&r[iy]))
-                .filter(|v| v.is_finite())
-                .collect();
-            xs.sort_by(f64::total_cmp);
-            xs.dedup();
-            ys.sort_by(f64::total_cmp);
-            ys.dedup();
-            if xs.is_empty() || ys.is_empty() {
+            if points.is_empty() {
                 return Err(CliError::input(format!(
-                    "no rows of {} have finite {x} and {y} (check --where)",
+                    "--index {w}: no such configuration in {}",
                     file.display()
                 )));
             }
-            let mut z = vec![vec![f64::NAN; xs.len()]; ys.len()];
-            let mut dup = 0;
-            for r in rows {
-                let (vx, vy) = (num(&r[ix]), num(&r[iy]));
-                if let (Some(a), Some(b)) = (
-                    xs.iter().position(|v| *v == vx),
-                    ys.iter().position(|v| *v == vy),
-                ) {
-                    if z[b][a].is_finite() {
-                        dup += 1;
-                    }
-                    z[b][a] = num(r.get(im).map_or("", String::as_str));
-                }
-            }
-            if dup > 0 {
-                return Err(CliError::input(format!(
-                    "{dup} cells have more than one row: fix the other swept parameters with --where COLUMN=VALUE"
-                )));
-            }
-            let log = |v: &[f64]| v.len() > 2 && v[0] > 0.0 && v[v.len() - 1] / v[0] > 5.0;
-            let svg = heatmap(
-                &format!("{metric} over {x} × {y}"),
-                &Axis {
-                    label: label(x),
-                    log: log(&xs),
-                },
-                &Axis {
-                    label: label(y),
-                    log: log(&ys),
-                },
-                &label(metric),
-                &xs,
-                &ys,
-                &z,
-            );
-            save(out, &svg)
+            series.push(Series {
+                name: format!("configuration #{w}"),
+                points,
+                scatter: false,
+            });
         }
-        PlotKind::Pareto { file, x, y, out } => {
-            let t = Table::read(file)?;
-            t.require_sweep()?;
-            let (vx, vy) = (t.numbers(x)?, t.numbers(y)?);
-            let st = t.col("status")?;
-            let summary = hvrs_sweep::summary::summarise(file)?;
-            let front: std::collections::HashSet<u64> = summary.front.iter().copied().collect();
-            let idx = t.numbers("index")?;
-            let (mut all, mut fr) = (vec![], vec![]);
-            for k in 0..t.rows.len() {
-                if t.rows[k].get(st).map(String::as_str) != Some("ok") {
-                    continue;
-                }
-                all.push((vx[k], vy[k]));
-                if front.contains(&(idx[k] as u64)) {
-                    fr.push((vx[k], vy[k]));
-                }
-            }
-            let svg = line_plot(
-                &format!("{} configurations, Pareto front highlighted", all.len()),
-                &Axis {
-                    label: label(x),
-                    log: false,
-                },
-                &Axis {
-                    label: label(y),
-                    log: false,
-                },
-                &[
-                    Series {
-                        name: "all ok".into(),
-                        points: all,
-                        scatter: true,
-                    },
-                    Series {
-                        name: "Pareto front".into(),
-                        points: fr,
-                        scatter: true,
-                    },
-                ],
-                &[],
-            );
-            save(out, &svg)
-        }
-        PlotKind::Series { file, columns, out } => {
-            let t = Table::read(file)?;
-            let time = t.numbers("t")?;
-            let mut series = vec![];
-            for c in columns.split(',').map(str::trim) {
-                let v = t.numbers(c)?;
-                series.push(Series {
-                    name: c.to_string(),
-                    points: time.iter().copied().zip(v).collect(),
-                    scatter: false,
-                });
-            }
-            let ylabel = if series.len() == 1 {
-                label(&series[0].name)
-            } else {
-                "value (SI)".into()
-            };
-            let svg = line_plot(
-                "time traces",
-                &Axis {
-                    label: "t (s)".into(),
-                    log: false,
-                },
-                &Axis {
-                    label: ylabel,
-                    log: false,
-                },
-                &series,
-                &[],
-            );
-            save(out, &svg)
+    } else {
+        let names: Vec<String> = ["trad", "hvrs", "limited"]
+            .iter()
+            .map(|p| format!("{p}_{channel}"))
+            .collect();
+        let mut wanted = vec!["freq_hz"];
+        wanted.extend(names.iter().map(String::as_str));
+        let t = Columns::read(file, &wanted)?;
+        let f = t.numbers("freq_hz");
+        for (col, name) in names
+            .iter()
+            .zip(["traditional", "HVRS free", "HVRS stroke-limited"])
+        {
+            series.push(Series {
+                name: name.into(),
+                points: f.iter().copied().zip(t.numeric(col)?).collect(),
+                scatter: false,
+            });
         }
     }
+    let svg = line_plot(
+        &format!("|{channel} / road velocity|"),
+        &freq_axis(),
+        &Axis {
+            label: format!("|H| ({})", unit_of_channel(channel)),
+            log: true,
+        },
+        &series,
+        &[],
+    );
+    save(out, &svg, file)
+}
+
+/// A sweep metric over two swept parameters, the others fixed by `--where`.
+fn plot_heatmap(
+    file: &Path,
+    x: &str,
+    y: &str,
+    metric: &str,
+    filters: &[String],
+    out: &Path,
+) -> Result<(), CliError> {
+    let mut keep: Vec<(String, String)> = vec![];
+    for f in filters {
+        let (c, v) = f
+            .split_once('=')
+            .ok_or_else(|| CliError::input(format!("--where '{f}': expected COLUMN=VALUE")))?;
+        keep.push((c.to_string(), v.to_string()));
+    }
+    let mut wanted = vec![x, y, metric, "status"];
+    wanted.extend(keep.iter().map(|(c, _)| c.as_str()));
+    let t = Columns::read_sweep(file, &wanted)?;
+    let (vx, vy, vm) = (t.numbers(x), t.numbers(y), t.numeric(metric)?);
+    let num = |s: &str| parse_real(s).unwrap_or(f64::NAN);
+    let rows: Vec<usize> = (0..vx.len())
+        .filter(|&k| {
+            keep.iter().all(|(c, v)| {
+                let cell = &t.text(c)[k];
+                cell == v || (num(cell) == num(v) && num(v).is_finite())
+            })
+        })
+        .collect();
+    let axis_values = |v: &[f64]| {
+        let mut u: Vec<f64> = rows
+            .iter()
+            .map(|&k| v[k])
+            .filter(|v| v.is_finite())
+            .collect();
+        u.sort_by(f64::total_cmp);
+        u.dedup();
+        u
+    };
+    let (xs, ys) = (axis_values(&vx), axis_values(&vy));
+    if xs.is_empty() || ys.is_empty() {
+        return Err(CliError::input(format!(
+            "no rows of {} have finite {x} and {y} (check --where)",
+            file.display()
+        )));
+    }
+    let mut z = vec![vec![f64::NAN; xs.len()]; ys.len()];
+    let mut dup = 0;
+    for &k in &rows {
+        if let (Some(a), Some(b)) = (
+            xs.iter().position(|v| *v == vx[k]),
+            ys.iter().position(|v| *v == vy[k]),
+        ) {
+            if z[b][a].is_finite() {
+                dup += 1;
+            }
+            z[b][a] = vm[k];
+        }
+    }
+    if dup > 0 {
+        return Err(CliError::input(format!(
+            "{dup} cells have more than one row: fix the other swept parameters with --where COLUMN=VALUE"
+        )));
+    }
+    let log = |v: &[f64]| v.len() > 2 && v[0] > 0.0 && v[v.len() - 1] / v[0] > 5.0;
+    let svg = heatmap(
+        &format!("{metric} over {x} × {y}"),
+        &Axis {
+            label: label(x),
+            log: log(&xs),
+        },
+        &Axis {
+            label: label(y),
+            log: log(&ys),
+        },
+        &label(metric),
+        &xs,
+        &ys,
+        &z,
+    );
+    save(out, &svg, file)
+}
+
+/// Two metrics of every ok row, the rows of the sweep's Pareto front highlighted.
+fn plot_pareto(file: &Path, x: &str, y: &str, out: &Path) -> Result<(), CliError> {
+    let t = Columns::read_sweep(file, &[x, y, "status", "index"])?;
+    let (vx, vy) = (t.numeric(x)?, t.numeric(y)?);
+    let summary = hvrs_sweep::summary::summarise(file)?;
+    let front: std::collections::HashSet<u64> = summary.front.iter().copied().collect();
+    let idx = t.numbers("index");
+    let status = t.text("status");
+    let (mut all, mut fr) = (vec![], vec![]);
+    for k in 0..vx.len() {
+        if status[k] != "ok" {
+            continue;
+        }
+        all.push((vx[k], vy[k]));
+        if front.contains(&(idx[k] as u64)) {
+            fr.push((vx[k], vy[k]));
+        }
+    }
+    let svg = line_plot(
+        &format!("{} configurations, Pareto front highlighted", all.len()),
+        &Axis {
+            label: label(x),
+            log: false,
+        },
+        &Axis {
+            label: label(y),
+            log: false,
+        },
+        &[
+            Series {
+                name: "all ok".into(),
+                points: all,
+                scatter: true,
+            },
+            Series {
+                name: "Pareto front".into(),
+                points: fr,
+                scatter: true,
+            },
+        ],
+        &[],
+    );
+    save(out, &svg, file)
+}
+
+/// Time traces of a run's signals.
+fn plot_series(file: &Path, columns: &str, out: &Path) -> Result<(), CliError> {
+    let names: Vec<&str> = columns.split(',').map(str::trim).collect();
+    let mut wanted = vec!["t"];
+    wanted.extend(&names);
+    let t = Columns::read(file, &wanted)?;
+    let time = t.numeric("t")?;
+    let mut series = vec![];
+    for c in &names {
+        series.push(Series {
+            name: c.to_string(),
+            points: time.iter().copied().zip(t.numeric(c)?).collect(),
+            scatter: false,
+        });
+    }
+    let ylabel = if series.len() == 1 {
+        label(&series[0].name)
+    } else {
+        "value (SI)".into()
+    };
+    let svg = line_plot(
+        "time traces",
+        &Axis {
+            label: "t (s)".into(),
+            log: false,
+        },
+        &Axis {
+            label: ylabel,
+            log: false,
+        },
+        &series,
+        &[],
+    );
+    save(out, &svg, file)
 }

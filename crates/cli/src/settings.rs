@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use hvrs_model::{Config, RawConfig};
+use hvrs_model::{presets, Config, RawConfig};
 
 use crate::CliError;
 
@@ -32,16 +32,28 @@ pub struct ConfigArgs {
     pub method: Option<String>,
 }
 
-/// Reads a TOML file into a raw configuration with a one-line error naming the file.
+/// Longest configuration or sweep-spec file read, bytes.
+pub const MAX_SPEC_FILE: u64 = 4 << 20;
+
+/// Reads a TOML file (at most [`MAX_SPEC_FILE`] bytes) with a one-line error naming the file.
 pub fn read_toml_file(path: &str) -> Result<String, CliError> {
+    use std::io::Read;
     let p = Path::new(path);
     if p.is_dir() {
         return Err(CliError::input(format!(
             "{path} is a directory, expected a TOML file"
         )));
     }
-    let bytes =
-        std::fs::read(p).map_err(|e| CliError::input(format!("cannot read {path}: {e}")))?;
+    let mut bytes = Vec::new();
+    std::fs::File::open(p)
+        .and_then(|f| f.take(MAX_SPEC_FILE + 1).read_to_end(&mut bytes))
+        .map_err(|e| CliError::input(format!("cannot read {path}: {e}")))?;
+    if bytes.len() as u64 > MAX_SPEC_FILE {
+        return Err(CliError::input(format!(
+            "{path} is larger than {} MB: not a configuration file",
+            MAX_SPEC_FILE >> 20
+        )));
+    }
     String::from_utf8(bytes)
         .map_err(|_| CliError::input(format!("{path} is not a text file (invalid UTF-8)")))
 }
@@ -67,15 +79,22 @@ impl ConfigArgs {
                 overrides.push((key.to_string(), v.clone()));
             }
         }
-        RawConfig::compose(self.preset.as_deref(), text.as_deref(), &overrides).map_err(|e| match (
-            &self.config,
-            e,
-        ) {
-            (Some(file), e @ hvrs_model::ModelError::Parse(_)) => {
-                CliError::input(format!("{file}: {e}"))
+        presets::compose(self.preset.as_deref(), text.as_deref(), &overrides).map_err(|e| {
+            let in_file = matches!(e, hvrs_model::ModelError::Toml { .. });
+            match &self.config {
+                Some(file) if in_file => CliError::from(e).context(file),
+                _ => e.into(),
             }
-            (_, e) => e.into(),
         })
+    }
+
+    /// The files a run of `cfg` reads: the configuration file and a measured road profile.
+    pub fn reads(&self, cfg: &Config) -> Vec<std::path::PathBuf> {
+        let mut r: Vec<std::path::PathBuf> = self.config.iter().map(Into::into).collect();
+        if let hvrs_model::config::RoadSpec::Csv { file, .. } = &cfg.road {
+            r.push(file.into());
+        }
+        r
     }
 
     /// The validated configuration.

@@ -3,10 +3,11 @@
 use std::io::Write;
 use std::path::PathBuf;
 
-use hvrs_integrator::{Engine, Sample};
+use hvrs_integrator::{Engine, RecordError, Recorder, Sample};
 use hvrs_model::config::Config;
 use serde_json::json;
 
+use crate::atomic::check_output;
 use crate::settings::ConfigArgs;
 use crate::{timeseries, CliError};
 
@@ -43,34 +44,42 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
     }
     if args.decimate == 0 {
         return Err(CliError::input(
-            "--decimate = 0 is out of range: must be ≥ 1".into(),
+            "--decimate = 0 is out of range: must be ≥ 1",
         ));
     }
     let (_, cfg) = cfg_args.config()?;
+    if let Some(p) = &args.out {
+        check_output(p, &cfg_args.reads(&cfg), &["csv", "mcap"])?;
+    }
     let mut engine = Engine::new(&cfg)?;
     let mut road = hvrs_model::road::source(&cfg.road, cfg.sim.dt, cfg.sim.steps)?;
     let mut writer = match &args.out {
-        Some(p) => {
-            Some(timeseries::open(p, cfg.vehicle.static_wheel_load()).map_err(CliError::input)?)
-        }
+        Some(p) => Some(timeseries::open(p, cfg.vehicle.static_wheel_load())?),
         None => None,
     };
     let report = {
-        let mut rec = |s: &Sample| -> Result<(), String> {
+        let mut rec = |s: &Sample| -> Result<(), RecordError> {
             match writer.as_mut() {
                 Some(w) => w.write(s),
                 None => Ok(()),
             }
         };
-        let recorder: Option<hvrs_integrator::engine::Recorder<'_>> = if args.out.is_some() {
+        let recorder: Option<Recorder<'_>> = if args.out.is_some() {
             Some(&mut rec)
         } else {
             None
         };
-        engine.run(road.as_mut(), recorder, args.decimate)?
+        engine
+            .run(road.as_mut(), recorder, args.decimate)
+            .map_err(|e| match (e, &args.out) {
+                (hvrs_integrator::SimError::Record(w), Some(p)) => {
+                    CliError::input(format!("cannot write {}: {w}", p.display()))
+                }
+                (e, _) => e.into(),
+            })?
     };
     if let Some(w) = writer {
-        w.finish().map_err(CliError::input)?;
+        w.finish()?;
     }
     let m = &report.metrics;
     let mut out = std::io::stdout().lock();

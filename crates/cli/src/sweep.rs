@@ -10,7 +10,7 @@ use std::time::Instant;
 
 use hvrs_sweep::driver::{run_to_file, Options};
 use hvrs_sweep::summary::{pareto_path, summarise, write_front};
-use hvrs_sweep::{parse_shard, Sweep, SweepError};
+use hvrs_sweep::{parse_shard, Sweep};
 
 use crate::settings::read_toml_file;
 use crate::CliError;
@@ -54,30 +54,26 @@ pub struct MergeArgs {
     pub out: PathBuf,
 }
 
-impl From<SweepError> for CliError {
-    fn from(e: SweepError) -> Self {
-        match e {
-            SweepError::Interrupted { .. } => CliError {
-                code: 130,
-                message: e.to_string(),
-            },
-            other => CliError::input(other.to_string()),
-        }
-    }
-}
-
 fn progress_printer(quiet: bool, banner: String) -> impl FnMut(u64, u64) {
     let tty = std::io::stderr().is_terminal();
     let start = Instant::now();
     let mut last = Instant::now();
+    let mut drawn: Option<Instant> = None;
     let mut first_done = None;
+    let mut finished = false;
     move |done: u64, total: u64| {
-        if quiet {
+        if quiet || finished {
             return;
         }
+        finished = done == total;
+        // A terminal line is redrawn at most ten times a second, and once at the end.
+        if tty && !finished && drawn.is_some_and(|d| d.elapsed().as_millis() < 100) {
+            return;
+        }
+        drawn = Some(Instant::now());
         if first_done.is_none() {
             // Only now is the output accepted: a refused run prints its error alone.
-            eprintln!("{banner}");
+            let _ = writeln!(std::io::stderr(), "{banner}");
         }
         let base = *first_done.get_or_insert(done);
         let el = start.elapsed().as_secs_f64().max(1e-9);
@@ -93,6 +89,10 @@ fn progress_printer(quiet: bool, banner: String) -> impl FnMut(u64, u64) {
             100.0
         };
         let mut err = std::io::stderr().lock();
+        if first_done == Some(done) && done == 0 && !finished {
+            // The first call, before any row: the banner alone.
+            return;
+        }
         if tty {
             let width = 30;
             let fill = ((pct / 100.0) * width as f64) as usize;
@@ -121,23 +121,20 @@ pub fn run(args: &SweepArgs) -> Result<(), CliError> {
     let sweep = match &args.spec {
         Some(path) => {
             let text = read_toml_file(path)?;
-            Sweep::from_toml(&text).map_err(|e| CliError::input(format!("{path}: {e}")))?
+            Sweep::from_toml(&text).map_err(|e| CliError::from(e).context(path))?
         }
         None => Sweep::default_sweep(),
     };
     let shard = args.shard.as_deref().map(parse_shard).transpose()?;
     if args.chunk == 0 {
-        return Err(CliError::input(
-            "--chunk = 0 is out of range: must be ≥ 1".into(),
-        ));
+        return Err(CliError::input("--chunk = 0 is out of range: must be ≥ 1"));
     }
     let cancel = Arc::new(AtomicBool::new(false));
-    let _ = signal_hook::flag::register(signal_hook::consts::SIGINT, Arc::clone(&cancel));
-    let _ = signal_hook::flag::register(signal_hook::consts::SIGTERM, Arc::clone(&cancel));
+    crate::atomic::handle_signals(Some(Arc::clone(&cancel)));
     let threads = args.threads.unwrap_or(0);
     if args.threads == Some(0) {
         return Err(CliError::input(
-            "--threads = 0 is out of range: must be ≥ 1".into(),
+            "--threads = 0 is out of range: must be ≥ 1",
         ));
     }
     let pool = rayon::ThreadPoolBuilder::new()
@@ -148,6 +145,7 @@ pub fn run(args: &SweepArgs) -> Result<(), CliError> {
         shard,
         resume: args.resume,
         chunk: args.chunk,
+        reads: args.spec.iter().map(PathBuf::from).collect(),
     };
     let banner = format!(
         "hvrs sweep '{}': {} configurations{} on {} threads ({}) -> {}",
@@ -159,8 +157,31 @@ pub fn run(args: &SweepArgs) -> Result<(), CliError> {
         args.out.display()
     );
     let mut progress = progress_printer(args.quiet, banner);
-    let report = pool.install(|| run_to_file(&sweep, &args.out, opts, &cancel, &mut progress))?;
+    let report = run_to_file(&sweep, &args.out, &opts, &pool, &cancel, &mut progress)?;
     let mut out = std::io::stdout().lock();
+    if report.already_complete {
+        let _ = writeln!(
+            out,
+            "{} is already complete: every row of {}..{} checked against the spec; nothing to do",
+            args.out.display(),
+            report.range.start,
+            report.range.end
+        );
+        return Ok(());
+    }
+    if opts.resume && (report.reused > 0 || report.dropped.is_some()) {
+        let _ = writeln!(
+            out,
+            "resumed: {} rows of the earlier run reused{}",
+            report.reused,
+            report
+                .dropped
+                .as_ref()
+                .map_or(String::new(), |(n, why)| format!(
+                    ", {n} damaged rows dropped and recomputed (first: {why})"
+                ))
+        );
+    }
     let rate = report.computed as f64 / report.seconds.max(1e-9);
     let _ = writeln!(
         out,
@@ -215,12 +236,17 @@ fn print_summary(path: &std::path::Path, out: &mut dyn Write) -> Result<(), CliE
             format!(", {}", failed.join(", "))
         }
     );
-    let cols: Vec<String> = s.head.1.split(',').map(String::from).collect();
-    for (name, idx, value, line) in &s.best {
-        let fields: Vec<&str> = line.split(',').collect();
+    let cols = &s.head.1;
+    for (name, idx, value, fields) in &s.best {
         let status = cols.iter().position(|c| c == "status").unwrap_or(1);
         let params: Vec<String> = (1..status)
-            .map(|k| format!("{}={}", cols[k], fields.get(k).unwrap_or(&"")))
+            .map(|k| {
+                format!(
+                    "{}={}",
+                    cols[k],
+                    fields.get(k).map(String::as_str).unwrap_or("")
+                )
+            })
             .collect();
         let _ = writeln!(
             out,
@@ -241,7 +267,7 @@ fn print_summary(path: &std::path::Path, out: &mut dyn Write) -> Result<(), CliE
 
 /// Runs `hvrs merge`.
 pub fn merge(args: &MergeArgs) -> Result<(), CliError> {
-    let n = hvrs_sweep::output::merge(&args.inputs, &args.out)?;
+    let n = hvrs_sweep::merge::merge(&args.inputs, &args.out)?;
     let mut out = std::io::stdout().lock();
     let _ = writeln!(
         out,

@@ -1,96 +1,88 @@
-//! Time-series writers for `hvrs simulate --out`: CSV, or MCAP with JSON messages and a JSON
-//! schema per channel (what Foxglove plots), log time in ns, one channel per signal group.
+//! Time-series writers for `hvrs simulate --out`: CSV (through the `csv` crate), or MCAP with
+//! JSON messages and a JSON schema per channel whose fields carry their units (what Foxglove
+//! plots), log time in ns, one channel per signal group.
 
 use std::collections::BTreeMap;
-use std::io::{BufWriter, Write};
+use std::io::BufWriter;
 use std::path::Path;
 
-use hvrs_integrator::{Sample, SERIES_COLUMNS};
+use hvrs_integrator::{RecordError, Sample, SERIES, SERIES_COLUMNS};
 use serde_json::{json, Value};
 
 use crate::atomic::AtomicFile;
+use crate::CliError;
 
-/// MCAP channels: topic and the fields each message carries (all numbers except `mode`).
+/// MCAP channels: topic and the signals of [`SERIES`] each message carries; `/hvrs` also
+/// carries the mode and whether the node is at its stop.
 pub const MCAP_CHANNELS: &[(&str, &[&str])] = &[
     ("/body", &["z_s", "v_s", "a_s"]),
     ("/wheel", &["z_u", "v_u", "f_d", "f_d_rel"]),
     ("/damper", &["s_d", "v_d", "c_s", "f_r"]),
-    ("/hvrs", &["z_h", "v_h", "s_h", "at_stop"]),
+    ("/hvrs", &["z_h", "v_h", "s_h"]),
     ("/road", &["z_r", "v_r"]),
-    ("/electrical", &["p_total", "p_recoverable", "p_winding"]),
+    ("/electrical", &["p_elec", "p_recoverable"]),
     ("/control", &["duty", "c_s"]),
 ];
 
 /// Something a run can write its samples to.
 pub trait SeriesWriter {
     /// Writes one sample.
-    fn write(&mut self, s: &Sample) -> Result<(), String>;
+    fn write(&mut self, s: &Sample) -> Result<(), RecordError>;
     /// Finishes and moves the file into place.
-    fn finish(self: Box<Self>) -> Result<(), String>;
+    fn finish(self: Box<Self>) -> Result<(), CliError>;
 }
 
 /// Opens the writer for a path by its extension (.csv or .mcap).
-pub fn open(path: &Path, g_j: f64) -> Result<Box<dyn SeriesWriter>, String> {
-    if path.is_dir() {
-        return Err(format!(
-            "output {} is a directory, expected a file name",
-            path.display()
-        ));
-    }
+pub fn open(path: &Path, g_j: f64) -> Result<Box<dyn SeriesWriter>, CliError> {
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
         .unwrap_or("")
         .to_ascii_lowercase();
     match ext.as_str() {
-        "csv" => Ok(Box::new(CsvSeries::new(path, g_j)?)),
         "mcap" => Ok(Box::new(McapSeries::new(path, g_j)?)),
-        _ => Err(format!(
-            "--out {}: extension must be .csv or .mcap",
-            path.display()
-        )),
+        _ => Ok(Box::new(CsvSeries::new(path, g_j)?)),
     }
-}
-
-fn values(s: &Sample, g_j: f64) -> [f64; 20] {
-    s.values(g_j)
-}
-
-fn mode_name(s: &Sample) -> String {
-    format!("{:?}", s.mode).to_lowercase()
 }
 
 struct CsvSeries {
     file: AtomicFile,
+    csv: csv::Writer<std::fs::File>,
     g_j: f64,
-    path: String,
 }
 
 impl CsvSeries {
-    fn new(path: &Path, g_j: f64) -> Result<Self, String> {
+    fn new(path: &Path, g_j: f64) -> Result<Self, CliError> {
         let mut file = AtomicFile::create(path)?;
-        writeln!(file.writer(), "{},mode", SERIES_COLUMNS.join(",")).map_err(|e| e.to_string())?;
-        Ok(CsvSeries {
-            file,
-            g_j,
-            path: path.display().to_string(),
-        })
+        let mut csv = csv::WriterBuilder::new()
+            .buffer_capacity(1 << 16)
+            .from_writer(file.take_inner()?);
+        let mut head: Vec<&str> = SERIES_COLUMNS.to_vec();
+        head.push("mode");
+        csv.write_record(&head)
+            .map_err(|e| CliError::input(format!("cannot write {}: {e}", path.display())))?;
+        Ok(CsvSeries { file, csv, g_j })
     }
 }
 
 impl SeriesWriter for CsvSeries {
-    fn write(&mut self, s: &Sample) -> Result<(), String> {
-        let w = self.file.writer();
-        let v = values(s, self.g_j);
-        let mut line = String::with_capacity(400);
+    fn write(&mut self, s: &Sample) -> Result<(), RecordError> {
+        let v = s.values(self.g_j);
         for x in v {
-            line.push_str(&format!("{x:e},"));
+            self.csv.write_field(format!("{x:e}"))?;
         }
-        line.push_str(&mode_name(s));
-        writeln!(w, "{line}").map_err(|e| format!("cannot write {}: {e}", self.path))
+        self.csv.write_field(s.mode.to_string())?;
+        self.csv.write_record(None::<&[u8]>)?;
+        Ok(())
     }
-    fn finish(self: Box<Self>) -> Result<(), String> {
-        self.file.commit()
+    fn finish(self: Box<Self>) -> Result<(), CliError> {
+        let this = *self;
+        let me = |e: String| CliError::input(format!("cannot write: {e}"));
+        let f = this
+            .csv
+            .into_inner()
+            .map_err(|e| me(e.error().to_string()))?;
+        this.file.commit_file(f)
     }
 }
 
@@ -102,27 +94,40 @@ struct McapSeries {
     seq: u32,
 }
 
+/// The JSON schema of a channel: every field a number with its unit and meaning.
 fn schema(fields: &[&str]) -> Vec<u8> {
     let mut props = serde_json::Map::new();
     props.insert(
         "t".into(),
-        json!({"type": "number", "description": "time, s"}),
+        json!({"type": "number", "unit": "s", "description": "time"}),
     );
     for f in fields {
-        let ty = if *f == "at_stop" { "boolean" } else { "number" };
-        props.insert((*f).into(), json!({ "type": ty }));
+        if let Some(d) = SERIES.iter().find(|d| d.name == *f) {
+            props.insert(
+                (*f).into(),
+                json!({"type": "number", "unit": d.unit, "description": d.doc}),
+            );
+        }
     }
-    if fields.contains(&"at_stop") {
-        props.insert("mode".into(), json!({"type": "string"}));
+    if fields.contains(&"s_h") {
+        props.insert(
+            "at_stop".into(),
+            json!({"type": "boolean", "description": "HVRS at (or in) its end stop"}),
+        );
+        props.insert(
+            "mode".into(),
+            json!({"type": "string", "description": "free, locked-upper, locked-lower, contact-upper or contact-lower"}),
+        );
     }
     serde_json::to_vec(&json!({"type": "object", "properties": props})).unwrap_or_default()
 }
 
 impl McapSeries {
-    fn new(path: &Path, g_j: f64) -> Result<Self, String> {
+    fn new(path: &Path, g_j: f64) -> Result<Self, CliError> {
         let mut file = AtomicFile::create(path)?;
         let inner = file.take_inner()?;
-        let me = |e: mcap::McapError| format!("cannot write {}: {e}", path.display());
+        let me =
+            |e: mcap::McapError| CliError::input(format!("cannot write {}: {e}", path.display()));
         let mut writer = mcap::WriteOptions::new()
             .compression(None)
             .profile("")
@@ -151,55 +156,40 @@ impl McapSeries {
 }
 
 impl SeriesWriter for McapSeries {
-    fn write(&mut self, s: &Sample) -> Result<(), String> {
-        let v = values(s, self.g_j);
-        let at = |name: &str| -> Value {
-            match name {
-                "at_stop" => json!(s.mode.at_stop()),
-                "p_total" => json!(s.power),
-                "p_winding" => json!(s.power - s.recoverable_power),
-                "p_recoverable" => json!(s.recoverable_power),
-                other => {
-                    let i = SERIES_COLUMNS.iter().position(|c| *c == other).unwrap_or(0);
-                    json!(v[i])
-                }
-            }
-        };
+    fn write(&mut self, s: &Sample) -> Result<(), RecordError> {
+        let v = s.values(self.g_j);
         let log_time = (s.t * 1e9).round() as u64;
         for ((_, fields), &ch) in MCAP_CHANNELS.iter().zip(&self.channels) {
             let mut msg = serde_json::Map::new();
             msg.insert("t".into(), json!(s.t));
             for f in *fields {
-                msg.insert((*f).into(), at(f));
+                let i = SERIES_COLUMNS.iter().position(|c| c == f).unwrap_or(0);
+                msg.insert((*f).into(), json!(v[i]));
             }
-            if fields.contains(&"at_stop") {
-                msg.insert("mode".into(), json!(mode_name(s)));
+            if fields.contains(&"s_h") {
+                msg.insert("at_stop".into(), json!(s.mode.at_stop()));
+                msg.insert("mode".into(), json!(s.mode.to_string()));
             }
-            let data = serde_json::to_vec(&Value::Object(msg)).map_err(|e| e.to_string())?;
-            self.writer
-                .write_to_known_channel(
-                    &mcap::records::MessageHeader {
-                        channel_id: ch,
-                        sequence: self.seq,
-                        log_time,
-                        publish_time: log_time,
-                    },
-                    &data,
-                )
-                .map_err(|e| format!("cannot write MCAP: {e}"))?;
+            let data = serde_json::to_vec(&Value::Object(msg))?;
+            self.writer.write_to_known_channel(
+                &mcap::records::MessageHeader {
+                    channel_id: ch,
+                    sequence: self.seq,
+                    log_time,
+                    publish_time: log_time,
+                },
+                &data,
+            )?;
         }
         self.seq += 1;
         Ok(())
     }
-    fn finish(self: Box<Self>) -> Result<(), String> {
+    fn finish(self: Box<Self>) -> Result<(), CliError> {
         let mut this = *self;
-        this.writer
-            .finish()
-            .map_err(|e| format!("cannot write MCAP: {e}"))?;
+        let me = |e: String| CliError::input(format!("cannot write MCAP: {e}"));
+        this.writer.finish().map_err(|e| me(e.to_string()))?;
         let w = this.writer.into_inner();
-        let f = w
-            .into_inner()
-            .map_err(|e| format!("cannot write MCAP: {}", e.error()))?;
+        let f = w.into_inner().map_err(|e| me(e.error().to_string()))?;
         this.file.commit_file(f)
     }
 }

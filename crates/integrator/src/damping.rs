@@ -10,7 +10,8 @@
 
 use std::f64::consts::PI;
 
-use crate::kernel::{Cols, Lane, Lanes, KR};
+use crate::kernel::{Cols, KR};
+use crate::lanes::{Lane, Lanes};
 
 /// Relative agreement, per kernel entry, with exact evaluations at check points.
 pub const TOLERANCE: f64 = 1e-13;

@@ -2,8 +2,11 @@
 
 use hvrs_model::ModelError;
 
+/// What a recorder returns when it cannot take a sample.
+pub type RecordError = Box<dyn std::error::Error + Send + Sync>;
+
 /// Why a run could not be carried out or did not finish.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[derive(Debug, Clone, thiserror::Error)]
 pub enum SimError {
     /// The configuration was invalid.
     #[error(transparent)]
@@ -36,9 +39,9 @@ pub enum SimError {
         /// Events counted.
         count: u32,
     },
-    /// A time-series writer failed.
-    #[error("writing time series: {0}")]
-    Output(String),
+    /// The recorder a run writes its time series to failed (a full disk, a closed pipe).
+    #[error("{0}")]
+    Record(std::sync::Arc<dyn std::error::Error + Send + Sync>),
     /// A broken invariant of the engine: a bug, not a property of the input.
     #[error("internal error (please report): {0}")]
     Internal(String),

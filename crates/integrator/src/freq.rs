@@ -30,7 +30,37 @@ pub struct Response {
     pub mag: Vec<Vec<f64>>,
 }
 
+/// Highest frequency a response is computed at, Hz (beyond it the mass terms swamp the rest
+/// and the numbers mean nothing).
+pub const MAX_FREQUENCY: f64 = 1e6;
+
+/// Checks a frequency grid: every entry finite, > 0 and at most [`MAX_FREQUENCY`].
+pub fn check_grid(freq: &[f64]) -> Result<(), String> {
+    if freq.is_empty() {
+        return Err("no frequencies given".into());
+    }
+    match freq
+        .iter()
+        .position(|f| !(f.is_finite() && *f > 0.0 && *f <= MAX_FREQUENCY))
+    {
+        Some(i) => Err(format!(
+            "frequency {} = {} Hz is out of range: every frequency must be in (0, {}] Hz",
+            i,
+            hvrs_model::fmt::num(freq[i]),
+            hvrs_model::fmt::num(MAX_FREQUENCY)
+        )),
+        None => Ok(()),
+    }
+}
+
 impl Response {
+    /// The first frequency (Hz) where some channel is not finite (a singular system), if any.
+    pub fn first_non_finite(&self) -> Option<f64> {
+        (0..self.freq.len())
+            .find(|&k| self.mag.iter().any(|m| !m[k].is_finite()))
+            .map(|k| self.freq[k])
+    }
+
     /// The magnitudes of a channel by name.
     pub fn channel(&self, name: &str) -> Option<&[f64]> {
         CHANNELS
@@ -72,7 +102,11 @@ pub fn response(cfg: &Config, freq: &[f64]) -> Response {
         let a: Matrix3<Complex<f64>> =
             form.m.map(c) * (jw * jw) + form.c.map(c) * jw + form.k.map(c);
         let rhs: Vector3<Complex<f64>> = form.k_road.map(c) + form.c_road.map(c) * jw;
-        let x = a.lu().solve(&rhs).unwrap_or_else(Vector3::zeros);
+        // A singular system (no response defined) shows as NaN, never as a silent zero.
+        let x = a
+            .lu()
+            .solve(&rhs)
+            .unwrap_or_else(|| Vector3::repeat(Complex::new(f64::NAN, f64::NAN)));
         // Per unit road velocity: divide displacements by jω.
         let per_v = |v: Complex<f64>| v / jw;
         let (xs, xh, xu) = (x[0], if hvrs { x[1] } else { x[2] }, x[2]);

@@ -2,23 +2,40 @@
 //! the exact discretisation of each linear mode (stable for any step, also the stiff m_r → 0
 //! case); RK4 is available and refused beyond its stability limit. Stroke-limit events are
 //! located inside the step; an optional audit accounts every joule exactly.
+//!
+//! Layout, by job: [`kernel`] (the step) over [`lanes`]; `modes` (the kernels of each mode and
+//! duty slot, built lazily) with [`propagator`], [`flow`] and [`damping`]; `events` (stop
+//! events located inside a step); `step` (what every loop does around the step); the loops:
+//! [`Engine::run`] (any configuration), [`batch`] (passive, SIMD lanes), [`stops`]
+//! (stroke-limited lanes), [`semiactive`] (interleaved PWM runs); results in [`metrics`] and
+//! [`accumulator`]; analyses [`lyapunov`], [`freq`], [`spectrum`], [`dyno`], [`stability`].
 #![warn(missing_docs)]
 
+pub mod accumulator;
+pub mod batch;
 pub mod damping;
 pub mod dyno;
-pub mod engine;
+mod engine;
 pub mod error;
+mod events;
 pub mod flow;
 pub mod freq;
 pub mod kernel;
+pub mod lanes;
+mod levels;
 pub mod lyapunov;
 pub mod metrics;
+mod modes;
 pub mod propagator;
+mod sample;
 pub mod semiactive;
 pub mod spectrum;
 pub mod stability;
+mod step;
 pub mod stops;
 
-pub use engine::{simulate, Engine, LinearKernel, RunReport, Sample, SliceRoad, SERIES_COLUMNS};
-pub use error::SimError;
-pub use metrics::{EnergyAudit, Metrics};
+pub use engine::{simulate, Engine, LinearKernel, Recorder, RunReport, SliceRoad};
+pub use error::{RecordError, SimError};
+pub use events::MAX_EVENTS_PER_STEP;
+pub use metrics::{EnergyAudit, Metric, MetricDef, Metrics, METRICS};
+pub use sample::{Sample, SeriesDef, SERIES, SERIES_COLUMNS};

@@ -10,35 +10,14 @@
 use hvrs_model::config::{Config, Kind, RoadSpec};
 use hvrs_model::plant::{Mode, Plant, Row9, NX, VH, W, ZH, ZS, ZU};
 use nalgebra::{DMatrix, DVector, SMatrix, SVector};
-use serde::Serialize;
 
 use crate::error::SimError;
-use crate::kernel::Lanes;
+use crate::lanes::Lanes;
+use crate::metrics::Metrics;
 use crate::propagator::expm1;
 
 /// 7×7 covariance.
 pub type Cov = SMatrix<f64, NX, NX>;
-
-/// Stationary RMS values of a linear configuration (the run metrics' stationary limits).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct StationaryRms {
-    /// σ z̈_s, m/s².
-    pub rms_body_acc: f64,
-    /// σ F_d/G_j.
-    pub rms_rel_dynamic_load: f64,
-    /// σ s_d, m.
-    pub rms_suspension_deflection: f64,
-    /// σ F_r, N.
-    pub rms_inertial_force: f64,
-    /// σ damper velocity, m/s.
-    pub rms_damper_velocity: f64,
-    /// σ HVRS deformation, m.
-    pub rms_hvrs_deflection: f64,
-    /// Mean electrical power c_s σ²(v_d), W.
-    pub mean_power: f64,
-    /// Mean recoverable power, W.
-    pub mean_recoverable_power: f64,
-}
 
 /// Discrete stationary covariance of `x+ = Φ x + γ w`, Var w = var_w, by the doubling
 /// algorithm (P ← P + A P Aᵀ, A ← A²); None if it does not converge (unstable system).
@@ -205,8 +184,9 @@ pub fn output_rms(p: &Cov, row: &Row9, var_w: f64) -> f64 {
 }
 
 /// Exact stationary RMS of a configuration's free (unlimited, passive) linear system under its
-/// filtered white-noise road, at the configuration's dt.
-pub fn stationary_rms(cfg: &Config) -> Result<StationaryRms, SimError> {
+/// filtered white-noise road, at the configuration's dt: the metrics flagged
+/// [`crate::metrics::STAT`] (the others stay zero).
+pub fn stationary_rms(cfg: &Config) -> Result<Metrics, SimError> {
     let q = match cfg.road {
         RoadSpec::IsoFiltered { .. } => cfg.road.intensity(),
         _ => {
@@ -241,7 +221,7 @@ pub fn stationary_rms(cfg: &Config) -> Result<StationaryRms, SimError> {
     let power = c_s * vd * vd;
     let share =
         hvrs_model::config::Absorber::recoverable_share(cfg.absorber.r_d(), cfg.absorber.r_m);
-    Ok(StationaryRms {
+    Ok(Metrics {
         rms_body_acc: output_rms(&p, &sys.body_acc, var_w),
         rms_rel_dynamic_load: output_rms(&p, &sys.tyre_load, var_w)
             / cfg.vehicle.static_wheel_load(),
@@ -251,5 +231,6 @@ pub fn stationary_rms(cfg: &Config) -> Result<StationaryRms, SimError> {
         rms_hvrs_deflection: output_rms(&p, &s, var_w),
         mean_power: power,
         mean_recoverable_power: power * share,
+        ..Metrics::default()
     })
 }

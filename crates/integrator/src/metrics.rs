@@ -1,53 +1,159 @@
-//! Run metrics (SPEC §5): RMS of body acceleration, relative dynamic load and suspension
-//! deflection; inertial force; HVRS stroke use and impacts; electrical power split; duty statistics.
+//! What a user compares between runs (SPEC §5), defined once: each metric's name, unit,
+//! meaning and the analyses that produce it. The [`Metrics`] struct, the sweep's time-domain
+//! and stationary columns and their relative changes, the Python dictionaries and the default
+//! Pareto objectives are all derived from [`METRICS`]. RMS values are about zero (the static
+//! equilibrium).
 
 use serde::Serialize;
 
-use crate::kernel::Sums;
+/// Produced by a time-domain run.
+pub const TIME: u8 = 1;
+/// Produced by the exact stationary analysis of the linear system (`stat_*` columns).
+pub const STAT: u8 = 2;
+/// Its relative change against the sweep's reference is reported (the paper's "Changed").
+pub const CHANGED: u8 = 4;
+/// A default Pareto objective, lower is better.
+pub const MINIMIZE: u8 = 8;
+/// A default Pareto objective, higher is better.
+pub const MAXIMIZE: u8 = 16;
 
-/// What a user compares between runs. RMS values are about zero (the static equilibrium).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
-pub struct Metrics {
-    /// Samples counted (after warm-up).
-    pub samples: u64,
-    /// σ of sprung-mass acceleration z̈_s, m/s².
-    pub rms_body_acc: f64,
-    /// σ of the relative dynamic tyre load F_d/G_j, –.
-    pub rms_rel_dynamic_load: f64,
-    /// σ of the suspension dynamic deflection s_d = z_s − z_u, m.
-    pub rms_suspension_deflection: f64,
-    /// σ of the inertial force F_r, N.
-    pub rms_inertial_force: f64,
-    /// Peak |F_r|, N.
-    pub peak_inertial_force: f64,
-    /// σ of the damper velocity, m/s.
-    pub rms_damper_velocity: f64,
-    /// σ of the HVRS deformation s = z_h − z_u, m (0 without HVRS).
-    pub rms_hvrs_deflection: f64,
-    /// Fraction of samples with the HVRS at (or in) its stop.
-    pub stop_time_fraction: f64,
-    /// Number of rigid-stop impacts.
-    pub impacts: u64,
-    /// Sum of impact impulses, N·s.
-    pub impact_impulse: f64,
-    /// Kinetic energy lost in impacts, J.
-    pub impact_energy: f64,
-    /// Mean electrical power c_s v_d², W.
-    pub mean_power: f64,
-    /// Mean power reaching R_d (recoverable), W.
-    pub mean_recoverable_power: f64,
-    /// Mean power heating the winding R_m, W.
-    pub mean_winding_loss: f64,
-    /// Recoverable energy over the counted time, J.
-    pub recoverable_energy: f64,
-    /// Mean PWM duty (semi-active; passive duty otherwise).
-    pub duty_mean: f64,
-    /// Standard deviation of the duty.
-    pub duty_std: f64,
+/// One metric of the schema.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MetricDef {
+    /// The metric.
+    pub id: Metric,
+    /// Column and dictionary name.
+    pub name: &'static str,
+    /// SI unit ("–" for a ratio or a count).
+    pub unit: &'static str,
+    /// What it is, in one line.
+    pub doc: &'static str,
+    /// [`TIME`], [`STAT`], [`CHANGED`], [`MINIMIZE`], [`MAXIMIZE`].
+    pub flags: u8,
+}
+
+impl MetricDef {
+    /// True when the metric has all of `flags`.
+    pub fn has(&self, flags: u8) -> bool {
+        self.flags & flags == flags
+    }
+
+    /// The default Pareto direction: Some(true) when higher is better.
+    pub fn objective(&self) -> Option<bool> {
+        if self.has(MAXIMIZE) {
+            Some(true)
+        } else if self.has(MINIMIZE) {
+            Some(false)
+        } else {
+            None
+        }
+    }
+}
+
+macro_rules! metrics {
+    ($(
+        $(#[doc = $doc:literal])+
+        $name:ident: $ty:ty [$unit:literal] $($flag:ident)|+;
+    )*) => {
+        /// The metrics of one run (or, for the fields flagged [`STAT`], of the stationary
+        /// analysis), named as in [`METRICS`].
+        #[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
+        pub struct Metrics {
+            /// Samples counted (after warm-up).
+            pub samples: u64,
+            $( $(#[doc = $doc])+ pub $name: $ty, )*
+        }
+
+        /// A metric (index into [`METRICS`]).
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+        #[allow(non_camel_case_types)]
+        pub enum Metric {
+            $( $(#[doc = $doc])+ $name, )*
+        }
+
+        /// Every metric, in column order.
+        pub static METRICS: &[MetricDef] = &[
+            $( MetricDef {
+                id: Metric::$name,
+                name: stringify!($name),
+                unit: $unit,
+                doc: concat!($($doc),+),
+                flags: $($flag)|+,
+            }, )*
+        ];
+
+        impl Metrics {
+            /// The value of a metric, as a number.
+            pub fn get(&self, m: Metric) -> f64 {
+                match m {
+                    $( Metric::$name => self.$name as f64, )*
+                }
+            }
+        }
+    };
+}
+
+metrics! {
+    /// σ of the sprung-mass acceleration z̈_s.
+    rms_body_acc: f64 ["m/s²"] TIME | STAT | CHANGED | MINIMIZE;
+    /// σ of the relative dynamic tyre load F_d/G_j.
+    rms_rel_dynamic_load: f64 ["–"] TIME | STAT | CHANGED | MINIMIZE;
+    /// σ of the suspension dynamic deflection s_d = z_s − z_u.
+    rms_suspension_deflection: f64 ["m"] TIME | STAT | CHANGED | MINIMIZE;
+    /// σ of the inertial force F_r of the inerter (Eq. 2).
+    rms_inertial_force: f64 ["N"] TIME | STAT;
+    /// Peak |F_r|.
+    peak_inertial_force: f64 ["N"] TIME;
+    /// σ of the damper's relative velocity.
+    rms_damper_velocity: f64 ["m/s"] TIME | STAT;
+    /// σ of the HVRS deformation s = z_h − z_u (0 without HVRS).
+    rms_hvrs_deflection: f64 ["m"] TIME | STAT;
+    /// Fraction of samples with the HVRS at (or in) its end stop.
+    stop_time_fraction: f64 ["–"] TIME;
+    /// Number of rigid end-stop impacts.
+    impacts: u64 ["–"] TIME;
+    /// Sum of the impact impulses.
+    impact_impulse: f64 ["N·s"] TIME;
+    /// Kinetic energy lost in the impacts.
+    impact_energy: f64 ["J"] TIME;
+    /// Mean electrical power c_s v_d² of the damper.
+    mean_power: f64 ["W"] TIME | STAT;
+    /// Mean power reaching R_d (recoverable).
+    mean_recoverable_power: f64 ["W"] TIME | STAT | CHANGED | MAXIMIZE;
+    /// Mean power heating the winding R_m.
+    mean_winding_loss: f64 ["W"] TIME;
+    /// Recoverable energy over the counted time.
+    recoverable_energy: f64 ["J"] TIME;
+    /// Mean PWM duty (semi-active; the passive duty otherwise).
+    duty_mean: f64 ["–"] TIME;
+    /// Standard deviation of the PWM duty.
+    duty_std: f64 ["–"] TIME;
     /// Number of duty changes.
-    pub duty_switches: u64,
-    /// Mean damping coefficient, N·s/m.
-    pub c_s_mean: f64,
+    duty_switches: u64 ["–"] TIME;
+    /// Mean damping coefficient c_s.
+    c_s_mean: f64 ["N·s/m"] TIME;
+}
+
+impl Metric {
+    /// The metric's row.
+    pub fn def(self) -> &'static MetricDef {
+        &METRICS[self as usize]
+    }
+
+    /// The metric of a name.
+    pub fn lookup(name: &str) -> Option<Metric> {
+        METRICS.iter().find(|d| d.name == name).map(|d| d.id)
+    }
+}
+
+impl Metrics {
+    /// (name, value) of every metric with all of `flags`, in column order.
+    pub fn fields(&self, flags: u8) -> impl Iterator<Item = (&'static str, f64)> + '_ {
+        METRICS
+            .iter()
+            .filter(move |d| d.has(flags))
+            .map(|d| (d.name, self.get(d.id)))
+    }
 }
 
 /// Exact energy balance of a run, J: road work = Δ stored + dissipated + impact loss + residual.
@@ -67,117 +173,43 @@ pub struct EnergyAudit {
     pub residual: f64,
 }
 
-/// Running sums behind [`Metrics`].
-#[derive(Debug, Clone)]
-pub struct Accumulator {
-    pub(crate) n: u64,
-    pub(crate) sums: Sums<f64>,
-    pub(crate) at_stop: u64,
-    /// Σ recoverable power when the share varies (semi-active); None: passive share × Σ power.
-    pub(crate) recoverable: f64,
-    pub(crate) passive_share: Option<f64>,
-    /// Passive runs: the constant (duty, c_s).
-    pub(crate) passive_setting: (f64, f64),
-    pub(crate) duty: f64,
-    pub(crate) duty2: f64,
-    pub(crate) c_s: f64,
-    pub(crate) impacts: u64,
-    pub(crate) impulse: f64,
-    pub(crate) impact_energy: f64,
-    pub(crate) switches: u64,
+impl EnergyAudit {
+    /// (name, joules) of every term, in declaration order.
+    pub fn fields(&self) -> [(&'static str, f64); 6] {
+        [
+            ("road_work", self.road_work),
+            ("stored_change", self.stored_change),
+            ("dissipated", self.dissipated),
+            ("damper", self.damper),
+            ("impact_loss", self.impact_loss),
+            ("residual", self.residual),
+        ]
+    }
 }
 
-impl Accumulator {
-    /// Empty sums; `passive_share` is R_d/(R_d+R_m) of a passive run.
-    pub fn new(passive_share: Option<f64>) -> Self {
-        Accumulator {
-            n: 0,
-            sums: Sums::zero(),
-            at_stop: 0,
-            recoverable: 0.0,
-            passive_share,
-            passive_setting: (0.0, 0.0),
-            duty: 0.0,
-            duty2: 0.0,
-            c_s: 0.0,
-            impacts: 0,
-            impulse: 0.0,
-            impact_energy: 0.0,
-            switches: 0,
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_metric_is_its_own_index_with_a_unit_and_a_doc() {
+        for (i, d) in METRICS.iter().enumerate() {
+            assert_eq!(d.id as usize, i, "{}", d.name);
+            assert_eq!(Metric::lookup(d.name), Some(d.id));
+            assert!(!d.unit.is_empty() && d.doc.ends_with('.'), "{}", d.name);
+            assert!(
+                d.has(TIME) || d.has(STAT),
+                "{}: produced by nothing",
+                d.name
+            );
+            assert!(!(d.has(MINIMIZE) && d.has(MAXIMIZE)), "{}", d.name);
         }
-    }
-
-    /// Adds a semi-active sample's setting: the recoverable power share·c_s·v_d² (v_d the damper
-    /// velocity, m/s; c_s in N·s/m), the duty and its square, and c_s. Both semi-active loops
-    /// call this, so they sum the same bits.
-    #[inline(always)]
-    pub(crate) fn add_setting(&mut self, v_d: f64, c_s: f64, share: f64, duty: f64) {
-        self.recoverable += share * c_s * v_d * v_d;
-        self.duty += duty;
-        self.duty2 += duty * duty;
-        self.c_s += c_s;
-    }
-
-    /// Turns sums into metrics; `g_j` is the static wheel load (N), `dt` the step (s).
-    pub fn finish(&self, g_j: f64, dt: f64) -> Metrics {
-        let mut m = match self.passive_share {
-            Some(share) => {
-                passive_metrics(&self.sums, self.n, share, self.passive_setting, g_j, dt)
-            }
-            None => {
-                let n = self.n.max(1) as f64;
-                let duty_mean = self.duty / n;
-                let mut m =
-                    passive_metrics(&self.sums, self.n, 1.0, (duty_mean, self.c_s / n), g_j, dt);
-                m.mean_recoverable_power = self.recoverable / n;
-                m.mean_winding_loss = (self.sums.power - self.recoverable) / n;
-                m.recoverable_energy = self.recoverable * dt;
-                m.duty_std = (self.duty2 / n - duty_mean * duty_mean).max(0.0).sqrt();
-                m.duty_switches = self.switches;
-                m
-            }
+        let m = Metrics {
+            impacts: 7,
+            rms_body_acc: 1.5,
+            ..Metrics::default()
         };
-        m.stop_time_fraction = self.at_stop as f64 / self.n.max(1) as f64;
-        m.impacts = self.impacts;
-        m.impact_impulse = self.impulse;
-        m.impact_energy = self.impact_energy;
-        m
-    }
-}
-
-/// Metrics of a run with constant damping from its sums over `n` samples: `share` is
-/// R_d/(R_d+R_m), `setting` the (duty, c_s) in force. Shared by single and batched runs.
-pub fn passive_metrics(
-    s: &Sums<f64>,
-    n: u64,
-    share: f64,
-    setting: (f64, f64),
-    g_j: f64,
-    dt: f64,
-) -> Metrics {
-    let nf = n.max(1) as f64;
-    let rms = |v: f64| (v / nf).sqrt();
-    let recoverable = share * s.power;
-    Metrics {
-        samples: n,
-        rms_body_acc: rms(s.acc2),
-        rms_rel_dynamic_load: rms(s.load2) / g_j,
-        rms_suspension_deflection: rms(s.defl2),
-        rms_inertial_force: rms(s.fr2),
-        peak_inertial_force: s.fr_peak,
-        rms_damper_velocity: rms(s.vd2),
-        rms_hvrs_deflection: rms(s.s2),
-        stop_time_fraction: 0.0,
-        impacts: 0,
-        impact_impulse: 0.0,
-        impact_energy: 0.0,
-        mean_power: s.power / nf,
-        mean_recoverable_power: recoverable / nf,
-        mean_winding_loss: (s.power - recoverable) / nf,
-        recoverable_energy: recoverable * dt,
-        duty_mean: setting.0,
-        duty_std: 0.0,
-        duty_switches: 0,
-        c_s_mean: setting.1,
+        assert_eq!(m.get(Metric::impacts), 7.0);
+        assert_eq!(m.fields(STAT).next(), Some(("rms_body_acc", 1.5)));
     }
 }

@@ -8,141 +8,23 @@ use hvrs_model::control::Controller;
 use hvrs_model::plant::{VS, ZR};
 use hvrs_model::road::RoadSource;
 
+use crate::accumulator::Accumulator;
 use crate::engine::Engine;
 use crate::error::SimError;
-use crate::kernel::{self, Cols, PaddedStep};
-use crate::metrics::{Accumulator, Metrics};
+use crate::kernel::PaddedStep;
+use crate::levels::LevelTable;
+use crate::metrics::Metrics;
+use crate::step::{check_due, diverged, shared_input, ControlClock};
 
 /// Runs interleaved in one loop: enough to cover the chain's latency with independent work.
 pub const GROUP: usize = 3;
-
-/// Duty levels built together, one per lane of [`DampingFamily::eval8`]: eight consecutive
-/// duty slots, whose kernels a run at neighbouring duties soon needs anyway.
-///
-/// [`DampingFamily::eval8`]: crate::damping::DampingFamily::eval8
-pub(crate) const CHUNK: usize = crate::damping::LANES;
-
-/// The kernels and settings of [`CHUNK`] consecutive duty slots.
-#[derive(Debug, Clone, PartialEq)]
-pub(crate) struct LevelChunk {
-    pub(crate) cols: [Cols<f64>; CHUNK],
-    /// Damping per slot, N·s/m.
-    pub(crate) c_s: [f64; CHUNK],
-    /// Recoverable share R_d/(R_d+R_m) per slot.
-    pub(crate) share: [f64; CHUNK],
-    /// PWM duty per slot.
-    pub(crate) duty: [f64; CHUNK],
-}
-
-/// One duty level as the step loop uses it.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct Level<'a> {
-    pub(crate) cols: &'a Cols<f64>,
-    pub(crate) c_s: f64,
-    pub(crate) share: f64,
-    pub(crate) duty: f64,
-}
-
-/// The duty levels a run has visited, built a chunk of consecutive slots at a time, found by
-/// slot through a small index. The chunks' memory is recycled through a per-thread spare list:
-/// a sweep builds hundreds of levels per configuration, and fresh memory each time costs more
-/// in page faults than the levels cost to compute.
-#[derive(Debug, Default)]
-pub(crate) struct LevelTable {
-    /// Per chunk of slots: position in `chunks`, or `MISSING`.
-    index: Vec<u32>,
-    chunks: Vec<LevelChunk>,
-}
-
-const MISSING: u32 = u32::MAX;
-
-/// Chunk stores kept per thread for reuse (a group's worth and then some).
-const SPARES: usize = 2 * GROUP;
-
-thread_local! {
-    static SPARE: std::cell::RefCell<Vec<Vec<LevelChunk>>> = const { std::cell::RefCell::new(Vec::new()) };
-}
-
-impl Drop for LevelTable {
-    fn drop(&mut self) {
-        let mut chunks = std::mem::take(&mut self.chunks);
-        if chunks.capacity() == 0 {
-            return;
-        }
-        chunks.clear();
-        // During thread teardown the spare list may be gone; the memory is then just freed.
-        let _ = SPARE.try_with(|s| {
-            if let Ok(mut s) = s.try_borrow_mut() {
-                if s.len() < SPARES {
-                    s.push(chunks);
-                }
-            }
-        });
-    }
-}
-
-impl LevelTable {
-    /// An empty table over `slots` duty slots.
-    pub(crate) fn new(slots: usize) -> Self {
-        let chunks = SPARE
-            .try_with(|s| s.try_borrow_mut().ok().and_then(|mut s| s.pop()))
-            .ok()
-            .flatten()
-            .unwrap_or_default();
-        LevelTable {
-            index: vec![MISSING; slots.div_ceil(CHUNK)],
-            chunks,
-        }
-    }
-
-    /// The level of `slot`, if its chunk is built.
-    #[inline(always)]
-    pub(crate) fn get(&self, slot: usize) -> Option<Level<'_>> {
-        let at = *self.index.get(slot / CHUNK)?;
-        let c = self.chunks.get(at as usize)?;
-        let l = slot % CHUNK;
-        Some(Level {
-            cols: &c.cols[l],
-            c_s: c.c_s[l],
-            share: c.share[l],
-            duty: c.duty[l],
-        })
-    }
-
-    /// Builds the chunk holding `slot` with `build(first slot of the chunk, chunk)`; false if
-    /// `build` cannot (no converged family).
-    pub(crate) fn build(
-        &mut self,
-        slot: usize,
-        build: impl FnOnce(usize, &mut LevelChunk) -> bool,
-    ) -> bool {
-        let ci = slot / CHUNK;
-        if ci >= self.index.len() {
-            self.index.resize(ci + 1, MISSING);
-        }
-        self.chunks.push(LevelChunk {
-            cols: [[[0.0; crate::kernel::KR]; 9]; CHUNK],
-            c_s: [0.0; CHUNK],
-            share: [0.0; CHUNK],
-            duty: [0.0; CHUNK],
-        });
-        let at = self.chunks.len() - 1;
-        if !build(ci * CHUNK, &mut self.chunks[at]) {
-            self.chunks.pop();
-            return false;
-        }
-        self.index[ci] = at as u32;
-        true
-    }
-}
 
 /// One run's loop state.
 struct Run {
     /// State, and z̈_s of the last step in the 8th entry (the layout of `step_padded`).
     x: [f64; 8],
     slot: usize,
-    until_control: u64,
-    period: u64,
+    clock: ControlClock,
     warmup: u64,
     lower: usize,
     has_node: bool,
@@ -160,8 +42,7 @@ impl Run {
         Run {
             x,
             slot: 0,
-            until_control: 0,
-            period: engine.controller().period_steps().max(1) as u64,
+            clock: ControlClock::new(engine.controller().period_steps()),
             warmup: sim.warmup_steps,
             lower: engine.plant().damper_lower_end(),
             has_node: engine.plant().has_node(),
@@ -176,15 +57,11 @@ impl Run {
     /// built from the engine's damping family.
     #[inline(always)]
     fn step<K: PaddedStep>(&mut self, engine: &mut Engine, n: u64, steps: u64, w: f64, dt: f64) {
-        let lower_v = 3 + self.lower;
-        if self.until_control == 0 {
-            self.until_control = self.period;
-            let new_slot = self.controller.level(self.x[VS], self.x[lower_v]) as usize + 1;
-            // Counted without a branch: a switch happens on about a third of the steps.
-            self.acc.switches += (new_slot != self.slot && n > 0) as u64;
-            self.slot = new_slot;
-        }
-        self.until_control -= 1;
+        let (v_s, v_l) = (self.x[VS], self.x[3 + self.lower]);
+        let c = &self.controller;
+        self.slot = self
+            .clock
+            .slot(c, v_s, v_l, self.slot, n, &mut self.acc.switches);
         if self.levels.get(self.slot).is_none() {
             self.build(engine);
             if self.failed.is_some() {
@@ -200,29 +77,26 @@ impl Run {
         let y = [self.x[7], f_d, f_r];
         let before = [b[0], b[1], b[2], b[3], b[4], b[5], b[6]];
         if n >= self.warmup {
-            let acc = &mut self.acc;
-            let c_s = level.c_s;
-            acc.n += 1;
-            kernel::accumulate(&mut acc.sums, &before, &y, self.lower, c_s, self.has_node);
-            acc.add_setting(before[lower_v] - before[VS], c_s, level.share, level.duty);
+            let setting = Some((level.share, level.duty));
+            let (lower, node) = (self.lower, self.has_node);
+            self.acc
+                .add_sample(&before, &y, lower, node, level.c_s, false, setting);
         }
-        if n & 7 == 7 || n + 1 == steps {
-            let size: f64 = self.x[..7].iter().map(|v| v * v).sum();
-            if size.is_nan() || size >= 1e12 {
-                // As the general loop says it: the end of step n.
-                self.failed = Some(SimError::Diverged {
-                    t: n as f64 * dt + dt,
-                });
-            }
+        if check_due(n, steps) && diverged(&self.x[..7]) {
+            // As the general loop says it: the end of step n.
+            self.failed = Some(SimError::Diverged {
+                t: n as f64 * dt + dt,
+            });
         }
     }
 
     #[cold]
     #[inline(never)]
     fn build(&mut self, engine: &mut Engine) {
+        let modes = &mut engine.modes;
         if !self
             .levels
-            .build(self.slot, |first, chunk| engine.family_chunk(first, chunk))
+            .build(self.slot, |first, chunk| modes.family_chunk(first, chunk))
         {
             self.failed = Some(SimError::Internal(
                 "semi-active run without a converged damping family".into(),
@@ -242,7 +116,7 @@ impl Inputs<'_> {
     #[inline(always)]
     fn at(&mut self, n: u64) -> f64 {
         match self {
-            Inputs::Shared(w) => w.get(n as usize).copied().unwrap_or(0.0),
+            Inputs::Shared(w) => shared_input(w, n),
             Inputs::Source(r) => r.next_input(),
         }
     }

@@ -10,10 +10,15 @@
 
 use hvrs_model::plant::{Mode, State, VH, VU, ZH, ZR, ZU};
 
-use crate::engine::{event_value, Current, Engine};
+use crate::accumulator::{accumulate, Accumulator, Sums};
+use crate::engine::Engine;
 use crate::error::SimError;
-use crate::kernel::{accumulate, step, Cols, Lane, Lanes, Sums, KR};
-use crate::metrics::{Accumulator, Metrics};
+use crate::events::{advance_series, event_value, settle};
+use crate::kernel::{step, Cols, KR};
+use crate::lanes::{Lane, Lanes};
+use crate::metrics::Metrics;
+use crate::modes::Current;
+use crate::step::{check_due, diverged, shared_input};
 
 /// Configurations per batch (one AVX-512 register per kernel row).
 pub const LANES: usize = 8;
@@ -101,19 +106,15 @@ fn run_batch_impl(engines: &mut [Engine], w: &[f64], z0: f64) -> Vec<Result<Metr
     let mut c_s = zero;
     // Unused lanes repeat the last engine's kernel and are never settled; results dropped.
     let mut cur: Vec<Current> = (0..LANES)
-        .map(|l| engines[l.min(n - 1)].current(Mode::Free, 0))
+        .map(|l| engines[l.min(n - 1)].modes.current(Mode::Free, 0))
         .collect();
     for l in 0..LANES {
         load_lane(&mut cols, &mut rows, &mut c_s, l, &cur[l]);
     }
     let mut mode = [Mode::Free; LANES];
-    let mut acc: Vec<Accumulator> = (0..n)
-        .map(|l| {
-            let (share, duty, c, _) = engines[l].passive_setting();
-            let mut a = Accumulator::new(Some(share));
-            a.passive_setting = (duty, c);
-            a
-        })
+    let mut acc: Vec<Accumulator> = engines
+        .iter_mut()
+        .map(|e| e.passive_accumulator())
         .collect();
     let mut failed: Vec<Option<SimError>> = vec![None; n];
     let mut x = [zero; 7];
@@ -124,8 +125,7 @@ fn run_batch_impl(engines: &mut [Engine], w: &[f64], z0: f64) -> Vec<Result<Metr
     let mut counted = 0u64;
     for k in 0..sim.steps {
         let t = k as f64 * dt;
-        // As `SliceRoad`: inputs past the end of `w` are zero.
-        let wn = w.get(k as usize).copied().unwrap_or(0.0);
+        let wn = shared_input(w, k);
         let wl = Lanes::splat(wn);
         let start = screen(&rows, &x, wl, false);
         for l in 0..n {
@@ -133,7 +133,14 @@ fn run_batch_impl(engines: &mut [Engine], w: &[f64], z0: f64) -> Vec<Result<Metr
                 continue;
             }
             let mut xs = lane_state(&x, l);
-            match engines[l].settle(&mut xs, &mut mode[l], 0, wn, &mut acc[l]) {
+            match settle(
+                &mut engines[l].modes,
+                &mut xs,
+                &mut mode[l],
+                0,
+                wn,
+                &mut acc[l],
+            ) {
                 Ok(_) => set_lane(&mut x, l, &xs),
                 Err(e) => failed[l] = Some(e),
             }
@@ -142,7 +149,7 @@ fn run_batch_impl(engines: &mut [Engine], w: &[f64], z0: f64) -> Vec<Result<Metr
         // mode entered since (here or in the last step's event) takes over now.
         for l in 0..n {
             if mode[l] != cur[l].mode {
-                cur[l] = engines[l].current(mode[l], 0);
+                cur[l] = engines[l].modes.current(mode[l], 0);
                 load_lane(&mut cols, &mut rows, &mut c_s, l, &cur[l]);
             }
         }
@@ -169,16 +176,16 @@ fn run_batch_impl(engines: &mut [Engine], w: &[f64], z0: f64) -> Vec<Result<Metr
                 continue;
             }
             let mut xs = lane_state(&before, l);
-            match engines[l].advance_series(&mut xs, &mut mode[l], 0, wn, t, &mut acc[l]) {
+            let m = &mut engines[l].modes;
+            match advance_series(m, &mut xs, &mut mode[l], 0, wn, t, dt, &mut acc[l]) {
                 Ok(_) => set_lane(&mut x, l, &xs),
                 Err(e) => failed[l] = Some(e),
             }
         }
-        if k & 7 == 7 || k + 1 == sim.steps {
+        if check_due(k, sim.steps) {
             for l in 0..n {
                 let xl: [f64; 7] = std::array::from_fn(|i| x[i].0[l]);
-                let size: f64 = xl.iter().map(|v| v * v).sum();
-                if failed[l].is_none() && (size.is_nan() || size >= 1e12) {
+                if failed[l].is_none() && diverged(&xl) {
                     failed[l] = Some(SimError::Diverged { t: t + dt });
                 }
             }
@@ -193,8 +200,7 @@ fn run_batch_impl(engines: &mut [Engine], w: &[f64], z0: f64) -> Vec<Result<Metr
             a.n = counted;
             a.at_stop = at_stop[l];
             a.sums = sums.lane(l);
-            let (_, _, _, g_j) = engines[l].passive_setting();
-            Ok(a.finish(g_j, dt))
+            Ok(a.finish(engines[l].static_wheel_load(), dt))
         })
         .collect()
 }

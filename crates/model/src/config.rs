@@ -4,9 +4,10 @@
 use std::f64::consts::PI;
 
 use crate::error::ModelError;
+use crate::params::{self, Param};
 use crate::presets;
-use crate::raw::RawConfig;
-pub use crate::raw::{ControlLaw, EndStopKind, Kind, Method, NoiseIntensity, RoadKind};
+use crate::raw::{RawConfig, Value};
+pub use crate::words::{ControlLaw, EndStopKind, Kind, Method, NoiseIntensity, RoadKind};
 
 /// Quarter-car vehicle parameters, SI.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -325,71 +326,30 @@ pub struct Config {
     pub sim: SimSpec,
 }
 
-fn req(v: Option<f64>, field: &str) -> Result<f64, ModelError> {
-    let x = v.ok_or_else(|| ModelError::Missing {
-        field: field.to_string(),
-        hint: "give it in the file, with --set, or start from a preset".to_string(),
-    })?;
-    if x.is_nan() {
-        return Err(ModelError::range(field, "NaN", "a finite number"));
-    }
-    Ok(x)
-}
-
-fn positive(v: Option<f64>, field: &str) -> Result<f64, ModelError> {
-    let x = req(v, field)?;
-    if !(x > 0.0 && x.is_finite()) {
-        return Err(ModelError::range(field, x, "finite and > 0"));
-    }
-    Ok(x)
-}
-
-fn non_negative(v: Option<f64>, field: &str) -> Result<f64, ModelError> {
-    let x = req(v, field)?;
-    if !(x >= 0.0 && x.is_finite()) {
-        return Err(ModelError::range(field, x, "finite and ≥ 0"));
-    }
-    Ok(x)
-}
-
-fn unit_interval(v: f64, field: &str) -> Result<f64, ModelError> {
-    if !(0.0..=1.0).contains(&v) {
-        return Err(ModelError::range(field, v, "in [0, 1]"));
-    }
-    Ok(v)
-}
-
 /// Largest number of time steps a run may take (keeps a typo from running for days).
 pub const MAX_STEPS: u64 = 2_000_000_000;
 
 impl Config {
     /// Validates a raw configuration, applying its `preset` first if it names one.
     pub fn from_raw(raw: &RawConfig) -> Result<Config, ModelError> {
-        let merged;
-        let raw = match &raw.preset {
-            Some(name) => {
-                merged = raw.clone().over(&presets::preset(name)?);
-                &merged
-            }
-            None => raw,
+        let resolved = presets::resolve(raw)?;
+        let r = Reader(&resolved);
+        let kind = match r.word(Param::Kind)? {
+            "traditional" => Kind::Traditional,
+            _ => Kind::Hvrs,
         };
-        let kind = raw.kind.ok_or_else(|| ModelError::Missing {
-            field: "kind".into(),
-            hint: "traditional or hvrs".into(),
-        })?;
-        let v = &raw.vehicle;
         let vehicle = Vehicle {
-            m_s: positive(v.m_s, "vehicle.m_s")?,
-            m_u: positive(v.m_u, "vehicle.m_u")?,
-            k_s: positive(v.k_s, "vehicle.k_s")?,
-            k_u: positive(v.k_u, "vehicle.k_u")?,
-            c_u: non_negative(v.c_u, "vehicle.c_u")?,
+            m_s: r.real(Param::MS)?,
+            m_u: r.real(Param::MU)?,
+            k_s: r.real(Param::KS)?,
+            k_u: r.real(Param::KU)?,
+            c_u: r.real(Param::CU)?,
         };
-        let absorber = validate_absorber(raw)?;
-        let hvrs = validate_hvrs(raw, kind)?;
-        let road = validate_road(raw)?;
-        let sim = validate_sim(raw)?;
-        let control = validate_control(raw, sim.dt)?;
+        let absorber = validate_absorber(&r)?;
+        let hvrs = validate_hvrs(&r, kind)?;
+        let road = validate_road(&r)?;
+        let sim = validate_sim(&r)?;
+        let control = validate_control(&r, sim.dt)?;
         Ok(Config {
             kind,
             vehicle,
@@ -419,7 +379,7 @@ impl Config {
             } => format!(
                 "ISO class {} filtered noise ({} intensity) at {:.0} km/h, seed {seed}",
                 class.letter(),
-                format!("{intensity:?}").to_lowercase(),
+                intensity,
                 speed * 3.6
             ),
             RoadSpec::IsoHarmonic {
@@ -442,20 +402,22 @@ impl Config {
             RoadSpec::Csv { file, speed } => format!("profile {file} at {:.0} km/h", speed * 3.6),
             RoadSpec::Flat => "flat".into(),
         };
+        let layout = match cfg.kind {
+            Kind::Hvrs => "HVRS",
+            Kind::Traditional => "traditional",
+        };
+        let method = match cfg.sim.method {
+            Method::Exact => "exact",
+            Method::Rk4 => "RK4",
+        };
         format!(
-            "{:?} layout, c_s = {:.1} N·s/m, m_r = {:.2} kg, L_h = {} m, {:?} method, dt = {} s, {} steps; road: {road}",
-            cfg.kind,
+            "{layout} layout, c_s = {:.1} N·s/m, m_r = {:.2} kg, L_h = {} m, {method} method, dt = {} s, {} steps; road: {road}",
             cfg.absorber.c_s(),
             cfg.absorber.m_r,
-            cfg.hvrs.l_h,
-            cfg.sim.method,
-            cfg.sim.dt,
+            crate::fmt::num(cfg.hvrs.l_h),
+            crate::fmt::num(cfg.sim.dt),
             cfg.sim.steps
         )
-        .replace("Hvrs", "HVRS")
-        .replace("Traditional", "traditional")
-        .replace("Exact", "exact")
-        .replace("Rk4", "RK4")
     }
 
     /// The sprung-mass natural frequency without inerter, `√(k_s/m_s)/2π`, Hz (f_s0).
@@ -464,59 +426,128 @@ impl Config {
     }
 }
 
-fn validate_absorber(raw: &RawConfig) -> Result<Absorber, ModelError> {
-    let a = &raw.absorber;
-    let i_r = positive(a.i_r, "absorber.i_r")?;
-    let r_g = positive(a.r_g, "absorber.r_g")?;
-    let k_e = positive(a.k_e, "absorber.k_e")?;
-    let k_t = positive(a.k_t, "absorber.k_t")?;
-    let r_m = positive(a.r_m, "absorber.r_m")?;
-    let r_r = positive(a.r_r, "absorber.r_r")?;
-    let m_r = match a.m_r {
-        Some(m) => non_negative(Some(m), "absorber.m_r")?,
-        None => {
-            let j_m = non_negative(a.j_m, "absorber.j_m")?;
-            let j_r = non_negative(a.j_r, "absorber.j_r")?;
-            let j_g = non_negative(a.j_g, "absorber.j_g")?;
-            equivalent_inertial_mass(i_r, j_m, j_r, j_g, r_g)
+/// Reads the values of a resolved raw configuration, each checked against its row of the
+/// parameter table: the message names the dotted field, the value and the range.
+struct Reader<'a>(&'a RawConfig);
+
+impl Reader<'_> {
+    /// A real value if given, checked against its range.
+    fn opt(&self, p: Param) -> Result<Option<f64>, ModelError> {
+        let d = p.def();
+        let Some(v) = self.0.real(p) else {
+            return Ok(None);
+        };
+        match d.kind {
+            params::Kind::Real(range) if !range.contains(v) => {
+                Err(ModelError::real(&d.dotted(), v, &range.to_string()))
+            }
+            _ => Ok(Some(v)),
         }
+    }
+
+    /// A real value the configuration must give.
+    fn real(&self, p: Param) -> Result<f64, ModelError> {
+        self.opt(p)?.ok_or_else(|| ModelError::Missing {
+            field: p.def().dotted(),
+            hint: "give it in the file, with --set, or start from a preset".to_string(),
+        })
+    }
+
+    /// A real value, or `fallback` when not given.
+    fn real_or(&self, p: Param, fallback: f64) -> Result<f64, ModelError> {
+        Ok(self.opt(p)?.unwrap_or(fallback))
+    }
+
+    /// A word: the one given, else the paper-bench word.
+    fn word(&self, p: Param) -> Result<&str, ModelError> {
+        match (self.0.get(p), p.def().bench) {
+            (Some(Value::Text(w)), _) => Ok(w),
+            (_, params::Bench::Word(w)) => Ok(w),
+            _ => Err(ModelError::Missing {
+                field: p.def().dotted(),
+                hint: p.def().kind.describe(),
+            }),
+        }
+    }
+
+    /// A whole number if given, checked against its range.
+    fn whole(&self, p: Param) -> Result<Option<u64>, ModelError> {
+        let d = p.def();
+        match (self.0.get(p), d.kind) {
+            (Some(Value::Whole(v)), params::Kind::Count { min, max })
+                if !(min..=max).contains(v) =>
+            {
+                Err(ModelError::range(&d.dotted(), v, &d.kind.describe()))
+            }
+            (Some(Value::Whole(v)), _) => Ok(Some(*v)),
+            _ => Ok(None),
+        }
+    }
+
+    /// A flag if given.
+    fn flag(&self, p: Param) -> Option<bool> {
+        match self.0.get(p) {
+            Some(Value::Flag(b)) => Some(*b),
+            _ => None,
+        }
+    }
+
+    /// A text (a path) if given.
+    fn text(&self, p: Param) -> Option<&str> {
+        match self.0.get(p) {
+            Some(Value::Text(t)) => Some(t),
+            _ => None,
+        }
+    }
+}
+
+fn validate_absorber(r: &Reader<'_>) -> Result<Absorber, ModelError> {
+    let i_r = r.real(Param::IR)?;
+    let r_g = r.real(Param::RG)?;
+    let k_e = r.real(Param::KE)?;
+    let k_t = r.real(Param::KT)?;
+    let r_m = r.real(Param::RM)?;
+    let r_r = r.real(Param::RR)?;
+    let m_r = match r.opt(Param::MR)? {
+        Some(m) => m,
+        None => equivalent_inertial_mass(
+            i_r,
+            r.real(Param::JM)?,
+            r.real(Param::JR)?,
+            r.real(Param::JG)?,
+            r_g,
+        ),
     };
     let motor_constant = motor_constant(k_e, k_t, i_r, r_g);
-    let given = [a.d_u.is_some(), a.r_d.is_some(), a.c_s.is_some()]
-        .iter()
-        .filter(|b| **b)
-        .count();
-    if given > 1 {
+    let group = params::Group::Damping;
+    if Param::group(group)
+        .filter(|p| r.0.get(*p).is_some())
+        .count()
+        > 1
+    {
         return Err(ModelError::Conflict {
             field: "absorber".into(),
             message: "give only one of d_u, r_d and c_s".into(),
         });
     }
-    let damping = if let Some(d) = a.d_u {
-        let d = req(Some(d), "absorber.d_u")?;
-        if !(d > 0.0 && d <= 1.0) {
-            return Err(ModelError::range(
-                "absorber.d_u",
-                d,
-                "in (0, 1] (d_u = 0 is open circuit: use c_s = 0)",
-            ));
-        }
+    let damping = if let Some(d) = r.opt(Param::DU)? {
         DampingSetting::Duty(d)
-    } else if let Some(r) = a.r_d {
-        let r = req(Some(r), "absorber.r_d")?;
-        if r.is_nan() || r < r_r {
-            return Err(ModelError::range(
+    } else if let Some(rd) = r.opt(Param::RD)? {
+        if rd < r_r {
+            return Err(ModelError::real(
                 "absorber.r_d",
-                r,
-                &format!("≥ r_r = {r_r} Ω (R_d = R_r/d_u, d_u ≤ 1)"),
+                rd,
+                &format!(
+                    "≥ r_r = {} Ω (R_d = R_r/d_u, d_u ≤ 1)",
+                    crate::fmt::num(r_r)
+                ),
             ));
         }
-        DampingSetting::Resistance(r)
-    } else if let Some(c) = a.c_s {
-        let c = non_negative(Some(c), "absorber.c_s")?;
+        DampingSetting::Resistance(rd)
+    } else if let Some(c) = r.opt(Param::CS)? {
         let c_short = motor_constant / r_m;
         if c >= c_short {
-            return Err(ModelError::range(
+            return Err(ModelError::real(
                 "absorber.c_s",
                 c,
                 &format!("below the short-circuit damping K/R_m = {c_short:.1} N·s/m"),
@@ -538,9 +569,8 @@ fn validate_absorber(raw: &RawConfig) -> Result<Absorber, ModelError> {
     })
 }
 
-fn validate_hvrs(raw: &RawConfig, kind: Kind) -> Result<Hvrs, ModelError> {
-    let h = &raw.hvrs;
-    if kind == Kind::Traditional && h.m_h.is_none() {
+fn validate_hvrs(r: &Reader<'_>, kind: Kind) -> Result<Hvrs, ModelError> {
+    if kind == Kind::Traditional && r.0.get(Param::MH).is_none() {
         // The traditional layout does not use the node; keep harmless values.
         return Ok(Hvrs {
             m_h: 1.0,
@@ -551,173 +581,148 @@ fn validate_hvrs(raw: &RawConfig, kind: Kind) -> Result<Hvrs, ModelError> {
             end_stop: EndStop::Rigid,
         });
     }
-    let m_h = positive(h.m_h, "hvrs.m_h")?;
-    let k_h = positive(h.k_h, "hvrs.k_h")?;
-    let c_h = non_negative(h.c_h, "hvrs.c_h")?;
-    let l_h = match h.l_h {
-        None => f64::INFINITY,
-        Some(l) => {
-            if l.is_nan() || l <= 0.0 {
-                return Err(ModelError::range(
-                    "hvrs.l_h",
-                    l,
-                    "> 0 (inf for no stroke limit)",
-                ));
-            }
-            l
-        }
-    };
-    let inertance_split = unit_interval(h.inertance_split.unwrap_or(0.0), "hvrs.inertance_split")?;
-    let end_stop = match h.end_stop.unwrap_or(EndStopKind::Rigid) {
-        EndStopKind::Rigid => EndStop::Rigid,
-        EndStopKind::Compliant => EndStop::Compliant {
-            k_stop: positive(h.k_stop, "hvrs.k_stop")?,
-            c_stop: non_negative(h.c_stop.or(Some(0.0)), "hvrs.c_stop")?,
+    let end_stop = match r.word(Param::EndStop)? {
+        "compliant" => EndStop::Compliant {
+            k_stop: r.real(Param::KStop)?,
+            c_stop: r.real_or(Param::CStop, 0.0)?,
         },
+        _ => EndStop::Rigid,
     };
     Ok(Hvrs {
-        m_h,
-        k_h,
-        c_h,
-        l_h,
-        inertance_split,
+        m_h: r.real(Param::MH)?,
+        k_h: r.real(Param::KH)?,
+        c_h: r.real(Param::CH)?,
+        l_h: r.real_or(Param::LH, f64::INFINITY)?,
+        inertance_split: r.real_or(Param::InertanceSplit, 0.0)?,
         end_stop,
     })
 }
 
-fn validate_road(raw: &RawConfig) -> Result<RoadSpec, ModelError> {
-    let r = &raw.road;
-    let kind = r.kind.unwrap_or(RoadKind::IsoFiltered);
-    let speed =
-        || -> Result<f64, ModelError> { Ok(positive(r.speed_kmh, "road.speed_kmh")? / 3.6) };
-    let class = || RoadClass::parse(r.class.as_deref().unwrap_or("C"));
-    let seed = r.seed.unwrap_or(1);
+fn validate_road(r: &Reader<'_>) -> Result<RoadSpec, ModelError> {
+    let kind = RoadKind::parse(r.word(Param::RoadKind)?).unwrap_or(RoadKind::IsoFiltered);
+    let speed = || -> Result<f64, ModelError> { Ok(r.real(Param::SpeedKmh)? / 3.6) };
+    let class = || RoadClass::parse(r.word(Param::Class)?);
+    let seed = r.whole(Param::Seed)?.unwrap_or(1);
     Ok(match kind {
         RoadKind::IsoFiltered => RoadSpec::IsoFiltered {
             class: class()?,
             speed: speed()?,
-            intensity: r.intensity.unwrap_or(NoiseIntensity::Unit),
-            n00: positive(r.n00.or(Some(0.011)), "road.n00")?,
+            intensity: NoiseIntensity::parse(r.word(Param::Intensity)?)
+                .unwrap_or(NoiseIntensity::Unit),
+            n00: r.real_or(Param::N00, 0.011)?,
             seed,
         },
         RoadKind::IsoHarmonic => {
-            let n_min = positive(r.n_min.or(Some(0.011)), "road.n_min")?;
-            let n_max = positive(r.n_max.or(Some(2.83)), "road.n_max")?;
+            let n_min = r.real_or(Param::NMin, 0.011)?;
+            let n_max = r.real_or(Param::NMax, 2.83)?;
             if n_max <= n_min {
-                return Err(ModelError::range(
+                return Err(ModelError::real(
                     "road.n_max",
                     n_max,
-                    &format!("> road.n_min = {n_min}"),
-                ));
-            }
-            let harmonics = r.harmonics.unwrap_or(400);
-            if !(1..=100_000).contains(&harmonics) {
-                return Err(ModelError::range(
-                    "road.harmonics",
-                    harmonics,
-                    "in 1..=100000",
+                    &format!("> road.n_min = {}", crate::fmt::num(n_min)),
                 ));
             }
             RoadSpec::IsoHarmonic {
                 class: class()?,
                 speed: speed()?,
-                harmonics,
+                harmonics: r.whole(Param::Harmonics)?.unwrap_or(400) as u32,
                 n_min,
                 n_max,
                 seed,
             }
         }
         RoadKind::Sine => RoadSpec::Sine {
-            amplitude: non_negative(r.amplitude, "road.amplitude")?,
-            frequency: positive(r.frequency, "road.frequency")?,
+            amplitude: r.real(Param::Amplitude)?,
+            frequency: r.real(Param::Frequency)?,
         },
         RoadKind::Csv => RoadSpec::Csv {
-            file: r.file.clone().ok_or_else(|| ModelError::Missing {
-                field: "road.file".into(),
-                hint: "a CSV of distance (m), height (m)".into(),
-            })?,
+            file: r
+                .text(Param::File)
+                .ok_or_else(|| ModelError::Missing {
+                    field: "road.file".into(),
+                    hint: "a CSV of distance (m), height (m)".into(),
+                })?
+                .to_string(),
             speed: speed()?,
         },
         RoadKind::Flat => RoadSpec::Flat,
     })
 }
 
-fn validate_sim(raw: &RawConfig) -> Result<SimSpec, ModelError> {
-    let s = &raw.sim;
-    let dt = positive(s.dt, "sim.dt")?;
-    let t_end = req(s.t_end, "sim.t_end")?;
+fn validate_sim(r: &Reader<'_>) -> Result<SimSpec, ModelError> {
+    let dt = r.real(Param::Dt)?;
+    // t_end is checked against dt rather than its own row's range.
+    let t_end = r.0.real(Param::TEnd).ok_or_else(|| ModelError::Missing {
+        field: "sim.t_end".into(),
+        hint: "give it in the file, with --set, or start from a preset".into(),
+    })?;
     if t_end.is_nan() || t_end < dt || !t_end.is_finite() {
-        return Err(ModelError::range(
+        return Err(ModelError::real(
             "sim.t_end",
             t_end,
-            &format!("finite and ≥ sim.dt = {dt} s"),
+            &format!("finite and ≥ sim.dt = {} s", crate::fmt::num(dt)),
         ));
     }
     let steps_f = (t_end / dt).round();
     if steps_f > MAX_STEPS as f64 {
-        return Err(ModelError::range(
+        return Err(ModelError::real(
             "sim.t_end",
             t_end,
-            &format!("at most {MAX_STEPS} steps of dt = {dt} s"),
+            &format!(
+                "at most {MAX_STEPS} steps of dt = {} s",
+                crate::fmt::num(dt)
+            ),
         ));
     }
-    let t_warmup = non_negative(s.t_warmup.or(Some(0.0)), "sim.t_warmup")?;
+    let t_warmup = r.real_or(Param::TWarmup, 0.0)?;
     if t_warmup >= t_end {
-        return Err(ModelError::range(
+        return Err(ModelError::real(
             "sim.t_warmup",
             t_warmup,
-            &format!("< sim.t_end = {t_end} s"),
+            &format!("< sim.t_end = {} s", crate::fmt::num(t_end)),
         ));
     }
     Ok(SimSpec {
         dt,
         steps: steps_f as u64,
         warmup_steps: (t_warmup / dt).round() as u64,
-        method: s.method.unwrap_or(Method::Exact),
-        energy_audit: s.energy_audit.unwrap_or(false),
+        method: Method::parse(r.word(Param::Method)?).unwrap_or(Method::Exact),
+        energy_audit: r.flag(Param::EnergyAudit).unwrap_or(false),
     })
 }
 
-fn validate_control(raw: &RawConfig, dt: f64) -> Result<ControlSpec, ModelError> {
-    let c = &raw.control;
-    let law = c.law.unwrap_or(ControlLaw::Passive);
+fn validate_control(r: &Reader<'_>, dt: f64) -> Result<ControlSpec, ModelError> {
+    let law = ControlLaw::parse(r.word(Param::Law)?).unwrap_or(ControlLaw::Passive);
     let needs_sky = matches!(law, ControlLaw::Skyhook | ControlLaw::Hybrid);
     let needs_ground = matches!(law, ControlLaw::Groundhook | ControlLaw::Hybrid);
     let c_sky = if needs_sky {
-        non_negative(c.c_sky, "control.c_sky")?
+        r.real(Param::CSky)?
     } else {
-        c.c_sky.unwrap_or(0.0)
+        r.0.real(Param::CSky).unwrap_or(0.0)
     };
     let c_ground = if needs_ground {
-        non_negative(c.c_ground, "control.c_ground")?
+        r.real(Param::CGround)?
     } else {
-        c.c_ground.unwrap_or(0.0)
+        r.0.real(Param::CGround).unwrap_or(0.0)
     };
-    let hybrid_weight = unit_interval(c.hybrid_weight.unwrap_or(0.5), "control.hybrid_weight")?;
-    let duty_min = unit_interval(c.duty_min.unwrap_or(0.0), "control.duty_min")?;
-    let duty_max = unit_interval(c.duty_max.unwrap_or(1.0), "control.duty_max")?;
+    let hybrid_weight = r.real_or(Param::HybridWeight, 0.5)?;
+    let duty_min = r.real_or(Param::DutyMin, 0.0)?;
+    let duty_max = r.real_or(Param::DutyMax, 1.0)?;
     if duty_max <= duty_min {
-        return Err(ModelError::range(
+        return Err(ModelError::real(
             "control.duty_max",
             duty_max,
-            &format!("> control.duty_min = {duty_min}"),
+            &format!("> control.duty_min = {}", crate::fmt::num(duty_min)),
         ));
     }
-    let pwm_levels = c.pwm_levels.unwrap_or(1000);
-    if !(1..=65_536).contains(&pwm_levels) {
-        return Err(ModelError::range(
-            "control.pwm_levels",
-            pwm_levels,
-            "in 1..=65536",
-        ));
-    }
-    let period = positive(c.period.or(Some(dt)), "control.period")?;
+    let pwm_levels = r.whole(Param::PwmLevels)?.unwrap_or(1000) as u32;
+    let period = r.real_or(Param::Period, dt)?;
     let ratio = period / dt;
     if ratio < 0.999_999 || (ratio - ratio.round()).abs() > 1e-6 * ratio.max(1.0) {
-        return Err(ModelError::range(
+        return Err(ModelError::real(
             "control.period",
             period,
-            &format!("a whole multiple of sim.dt = {dt} s"),
+            &format!("a whole multiple of sim.dt = {} s", crate::fmt::num(dt)),
         ));
     }
     Ok(ControlSpec {

@@ -1,7 +1,10 @@
 //! The model layer's error type: every message names the field, the value and the allowed range.
 
+use std::path::PathBuf;
+use std::sync::Arc;
+
 /// Why a configuration, a parameter override or a road file was refused.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[derive(Debug, Clone, thiserror::Error)]
 pub enum ModelError {
     /// A numeric field outside its physical range.
     #[error("{field} = {value} is out of range: must be {range}")]
@@ -12,6 +15,16 @@ pub enum ModelError {
         value: String,
         /// The allowed range in words.
         range: String,
+    },
+    /// A value that is not of the field's kind (a word for a number, an unknown choice).
+    #[error("{field} = '{value}': expected {expected}")]
+    Value {
+        /// Dotted field name.
+        field: String,
+        /// The text given.
+        value: String,
+        /// What the field takes.
+        expected: String,
     },
     /// A field the configuration needs but does not have.
     #[error("{field} is missing: {hint}")]
@@ -29,9 +42,15 @@ pub enum ModelError {
         /// What is wrong.
         message: String,
     },
-    /// The TOML text could not be read (syntax, type or unknown key).
-    #[error("configuration: {0}")]
-    Parse(String),
+    /// The TOML text could not be read (syntax, type or unknown key): one line with the
+    /// parser's message, line and column; [`ModelError::excerpt`] shows the place.
+    #[error("{message}")]
+    Toml {
+        /// What is wrong and where (line, column).
+        message: String,
+        /// The source line with a caret under the place (empty when unknown).
+        excerpt: String,
+    },
     /// An override `--set key=value` names no known parameter.
     #[error("unknown parameter '{key}' (known: {known})")]
     UnknownParameter {
@@ -40,13 +59,21 @@ pub enum ModelError {
         /// The keys that exist.
         known: String,
     },
-    /// A road profile file that cannot be used.
-    #[error("road file {path}: {message}")]
+    /// A road profile file whose contents cannot be used.
+    #[error("road file {}: {message}", path.display())]
     RoadFile {
         /// The path given.
-        path: String,
+        path: PathBuf,
         /// What is wrong, with line number where known.
         message: String,
+    },
+    /// A file that cannot be read.
+    #[error("cannot read {}: {source}", path.display())]
+    Io {
+        /// The path.
+        path: PathBuf,
+        /// What the system said.
+        source: Arc<std::io::Error>,
     },
 }
 
@@ -57,6 +84,40 @@ impl ModelError {
             field: field.to_string(),
             value: value.to_string(),
             range: range.to_string(),
+        }
+    }
+
+    /// Shorthand for [`ModelError::OutOfRange`] of a real value (written as [`crate::fmt::num`]).
+    pub fn real(field: &str, value: f64, range: &str) -> Self {
+        ModelError::range(field, crate::fmt::num(value), range)
+    }
+
+    /// Shorthand for [`ModelError::Io`].
+    pub fn io(path: impl Into<PathBuf>, e: std::io::Error) -> Self {
+        ModelError::Io {
+            path: path.into(),
+            source: Arc::new(e),
+        }
+    }
+
+    /// Lines that show where in a file the error is (a TOML source line and a caret), to
+    /// print after the one-line message; empty for other errors.
+    pub fn excerpt(&self) -> &str {
+        match self {
+            ModelError::Toml { excerpt, .. } => excerpt,
+            _ => "",
+        }
+    }
+
+    /// The dotted field the error is about, where there is one.
+    pub fn field(&self) -> Option<&str> {
+        match self {
+            ModelError::OutOfRange { field, .. }
+            | ModelError::Value { field, .. }
+            | ModelError::Missing { field, .. }
+            | ModelError::Conflict { field, .. } => Some(field),
+            ModelError::UnknownParameter { key, .. } => Some(key),
+            _ => None,
         }
     }
 }

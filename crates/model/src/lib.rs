@@ -7,12 +7,17 @@
 pub mod config;
 pub mod control;
 pub mod error;
+pub mod files;
+pub mod fmt;
+pub mod params;
 pub mod plant;
 pub mod presets;
 pub mod raw;
 pub mod road;
+pub mod words;
 
 pub use config::{Config, Kind, Method};
 pub use error::ModelError;
+pub use params::Param;
 pub use plant::{Mode, ModeSystem, Plant};
 pub use raw::RawConfig;

@@ -82,6 +82,18 @@ impl Mode {
     }
 }
 
+impl std::fmt::Display for Mode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Mode::Free => "free",
+            Mode::LockedUpper => "locked-upper",
+            Mode::LockedLower => "locked-lower",
+            Mode::ContactUpper => "contact-upper",
+            Mode::ContactLower => "contact-lower",
+        })
+    }
+}
+
 /// Second-order form `M q̈ + C q̇ + K q = k_road z_r + c_road ż_r + f_const` of one mode.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MatrixForm {
@@ -235,6 +247,16 @@ impl Plant {
             1
         } else {
             2
+        }
+    }
+
+    /// Keeps a locked node exactly on its stop: s = ±L_h and ṡ = 0 (rounding would otherwise
+    /// let it drift off the constraint surface over many steps).
+    #[inline]
+    pub fn snap(&self, x: &mut State, mode: Mode) {
+        if matches!(mode, Mode::LockedUpper | Mode::LockedLower) {
+            x[VH] = x[VU];
+            x[ZH] = x[ZU] + mode.side() * self.l_h;
         }
     }
 
@@ -457,4 +479,17 @@ impl Plant {
             dissipation,
         }
     }
+}
+
+/// Plastic impact of the node on its stop (SPEC §2): the impulse P along J = (0, 1, −1) that
+/// stops the relative velocity, through the full inerter-coupled mass matrix, so the sprung mass
+/// jumps too. Returns (velocities after, impulse P in N·s, kinetic energy lost in J).
+pub fn plastic_impact(mass: &Mat3, v: &Vec3) -> (Vec3, f64, f64) {
+    let j = Vec3::new(0.0, 1.0, -1.0);
+    let minv = mass.try_inverse().unwrap_or_else(Mat3::identity);
+    let mj = minv * j;
+    let jmj = j.dot(&mj);
+    let jv = j.dot(v);
+    let p = -jv / jmj;
+    (v + mj * p, p, 0.5 * jv * jv / jmj)
 }

@@ -1,118 +1,170 @@
-//! The paper's parameter sets, built in by name (SPEC §3), so `--preset paper-bench` needs no file.
+//! The paper's parameter sets (SPEC §3), built in by name so that `--preset paper-bench` needs
+//! no file. A preset is data: the bench values of the parameter table, then its own settings.
+//! Also the one place a configuration is composed from its sources (preset, file, overrides).
 
 use crate::error::ModelError;
-use crate::raw::RawConfig;
+use crate::params::{Bench, TABLE};
+use crate::raw::{RawConfig, Value};
 
-/// Names of the built-in presets with a one-line description each.
-pub const PRESETS: &[(&str, &str)] = &[
-    (
-        "paper-bench",
-        "Table 5 bench set with Tables 1 and 4: HVRS, R_d = 60 Ω → c_s = 1274.7 N·s/m (Eq. 26), m_r = 58.78 kg (Eq. 3), L_h = 10 mm rigid stop, class C at 60 km/h, unit-intensity noise",
-    ),
-    ("paper-bench-traditional", "paper-bench without HVRS (Eq. 4), the paper's 'without HVRS' column"),
-    (
-        "paper-bench-skyhook",
-        "paper-bench with the Eq. 27 skyhook through the PWM duty (c_sky = 2500 N·s/m, 1000 levels, 1 ms)",
-    ),
-    (
-        "paper-ratios",
-        "Tables 2–3 ratios on m_s = 312.5 kg, k_s = 20 kN/m: ξ = 0.25 → c_s = 1250 N·s/m, c_h = χ ε c_s = 268.75",
-    ),
+/// A built-in parameter set.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Preset {
+    /// Name, as `--preset` and `preset = "…"` take it.
+    pub name: &'static str,
+    /// What it follows, in one line.
+    pub doc: &'static str,
+    /// Settings on top of the bench values of [`TABLE`], as `key=value` texts.
+    pub sets: &'static [(&'static str, &'static str)],
+}
+
+/// The built-in presets.
+pub const PRESETS: &[Preset] = &[
+    Preset {
+        name: "paper-bench",
+        doc: "Table 5 bench set with Tables 1 and 4: HVRS, R_d = 60 Ω → c_s = 1274.7 N·s/m (Eq. 26), m_r = 58.78 kg (Eq. 3), L_h = 10 mm rigid stop, class C at 60 km/h, unit-intensity noise",
+        sets: &[],
+    },
+    Preset {
+        name: "paper-bench-traditional",
+        doc: "paper-bench without HVRS (Eq. 4), the paper's 'without HVRS' column",
+        sets: &[("kind", "traditional")],
+    },
+    Preset {
+        name: "paper-bench-skyhook",
+        doc: "paper-bench with the Eq. 27 skyhook through the PWM duty (c_sky = 2500 N·s/m, 1000 levels, 1 ms)",
+        sets: &[("control.law", "skyhook")],
+    },
+    Preset {
+        name: "paper-ratios",
+        doc: "Tables 2–3 ratios on m_s = 312.5 kg, k_s = 20 kN/m: ξ = 0.25 → c_s = 1250 N·s/m, c_h = χ ε c_s = 268.75",
+        // μ = 0.14, γ = 9, ε = 0.043, ξ = 0.25, β = 1.35, δ = 1.5, χ = 5, ς = 0.006 (tested).
+        sets: &[
+            ("m_u", "43.75"),
+            ("k_u", "180000"),
+            ("c_u", "53.75"),
+            ("c_s", "1250"),
+            ("m_r", "59.0625"),
+            ("k_h", "30000"),
+            ("c_h", "268.75"),
+            ("m_h", "0.2625"),
+        ],
+    },
 ];
 
-const PAPER_BENCH: &str = r#"
-kind = "hvrs"
-[vehicle]
-m_s = 312.5
-m_u = 43.5
-k_s = 20000.0
-k_u = 180000.0
-c_u = 54.8          # ε c_s = 0.043 × 1274.7
-[absorber]
-j_m = 0.000136
-j_r = 0.00005
-j_g = 0.00013
-i_r = 16.0
-r_g = 0.0285
-k_e = 0.057
-k_t = 0.454
-r_m = 1.1
-r_r = 20.0
-r_d = 60.0
-[hvrs]
-m_h = 0.261         # ς m_u = 0.006 × 43.5
-k_h = 30000.0
-c_h = 268.0
-l_h = 0.01          # u_h L_s = 0.1 × 100 mm
-inertance_split = 0.0
-end_stop = "rigid"
-k_stop = 2.0e6
-c_stop = 200.0
-[road]
-kind = "iso-filtered"
-class = "C"
-speed_kmh = 60.0
-intensity = "unit"
-n00 = 0.011
-seed = 1
-[control]
-law = "passive"
-c_sky = 2500.0
-c_ground = 2500.0
-hybrid_weight = 0.5
-duty_min = 0.0
-duty_max = 1.0
-pwm_levels = 1000
-[sim]
-dt = 0.001
-t_end = 20.0
-t_warmup = 0.0
-method = "exact"
-"#;
+/// The bench values of every parameter: the `paper-bench` set.
+fn bench() -> RawConfig {
+    let mut raw = RawConfig::default();
+    for d in TABLE {
+        let v = match d.bench {
+            Bench::Unset => continue,
+            Bench::Real(v) => Value::Real(v),
+            Bench::Whole(v) => Value::Whole(v),
+            Bench::Word(w) => Value::Text(w.to_string()),
+            Bench::Flag(b) => Value::Flag(b),
+        };
+        raw.set(d.id, v);
+    }
+    raw
+}
 
-/// Returns the raw configuration of a named preset.
+/// The raw configuration of a named preset.
 pub fn preset(name: &str) -> Result<RawConfig, ModelError> {
-    let base = || RawConfig::from_toml(PAPER_BENCH);
-    let mut raw = match name {
-        "paper-bench" => base()?,
-        "paper-bench-traditional" => {
-            let mut r = base()?;
-            r.kind = Some(crate::raw::Kind::Traditional);
-            r
-        }
-        "paper-bench-skyhook" => {
-            let mut r = base()?;
-            r.set_str("control.law", "skyhook")?;
-            r
-        }
-        "paper-ratios" => {
-            let mut r = base()?;
-            let m_s: f64 = 312.5;
-            let k_s = 20000.0;
-            let c_s = 2.0 * 0.25 * (k_s * m_s).sqrt();
-            let m_u = 0.14 * m_s;
-            let c_u = 0.043 * c_s;
-            r.set_f64("m_u", m_u)?;
-            r.set_f64("k_u", 9.0 * k_s)?;
-            r.set_f64("c_u", c_u)?;
-            r.set_f64("c_s", c_s)?;
-            r.set_f64("m_r", 1.35 * m_u)?;
-            r.set_f64("k_h", 1.5 * k_s)?;
-            r.set_f64("c_h", 5.0 * c_u)?;
-            r.set_f64("m_h", 0.006 * m_u)?;
-            r
-        }
-        _ => {
-            return Err(ModelError::range(
-                "preset",
-                format!("'{name}'"),
-                &format!(
-                    "one of {}",
-                    PRESETS.iter().map(|p| p.0).collect::<Vec<_>>().join(", ")
-                ),
-            ))
-        }
-    };
-    raw.preset = None;
+    let p = PRESETS.iter().find(|p| p.name == name).ok_or_else(|| {
+        ModelError::range(
+            "preset",
+            format!("'{name}'"),
+            &format!(
+                "one of {}",
+                PRESETS
+                    .iter()
+                    .map(|p| p.name)
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        )
+    })?;
+    let mut raw = bench();
+    for (k, v) in p.sets {
+        raw.set_str(k, v)?;
+    }
     Ok(raw)
+}
+
+/// The configuration with its preset applied underneath (a file that says
+/// `preset = "paper-bench"` and overrides one field); unchanged when it names none.
+pub fn resolve(raw: &RawConfig) -> Result<RawConfig, ModelError> {
+    let mut out = match &raw.preset {
+        Some(name) => raw.clone().over(&preset(name)?),
+        None => raw.clone(),
+    };
+    out.preset = None;
+    Ok(out)
+}
+
+/// The configuration a user describes: a preset (default `paper-bench` when neither preset nor
+/// TOML is given), then TOML text (which may name its own preset; `preset` wins over it), then
+/// `key=value` overrides. The CLI and the Python API both build configurations through this.
+pub fn compose(
+    preset_name: Option<&str>,
+    toml_text: Option<&str>,
+    overrides: &[(String, String)],
+) -> Result<RawConfig, ModelError> {
+    let mut raw = match toml_text {
+        Some(text) => {
+            let mut r = RawConfig::from_toml(text)?;
+            if let Some(p) = preset_name {
+                r.preset = Some(p.to_string());
+            }
+            resolve(&r)?
+        }
+        None => preset(preset_name.unwrap_or("paper-bench"))?,
+    };
+    for (k, v) in overrides {
+        raw.set_str(k.trim(), v.trim())?;
+    }
+    Ok(raw)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::Param;
+
+    #[test]
+    fn paper_ratios_are_the_ratios_of_tables_2_and_3() {
+        let r = preset("paper-ratios").expect("preset");
+        let (m_s, k_s) = (312.5f64, 20000.0f64);
+        let c_s = 2.0 * 0.25 * (k_s * m_s).sqrt();
+        let m_u = 0.14 * m_s;
+        let c_u = 0.043 * c_s;
+        let close = |p: Param, want: f64| {
+            let got = r.real(p).expect("set");
+            assert!((got - want).abs() <= 1e-12 * want, "{p:?}: {got} vs {want}");
+        };
+        close(Param::CS, c_s);
+        close(Param::MU, m_u);
+        close(Param::KU, 9.0 * k_s);
+        close(Param::CU, c_u);
+        close(Param::MR, 1.35 * m_u);
+        close(Param::KH, 1.5 * k_s);
+        close(Param::CH, 5.0 * c_u);
+        close(Param::MH, 0.006 * m_u);
+        assert_eq!(r.real(Param::RD), None, "c_s replaces R_d");
+    }
+
+    #[test]
+    fn a_file_may_name_a_preset_and_the_caller_may_replace_it() {
+        let text = "preset = \"paper-bench-traditional\"\n[hvrs]\nk_h = 1.0\n";
+        let r = compose(None, Some(text), &[]).expect("file preset");
+        assert_eq!(r.get(Param::Kind), Some(&Value::Text("traditional".into())));
+        let r = compose(
+            Some("paper-bench"),
+            Some(text),
+            &[("k_h".into(), "2".into())],
+        )
+        .expect("caller preset");
+        assert_eq!(r.get(Param::Kind), Some(&Value::Text("hvrs".into())));
+        assert_eq!(r.real(Param::KH), Some(2.0));
+        assert!(preset("nope").is_err());
+    }
 }

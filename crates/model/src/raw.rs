@@ -1,587 +1,233 @@
-//! The TOML-facing configuration: every field optional so that a file can start from a preset
-//! and override only what differs. Converted once to the validated [`crate::Config`].
+//! The configuration as a user writes it: every parameter optional, so that a file can start
+//! from a preset and override only what differs. Read from and written to TOML through the
+//! parameter table ([`crate::params::TABLE`]); validated once into [`crate::Config`].
 
-use serde::{Deserialize, Serialize};
+use std::fmt;
+
+use serde::de::{self, DeserializeSeed, MapAccess, Visitor};
+use serde::ser::SerializeMap;
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 use crate::error::ModelError;
+use crate::params::{Kind, Param, ParamDef, Section, TABLE};
 
-/// Which suspension layout to simulate (SPEC §2).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Kind {
-    /// Eq. 4: spring, damper and inerter all between sprung and unsprung mass.
-    Traditional,
-    /// Eq. 10: shock absorber between sprung mass and the HVRS node.
-    Hvrs,
+/// A parameter's value as given, not yet validated against its range.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Value {
+    /// A real number (SI; `inf` allowed where the parameter's range says so).
+    Real(f64),
+    /// A whole number.
+    Whole(u64),
+    /// A word of the parameter's list, or a file path.
+    Text(String),
+    /// true or false.
+    Flag(bool),
 }
 
-/// How the HVRS stroke limit L_h is enforced (SPEC §2).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum EndStopKind {
-    /// Plastic impact on a rigid stop, resolved with the coupled mass matrix.
-    Rigid,
-    /// A rubber buffer: stop stiffness and damping beyond L_h.
-    Compliant,
+impl fmt::Display for Value {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Value::Real(v) => write!(f, "{}", crate::fmt::num(*v)),
+            Value::Whole(v) => write!(f, "{v}"),
+            Value::Text(s) => write!(f, "{s}"),
+            Value::Flag(b) => write!(f, "{b}"),
+        }
+    }
 }
 
-/// Road excitation models (SPEC §4).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum RoadKind {
-    /// First-order filtered white noise, `ż_r = −2π n00 v z_r + 2π n0 √(G_d v) w`.
-    IsoFiltered,
-    /// Harmonic superposition with the exact ISO 8608 spectrum.
-    IsoHarmonic,
-    /// A sine in time: amplitude (m) and frequency (Hz).
-    Sine,
-    /// A measured profile, CSV of distance (m), height (m).
-    Csv,
-    /// A flat road (free response from the initial state).
-    Flat,
-}
+/// Sections a configuration file always has (written even when empty, so that the text of a
+/// sweep spec, and with it its hash, stays what earlier versions wrote).
+const ALWAYS_WRITTEN: [Section; 6] = [
+    Section::Vehicle,
+    Section::Absorber,
+    Section::Hvrs,
+    Section::Road,
+    Section::Control,
+    Section::Sim,
+];
 
-/// White-noise intensity convention of the filtered road (SPEC §4).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum NoiseIntensity {
-    /// Unit two-sided intensity: road-velocity PSD twice ISO; matches the paper's Table 6.
-    Unit,
-    /// Intensity 1/2: road-velocity PSD equals ISO `4π² G_d(n0) n0² v`.
-    Iso,
-}
-
-/// Semi-active control laws (SPEC §6).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum ControlLaw {
-    /// Constant damping from the absorber's duty, resistance or c_s.
-    Passive,
-    /// Eq. 27 skyhook on sprung velocity.
-    Skyhook,
-    /// Groundhook on the damper's lower-end velocity.
-    Groundhook,
-    /// Weighted sum of skyhook and groundhook forces.
-    Hybrid,
-}
-
-/// Time-stepping method.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Method {
-    /// Exact discretisation of each linear mode (matrix exponential, road input held per step).
-    Exact,
-    /// Classic fourth-order Runge–Kutta, input held per step; refused beyond its stability limit.
-    Rk4,
-}
-
-/// Vehicle quarter-car parameters (SI).
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, rename_all = "snake_case")]
-pub struct RawVehicle {
-    /// Sprung mass, kg.
-    pub m_s: Option<f64>,
-    /// Unsprung mass, kg.
-    pub m_u: Option<f64>,
-    /// Suspension spring, N/m.
-    pub k_s: Option<f64>,
-    /// Tyre stiffness, N/m.
-    pub k_u: Option<f64>,
-    /// Tyre damping, N·s/m.
-    pub c_u: Option<f64>,
-}
-
-/// Regenerative shock absorber (Tables 1 and 4).
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, rename_all = "snake_case")]
-pub struct RawAbsorber {
-    /// Motor inertia, kg·m².
-    pub j_m: Option<f64>,
-    /// Planetary gearbox inertia, kg·m².
-    pub j_r: Option<f64>,
-    /// Pinion inertia, kg·m².
-    pub j_g: Option<f64>,
-    /// Gearbox ratio, –.
-    pub i_r: Option<f64>,
-    /// Pinion pitch radius, m.
-    pub r_g: Option<f64>,
-    /// Back-EMF constant, V/(r/min).
-    pub k_e: Option<f64>,
-    /// Torque constant, N·m/A.
-    pub k_t: Option<f64>,
-    /// Motor winding resistance, Ω.
-    pub r_m: Option<f64>,
-    /// Dissipation (load) resistor, Ω.
-    pub r_r: Option<f64>,
-    /// PWM duty of the load switch, (0, 1]; one of d_u, r_d, c_s.
-    pub d_u: Option<f64>,
-    /// Effective dissipation resistance, Ω; one of d_u, r_d, c_s.
-    pub r_d: Option<f64>,
-    /// Damping coefficient given directly, N·s/m; one of d_u, r_d, c_s.
-    pub c_s: Option<f64>,
-    /// Equivalent inertial mass given directly, kg (overrides Eq. 3).
-    pub m_r: Option<f64>,
-}
-
-/// High-frequency vibration reduction structure.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, rename_all = "snake_case")]
-pub struct RawHvrs {
-    /// Node mass, kg.
-    pub m_h: Option<f64>,
-    /// HVRS stiffness, N/m.
-    pub k_h: Option<f64>,
-    /// HVRS damping, N·s/m.
-    pub c_h: Option<f64>,
-    /// Stroke limit, m (`inf` or absent: no limit).
-    pub l_h: Option<f64>,
-    /// Fraction of m_r on the wheel side of the HVRS, [0, 1].
-    pub inertance_split: Option<f64>,
-    /// End-stop model.
-    pub end_stop: Option<EndStopKind>,
-    /// Compliant stop stiffness, N/m.
-    pub k_stop: Option<f64>,
-    /// Compliant stop damping, N·s/m.
-    pub c_stop: Option<f64>,
-}
-
-/// Road input.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, rename_all = "snake_case")]
-pub struct RawRoad {
-    /// Road model.
-    pub kind: Option<RoadKind>,
-    /// ISO 8608 class, A..H.
-    pub class: Option<String>,
-    /// Vehicle speed, km/h.
-    pub speed_kmh: Option<f64>,
-    /// White-noise intensity convention (filtered road).
-    pub intensity: Option<NoiseIntensity>,
-    /// Lower cut-off spatial frequency of the filter, cycle/m.
-    pub n00: Option<f64>,
-    /// Random seed.
-    pub seed: Option<u64>,
-    /// Number of harmonics (harmonic road).
-    pub harmonics: Option<u32>,
-    /// Lowest spatial frequency, cycle/m (harmonic road).
-    pub n_min: Option<f64>,
-    /// Highest spatial frequency, cycle/m (harmonic road).
-    pub n_max: Option<f64>,
-    /// Sine amplitude, m.
-    pub amplitude: Option<f64>,
-    /// Sine frequency, Hz.
-    pub frequency: Option<f64>,
-    /// Measured profile, CSV of distance (m), height (m).
-    pub file: Option<String>,
-}
-
-/// Controller.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, rename_all = "snake_case")]
-pub struct RawControl {
-    /// Control law.
-    pub law: Option<ControlLaw>,
-    /// Skyhook coefficient, N·s/m.
-    pub c_sky: Option<f64>,
-    /// Groundhook coefficient, N·s/m.
-    pub c_ground: Option<f64>,
-    /// Hybrid weight of skyhook, [0, 1].
-    pub hybrid_weight: Option<f64>,
-    /// Smallest PWM duty, [0, 1].
-    pub duty_min: Option<f64>,
-    /// Largest PWM duty, (0, 1].
-    pub duty_max: Option<f64>,
-    /// PWM resolution: number of duty steps between 0 and 1.
-    pub pwm_levels: Option<u32>,
-    /// Control period, s (a whole number of time steps).
-    pub period: Option<f64>,
-}
-
-/// Simulation settings.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, rename_all = "snake_case")]
-pub struct RawSim {
-    /// Time step, s.
-    pub dt: Option<f64>,
-    /// Duration, s.
-    pub t_end: Option<f64>,
-    /// Metrics ignore samples before this time, s.
-    pub t_warmup: Option<f64>,
-    /// Time-stepping method.
-    pub method: Option<Method>,
-    /// Account every joule (road work, storage, dissipation, impacts) exactly; costs time.
-    pub energy_audit: Option<bool>,
-}
-
-/// A whole configuration as read from TOML.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, rename_all = "snake_case")]
+/// A whole configuration as read from TOML, `--set` or Python keywords.
+#[derive(Debug, Clone, PartialEq)]
 pub struct RawConfig {
-    /// Start from this built-in preset, then apply the file's fields.
+    /// Start from this built-in preset, then apply the given values.
     pub preset: Option<String>,
-    /// Suspension layout.
-    pub kind: Option<Kind>,
-    /// Vehicle.
-    #[serde(default)]
-    pub vehicle: RawVehicle,
-    /// Shock absorber.
-    #[serde(default)]
-    pub absorber: RawAbsorber,
-    /// HVRS.
-    #[serde(default)]
-    pub hvrs: RawHvrs,
-    /// Road.
-    #[serde(default)]
-    pub road: RawRoad,
-    /// Control.
-    #[serde(default)]
-    pub control: RawControl,
-    /// Simulation.
-    #[serde(default)]
-    pub sim: RawSim,
+    values: Vec<Option<Value>>,
 }
 
-macro_rules! merge_section {
-    ($dst:expr, $src:expr, $($f:ident),*) => { $( if $src.$f.is_some() { $dst.$f = $src.$f.clone(); } )* };
+impl Default for RawConfig {
+    fn default() -> Self {
+        RawConfig {
+            preset: None,
+            values: vec![None; Param::COUNT],
+        }
+    }
 }
-
-/// Numeric parameters that `--set` and sweep axes can change, as (section, name).
-pub const NUMERIC_PARAMETERS: &[(&str, &str)] = &[
-    ("vehicle", "m_s"),
-    ("vehicle", "m_u"),
-    ("vehicle", "k_s"),
-    ("vehicle", "k_u"),
-    ("vehicle", "c_u"),
-    ("absorber", "j_m"),
-    ("absorber", "j_r"),
-    ("absorber", "j_g"),
-    ("absorber", "i_r"),
-    ("absorber", "r_g"),
-    ("absorber", "k_e"),
-    ("absorber", "k_t"),
-    ("absorber", "r_m"),
-    ("absorber", "r_r"),
-    ("absorber", "d_u"),
-    ("absorber", "r_d"),
-    ("absorber", "c_s"),
-    ("absorber", "m_r"),
-    ("hvrs", "m_h"),
-    ("hvrs", "k_h"),
-    ("hvrs", "c_h"),
-    ("hvrs", "l_h"),
-    ("hvrs", "inertance_split"),
-    ("hvrs", "k_stop"),
-    ("hvrs", "c_stop"),
-    ("road", "speed_kmh"),
-    ("road", "n00"),
-    ("road", "n_min"),
-    ("road", "n_max"),
-    ("road", "amplitude"),
-    ("road", "frequency"),
-    ("control", "c_sky"),
-    ("control", "c_ground"),
-    ("control", "hybrid_weight"),
-    ("control", "duty_min"),
-    ("control", "duty_max"),
-    ("control", "period"),
-    ("sim", "dt"),
-    ("sim", "t_end"),
-    ("sim", "t_warmup"),
-];
-
-/// Parameters that take a word or an integer rather than a real number.
-pub const OTHER_PARAMETERS: &[(&str, &str)] = &[
-    ("", "kind"),
-    ("hvrs", "end_stop"),
-    ("road", "kind"),
-    ("road", "class"),
-    ("road", "intensity"),
-    ("road", "seed"),
-    ("road", "harmonics"),
-    ("road", "file"),
-    ("control", "law"),
-    ("control", "pwm_levels"),
-    ("sim", "method"),
-    ("sim", "energy_audit"),
-];
 
 impl RawConfig {
-    /// Parses TOML text; unknown keys and wrong types are refused with the offending key.
+    /// Parses TOML text; unknown keys and wrong types are refused naming the key, with the
+    /// parser's line and caret.
     pub fn from_toml(text: &str) -> Result<Self, ModelError> {
-        toml::from_str(text).map_err(|e| ModelError::Parse(one_line(&e.to_string())))
+        toml::from_str(text).map_err(|e| toml_error(text, &e))
     }
 
-    /// The configuration a user describes: a preset (default `paper-bench` when neither preset
-    /// nor TOML is given), then TOML text (which may name its own preset), then `key=value`
-    /// overrides. The CLI and the Python API both build configurations through this.
-    pub fn compose(
-        preset: Option<&str>,
-        toml_text: Option<&str>,
-        overrides: &[(String, String)],
-    ) -> Result<RawConfig, ModelError> {
-        let mut raw = match (toml_text, preset) {
-            (Some(text), p) => {
-                let mut r = RawConfig::from_toml(text)?;
-                if let Some(name) = p.map(str::to_string).or(r.preset.clone()) {
-                    r = r.over(&crate::presets::preset(&name)?);
-                }
-                r.preset = None;
-                r
-            }
-            (None, Some(p)) => crate::presets::preset(p)?,
-            (None, None) => crate::presets::preset("paper-bench")?,
-        };
-        for (k, v) in overrides {
-            raw.set_str(k.trim(), v.trim())?;
-        }
-        Ok(raw)
-    }
-
-    /// Serialises back to TOML (used to store a sweep's baseline and a run's provenance).
+    /// Serialises back to TOML (a sweep's baseline, a run's provenance).
     pub fn to_toml(&self) -> String {
         toml::to_string(self).unwrap_or_default()
     }
 
-    /// Fills every field `self` leaves empty from `base` (a preset): `self` wins.
-    pub fn over(self, base: &RawConfig) -> RawConfig {
-        let mut out = base.clone();
-        out.preset = self.preset.clone();
-        if self.kind.is_some() {
-            out.kind = self.kind;
-        }
-        merge_section!(out.vehicle, self.vehicle, m_s, m_u, k_s, k_u, c_u);
-        let a = &self.absorber;
-        if a.d_u.is_some() || a.r_d.is_some() || a.c_s.is_some() {
-            out.absorber.d_u = None;
-            out.absorber.r_d = None;
-            out.absorber.c_s = None;
-        }
-        merge_section!(
-            out.absorber,
-            self.absorber,
-            j_m,
-            j_r,
-            j_g,
-            i_r,
-            r_g,
-            k_e,
-            k_t,
-            r_m,
-            r_r,
-            d_u,
-            r_d,
-            c_s,
-            m_r
-        );
-        merge_section!(
-            out.hvrs,
-            self.hvrs,
-            m_h,
-            k_h,
-            c_h,
-            l_h,
-            inertance_split,
-            end_stop,
-            k_stop,
-            c_stop
-        );
-        merge_section!(
-            out.road, self.road, kind, class, speed_kmh, intensity, n00, seed, harmonics, n_min,
-            n_max, amplitude, frequency, file
-        );
-        merge_section!(
-            out.control,
-            self.control,
-            law,
-            c_sky,
-            c_ground,
-            hybrid_weight,
-            duty_min,
-            duty_max,
-            pwm_levels,
-            period
-        );
-        merge_section!(out.sim, self.sim, dt, t_end, t_warmup, method, energy_audit);
-        out
+    /// The value given for a parameter.
+    pub fn get(&self, p: Param) -> Option<&Value> {
+        self.values[p as usize].as_ref()
     }
 
-    /// Resolves a short (`k_h`) or dotted (`hvrs.k_h`) parameter name to (section, name).
-    pub fn resolve_key(key: &str) -> Result<(&'static str, &'static str), ModelError> {
-        let (sec, name) = match key.split_once('.') {
-            Some((s, n)) => (Some(s), n),
-            None => (None, key),
-        };
-        let all = NUMERIC_PARAMETERS.iter().chain(OTHER_PARAMETERS.iter());
-        let found: Vec<_> = all
-            .filter(|(s, n)| *n == name && sec.is_none_or(|want| want == *s))
-            .collect();
-        // A bare name shared by a section and the top level (kind) means the top level.
-        let top = found.iter().find(|(s, _)| s.is_empty());
-        match (found.as_slice(), top) {
-            (_, Some(t)) if sec.is_none() => Ok(**t),
-            ([one], _) => Ok(**one),
-            _ => Err(ModelError::UnknownParameter {
-                key: key.to_string(),
-                known: known_keys(),
-            }),
+    /// A real-valued parameter, if given.
+    pub fn real(&self, p: Param) -> Option<f64> {
+        match self.get(p) {
+            Some(Value::Real(v)) => Some(*v),
+            _ => None,
         }
     }
 
-    /// Sets a real-valued parameter by name, e.g. `set_f64("k_h", 40000.0)`. Setting one of
-    /// d_u, r_d, c_s clears the other two, since they are alternative ways to give the damping.
+    /// Sets a parameter; setting one of a group (d_u, r_d, c_s) clears the others, since they
+    /// are alternative ways to give one quantity.
+    pub fn set(&mut self, p: Param, v: Value) {
+        if let Some(g) = p.def().group {
+            for q in Param::group(g) {
+                self.values[q as usize] = None;
+            }
+        }
+        self.values[p as usize] = Some(v);
+    }
+
+    /// Forgets a parameter's value.
+    pub fn clear(&mut self, p: Param) {
+        self.values[p as usize] = None;
+    }
+
+    /// Resolves a short (`k_h`) or dotted (`hvrs.k_h`) parameter name.
+    pub fn resolve_key(key: &str) -> Result<Param, ModelError> {
+        Param::lookup(key.trim()).ok_or_else(|| ModelError::UnknownParameter {
+            key: key.to_string(),
+            known: crate::params::known_names(),
+        })
+    }
+
+    /// Sets a real-valued parameter by name, e.g. `set_f64("k_h", 40000.0)`.
     pub fn set_f64(&mut self, key: &str, value: f64) -> Result<(), ModelError> {
-        let (sec, name) = Self::resolve_key(key)?;
-        if sec == "absorber" && matches!(name, "d_u" | "r_d" | "c_s") {
-            self.absorber.d_u = None;
-            self.absorber.r_d = None;
-            self.absorber.c_s = None;
-        }
-        match self.f64_slot(sec, name) {
-            Some(slot) => {
-                *slot = Some(value);
+        let p = Self::resolve_key(key)?;
+        match p.def().kind {
+            Kind::Real(_) => {
+                self.set(p, Value::Real(value));
                 Ok(())
             }
-            None => self.set_str(key, &format!("{value}")),
+            _ => self.set_str(key, &crate::fmt::num(value)),
         }
     }
 
     /// Sets any parameter from its text form (`--set k_h=40000`, `--set road.class=D`).
-    pub fn set_str(&mut self, key: &str, value: &str) -> Result<(), ModelError> {
-        let (sec, name) = Self::resolve_key(key)?;
-        if self.f64_slot(sec, name).is_some() {
-            let v = parse_real(value).ok_or_else(|| {
-                ModelError::Parse(format!("{sec}.{name} = '{value}' is not a number"))
-            })?;
-            return self.set_f64(key, v);
-        }
-        let bad =
-            |what: &str| ModelError::Parse(format!("{}{name} = '{value}': {what}", prefix(sec)));
-        match (sec, name) {
-            ("", "kind") => self.kind = Some(parse_word(value).map_err(|e| bad(&e))?),
-            ("hvrs", "end_stop") => {
-                self.hvrs.end_stop = Some(parse_word(value).map_err(|e| bad(&e))?)
-            }
-            ("road", "kind") => self.road.kind = Some(parse_word(value).map_err(|e| bad(&e))?),
-            ("road", "intensity") => {
-                self.road.intensity = Some(parse_word(value).map_err(|e| bad(&e))?)
-            }
-            ("road", "class") => self.road.class = Some(value.to_string()),
-            ("road", "file") => self.road.file = Some(value.to_string()),
-            ("road", "seed") => {
-                self.road.seed = Some(
-                    value
-                        .parse()
-                        .map_err(|_| bad("expected a whole number ≥ 0"))?,
-                )
-            }
-            ("road", "harmonics") => {
-                self.road.harmonics = Some(
-                    value
-                        .parse()
-                        .map_err(|_| bad("expected a whole number ≥ 1"))?,
-                )
-            }
-            ("control", "law") => self.control.law = Some(parse_word(value).map_err(|e| bad(&e))?),
-            ("control", "pwm_levels") => {
-                self.control.pwm_levels = Some(
-                    value
-                        .parse()
-                        .map_err(|_| bad("expected a whole number ≥ 1"))?,
-                )
-            }
-            ("sim", "method") => self.sim.method = Some(parse_word(value).map_err(|e| bad(&e))?),
-            ("sim", "energy_audit") => {
-                self.sim.energy_audit =
-                    Some(value.parse().map_err(|_| bad("expected true or false"))?)
-            }
-            _ => {
-                return Err(ModelError::UnknownParameter {
-                    key: key.to_string(),
-                    known: known_keys(),
-                })
-            }
-        }
+    pub fn set_str(&mut self, key: &str, text: &str) -> Result<(), ModelError> {
+        let p = Self::resolve_key(key)?;
+        let v = parse_text(p.def(), text.trim())?;
+        self.set(p, v);
         Ok(())
     }
 
-    /// Reads a real-valued parameter (None when unset or not real-valued).
-    pub fn get_f64(&mut self, key: &str) -> Option<f64> {
-        let (sec, name) = Self::resolve_key(key).ok()?;
-        self.f64_slot(sec, name).and_then(|s| *s)
+    /// Reads a real-valued parameter by name (None when unset or not real-valued).
+    pub fn get_f64(&self, key: &str) -> Option<f64> {
+        self.real(Param::lookup(key)?)
     }
 
-    fn f64_slot(&mut self, sec: &str, name: &str) -> Option<&mut Option<f64>> {
-        let v = &mut self.vehicle;
-        let a = &mut self.absorber;
-        let h = &mut self.hvrs;
-        let r = &mut self.road;
-        let c = &mut self.control;
-        let s = &mut self.sim;
-        Some(match (sec, name) {
-            ("vehicle", "m_s") => &mut v.m_s,
-            ("vehicle", "m_u") => &mut v.m_u,
-            ("vehicle", "k_s") => &mut v.k_s,
-            ("vehicle", "k_u") => &mut v.k_u,
-            ("vehicle", "c_u") => &mut v.c_u,
-            ("absorber", "j_m") => &mut a.j_m,
-            ("absorber", "j_r") => &mut a.j_r,
-            ("absorber", "j_g") => &mut a.j_g,
-            ("absorber", "i_r") => &mut a.i_r,
-            ("absorber", "r_g") => &mut a.r_g,
-            ("absorber", "k_e") => &mut a.k_e,
-            ("absorber", "k_t") => &mut a.k_t,
-            ("absorber", "r_m") => &mut a.r_m,
-            ("absorber", "r_r") => &mut a.r_r,
-            ("absorber", "d_u") => &mut a.d_u,
-            ("absorber", "r_d") => &mut a.r_d,
-            ("absorber", "c_s") => &mut a.c_s,
-            ("absorber", "m_r") => &mut a.m_r,
-            ("hvrs", "m_h") => &mut h.m_h,
-            ("hvrs", "k_h") => &mut h.k_h,
-            ("hvrs", "c_h") => &mut h.c_h,
-            ("hvrs", "l_h") => &mut h.l_h,
-            ("hvrs", "inertance_split") => &mut h.inertance_split,
-            ("hvrs", "k_stop") => &mut h.k_stop,
-            ("hvrs", "c_stop") => &mut h.c_stop,
-            ("road", "speed_kmh") => &mut r.speed_kmh,
-            ("road", "n00") => &mut r.n00,
-            ("road", "n_min") => &mut r.n_min,
-            ("road", "n_max") => &mut r.n_max,
-            ("road", "amplitude") => &mut r.amplitude,
-            ("road", "frequency") => &mut r.frequency,
-            ("control", "c_sky") => &mut c.c_sky,
-            ("control", "c_ground") => &mut c.c_ground,
-            ("control", "hybrid_weight") => &mut c.hybrid_weight,
-            ("control", "duty_min") => &mut c.duty_min,
-            ("control", "duty_max") => &mut c.duty_max,
-            ("control", "period") => &mut c.period,
-            ("sim", "dt") => &mut s.dt,
-            ("sim", "t_end") => &mut s.t_end,
-            ("sim", "t_warmup") => &mut s.t_warmup,
-            _ => return None,
-        })
+    /// Fills every parameter `self` leaves empty from `base` (a preset): `self` wins, and a
+    /// group member given in `self` replaces the whole group of `base`.
+    pub fn over(self, base: &RawConfig) -> RawConfig {
+        let mut out = base.clone();
+        out.preset = self.preset.clone();
+        // A group given here replaces the base's group as a whole; two members given here
+        // both stay, for validation to refuse.
+        for d in TABLE.iter().filter(|d| self.get(d.id).is_some()) {
+            if let Some(g) = d.group {
+                for q in Param::group(g) {
+                    out.values[q as usize] = None;
+                }
+            }
+        }
+        for (i, v) in self.values.into_iter().enumerate() {
+            if v.is_some() {
+                out.values[i] = v;
+            }
+        }
+        out
+    }
+
+    /// The parameters of a section that are set, in table order.
+    fn section(&self, s: Section) -> impl Iterator<Item = (&'static ParamDef, &Value)> {
+        TABLE
+            .iter()
+            .filter(move |d| d.section == s)
+            .filter_map(|d| self.get(d.id).map(|v| (d, v)))
     }
 }
 
-fn prefix(sec: &str) -> String {
-    if sec.is_empty() {
-        String::new()
-    } else {
-        format!("{sec}.")
+/// A TOML error as a [`ModelError::Toml`]: the parser's message on the first line with the
+/// line and column, then the source line with a caret under the place.
+pub fn toml_error(text: &str, e: &toml::de::Error) -> ModelError {
+    let message = e.message().trim().replace('\n', " ");
+    let Some(span) = e.span() else {
+        return ModelError::Toml {
+            message,
+            excerpt: String::new(),
+        };
+    };
+    let start = span.start.min(text.len());
+    let line_start = text[..start].rfind('\n').map_or(0, |i| i + 1);
+    let line_end = text[start..].find('\n').map_or(text.len(), |i| start + i);
+    let line_no = text[..start].matches('\n').count() + 1;
+    let col = text[line_start..start].chars().count() + 1;
+    let source = &text[line_start..line_end];
+    let width = text[start..span.end.clamp(start, line_end)]
+        .chars()
+        .count()
+        .max(1);
+    let gutter = line_no.to_string().len();
+    ModelError::Toml {
+        message: format!("{message} (line {line_no}, column {col})"),
+        excerpt: format!(
+            "{:gutter$} |\n{line_no} | {source}\n{:gutter$} | {}{}",
+            "",
+            "",
+            " ".repeat(col - 1),
+            "^".repeat(width)
+        ),
     }
 }
 
-/// All parameter names, comma-separated, for error messages.
-pub fn known_keys() -> String {
-    NUMERIC_PARAMETERS
-        .iter()
-        .chain(OTHER_PARAMETERS.iter())
-        .map(|(_, n)| *n)
-        .collect::<Vec<_>>()
-        .join(", ")
+/// Parses the text form of a parameter's value by its kind; the message names the field.
+pub fn parse_text(d: &ParamDef, text: &str) -> Result<Value, ModelError> {
+    let bad = |what: &str| ModelError::Value {
+        field: d.dotted(),
+        value: text.to_string(),
+        expected: what.to_string(),
+    };
+    Ok(match d.kind {
+        Kind::Real(_) => Value::Real(parse_real(text).ok_or_else(|| bad("a number"))?),
+        Kind::Count { min, max } => Value::Whole(
+            text.parse()
+                .map_err(|_| bad(&format!("a whole number in {min}..={max}")))?,
+        ),
+        Kind::Seed => Value::Whole(text.parse().map_err(|_| bad("a whole number ≥ 0"))?),
+        Kind::Word(words) => Value::Text(
+            words
+                .iter()
+                .find(|w| w.eq_ignore_ascii_case(text))
+                .ok_or_else(|| bad(&format!("one of {}", words.join(", "))))?
+                .to_string(),
+        ),
+        Kind::Flag => Value::Flag(text.parse().map_err(|_| bad("true or false"))?),
+        Kind::Path => Value::Text(text.to_string()),
+    })
 }
 
-/// Parses a real number, accepting `inf` and `infinity` for unbounded stroke.
+/// Parses a real number, accepting `inf` and `infinity` for an unbounded stroke.
 pub fn parse_real(s: &str) -> Option<f64> {
     let t = s.trim();
     match t.to_ascii_lowercase().as_str() {
@@ -590,16 +236,307 @@ pub fn parse_real(s: &str) -> Option<f64> {
     }
 }
 
-fn parse_word<T: for<'de> Deserialize<'de>>(value: &str) -> Result<T, String> {
-    T::deserialize(serde::de::value::StrDeserializer::<serde::de::value::Error>::new(value))
-        .map_err(|e| e.to_string())
+impl Serialize for Value {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Value::Real(v) => s.serialize_f64(*v),
+            Value::Whole(v) => s.serialize_u64(*v),
+            Value::Text(t) => s.serialize_str(t),
+            Value::Flag(b) => s.serialize_bool(*b),
+        }
+    }
 }
 
-/// Folds a multi-line parser message into one line.
-pub fn one_line(s: &str) -> String {
-    s.split('\n')
-        .map(str::trim)
-        .filter(|l| !l.is_empty() && !l.chars().all(|c| c == '|' || c == '^' || c == ' '))
-        .collect::<Vec<_>>()
-        .join(" ")
+/// The set parameters of one section, as a TOML table.
+struct SectionView<'a>(&'a RawConfig, Section);
+
+impl Serialize for SectionView<'_> {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let mut m = s.serialize_map(None)?;
+        for (d, v) in self.0.section(self.1) {
+            m.serialize_entry(d.name, v)?;
+        }
+        m.end()
+    }
+}
+
+impl Serialize for RawConfig {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let mut m = s.serialize_map(None)?;
+        if let Some(p) = &self.preset {
+            m.serialize_entry("preset", p)?;
+        }
+        for (d, v) in self.section(Section::Top) {
+            m.serialize_entry(d.name, v)?;
+        }
+        for sec in Section::ALL.into_iter().skip(1) {
+            if ALWAYS_WRITTEN.contains(&sec) || self.section(sec).next().is_some() {
+                m.serialize_entry(sec.name(), &SectionView(self, sec))?;
+            }
+        }
+        m.end()
+    }
+}
+
+/// A key of a configuration table: the preset, a section, or a parameter.
+enum Key {
+    Preset,
+    Section(Section),
+    Param(Param),
+}
+
+/// Reads a key of `section`'s table, refusing unknown ones while the parser still knows where
+/// the key is (so its message carries the line and a caret under the key).
+struct KeySeed(Section);
+
+impl<'de> DeserializeSeed<'de> for KeySeed {
+    type Value = Key;
+    fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<Key, D::Error> {
+        d.deserialize_str(self)
+    }
+}
+
+impl Visitor<'_> for KeySeed {
+    type Value = Key;
+    fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str("a parameter name")
+    }
+    fn visit_str<E: de::Error>(self, key: &str) -> Result<Key, E> {
+        let top = self.0 == Section::Top;
+        if top && key == "preset" {
+            return Ok(Key::Preset);
+        }
+        if top {
+            if let Some(s) = Section::from_name(key) {
+                return Ok(Key::Section(s));
+            }
+        }
+        if let Some(d) = TABLE.iter().find(|d| d.section == self.0 && d.name == key) {
+            return Ok(Key::Param(d.id));
+        }
+        let mut known: Vec<String> = Vec::new();
+        if top {
+            known.push("`preset`".into());
+        }
+        known.extend(
+            TABLE
+                .iter()
+                .filter(|d| d.section == self.0)
+                .map(|d| format!("`{}`", d.name)),
+        );
+        if top {
+            known.extend(
+                Section::ALL
+                    .iter()
+                    .skip(1)
+                    .map(|s| format!("`[{}]`", s.name())),
+            );
+        }
+        let within = if top {
+            String::new()
+        } else {
+            format!(" in [{}]", self.0.name())
+        };
+        Err(E::custom(format!(
+            "unknown field `{key}`{within}, expected one of {}",
+            known.join(", ")
+        )))
+    }
+}
+
+/// Reads a parameter's value by its kind.
+struct ValueSeed(Param);
+
+impl<'de> DeserializeSeed<'de> for ValueSeed {
+    type Value = Value;
+    fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<Value, D::Error> {
+        d.deserialize_any(self)
+    }
+}
+
+impl ValueSeed {
+    fn wrong<E: de::Error>(&self, got: &str) -> E {
+        let d = self.0.def();
+        E::custom(format!(
+            "{} = {got}: expected {}",
+            d.dotted(),
+            match d.kind {
+                Kind::Real(_) => "a number".to_string(),
+                Kind::Path => "a file path in quotes".to_string(),
+                k => k.describe(),
+            }
+        ))
+    }
+}
+
+impl Visitor<'_> for ValueSeed {
+    type Value = Value;
+    fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.0.def().kind.describe())
+    }
+    fn visit_f64<E: de::Error>(self, v: f64) -> Result<Value, E> {
+        match self.0.def().kind {
+            Kind::Real(_) => Ok(Value::Real(v)),
+            _ => Err(self.wrong(&crate::fmt::num(v))),
+        }
+    }
+    fn visit_i64<E: de::Error>(self, v: i64) -> Result<Value, E> {
+        match self.0.def().kind {
+            Kind::Real(_) => Ok(Value::Real(v as f64)),
+            Kind::Count { .. } | Kind::Seed if v >= 0 => Ok(Value::Whole(v as u64)),
+            _ => Err(self.wrong(&v.to_string())),
+        }
+    }
+    fn visit_u64<E: de::Error>(self, v: u64) -> Result<Value, E> {
+        match self.0.def().kind {
+            Kind::Real(_) => Ok(Value::Real(v as f64)),
+            Kind::Count { .. } | Kind::Seed => Ok(Value::Whole(v)),
+            _ => Err(self.wrong(&v.to_string())),
+        }
+    }
+    fn visit_bool<E: de::Error>(self, v: bool) -> Result<Value, E> {
+        match self.0.def().kind {
+            Kind::Flag => Ok(Value::Flag(v)),
+            _ => Err(self.wrong(&v.to_string())),
+        }
+    }
+    fn visit_str<E: de::Error>(self, v: &str) -> Result<Value, E> {
+        let d = self.0.def();
+        match d.kind {
+            Kind::Word(_) | Kind::Path => parse_text(d, v).map_err(|e| E::custom(e.to_string())),
+            _ => Err(self.wrong(&format!("\"{v}\""))),
+        }
+    }
+}
+
+/// Reads a configuration table (the file's top level, or a sweep's `[baseline]`) or one of its
+/// sections into `raw`.
+struct TableSeed<'a> {
+    section: Section,
+    raw: &'a mut RawConfig,
+}
+
+impl<'de> DeserializeSeed<'de> for TableSeed<'_> {
+    type Value = ();
+    fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<(), D::Error> {
+        d.deserialize_map(self)
+    }
+}
+
+impl<'de> Visitor<'de> for TableSeed<'_> {
+    type Value = ();
+    fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.section {
+            Section::Top => f.write_str("a configuration table"),
+            s => write!(f, "the table [{}]", s.name()),
+        }
+    }
+    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<(), A::Error> {
+        while let Some(key) = map.next_key_seed(KeySeed(self.section))? {
+            match key {
+                Key::Preset => self.raw.preset = Some(map.next_value::<String>()?),
+                Key::Section(s) => map.next_value_seed(TableSeed {
+                    section: s,
+                    raw: self.raw,
+                })?,
+                Key::Param(p) => {
+                    let v = map.next_value_seed(ValueSeed(p))?;
+                    self.raw.values[p as usize] = Some(v);
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+impl<'de> Deserialize<'de> for RawConfig {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let mut raw = RawConfig::default();
+        TableSeed {
+            section: Section::Top,
+            raw: &mut raw,
+        }
+        .deserialize(d)?;
+        Ok(raw)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_file_reads_every_kind_of_value_and_writes_it_back() {
+        let text = "preset = \"paper-bench\"\nkind = \"traditional\"\n[hvrs]\nk_h = 40000\nl_h = inf\nend_stop = \"Compliant\"\n[road]\nseed = 7\nclass = \"d\"\nfile = \"a.csv\"\n[sim]\nenergy_audit = true\n";
+        let raw = RawConfig::from_toml(text).expect("valid");
+        assert_eq!(raw.preset.as_deref(), Some("paper-bench"));
+        assert_eq!(raw.real(Param::KH), Some(40000.0));
+        assert_eq!(raw.real(Param::LH), Some(f64::INFINITY));
+        assert_eq!(
+            raw.get(Param::EndStop),
+            Some(&Value::Text("compliant".into()))
+        );
+        assert_eq!(raw.get(Param::Class), Some(&Value::Text("D".into())));
+        assert_eq!(raw.get(Param::Seed), Some(&Value::Whole(7)));
+        assert_eq!(raw.get(Param::EnergyAudit), Some(&Value::Flag(true)));
+        let back = RawConfig::from_toml(&raw.to_toml()).expect("round trip");
+        assert_eq!(back, raw);
+    }
+
+    #[test]
+    fn unknown_keys_and_wrong_types_name_the_key_with_its_line() {
+        let e = RawConfig::from_toml("[vehicle]\nms = 3\n").expect_err("unknown");
+        let m = e.to_string();
+        assert!(
+            m.contains("unknown field `ms` in [vehicle]") && m.contains("line 2"),
+            "{m}"
+        );
+        let e = RawConfig::from_toml("[vehicle]\nm_s = \"heavy\"\n").expect_err("type");
+        assert!(
+            e.to_string()
+                .contains("vehicle.m_s = \"heavy\": expected a number"),
+            "{e}"
+        );
+        let e = RawConfig::from_toml("[road]\nseed = -1\n").expect_err("negative seed");
+        assert!(e.to_string().contains("road.seed = -1"), "{e}");
+        let e = RawConfig::from_toml("[sim]\nmethod = \"euler\"\n").expect_err("word");
+        assert!(e.to_string().contains("one of exact, rk4"), "{e}");
+        let e = RawConfig::from_toml("[wheel]\nm = 1\n").expect_err("section");
+        assert!(e.to_string().contains("unknown field `wheel`"), "{e}");
+    }
+
+    #[test]
+    fn setting_a_damping_alternative_replaces_the_others() {
+        let mut raw = RawConfig::default();
+        raw.set_f64("r_d", 60.0).expect("set");
+        raw.set_str("absorber.d_u", "0.5").expect("set");
+        assert_eq!(
+            (raw.real(Param::RD), raw.real(Param::DU)),
+            (None, Some(0.5))
+        );
+        let mut base = RawConfig::default();
+        base.set_f64("r_d", 60.0).expect("set");
+        let mut top = RawConfig::default();
+        top.set_f64("c_s", 1000.0).expect("set");
+        let merged = top.over(&base);
+        assert_eq!(
+            (merged.real(Param::RD), merged.real(Param::CS)),
+            (None, Some(1000.0))
+        );
+    }
+
+    #[test]
+    fn text_values_are_checked_by_kind() {
+        let mut raw = RawConfig::default();
+        let e = raw.set_str("k_h", "abc").expect_err("number");
+        assert_eq!(e.to_string(), "hvrs.k_h = 'abc': expected a number");
+        let e = raw.set_str("method", "euler").expect_err("word");
+        assert!(e.to_string().contains("sim.method = 'euler'"), "{e}");
+        let e = raw.set_str("pwm_levels", "-3").expect_err("count");
+        assert!(e.to_string().contains("in 1..=65536"), "{e}");
+        raw.set_str("law", "SkyHook").expect("any case");
+        assert_eq!(raw.get(Param::Law), Some(&Value::Text("skyhook".into())));
+        raw.set_f64("seed", 3.0).expect("whole via number");
+        assert_eq!(raw.get(Param::Seed), Some(&Value::Whole(3)));
+    }
 }

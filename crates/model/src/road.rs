@@ -185,54 +185,111 @@ pub struct Profile {
 }
 
 impl Profile {
-    /// Reads a CSV of `distance,height` (a header line and `#` comments allowed).
+    /// Reads a road profile CSV (at most [`crate::files::MAX_ROAD_FILE`] bytes).
     pub fn load(path: &str) -> Result<Profile, ModelError> {
-        let err = |m: String| ModelError::RoadFile {
-            path: path.to_string(),
+        let p = std::path::Path::new(path);
+        let bytes = crate::files::read_limited(p, crate::files::MAX_ROAD_FILE)?;
+        Profile::parse_bytes(&bytes).map_err(|m| ModelError::RoadFile {
+            path: p.into(),
             message: m,
-        };
-        let meta = std::fs::metadata(path).map_err(|e| err(format!("cannot read: {e}")))?;
-        if meta.is_dir() {
-            return Err(err("is a directory, expected a CSV file".into()));
-        }
-        let bytes = std::fs::read(path).map_err(|e| err(format!("cannot read: {e}")))?;
-        let text = String::from_utf8(bytes)
-            .map_err(|_| err("is not a text file (invalid UTF-8)".into()))?;
-        Profile::parse(&text).map_err(err)
+        })
     }
 
     /// Parses CSV text; the message names the line at fault.
     pub fn parse(text: &str) -> Result<Profile, String> {
-        let mut distance = Vec::new();
-        let mut height = Vec::new();
-        for (i, line) in text.lines().enumerate() {
-            let line = line.trim();
-            if line.is_empty() || line.starts_with('#') {
+        Profile::parse_bytes(text.as_bytes())
+    }
+
+    /// Parses a profile: two numeric columns (distance m, height m), or columns named
+    /// `distance` and `height` by a header line; separated by commas, semicolons or tabs (one
+    /// of them, the first that the first line uses); `#` lines are comments. A decimal comma is
+    /// refused with a hint rather than read as a separator.
+    fn parse_bytes(bytes: &[u8]) -> Result<Profile, String> {
+        let text = std::str::from_utf8(bytes)
+            .map_err(|_| "is not a text file (invalid UTF-8)".to_string())?;
+        let first = text
+            .lines()
+            .map(str::trim)
+            .find(|l| !l.is_empty() && !l.starts_with('#'))
+            .unwrap_or("");
+        let delimiter = [b'\t', b';', b',']
+            .into_iter()
+            .find(|d| first.as_bytes().contains(d))
+            .unwrap_or(b',');
+        let mut reader = csv::ReaderBuilder::new()
+            .has_headers(false)
+            .flexible(true)
+            .comment(Some(b'#'))
+            .trim(csv::Trim::All)
+            .delimiter(delimiter)
+            .from_reader(bytes);
+        let (mut distance, mut height) = (Vec::new(), Vec::new());
+        // (distance column, height column, columns a row must have)
+        let mut cols: Option<(usize, usize, Option<usize>)> = None;
+        let mut record = csv::StringRecord::new();
+        loop {
+            let line = reader.position().line();
+            match reader.read_record(&mut record) {
+                Ok(false) => break,
+                Ok(true) => {}
+                Err(e) => return Err(format!("line {line}: {e}")),
+            }
+            let fields: Vec<&str> = record.iter().collect();
+            if fields.iter().all(|f| f.is_empty()) {
                 continue;
             }
-            let cols: Vec<&str> = line.split([',', ';', '\t']).map(str::trim).collect();
-            if cols.len() < 2 {
-                return Err(format!(
-                    "line {}: expected 2 columns (distance m, height m), found {}",
-                    i + 1,
-                    cols.len()
-                ));
-            }
-            let (x, z) = match (cols[0].parse::<f64>(), cols[1].parse::<f64>()) {
-                (Ok(x), Ok(z)) => (x, z),
-                _ if distance.is_empty() && height.is_empty() && i == first_data_line(text) => {
-                    continue
+            if delimiter != b',' {
+                if let Some(f) = fields.iter().find(|f| looks_like_decimal_comma(f)) {
+                    return Err(format!(
+                        "line {line}: '{f}' has a decimal comma; write numbers with a decimal point ({})",
+                        f.replace(',', ".")
+                    ));
                 }
-                _ => return Err(format!("line {}: '{}' is not two numbers", i + 1, line)),
+            }
+            let (dc, hc, want) = match cols {
+                Some(c) => c,
+                None => {
+                    let c = if fields.iter().all(|f| f.parse::<f64>().is_ok()) {
+                        (0, 1, Some(2))
+                    } else {
+                        let c = header_columns(&fields).ok_or_else(|| {
+                            format!(
+                                "line {line}: header '{}' does not name the columns: give two numeric columns (distance m, height m) or a header with distance and height",
+                                fields.join(",")
+                            )
+                        })?;
+                        cols = Some(c);
+                        continue;
+                    };
+                    cols = Some(c);
+                    c
+                }
+            };
+            if let Some(n) = want {
+                if fields.len() != n {
+                    return Err(format!(
+                        "line {line}: expected 2 columns (distance m, height m), found {}; name the columns in a header to use a wider file",
+                        fields.len()
+                    ));
+                }
+            }
+            let num = |k: usize| fields.get(k).and_then(|f| f.parse::<f64>().ok());
+            let (Some(x), Some(z)) = (num(dc), num(hc)) else {
+                return Err(format!(
+                    "line {line}: '{}' is not two numbers",
+                    fields.join(",")
+                ));
             };
             if !x.is_finite() || !z.is_finite() {
-                return Err(format!("line {}: non-finite value in '{}'", i + 1, line));
+                return Err(format!(
+                    "line {line}: non-finite value in '{}'",
+                    fields.join(",")
+                ));
             }
             if let Some(&prev) = distance.last() {
                 if x <= prev {
                     return Err(format!(
-                        "line {}: distance {x} m is not greater than the previous {prev} m",
-                        i + 1
+                        "line {line}: distance {x} m is not greater than the previous {prev} m"
                     ));
                 }
             }
@@ -279,13 +336,24 @@ impl Profile {
     }
 }
 
-fn first_data_line(text: &str) -> usize {
-    text.lines()
-        .position(|l| {
-            let t = l.trim();
-            !t.is_empty() && !t.starts_with('#')
+/// True for a field like `0,5` or `-1,25e-3` (a number written with a decimal comma).
+fn looks_like_decimal_comma(f: &str) -> bool {
+    f.contains(',') && f.replacen(',', ".", 1).parse::<f64>().is_ok()
+}
+
+/// The (distance, height) columns a header names, and no fixed width.
+fn header_columns(fields: &[&str]) -> Option<(usize, usize, Option<usize>)> {
+    let find = |name: &str| {
+        fields.iter().position(|f| {
+            let f = f.to_ascii_lowercase();
+            f == name || f.starts_with(&format!("{name}_")) || f.starts_with(&format!("{name} ("))
         })
-        .unwrap_or(0)
+    };
+    match (find("distance"), find("height")) {
+        (Some(d), Some(h)) => Some((d, h, None)),
+        _ if fields.len() == 2 => Some((0, 1, Some(2))),
+        _ => None,
+    }
 }
 
 /// Builds the road source of a validated road spec for `steps` steps of `dt`.
@@ -343,7 +411,7 @@ pub fn heights(spec: &RoadSpec, dt: f64, steps: u64) -> Result<Vec<f64>, ModelEr
             let p = Profile::load(file)?;
             p.resample(*speed, dt, steps)
                 .map_err(|m| ModelError::RoadFile {
-                    path: file.clone(),
+                    path: file.into(),
                     message: m,
                 })?
         }

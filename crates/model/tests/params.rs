@@ -70,8 +70,9 @@ fn pwm_quantises_and_limits_the_wanted_damping() {
 fn unknown_keys_and_conflicting_damping_are_refused() {
     let e = RawConfig::from_toml("[vehicle]\nms = 3\n").expect_err("unknown key");
     assert!(e.to_string().contains("unknown field `ms`"), "{e}");
-    let mut raw = presets::preset("paper-bench").expect("p");
-    raw.absorber.d_u = Some(0.5);
+    // A file that gives two damping settings at once conflicts.
+    let raw = RawConfig::from_toml("preset = \"paper-bench\"\n[absorber]\nd_u = 0.5\nr_d = 60.0\n")
+        .expect("toml");
     let e = Config::from_raw(&raw).expect_err("two damping settings");
     assert!(matches!(e, ModelError::Conflict { .. }), "{e}");
     // --set replaces the damping setting instead of conflicting with it.
@@ -96,7 +97,8 @@ fn a_file_can_start_from_a_preset_and_override_one_field() {
 
 #[test]
 fn every_preset_is_valid_and_round_trips_through_toml() {
-    for (name, _) in presets::PRESETS {
+    for p in presets::PRESETS {
+        let name = p.name;
         let raw = presets::preset(name).expect("preset");
         let cfg = Config::from_raw(&raw).expect("valid");
         let back = RawConfig::from_toml(&raw.to_toml()).expect("toml");

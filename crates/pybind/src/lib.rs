@@ -3,15 +3,16 @@
 //! `ValueError` with the CLI's one-line message; the GIL is released while Rust computes and
 //! a sweep checks for Ctrl-C between windows (about every half second).
 
-use std::sync::atomic::AtomicBool;
-
 use hvrs_integrator::lyapunov::stationary_rms;
-use hvrs_integrator::{freq, Engine, Sample, SERIES_COLUMNS};
+use hvrs_integrator::metrics::{STAT, TIME};
+use hvrs_integrator::{
+    freq, EnergyAudit, Engine, Metrics, RecordError, Recorder, Sample, SERIES_COLUMNS,
+};
 use hvrs_model::config::Config;
 use hvrs_model::road::{Prescribed, RoadSource};
-use hvrs_model::RawConfig;
-use hvrs_sweep::output::{cells, columns, Cell};
-use hvrs_sweep::Sweep;
+use hvrs_model::{presets as model_presets, RawConfig};
+use hvrs_sweep::columns::{cells, columns, layout, Cell};
+use hvrs_sweep::{Prepared, Sweep};
 use numpy::{IntoPyArray, PyReadonlyArray1};
 use pyo3::exceptions::{PyKeyboardInterrupt, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
@@ -26,94 +27,53 @@ fn config(
     toml: Option<&str>,
     overrides: Vec<(String, String)>,
 ) -> PyResult<(RawConfig, Config)> {
-    let raw = RawConfig::compose(preset, toml, &overrides).map_err(bad)?;
+    let raw = model_presets::compose(preset, toml, &overrides).map_err(bad)?;
     let cfg = Config::from_raw(&raw).map_err(bad)?;
     Ok((raw, cfg))
 }
 
-fn to_dict<'py, T: serde_like::Fields>(py: Python<'py>, v: &T) -> PyResult<Bound<'py, PyDict>> {
+/// A run's metrics as a dict: the samples counted, then every time-domain metric.
+fn metrics_dict<'py>(py: Python<'py>, m: &Metrics) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    for (k, x) in v.fields() {
-        d.set_item(k, x)?;
+    d.set_item("samples", m.samples)?;
+    for (k, v) in m.fields(TIME) {
+        d.set_item(k, v)?;
     }
     Ok(d)
 }
 
-/// Field lists of the result structs (names as in the CLI's JSON and the sweep's columns).
-mod serde_like {
-    use hvrs_integrator::lyapunov::StationaryRms;
-    use hvrs_integrator::{EnergyAudit, Metrics};
+/// Stationary metrics as a dict (the metrics the schema flags as stationary).
+fn stationary_dict<'py>(py: Python<'py>, m: &Metrics) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for (k, v) in m.fields(STAT) {
+        d.set_item(k, v)?;
+    }
+    Ok(d)
+}
 
-    pub trait Fields {
-        fn fields(&self) -> Vec<(&'static str, f64)>;
+fn audit_dict<'py>(py: Python<'py>, a: &EnergyAudit) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for (k, v) in a.fields() {
+        d.set_item(k, v)?;
     }
-    impl Fields for Metrics {
-        fn fields(&self) -> Vec<(&'static str, f64)> {
-            vec![
-                ("samples", self.samples as f64),
-                ("rms_body_acc", self.rms_body_acc),
-                ("rms_rel_dynamic_load", self.rms_rel_dynamic_load),
-                ("rms_suspension_deflection", self.rms_suspension_deflection),
-                ("rms_inertial_force", self.rms_inertial_force),
-                ("peak_inertial_force", self.peak_inertial_force),
-                ("rms_damper_velocity", self.rms_damper_velocity),
-                ("rms_hvrs_deflection", self.rms_hvrs_deflection),
-                ("stop_time_fraction", self.stop_time_fraction),
-                ("impacts", self.impacts as f64),
-                ("impact_impulse", self.impact_impulse),
-                ("impact_energy", self.impact_energy),
-                ("mean_power", self.mean_power),
-                ("mean_recoverable_power", self.mean_recoverable_power),
-                ("mean_winding_loss", self.mean_winding_loss),
-                ("recoverable_energy", self.recoverable_energy),
-                ("duty_mean", self.duty_mean),
-                ("duty_std", self.duty_std),
-                ("duty_switches", self.duty_switches as f64),
-                ("c_s_mean", self.c_s_mean),
-            ]
-        }
-    }
-    impl Fields for StationaryRms {
-        fn fields(&self) -> Vec<(&'static str, f64)> {
-            vec![
-                ("rms_body_acc", self.rms_body_acc),
-                ("rms_rel_dynamic_load", self.rms_rel_dynamic_load),
-                ("rms_suspension_deflection", self.rms_suspension_deflection),
-                ("rms_inertial_force", self.rms_inertial_force),
-                ("rms_damper_velocity", self.rms_damper_velocity),
-                ("rms_hvrs_deflection", self.rms_hvrs_deflection),
-                ("mean_power", self.mean_power),
-                ("mean_recoverable_power", self.mean_recoverable_power),
-            ]
-        }
-    }
-    impl Fields for EnergyAudit {
-        fn fields(&self) -> Vec<(&'static str, f64)> {
-            vec![
-                ("road_work", self.road_work),
-                ("stored_change", self.stored_change),
-                ("dissipated", self.dissipated),
-                ("damper", self.damper),
-                ("impact_loss", self.impact_loss),
-                ("residual", self.residual),
-            ]
-        }
-    }
+    Ok(d)
 }
 
 /// Names and descriptions of the built-in presets.
 #[pyfunction]
 fn presets() -> Vec<(&'static str, &'static str)> {
-    hvrs_model::presets::PRESETS.to_vec()
+    model_presets::PRESETS
+        .iter()
+        .map(|p| (p.name, p.doc))
+        .collect()
 }
 
 /// Every parameter name `--set` and sweep axes accept, as (section, name).
 #[pyfunction]
 fn parameters() -> Vec<(&'static str, &'static str)> {
-    hvrs_model::raw::NUMERIC_PARAMETERS
+    hvrs_model::params::TABLE
         .iter()
-        .chain(hvrs_model::raw::OTHER_PARAMETERS)
-        .copied()
+        .map(|d| (d.section.name(), d.name))
         .collect()
 }
 
@@ -181,15 +141,14 @@ fn simulate<'py>(
         let mut cols: Vec<Vec<f64>> = (0..SERIES_COLUMNS.len())
             .map(|_| Vec::with_capacity(n_rec))
             .collect();
-        let mut rec = |s: &Sample| -> Result<(), String> {
+        let mut rec = |s: &Sample| -> Result<(), RecordError> {
             let v = s.values(g_j);
             for (c, x) in cols.iter_mut().zip(v) {
                 c.push(x);
             }
             Ok(())
         };
-        let recorder: Option<hvrs_integrator::engine::Recorder<'_>> =
-            if record { Some(&mut rec) } else { None };
+        let recorder: Option<Recorder<'_>> = if record { Some(&mut rec) } else { None };
         let report = engine
             .run(src.as_mut(), recorder, decimate)
             .map_err(|e| e.to_string())?;
@@ -198,9 +157,9 @@ fn simulate<'py>(
     let (report, cols, rust_seconds) = result.map_err(bad)?;
     let out = PyDict::new(py);
     out.set_item("rust_seconds", rust_seconds)?;
-    out.set_item("metrics", to_dict(py, &report.metrics)?)?;
+    out.set_item("metrics", metrics_dict(py, &report.metrics)?)?;
     match report.audit {
-        Some(a) => out.set_item("audit", to_dict(py, &a)?)?,
+        Some(a) => out.set_item("audit", audit_dict(py, &a)?)?,
         None => out.set_item("audit", py.None())?,
     }
     let series = PyDict::new(py);
@@ -224,7 +183,7 @@ fn stationary<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let (_, cfg) = config(preset, toml, overrides)?;
     let s = stationary_rms(&cfg).map_err(bad)?;
-    to_dict(py, &s)
+    stationary_dict(py, &s)
 }
 
 /// |H| relative to road velocity per channel at the given frequencies (Hz).
@@ -321,23 +280,26 @@ fn sweep<'py>(
         .num_threads(threads.unwrap_or(0))
         .build()
         .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
-    let no = AtomicBool::new(false);
     let cols = columns(&s);
+    let lay = layout(&s);
     let mut data: Vec<Vec<Cell>> =
         vec![Vec::with_capacity((range.end - range.start) as usize); cols.len()];
-    let mut reference = None;
+    // The shared road and the reference are computed once for the whole sweep.
+    let prepared = py
+        .detach(|| pool.install(|| Prepared::new(&s)))
+        .map_err(bad)?;
     let mut start = range.start;
     while start < range.end {
         let end = (start + window).min(range.end);
-        let (r, rows) = py
-            .detach(|| pool.install(|| hvrs_sweep::driver::collect(&s, start..end, 64, &no)))
-            .map_err(bad)?;
+        let rows = py.detach(|| pool.install(|| prepared.rows(start..end, 64)));
         for row in &rows {
-            for (c, cell) in data.iter_mut().zip(cells(&s, row, &r)) {
+            for (c, cell) in data
+                .iter_mut()
+                .zip(cells(&s, &lay, row, &prepared.reference))
+            {
                 c.push(cell);
             }
         }
-        reference.get_or_insert(r);
         start = end;
         // Ctrl-C reaches Python only here: windows keep this to about half a second.
         if let Err(e) = py.check_signals() {
@@ -370,13 +332,13 @@ fn sweep<'py>(
     }
     out.set_item("columns", cols)?;
     out.set_item("data", d)?;
-    let r = reference.unwrap_or_default();
+    let r = &prepared.reference;
     let rd = PyDict::new(py);
-    if let Some(t) = r.time {
-        rd.set_item("time", to_dict(py, &t)?)?;
+    if let Some(t) = &r.time {
+        rd.set_item("time", metrics_dict(py, t)?)?;
     }
-    if let Some(st) = r.stationary {
-        rd.set_item("stationary", to_dict(py, &st)?)?;
+    if let Some(st) = &r.stationary {
+        rd.set_item("stationary", stationary_dict(py, st)?)?;
     }
     out.set_item("reference", rd)?;
     Ok(out)

@@ -7,8 +7,8 @@ use hvrs_integrator::{Engine, LinearKernel, Metrics, SimError};
 use hvrs_model::{presets, Config, RawConfig};
 use rayon::prelude::*;
 
-use crate::batch::{run_batch, LANES};
-use crate::run::SharedRoad;
+use crate::rows::SharedRoad;
+use hvrs_integrator::batch::{run_batch, LANES};
 
 /// One measured figure.
 #[derive(Debug, Clone, PartialEq)]

@@ -6,15 +6,50 @@
 use hvrs_integrator::freq::{crossings, log_grid, peaks, stroke_limited};
 use hvrs_model::config::Config;
 
-/// Column names, in order (NaN/empty where a configuration has fewer peaks or crossings).
-pub const FREQ_COLUMNS: [&str; 7] = [
-    "f1_body_acc_hz",
-    "peak1_body_acc",
-    "f2_body_acc_hz",
-    "peak2_body_acc",
-    "cross1_body_acc_hz",
-    "cross2_body_acc_hz",
-    "cross3_body_acc_hz",
+/// One value of the summary: column name, unit, meaning.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SummaryDef {
+    /// Column name.
+    pub name: &'static str,
+    /// Unit.
+    pub unit: &'static str,
+    /// What it is.
+    pub doc: &'static str,
+}
+
+const fn def(name: &'static str, unit: &'static str, doc: &'static str) -> SummaryDef {
+    SummaryDef { name, unit, doc }
+}
+
+/// The summary's columns, in order (empty where a configuration has fewer peaks or crossings).
+pub const FREQ_SUMMARY: [SummaryDef; 7] = [
+    def("f1_body_acc_hz", "Hz", "first main frequency of |z̈_s/ż_r|"),
+    def(
+        "peak1_body_acc",
+        "1/s",
+        "|z̈_s/ż_r| at the first main frequency",
+    ),
+    def("f2_body_acc_hz", "Hz", "second main frequency of |z̈_s/ż_r|"),
+    def(
+        "peak2_body_acc",
+        "1/s",
+        "|z̈_s/ż_r| at the second main frequency",
+    ),
+    def(
+        "cross1_body_acc_hz",
+        "Hz",
+        "first crossing with the reference's |z̈_s/ż_r|",
+    ),
+    def(
+        "cross2_body_acc_hz",
+        "Hz",
+        "second crossing with the reference's |z̈_s/ż_r|",
+    ),
+    def(
+        "cross3_body_acc_hz",
+        "Hz",
+        "third crossing with the reference's |z̈_s/ż_r|",
+    ),
 ];
 
 /// Suspension stroke used for P(H), m.

@@ -2,8 +2,8 @@
 //! row, and axes over any parameter, combined as a Cartesian grid or zipped. Every
 //! configuration has a stable index; the spec's hash goes into every output file.
 
-use hvrs_model::raw::parse_real;
-use hvrs_model::{presets, Config, RawConfig};
+use hvrs_model::raw::{parse_real, Value};
+use hvrs_model::{presets, Config, Param, RawConfig};
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use serde::{Deserialize, Serialize};
@@ -129,8 +129,10 @@ impl std::fmt::Display for AxisValue {
 /// A validated axis.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Axis {
-    /// Parameter as given.
-    pub param: String,
+    /// The parameter's name as the spec gives it (the column name).
+    pub name: String,
+    /// The parameter.
+    pub param: Param,
     /// Its values in order.
     pub values: Vec<AxisValue>,
 }
@@ -158,6 +160,8 @@ pub struct Sweep {
     pub count: u64,
     /// FNV-1a hash of the canonical spec, stored in outputs.
     pub hash: u64,
+    /// The files the spec reads (road profiles), with their content hashes.
+    pub inputs: Vec<(String, Option<u64>)>,
 }
 
 /// The embedded default sweep: Table 5 vehicle, traditional reference, HVRS grid over
@@ -186,24 +190,13 @@ param = "l_h"
 values = [0.002, 0.004, 0.006, 0.008, 0.01, 0.0125, 0.015, 0.02, 0.025, 0.03, 0.04, "inf"]
 "#;
 
-fn fnv1a(bytes: &[u8]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in bytes {
-        h ^= *b as u64;
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    h
-}
-
-fn one_line(s: &str) -> String {
-    hvrs_model::raw::one_line(s)
-}
+use hvrs_model::files::fnv1a;
 
 impl Sweep {
     /// Parses and validates sweep TOML.
     pub fn from_toml(text: &str) -> Result<Sweep, SweepError> {
-        let raw: RawSweep = toml::from_str(text)
-            .map_err(|e| SweepError::spec("sweep", one_line(&e.to_string())))?;
+        let raw: RawSweep =
+            toml::from_str(text).map_err(|e| hvrs_model::raw::toml_error(text, &e))?;
         Sweep::from_raw(raw)
     }
 
@@ -217,11 +210,7 @@ impl Sweep {
     pub fn from_raw(raw: RawSweep) -> Result<Sweep, SweepError> {
         let canonical = toml::to_string(&raw).unwrap_or_default();
         let hash = fnv1a(format!("hvrs-sweep-v1\n{canonical}").as_bytes());
-        let mut baseline = raw.baseline.clone();
-        if let Some(p) = baseline.preset.clone() {
-            baseline = baseline.over(&presets::preset(&p)?);
-        }
-        baseline.preset = None;
+        let baseline = presets::resolve(&raw.baseline)?;
         Config::from_raw(&baseline).map_err(|e| SweepError::spec("baseline", e.to_string()))?;
         let reference = match &raw.reference {
             Some(r) => {
@@ -240,9 +229,20 @@ impl Sweep {
             None => baseline.clone(),
         };
         let seed = raw.seed.unwrap_or(1);
-        let mut axes = Vec::new();
+        let mut axes: Vec<Axis> = Vec::new();
         for (i, a) in raw.axes.iter().enumerate() {
-            axes.push(build_axis(a, i, seed, &baseline)?);
+            let axis = build_axis(a, i, seed, &baseline)?;
+            if let Some(j) = axes.iter().position(|b| b.param == axis.param) {
+                return Err(SweepError::spec(
+                    format!("axis[{i}].param"),
+                    format!(
+                        "{} is already swept by axis[{j}] ({}): give each parameter one axis",
+                        axis.param.def().dotted(),
+                        raw.axes[j].param
+                    ),
+                ));
+            }
+            axes.push(axis);
         }
         let combine = raw.combine.unwrap_or_default();
         let count = match combine {
@@ -264,7 +264,7 @@ impl Sweep {
                         format!("axis[{i}]"),
                         format!(
                             "zip needs equal lengths: {} has {} values, axis[0] has {n}",
-                            a.param,
+                            a.name,
                             a.values.len()
                         ),
                     ));
@@ -278,7 +278,9 @@ impl Sweep {
                 format!("the sweep has {count} configurations; at most {MAX_CONFIGS} (split it or use shards)"),
             ));
         }
+        let inputs = input_files(&baseline, &reference, &axes);
         Ok(Sweep {
+            inputs,
             name: raw.name.clone().unwrap_or_else(|| "sweep".into()),
             baseline,
             reference,
@@ -294,41 +296,61 @@ impl Sweep {
         })
     }
 
+    /// The first line of every output of this sweep: the spec's hash, its size, and when it
+    /// reads files, the hash of their contents (so rows of another road are never mixed in).
+    pub fn magic(&self) -> String {
+        let mut m = format!(
+            "# hvrs-sweep v1 spec={:016x} configs={}",
+            self.hash, self.count
+        );
+        if !self.inputs.is_empty() {
+            let mut text = String::new();
+            for (path, h) in &self.inputs {
+                text.push_str(&format!(
+                    "{path}\0{}\n",
+                    h.map_or("unreadable".into(), |h| format!("{h:016x}"))
+                ));
+            }
+            m.push_str(&format!(" inputs={:016x}", fnv1a(text.as_bytes())));
+        }
+        m
+    }
+
+    /// The value of axis `k` at configuration `index`.
+    pub fn value_at(&self, index: u64, k: usize) -> &AxisValue {
+        let axis = &self.axes[k];
+        let digit = match self.combine {
+            Combine::Zip => index,
+            Combine::Grid => {
+                let inner: u64 = self.axes[k + 1..]
+                    .iter()
+                    .map(|a| a.values.len() as u64)
+                    .product();
+                (index / inner.max(1)) % axis.values.len().max(1) as u64
+            }
+        };
+        &axis.values[digit as usize]
+    }
+
     /// The axis values of configuration `index`.
     pub fn values_at(&self, index: u64) -> Vec<&AxisValue> {
-        match self.combine {
-            Combine::Zip => self
-                .axes
-                .iter()
-                .map(|a| &a.values[index as usize])
-                .collect(),
-            Combine::Grid => {
-                // Mixed radix, first axis slowest; a sweep without axes is its baseline alone.
-                let mut rest = index;
-                let mut digits = vec![0usize; self.axes.len()];
-                for (k, a) in self.axes.iter().enumerate().rev() {
-                    let n = a.values.len() as u64;
-                    digits[k] = (rest % n) as usize;
-                    rest /= n;
-                }
-                self.axes
-                    .iter()
-                    .zip(digits)
-                    .map(|(a, d)| &a.values[d])
-                    .collect()
-            }
-        }
+        (0..self.axes.len())
+            .map(|k| self.value_at(index, k))
+            .collect()
     }
 
     /// The raw configuration of `index` (baseline with the axis values applied).
     pub fn raw_at(&self, index: u64) -> Result<RawConfig, hvrs_model::ModelError> {
         let mut raw = self.baseline.clone();
         for (axis, v) in self.axes.iter().zip(self.values_at(index)) {
-            apply(&mut raw, &axis.param, v)?;
+            apply(&mut raw, axis.param, v)?;
         }
         if self.road_per_config {
-            let s = raw.road.seed.unwrap_or(1);
-            raw.road.seed = Some(s.wrapping_add(index));
+            let s = match raw.get(Param::Seed) {
+                Some(Value::Whole(s)) => *s,
+                _ => 1,
+            };
+            raw.set(Param::Seed, Value::Whole(s.wrapping_add(index)));
         }
         Ok(raw)
     }
@@ -339,17 +361,51 @@ impl Sweep {
     }
 }
 
-fn apply(raw: &mut RawConfig, param: &str, v: &AxisValue) -> Result<(), hvrs_model::ModelError> {
+/// The road files a sweep's configurations read, each once, with their content hashes.
+fn input_files(
+    baseline: &RawConfig,
+    reference: &RawConfig,
+    axes: &[Axis],
+) -> Vec<(String, Option<u64>)> {
+    let mut paths: Vec<String> = Vec::new();
+    for raw in [baseline, reference] {
+        if let Some(Value::Text(p)) = raw.get(Param::File) {
+            paths.push(p.clone());
+        }
+    }
+    for a in axes.iter().filter(|a| a.param == Param::File) {
+        paths.extend(a.values.iter().map(|v| v.to_string()));
+    }
+    paths.sort();
+    paths.dedup();
+    paths
+        .into_iter()
+        .map(|p| {
+            let h = hvrs_model::files::content_hash(std::path::Path::new(&p));
+            (p, h)
+        })
+        .collect()
+}
+
+fn apply(raw: &mut RawConfig, param: Param, v: &AxisValue) -> Result<(), hvrs_model::ModelError> {
+    let d = param.def();
     match v {
-        AxisValue::Num(x) => raw.set_f64(param, *x),
-        AxisValue::Text(s) => raw.set_str(param, s),
+        AxisValue::Num(x) => match d.kind {
+            hvrs_model::params::Kind::Real(_) => {
+                raw.set(param, Value::Real(*x));
+                Ok(())
+            }
+            _ => raw.set_str(&d.dotted(), &hvrs_model::fmt::num(*x)),
+        },
+        AxisValue::Text(s) => raw.set_str(&d.dotted(), s),
     }
 }
 
 fn build_axis(a: &RawAxis, i: usize, seed: u64, baseline: &RawConfig) -> Result<Axis, SweepError> {
     let field = |f: &str| format!("axis[{i}].{f}");
-    RawConfig::resolve_key(&a.param)
+    let param = RawConfig::resolve_key(&a.param)
         .map_err(|e| SweepError::spec(field("param"), e.to_string()))?;
+    let dotted = param.def().dotted();
     let values = if let Some(vs) = &a.values {
         if a.start.is_some()
             || a.stop.is_some()
@@ -498,17 +554,18 @@ fn build_axis(a: &RawAxis, i: usize, seed: u64, baseline: &RawConfig) -> Result<
     let mut seen_ok = false;
     for v in &values {
         let mut raw = baseline.clone();
-        apply(&mut raw, &a.param, v)
-            .map_err(|e| SweepError::spec(field("values"), e.to_string()))?;
+        apply(&mut raw, param, v).map_err(|e| SweepError::spec(field("values"), e.to_string()))?;
         match Config::from_raw(&raw) {
             Ok(_) => seen_ok = true,
-            Err(e) => {
-                let (sec, name) = RawConfig::resolve_key(&a.param).unwrap_or(("", ""));
-                let msg = e.to_string();
-                if msg.contains(&format!("{sec}.{name}")) || msg.starts_with(&format!("{name} ")) {
-                    return Err(SweepError::spec(format!("axis[{i}] ({})", a.param), msg));
-                }
+            // An error about this axis's own field refuses the spec; others (a combination
+            // with another axis) become rows with a status.
+            Err(e) if e.field() == Some(dotted.as_str()) => {
+                return Err(SweepError::spec(
+                    format!("axis[{i}] ({})", a.param),
+                    e.to_string(),
+                ));
             }
+            Err(_) => {}
         }
         if values.len() > 1000 && seen_ok {
             // Long axes: the first valid value shows the field is usable; ranges are monotone,
@@ -519,7 +576,7 @@ fn build_axis(a: &RawAxis, i: usize, seed: u64, baseline: &RawConfig) -> Result<
     if values.len() > 1000 {
         for v in [&values[0], &values[values.len() - 1]] {
             let mut raw = baseline.clone();
-            apply(&mut raw, &a.param, v)
+            apply(&mut raw, param, v)
                 .map_err(|e| SweepError::spec(field("values"), e.to_string()))?;
             if let Err(e) = Config::from_raw(&raw) {
                 return Err(SweepError::spec(
@@ -530,7 +587,8 @@ fn build_axis(a: &RawAxis, i: usize, seed: u64, baseline: &RawConfig) -> Result<
         }
     }
     Ok(Axis {
-        param: a.param.clone(),
+        name: a.param.clone(),
+        param,
         values,
     })
 }

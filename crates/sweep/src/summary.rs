@@ -2,20 +2,23 @@
 //! σ F_d/G_j, σ s_d: lower is better; recoverable power: higher is better), read back from the
 //! output file so that a resumed or merged sweep summarises the same way.
 
-use std::fs::File;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use crate::error::SweepError;
-use crate::table::{split_csv, TableLines};
+use hvrs_integrator::METRICS;
 
-/// Objectives: (column, true when larger is better).
-pub const OBJECTIVES: [(&str, bool); 4] = [
-    ("rms_body_acc", false),
-    ("rms_rel_dynamic_load", false),
-    ("rms_suspension_deflection", false),
-    ("mean_recoverable_power", true),
-];
+use crate::error::SweepError;
+use crate::status::Status;
+use crate::table::{finish_table, LineEncoder, TableReader};
+
+/// The default objectives: the metrics the schema flags as objectives, as (column, true when
+/// larger is better).
+pub fn objectives() -> Vec<(&'static str, bool)> {
+    METRICS
+        .iter()
+        .filter_map(|d| d.objective().map(|up| (d.name, up)))
+        .collect()
+}
 
 /// A sweep's summary.
 #[derive(Debug, Clone, PartialEq)]
@@ -26,59 +29,54 @@ pub struct Summary {
     pub ok: u64,
     /// Rows by failing status kind (invalid, refused, diverged, failed).
     pub failed: Vec<(String, u64)>,
-    /// Per objective: (column, index, value, whole row).
-    pub best: Vec<(String, u64, f64, String)>,
+    /// Per objective: (column, index, value, the row's fields).
+    pub best: Vec<(String, u64, f64, Vec<String>)>,
     /// Indices on the Pareto front, ascending.
     pub front: Vec<u64>,
     /// The sweep file's first line and header.
-    pub head: (String, String),
+    pub head: (String, Vec<String>),
     /// The file summarised.
     pub source: PathBuf,
 }
 
 /// Summarises a complete sweep output.
 pub fn summarise(path: &Path) -> Result<Summary, SweepError> {
-    let mut lines = TableLines::open(path)?;
-    let magic = lines.next().transpose()?.unwrap_or_default();
-    if !magic.starts_with("# hvrs-sweep v1 ") {
-        return Err(SweepError::Output(format!(
-            "{} is not an hvrs sweep output",
-            path.display()
-        )));
-    }
-    let header = lines.next().transpose()?.unwrap_or_default();
-    let cols: Vec<&str> = header.split(',').collect();
-    let prefix = if cols.contains(&"rms_body_acc") {
+    let reader = TableReader::open(path)?;
+    let cols = reader.header.clone();
+    let prefix = if cols.iter().any(|c| c == "rms_body_acc") {
         ""
     } else {
         "stat_"
     };
+    let objectives = objectives();
     let pos = |name: &str| cols.iter().position(|c| *c == format!("{prefix}{name}"));
-    let obj_pos: Vec<usize> = OBJECTIVES
+    let obj_pos: Vec<usize> = objectives
         .iter()
         .map(|(n, _)| {
-            pos(n).ok_or_else(|| {
-                SweepError::Output(format!("{} lacks column {prefix}{n}", path.display()))
-            })
+            pos(n).ok_or_else(|| SweepError::table(path, format!("lacks column {prefix}{n}")))
         })
         .collect::<Result<_, _>>()?;
     let status_pos = cols.iter().position(|c| *c == "status").unwrap_or(1);
+    let k_obj = objectives.len();
     let mut ok = 0;
     let mut failed: Vec<(String, u64)> = Vec::new();
-    let mut best: Vec<Option<(u64, f64, String)>> = vec![None; 4];
+    let mut best: Vec<Option<(u64, f64, Vec<String>)>> = vec![None; k_obj];
     // Only indices and objectives are kept: memory stays small for millions of rows.
-    let mut points: Vec<(u64, [f64; 4])> = Vec::new();
-    for l in lines {
-        let l = l?;
-        let f = split_csv(&l);
-        let status = f.get(status_pos).cloned().unwrap_or_default();
-        if status != "ok" {
-            let kind = status.split(':').next().unwrap_or("failed").to_string();
-            match failed.iter_mut().find(|(k, _)| *k == kind) {
-                Some(e) => e.1 += 1,
-                None => failed.push((kind, 1)),
+    let mut points: Vec<(u64, Vec<f64>)> = Vec::new();
+    let magic = reader.magic.clone();
+    for rec in reader {
+        let f = rec?.fields;
+        let status = f.get(status_pos).map(String::as_str).unwrap_or_default();
+        match Status::parse(status) {
+            Some(Status::Ok) => {}
+            s => {
+                let kind = s.map_or("failed", |s| s.kind()).to_string();
+                match failed.iter_mut().find(|(k, _)| *k == kind) {
+                    Some(e) => e.1 += 1,
+                    None => failed.push((kind, 1)),
+                }
+                continue;
             }
-            continue;
         }
         let idx: u64 = f[0].parse().unwrap_or(0);
         let vals: Vec<f64> = obj_pos
@@ -89,19 +87,23 @@ pub fn summarise(path: &Path) -> Result<Summary, SweepError> {
             continue;
         }
         ok += 1;
-        let key: [f64; 4] =
-            std::array::from_fn(|k| if OBJECTIVES[k].1 { -vals[k] } else { vals[k] });
-        for k in 0..4 {
+        let key: Vec<f64> = (0..k_obj)
+            .map(|k| if objectives[k].1 { -vals[k] } else { vals[k] })
+            .collect();
+        for k in 0..k_obj {
             if best[k].as_ref().is_none_or(|b| {
-                let bk = if OBJECTIVES[k].1 { -b.1 } else { b.1 };
+                let bk = if objectives[k].1 { -b.1 } else { b.1 };
                 key[k] < bk
             }) {
-                best[k] = Some((idx, vals[k], l.clone()));
+                best[k] = Some((idx, vals[k], f.clone()));
             }
         }
         points.push((idx, key));
     }
-    let keys: Vec<[f64; 4]> = points.iter().map(|p| p.1).collect();
+    let keys: Vec<[f64; 4]> = points
+        .iter()
+        .map(|p| std::array::from_fn(|k| p.1.get(k).copied().unwrap_or(0.0)))
+        .collect();
     let mask = crate::pareto::front_mask(&keys);
     let mut front: Vec<u64> = points
         .iter()
@@ -114,13 +116,13 @@ pub fn summarise(path: &Path) -> Result<Summary, SweepError> {
         prefix: prefix.to_string(),
         ok,
         failed,
-        best: OBJECTIVES
+        best: objectives
             .iter()
             .zip(best)
             .filter_map(|((n, _), b)| b.map(|(i, v, l)| (format!("{prefix}{n}"), i, v, l)))
             .collect(),
         front,
-        head: (magic, header),
+        head: (magic, cols),
         source: path.to_path_buf(),
     })
 }
@@ -140,27 +142,29 @@ pub fn pareto_path(out: &Path) -> PathBuf {
 
 /// Writes the front rows (same columns as the sweep, copied from it) atomically.
 pub fn write_front(summary: &Summary, path: &Path) -> Result<(), SweepError> {
-    let werr =
-        |e: std::io::Error| SweepError::Output(format!("cannot write {}: {e}", path.display()));
-    let tmp = crate::output::partial_path(path);
-    let mut w = std::io::BufWriter::new(File::create(&tmp).map_err(werr)?);
+    let tmp = crate::sink::partial_path(path);
+    let werr = |e| SweepError::io("write", &tmp, e);
+    let mut w = std::fs::File::create(&tmp).map_err(werr)?;
     let (magic, header) = &summary.head;
-    writeln!(w, "{magic}\n{header}").map_err(werr)?;
+    let mut enc = LineEncoder::default();
+    enc.push(header);
     let mut want = summary.front.iter().peekable();
-    for l in TableLines::open(&summary.source)?.skip(2) {
-        let l = l?;
+    for rec in TableReader::open(&summary.source)? {
+        let f = rec?.fields;
         let Some(&&next) = want.peek() else { break };
-        let idx: u64 = l
-            .split(',')
-            .next()
-            .and_then(|f| f.parse().ok())
-            .unwrap_or(u64::MAX);
-        if idx == next {
-            writeln!(w, "{l}").map_err(werr)?;
+        if f.first().and_then(|i| i.parse::<u64>().ok()) == Some(next) {
+            enc.push(&f);
             want.next();
         }
     }
-    let f = w.into_inner().map_err(|e| werr(e.into_error()))?;
-    f.sync_all().map_err(werr)?;
-    crate::table::finish_table(&tmp, path)
+    let result = w
+        .write_all(format!("{magic}\n").as_bytes())
+        .and_then(|_| w.write_all(&enc.finish()))
+        .and_then(|_| w.sync_all())
+        .map_err(werr)
+        .and_then(|_| finish_table(&tmp, path));
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
 }

@@ -5,10 +5,12 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use hvrs_integrator::simulate;
-use hvrs_sweep::driver::{collect, run_to_file, shard_range, Options};
-use hvrs_sweep::output::merge;
+use hvrs_sweep::driver::{run_to_file, shard_range, Options, Prepared};
+use hvrs_sweep::merge::merge;
+use hvrs_sweep::rows::Row;
+use hvrs_sweep::sink::partial_path;
 use hvrs_sweep::summary::summarise;
-use hvrs_sweep::Sweep;
+use hvrs_sweep::{Status, Sweep};
 
 const SMALL: &str = r#"
 name = "test grid"
@@ -47,32 +49,45 @@ fn pool(n: usize) -> rayon::ThreadPool {
         .expect("pool")
 }
 
+/// Every row of a sweep in memory, on `threads` threads in chunks of `chunk`.
+fn collect(sweep: &Sweep, threads: usize, chunk: u64) -> Vec<Row> {
+    pool(threads).install(|| {
+        Prepared::new(sweep)
+            .expect("prepared")
+            .rows(0..sweep.count, chunk)
+    })
+}
+
+/// Runs a sweep into a file on `threads` threads.
+fn to_file(
+    sweep: &Sweep,
+    out: &std::path::Path,
+    opts: &Options,
+    threads: usize,
+    cancel: &AtomicBool,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<hvrs_sweep::driver::Report, hvrs_sweep::SweepError> {
+    run_to_file(sweep, out, opts, &pool(threads), cancel, progress)
+}
+
 #[test]
 fn rows_are_identical_whatever_threads_and_chunking() {
     let sweep = Sweep::from_toml(SMALL).expect("spec");
-    let no = AtomicBool::new(false);
-    let a = pool(1)
-        .install(|| collect(&sweep, 0..sweep.count, 64, &no))
-        .expect("1 thread");
-    let b = pool(2)
-        .install(|| collect(&sweep, 0..sweep.count, 7, &no))
-        .expect("2 threads");
-    let c = pool(2)
-        .install(|| collect(&sweep, 0..sweep.count, 1, &no))
-        .expect("chunk 1");
-    assert_eq!(a.1, b.1);
+    let a = collect(&sweep, 1, 64);
+    let b = collect(&sweep, 2, 7);
+    let c = collect(&sweep, 2, 1);
+    assert_eq!(a, b);
     assert_eq!(
-        a.1, c.1,
+        a, c,
         "chunk 1 means no batching: scalar and batched lanes agree to the bit"
     );
-    assert_eq!(a.1.len(), 45);
+    assert_eq!(a.len(), 45);
 }
 
 #[test]
 fn a_batched_row_equals_the_single_run_of_its_configuration() {
     let sweep = Sweep::from_toml(SMALL).expect("spec");
-    let no = AtomicBool::new(false);
-    let (_, rows) = collect(&sweep, 0..sweep.count, 64, &no).expect("rows");
+    let rows = collect(&sweep, 2, 64);
     for row in rows.iter().filter(|r| r.index % 3 == 0) {
         // l_h = inf rows: linear, batched across lanes in the sweep.
         let single = simulate(&sweep.config_at(row.index).expect("cfg"))
@@ -88,7 +103,7 @@ fn shards_merged_give_the_single_run_file_byte_for_byte() {
     let sweep = Sweep::from_toml(SMALL).expect("spec");
     let no = AtomicBool::new(false);
     let whole = d.join("whole.csv");
-    run_to_file(&sweep, &whole, Options::default(), &no, &mut |_, _| {}).expect("whole");
+    to_file(&sweep, &whole, &Options::default(), 2, &no, &mut |_, _| {}).expect("whole");
     let mut parts = vec![];
     for i in 0..4 {
         let p = d.join(format!("part{i}.csv"));
@@ -96,7 +111,7 @@ fn shards_merged_give_the_single_run_file_byte_for_byte() {
             shard: Some((i, 4)),
             ..Options::default()
         };
-        run_to_file(&sweep, &p, opts, &no, &mut |_, _| {}).expect("shard");
+        to_file(&sweep, &p, &opts, 2, &no, &mut |_, _| {}).expect("shard");
         parts.push(p);
     }
     parts.reverse();
@@ -106,9 +121,56 @@ fn shards_merged_give_the_single_run_file_byte_for_byte() {
         std::fs::read(&whole).expect("w"),
         std::fs::read(&merged).expect("m")
     );
-    // Missing shard is refused.
+    // A missing shard, a shard given twice and overlapping shards are named as such.
     let e = merge(&parts[..3], &d.join("bad.csv")).expect_err("incomplete");
-    assert!(e.to_string().contains("missing"), "{e}");
+    assert!(
+        e.to_string()
+            .contains("rows 0..11 are in none of the inputs"),
+        "{e}"
+    );
+    let twice = [parts.clone(), vec![parts[0].clone()]].concat();
+    let e = merge(&twice, &d.join("bad.csv")).expect_err("twice");
+    assert!(e.to_string().contains("hold the same rows"), "{e}");
+    let e = merge(&[parts[0].clone(), whole.clone()], &d.join("bad.csv")).expect_err("overlap");
+    assert!(e.to_string().contains("overlap"), "{e}");
+    // Every row is checked: a shard cut inside its last number, a row with a field more,
+    // text in a metric.
+    let text = std::fs::read_to_string(&parts[0]).expect("part");
+    let damaged = [
+        (
+            "cut",
+            text.trim_end_matches('\n')[..text.trim_end().len() - 3].to_string(),
+        ),
+        ("field", text.replacen(",ok,", ",ok,1,", 1)),
+        ("word", {
+            let mut lines: Vec<String> = text.lines().map(String::from).collect();
+            let last = lines.len() - 1;
+            let f: Vec<&str> = lines[last].split(',').collect();
+            let mut g: Vec<String> = f.iter().map(|s| s.to_string()).collect();
+            let n = g.len();
+            g[n - 8] = "fast".into();
+            lines[last] = g.join(",");
+            lines.join("\n") + "\n"
+        }),
+    ];
+    for (what, bad) in damaged {
+        let p = d.join(format!("damaged-{what}.csv"));
+        std::fs::write(&p, bad).expect("damaged");
+        let mut inputs = parts.clone();
+        inputs[3] = p;
+        let e = merge(&inputs, &d.join("bad.csv")).expect_err(what);
+        let m = e.to_string();
+        assert!(
+            m.contains("cut short")
+                || m.contains("fields where the header has")
+                || m.contains("is not a number"),
+            "{what}: {m}"
+        );
+    }
+    assert!(!d.join("bad.csv").exists(), "nothing written on refusal");
+    // The output may not be one of the inputs.
+    let e = merge(&parts, &parts[1]).expect_err("overwrite");
+    assert!(e.to_string().contains("which this command reads"), "{e}");
     assert_eq!(shard_range(10, Some((3, 4))), 7..10);
 }
 
@@ -122,43 +184,129 @@ fn resume_after_interruption_gives_the_uninterrupted_file() {
         chunk: 2,
         ..Options::default()
     };
-    pool(1)
-        .install(|| run_to_file(&sweep, &whole, opts, &no, &mut |_, _| {}))
-        .expect("whole");
+    to_file(&sweep, &whole, &opts, 1, &no, &mut |_, _| {}).expect("whole");
+    let whole_bytes = std::fs::read(&whole).expect("w");
     let cut = d.join("cut.csv");
     let stop = AtomicBool::new(false);
-    let r = pool(1).install(|| {
-        run_to_file(&sweep, &cut, opts, &stop, &mut |done, _| {
-            if done > 0 {
-                stop.store(true, Ordering::Relaxed);
-            }
-        })
+    let r = to_file(&sweep, &cut, &opts, 1, &stop, &mut |done, _| {
+        if done > 0 {
+            stop.store(true, Ordering::Relaxed);
+        }
     });
     assert!(r.is_err(), "interrupted");
-    let partial = hvrs_sweep::output::partial_path(&cut);
+    let partial = partial_path(&cut);
     assert!(partial.exists() && !cut.exists());
-    // A torn last line, as a kill mid-write leaves it.
-    let mut bytes = std::fs::read(&partial).expect("p");
-    bytes.extend_from_slice(b"17,2000");
-    std::fs::write(&partial, bytes).expect("torn");
+    let kept = std::fs::read(&partial).expect("p");
     // Resuming without --resume is refused rather than overwriting finished rows.
-    assert!(run_to_file(&sweep, &cut, opts, &no, &mut |_, _| {}).is_err());
+    assert!(to_file(&sweep, &cut, &opts, 1, &no, &mut |_, _| {}).is_err());
     let resumed = Options {
         resume: true,
-        ..opts
+        ..opts.clone()
     };
-    pool(2)
-        .install(|| run_to_file(&sweep, &cut, resumed, &no, &mut |_, _| {}))
-        .expect("resume");
-    assert_eq!(
-        std::fs::read(&whole).expect("w"),
-        std::fs::read(&cut).expect("c")
+    // Damage of every kind is dropped and recomputed, never copied: a torn last line, a stray
+    // quote, a changed value, a row out of order.
+    let text = String::from_utf8(kept.clone()).expect("utf8");
+    let rows = text.lines().count() - 2;
+    assert!(rows >= 1, "{text}");
+    let last = text.lines().last().expect("row").to_string();
+    for (what, damaged) in [
+        ("torn", [kept.clone(), b"17,2000".to_vec()].concat()),
+        ("quote", [kept.clone(), b"\"1,2\n".to_vec()].concat()),
+        ("value", text.replacen(",ok,", ",ok,9", 1).into_bytes()),
+        ("order", format!("{text}{last}\n").into_bytes()),
+    ] {
+        std::fs::write(&partial, &damaged).expect("damaged");
+        let rep = to_file(&sweep, &cut, &resumed, 2, &no, &mut |_, _| {}).expect(what);
+        assert_eq!(std::fs::read(&cut).expect("c"), whole_bytes, "{what}");
+        assert!(rep.dropped.is_some(), "{what}: the damage is reported");
+        std::fs::remove_file(&cut).expect("rm");
+    }
+    // A complete, valid file is reported as such; a truncated one is explained.
+    std::fs::write(&cut, &whole_bytes).expect("complete");
+    let rep = to_file(&sweep, &cut, &resumed, 1, &no, &mut |_, _| {}).expect("complete");
+    assert!(rep.already_complete && rep.computed == 0);
+    std::fs::write(&cut, &whole_bytes[..whole_bytes.len() - 40]).expect("truncated");
+    let e = to_file(&sweep, &cut, &resumed, 1, &no, &mut |_, _| {}).expect_err("truncated");
+    assert!(
+        e.to_string()
+            .contains("is not a complete output of this sweep"),
+        "{e}"
     );
-    // A partial file from another spec is refused.
+    std::fs::remove_file(&cut).expect("rm");
+    // A partial file from another spec is refused and left as it is.
     let other = Sweep::from_toml(&SMALL.replace("45000.0", "46000.0")).expect("spec");
-    std::fs::write(&partial, std::fs::read(&whole).expect("w")).expect("copy");
-    let e = run_to_file(&other, &cut, resumed, &no, &mut |_, _| {}).expect_err("other spec");
+    std::fs::write(&partial, &kept).expect("copy");
+    let e = to_file(&other, &cut, &resumed, 1, &no, &mut |_, _| {}).expect_err("other spec");
     assert!(e.to_string().contains("different sweep spec"), "{e}");
+    assert_eq!(std::fs::read(&partial).expect("kept"), kept);
+    // A partial of the whole sweep is never resumed as a shard (rows outside it refused).
+    std::fs::write(&partial, &whole_bytes[..]).expect("whole as partial");
+    for shard in [(0, 2), (1, 2)] {
+        let as_shard = Options {
+            shard: Some(shard),
+            ..resumed.clone()
+        };
+        let e = to_file(&sweep, &cut, &as_shard, 1, &no, &mut |_, _| {}).expect_err("shard");
+        assert!(
+            e.to_string()
+                .contains("another shard or to the whole sweep")
+                || e.to_string().contains("belongs to the whole sweep"),
+            "{e}"
+        );
+    }
+}
+
+#[test]
+fn one_process_writes_an_output_and_a_changed_road_file_is_noticed() {
+    let d = tmp("lock");
+    let sweep = Sweep::from_toml(SMALL).expect("spec");
+    let out = d.join("o.csv");
+    let lock = hvrs_sweep::sink::OutputLock::acquire(&out).expect("lock");
+    let no = AtomicBool::new(false);
+    let e = to_file(&sweep, &out, &Options::default(), 1, &no, &mut |_, _| {}).expect_err("locked");
+    assert!(
+        e.to_string().contains(&format!(
+            "another hvrs process (pid {})",
+            std::process::id()
+        )),
+        "{e}"
+    );
+    drop(lock);
+    assert!(!hvrs_sweep::sink::lock_path(&out).exists());
+    // The spec's road file is part of the first line: another profile, another sweep.
+    let road = d.join("road.csv");
+    let profile = |amp: f64| {
+        (0..=400)
+            .map(|i| format!("{i},{}\n", amp * (i as f64 / 3.0).sin()))
+            .collect::<String>()
+    };
+    std::fs::write(&road, profile(0.002)).expect("road");
+    let spec = format!(
+        "[baseline]\npreset = \"paper-bench\"\n[baseline.road]\nkind = \"csv\"\nfile = \"{}\"\n[baseline.sim]\nt_end = 1.0\n[[axis]]\nparam = \"k_h\"\nvalues = [2e4, 3e4]\n",
+        road.display()
+    );
+    let a = Sweep::from_toml(&spec).expect("spec");
+    std::fs::write(&road, profile(0.003)).expect("road");
+    let b = Sweep::from_toml(&spec).expect("spec");
+    assert_eq!(a.hash, b.hash);
+    assert_ne!(
+        a.magic(),
+        b.magic(),
+        "the road's contents are in the first line"
+    );
+    assert!(a.magic().contains(" inputs="));
+    assert!(!Sweep::default_sweep().magic().contains("inputs="));
+    // The output may not be the road it reads.
+    let e = to_file(
+        &b,
+        &road.with_extension("csv"),
+        &Options::default(),
+        1,
+        &no,
+        &mut |_, _| {},
+    )
+    .expect_err("overwrite");
+    assert!(e.to_string().contains("which this command reads"), "{e}");
 }
 
 #[test]
@@ -178,20 +326,17 @@ values = ["iso-filtered", "csv"]
 "#;
     let sweep = Sweep::from_toml(spec).expect("spec");
     let no = AtomicBool::new(false);
-    let (_, rows) = collect(&sweep, 0..sweep.count, 64, &no).expect("rows");
-    let status: Vec<&str> = rows
-        .iter()
-        .map(|r| r.status.split(':').next().unwrap_or(""))
-        .collect();
+    let rows = collect(&sweep, 2, 64);
+    let status: Vec<&str> = rows.iter().map(|r| r.status.kind()).collect();
     assert_eq!(
         status,
         vec!["ok", "invalid", "refused", "invalid"],
         "{rows:?}"
     );
-    assert!(rows[2].status.contains("RK4 stability limit"));
+    assert!(matches!(&rows[2].status, Status::Refused(r) if r.contains("RK4 stability limit")));
     let d = tmp("failing");
     let out = d.join("f.csv");
-    run_to_file(&sweep, &out, Options::default(), &no, &mut |_, _| {}).expect("file");
+    to_file(&sweep, &out, &Options::default(), 2, &no, &mut |_, _| {}).expect("file");
     let s = summarise(&out).expect("summary");
     assert_eq!(s.ok, 1);
     assert!(
@@ -217,6 +362,10 @@ fn bad_specs_are_refused_naming_the_field() {
         ("combine = \"zip\"\n[[axis]]\nparam = \"k_h\"\nvalues = [1.0, 2.0]\n[[axis]]\nparam = \"c_h\"\nvalues = [1.0]\n", "zip needs equal lengths"),
         ("typo = 3\n", "unknown field `typo`"),
         ("[[axis]]\nparam = \"d_u\"\nvalues = [0.5, 1.5]\n", "absorber.d_u = 1.5"),
+        (
+            "[[axis]]\nparam = \"k_h\"\nvalues = [1e4]\n[[axis]]\nparam = \"hvrs.k_h\"\nvalues = [2e4]\n",
+            "hvrs.k_h is already swept by axis[0]",
+        ),
     ];
     for (extra, want) in cases {
         let text = if extra.starts_with("combine") || extra.starts_with("typo") {
@@ -271,8 +420,13 @@ fn axis_forms_give_the_values_a_designer_expects() {
 fn the_default_sweep_is_the_documented_grid() {
     let s = Sweep::default_sweep();
     assert_eq!(s.count, 12 * 12 * 12);
+    // The spec's hash (in every output's first line) is what earlier versions wrote.
     assert_eq!(
-        s.axes.iter().map(|a| a.param.as_str()).collect::<Vec<_>>(),
+        s.magic(),
+        "# hvrs-sweep v1 spec=7ca884cd07622d96 configs=1728"
+    );
+    assert_eq!(
+        s.axes.iter().map(|a| a.name.as_str()).collect::<Vec<_>>(),
         vec!["k_h", "c_h", "l_h"]
     );
 }
@@ -280,8 +434,7 @@ fn the_default_sweep_is_the_documented_grid() {
 #[test]
 fn rows_carry_main_frequencies_and_crossings_with_the_reference() {
     let sweep = Sweep::from_toml(SMALL).expect("spec");
-    let no = AtomicBool::new(false);
-    let (_, rows) = collect(&sweep, 0..sweep.count, 64, &no).expect("rows");
+    let rows = collect(&sweep, 2, 64);
     // l_h = inf rows are the free HVRS: main frequencies near 1.2 and 11.6 Hz (SPEC §3 modes).
     let free = rows[0].freq.expect("summary");
     assert!(
@@ -292,14 +445,14 @@ fn rows_carry_main_frequencies_and_crossings_with_the_reference() {
         free[4].is_finite(),
         "the HVRS curve crosses the traditional reference"
     );
-    let cols = hvrs_sweep::output::columns(&sweep);
+    let cols = hvrs_sweep::columns::columns(&sweep);
     assert!(
         cols.iter().any(|c| c == "f1_body_acc_hz")
             && cols.iter().any(|c| c == "cross3_body_acc_hz")
     );
     // A stationary-only screening skips them unless asked for.
     let stat = Sweep::from_toml("analysis = \"stationary\"\n[baseline]\npreset = \"paper-bench\"\n[[axis]]\nparam = \"k_h\"\nvalues = [2e4]\n").expect("spec");
-    assert!(!hvrs_sweep::output::columns(&stat)
+    assert!(!hvrs_sweep::columns::columns(&stat)
         .iter()
         .any(|c| c.starts_with("f1_")));
 }

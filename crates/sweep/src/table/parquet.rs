@@ -1,12 +1,10 @@
-//! Sweep tables on disk, CSV or Parquet chosen by the file's extension. Rows are always
-//! streamed as CSV text to `FILE.partial` (a kill keeps every finished row); a Parquet output
-//! is made from that text when the sweep completes, with each column typed (INT64 index,
-//! DOUBLE numbers with nulls for empty cells, UTF-8 words) and the sweep's first line kept in
-//! the file's key-value metadata, so that reading it back gives the CSV text to the byte.
+//! Parquet sweep tables (parquet crate, Snappy, no Arrow): written from the streamed CSV when
+//! a sweep completes, each column typed (INT64 index, DOUBLE numbers with nulls for empty
+//! cells, UTF-8 words) and the sweep's first line kept in the key-value metadata, so that
+//! reading it back gives the records of the CSV, number texts included.
 
 use std::collections::VecDeque;
 use std::fs::File;
-use std::io::{BufRead, BufReader, Lines};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -19,140 +17,32 @@ use parquet::file::reader::{FileReader, SerializedFileReader};
 use parquet::file::writer::SerializedFileWriter;
 use parquet::schema::types::Type;
 
+use super::csv::CsvRows;
+use super::{Record, MAGIC_KEY};
 use crate::error::SweepError;
-
-/// Key of the Parquet key-value metadata entry holding the sweep's first line.
-pub const MAGIC_KEY: &str = "hvrs.sweep";
 
 /// Rows per Parquet row group: bounds the memory of writing and reading (≈ 0.5 MB per column).
 pub const ROW_GROUP: usize = 65_536;
 
-/// Table file formats.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Format {
-    /// Comma-separated text: the sweep's first line, a header, one row per line.
-    Csv,
-    /// Apache Parquet, Snappy-compressed columns.
-    Parquet,
-}
-
-impl Format {
-    /// The format an output path asks for, or a message naming the allowed extensions.
-    pub fn of(path: &Path) -> Result<Format, SweepError> {
-        let ext = path
-            .extension()
-            .and_then(|e| e.to_str())
-            .unwrap_or("")
-            .to_ascii_lowercase();
-        match ext.as_str() {
-            "csv" => Ok(Format::Csv),
-            "parquet" | "pq" => Ok(Format::Parquet),
-            _ => Err(SweepError::Output(format!(
-                "--out {}: extension '{ext}' is not a table format: use .csv or .parquet",
-                path.display()
-            ))),
-        }
-    }
-
-    /// The format of an existing file, by its first bytes (`PAR1` for Parquet).
-    pub fn sniff(path: &Path) -> Result<Format, SweepError> {
-        let mut head = [0u8; 4];
-        let n = File::open(path)
-            .and_then(|mut f| std::io::Read::read(&mut f, &mut head))
-            .map_err(|e| read_err(path, e))?;
-        Ok(if n == 4 && &head == b"PAR1" {
-            Format::Parquet
-        } else {
-            Format::Csv
-        })
-    }
-}
-
 fn read_err(path: &Path, e: impl std::fmt::Display) -> SweepError {
-    SweepError::Output(format!("cannot read {}: {e}", path.display()))
+    SweepError::table(path, format!("cannot be read as Parquet: {e}"))
 }
 
 fn write_err(path: &Path, e: impl std::fmt::Display) -> SweepError {
-    SweepError::Output(format!("cannot write {}: {e}", path.display()))
-}
-
-/// Splits one CSV line into fields (double quotes protect commas; `""` is a quote).
-pub fn split_csv(line: &str) -> Vec<String> {
-    let mut out = Vec::new();
-    let mut cur = String::new();
-    let mut quoted = false;
-    let mut chars = line.chars().peekable();
-    while let Some(c) = chars.next() {
-        match (c, quoted) {
-            ('"', true) if chars.peek() == Some(&'"') => {
-                cur.push('"');
-                chars.next();
-            }
-            ('"', _) => quoted = !quoted,
-            (',', false) => out.push(std::mem::take(&mut cur)),
-            _ => cur.push(c),
-        }
-    }
-    out.push(cur);
-    out
-}
-
-/// Quotes a CSV field when it holds a comma, a quote or a line break.
-pub fn quote(s: &str) -> String {
-    if s.contains([',', '"', '\n']) {
-        format!("\"{}\"", s.replace('"', "\"\"").replace('\n', " "))
-    } else {
-        s.to_string()
+    SweepError::Io {
+        action: "write",
+        path: path.to_path_buf(),
+        source: std::sync::Arc::new(std::io::Error::other(e.to_string())),
     }
 }
 
-/// The lines of a table file (first line, header, rows) whatever its format.
-pub enum TableLines {
-    /// A CSV file, read line by line.
-    Csv(Lines<BufReader<File>>, PathBuf),
-    /// A Parquet file, decoded one row group at a time.
-    Parquet(Box<ParquetLines>),
-}
-
-impl TableLines {
-    /// Opens a CSV or Parquet table (recognised by its content, not its name).
-    pub fn open(path: &Path) -> Result<TableLines, SweepError> {
-        if path.is_dir() {
-            return Err(SweepError::Output(format!(
-                "{} is a directory, expected a sweep table",
-                path.display()
-            )));
-        }
-        match Format::sniff(path)? {
-            Format::Csv => {
-                let f = File::open(path).map_err(|e| read_err(path, e))?;
-                Ok(TableLines::Csv(
-                    BufReader::new(f).lines(),
-                    path.to_path_buf(),
-                ))
-            }
-            Format::Parquet => Ok(TableLines::Parquet(Box::new(ParquetLines::open(path)?))),
-        }
-    }
-}
-
-impl Iterator for TableLines {
-    type Item = Result<String, SweepError>;
-
-    fn next(&mut self) -> Option<Self::Item> {
-        match self {
-            TableLines::Csv(lines, path) => lines.next().map(|l| l.map_err(|e| read_err(path, e))),
-            TableLines::Parquet(p) => p.next(),
-        }
-    }
-}
-
-/// A Parquet table read back as the CSV lines it was made from.
-pub struct ParquetLines {
+/// The rows of a Parquet table, decoded one row group at a time.
+pub(super) struct ParquetRows {
     reader: SerializedFileReader<File>,
     path: PathBuf,
     group: usize,
-    pending: VecDeque<String>,
+    row: u64,
+    pending: VecDeque<Vec<String>>,
     failed: bool,
 }
 
@@ -193,13 +83,13 @@ fn column_fields(
         ColumnReader::DoubleColumnReader(mut r) => {
             let mut v = Vec::with_capacity(rows);
             r.read_records(rows, d, None, &mut v)?;
-            spread(v, &defs, nullable, |x| format!("{x}"))
+            spread(v, &defs, nullable, |x| hvrs_model::fmt::num(*x))
         }
         ColumnReader::ByteArrayColumnReader(mut r) => {
             let mut v = Vec::with_capacity(rows);
             r.read_records(rows, d, None, &mut v)?;
             spread(v, &defs, nullable, |x: &ByteArray| {
-                quote(&String::from_utf8_lossy(x.data()))
+                String::from_utf8_lossy(x.data()).into_owned()
             })
         }
         _ => {
@@ -210,9 +100,9 @@ fn column_fields(
     })
 }
 
-impl ParquetLines {
-    /// Opens a Parquet file; the first two lines are the sweep's first line and the header.
-    pub fn open(path: &Path) -> Result<ParquetLines, SweepError> {
+impl ParquetRows {
+    /// Opens a Parquet table: (first line, header, rows).
+    pub(super) fn open(path: &Path) -> Result<(String, Vec<String>, ParquetRows), SweepError> {
         let f = File::open(path).map_err(|e| read_err(path, e))?;
         let reader = SerializedFileReader::new(f).map_err(|e| read_err(path, e))?;
         let meta = reader.metadata().file_metadata();
@@ -227,13 +117,18 @@ impl ParquetLines {
             .iter()
             .map(|c| c.name().to_string())
             .collect();
-        Ok(ParquetLines {
-            reader,
-            path: path.to_path_buf(),
-            group: 0,
-            pending: VecDeque::from([magic, header.join(",")]),
-            failed: false,
-        })
+        Ok((
+            magic,
+            header,
+            ParquetRows {
+                reader,
+                path: path.to_path_buf(),
+                group: 0,
+                row: 0,
+                pending: VecDeque::new(),
+                failed: false,
+            },
+        ))
     }
 
     fn decode_group(&mut self) -> Result<(), SweepError> {
@@ -242,6 +137,15 @@ impl ParquetLines {
             .get_row_group(self.group)
             .map_err(|e| read_err(&self.path, e))?;
         let rows = rg.metadata().num_rows().max(0) as usize;
+        if rows > 4 * ROW_GROUP {
+            return Err(read_err(
+                &self.path,
+                format!(
+                    "row group {} holds {rows} rows; hvrs writes at most {ROW_GROUP}",
+                    self.group
+                ),
+            ));
+        }
         let ncol = rg.num_columns();
         let mut cols = Vec::with_capacity(ncol);
         for i in 0..ncol {
@@ -273,20 +177,26 @@ impl ParquetLines {
                 .iter_mut()
                 .map(|c| c.next().unwrap_or_default())
                 .collect();
-            self.pending.push_back(fields.join(","));
+            self.pending.push_back(fields);
         }
         self.group += 1;
         Ok(())
     }
 }
 
-impl Iterator for ParquetLines {
-    type Item = Result<String, SweepError>;
+impl Iterator for ParquetRows {
+    type Item = Result<Record, SweepError>;
 
     fn next(&mut self) -> Option<Self::Item> {
         loop {
-            if let Some(l) = self.pending.pop_front() {
-                return Some(Ok(l));
+            if let Some(fields) = self.pending.pop_front() {
+                self.row += 1;
+                return Some(Ok(Record {
+                    fields,
+                    line: self.row,
+                    end: 0,
+                    complete: true,
+                }));
             }
             if self.failed || self.group >= self.reader.num_row_groups() {
                 return None;
@@ -311,33 +221,30 @@ enum Kind {
 }
 
 fn is_number(s: &str) -> bool {
-    s.parse::<f64>().is_ok_and(|v| format!("{v}") == s)
+    s.parse::<f64>().is_ok_and(|v| hvrs_model::fmt::num(v) == s)
 }
 
 /// Column kinds of a CSV table, from one pass over its rows.
 fn infer_kinds(csv: &Path, ncol: usize) -> Result<Vec<Kind>, SweepError> {
     let mut kinds = vec![Kind::Number; ncol];
     kinds[0] = Kind::Index;
-    for (n, l) in TableLines::open(csv)?.enumerate().skip(2) {
-        let l = l?;
-        let f = split_csv(&l);
+    let (_, _, rows) = CsvRows::open(csv)?;
+    for r in rows {
+        let r = r?;
+        let f = &r.fields;
         if f.len() != ncol {
-            return Err(SweepError::Output(format!(
-                "{} line {}: {} fields, the header has {ncol}",
-                csv.display(),
-                n + 1,
-                f.len()
-            )));
+            return Err(SweepError::table(
+                csv,
+                format!("line {}: {} fields, the header has {ncol}", r.line, f.len()),
+            ));
         }
         if f[0].parse::<i64>().is_err() {
-            return Err(SweepError::Output(format!(
-                "{} line {}: index '{}' is not a whole number",
-                csv.display(),
-                n + 1,
-                f[0]
-            )));
+            return Err(SweepError::table(
+                csv,
+                format!("line {}: index '{}' is not a whole number", r.line, f[0]),
+            ));
         }
-        for (k, v) in kinds.iter_mut().zip(&f).skip(1) {
+        for (k, v) in kinds.iter_mut().zip(f).skip(1) {
             if *k == Kind::Number && !v.is_empty() && !is_number(v) {
                 *k = Kind::Text;
             }
@@ -451,14 +358,9 @@ pub fn writing_path(out: &Path) -> PathBuf {
 /// Writes the CSV table `csv` (first line, header, rows) as the Parquet file `out`, atomically:
 /// into `out.writing`, synced, then renamed. Memory is one row group whatever the row count.
 pub fn csv_to_parquet(csv: &Path, out: &Path) -> Result<(), SweepError> {
-    let mut lines = TableLines::open(csv)?;
-    let magic = lines.next().transpose()?.unwrap_or_default();
-    let header: Vec<String> = split_csv(&lines.next().transpose()?.unwrap_or_default());
+    let (magic, header, rows) = CsvRows::open(csv)?;
     if header.len() < 2 || header[0] != "index" {
-        return Err(SweepError::Output(format!(
-            "{} has no sweep header (index, ...)",
-            csv.display()
-        )));
+        return Err(SweepError::table(csv, "has no sweep header (index, …)"));
     }
     let kinds = infer_kinds(csv, header.len())?;
     let tmp = writing_path(out);
@@ -474,8 +376,8 @@ pub fn csv_to_parquet(csv: &Path, out: &Path) -> Result<(), SweepError> {
     let mut w = SerializedFileWriter::new(file, schema, Arc::new(props)).map_err(perr)?;
     let mut bufs: Vec<Buffer> = kinds.iter().map(|&k| Buffer::new(k)).collect();
     let mut in_group = 0;
-    for l in lines {
-        for (b, cell) in bufs.iter_mut().zip(split_csv(&l?)) {
+    for r in rows {
+        for (b, cell) in bufs.iter_mut().zip(r?.fields) {
             b.push(cell);
         }
         in_group += 1;
@@ -492,18 +394,6 @@ pub fn csv_to_parquet(csv: &Path, out: &Path) -> Result<(), SweepError> {
     std::fs::rename(&tmp, out).map_err(|e| write_err(out, e))
 }
 
-/// Puts a finished CSV table `csv` in place as `out` in the format `out`'s extension asks for:
-/// renamed for CSV, converted (then the CSV removed) for Parquet.
-pub fn finish_table(csv: &Path, out: &Path) -> Result<(), SweepError> {
-    match Format::of(out)? {
-        Format::Csv => std::fs::rename(csv, out).map_err(|e| write_err(out, e)),
-        Format::Parquet => {
-            csv_to_parquet(csv, out)?;
-            std::fs::remove_file(csv).map_err(|e| write_err(csv, e))
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -516,10 +406,18 @@ mod tests {
     }
 
     fn lines(path: &Path) -> Vec<String> {
-        TableLines::open(path)
-            .expect("open")
-            .collect::<Result<_, _>>()
-            .expect("lines")
+        let line = |f: &[String]| {
+            String::from_utf8(super::super::encode_line(f))
+                .expect("utf8")
+                .trim_end_matches('\n')
+                .to_string()
+        };
+        let r = super::super::TableReader::open(path).expect("open");
+        let mut out = vec![r.magic.clone(), line(&r.header)];
+        for rec in r {
+            out.push(line(&rec.expect("row").fields));
+        }
+        out
     }
 
     #[test]
@@ -530,13 +428,20 @@ mod tests {
         text.push_str("0,passive,inf,ok,1.25,-0\n");
         text.push_str("1,skyhook,0.008,\"refused: dt, \"\"quoted\"\"\",,\n");
         // The CSV writer's shortest round-trip text (Rust's `{}`), extremes included.
-        text.push_str(&format!("2,1e3,-inf,ok,NaN,{}\n", 5e-324));
-        text.push_str(&format!("3,,0.1,ok,0.30000000000000004,{}\n", f64::MIN));
+        text.push_str(&format!(
+            "2,1e3,-inf,ok,NaN,{}\n",
+            hvrs_model::fmt::num(5e-324)
+        ));
+        text.push_str(&format!(
+            "3,,0.1,ok,0.30000000000000004,{}\n",
+            hvrs_model::fmt::num(f64::MIN)
+        ));
         text.push_str("4,passive,2,ok,3,\n");
         let csv = d.join("t.csv");
         std::fs::write(&csv, &text).expect("csv");
         let pq = d.join("t.parquet");
         csv_to_parquet(&csv, &pq).expect("convert");
+        use super::super::Format;
         assert_eq!(Format::sniff(&pq).expect("sniff"), Format::Parquet);
         assert_eq!(lines(&pq).join("\n") + "\n", text);
         // "1e3" is not the shortest form of 1000, so the word column stays text.
@@ -561,7 +466,7 @@ mod tests {
     fn many_row_groups_read_back_in_order() {
         let d = tmp("groups");
         let n = ROW_GROUP * 2 + 17;
-        let mut text = String::from("# first\nindex,x,status\n");
+        let mut text = String::from("# hvrs-sweep v1 spec=0 configs=9\nindex,x,status\n");
         for i in 0..n {
             text.push_str(&format!("{i},{},ok\n", i as f64 * 0.1));
         }
@@ -577,7 +482,7 @@ mod tests {
     #[test]
     fn damaged_tables_are_errors_not_panics() {
         let d = tmp("damaged");
-        let text = "# x\nindex,x\n0,1\n1,2\n";
+        let text = "# hvrs-sweep v1 spec=0 configs=2\nindex,x\n0,1\n1,2\n";
         let csv = d.join("a.csv");
         std::fs::write(&csv, text).expect("csv");
         let pq = d.join("a.parquet");
@@ -586,12 +491,12 @@ mod tests {
         for cut in [4, bytes.len() / 2, bytes.len() - 9, bytes.len() - 1] {
             let bad = d.join(format!("cut{cut}.parquet"));
             std::fs::write(&bad, &bytes[..cut]).expect("w");
-            let got: Result<Vec<String>, SweepError> =
-                TableLines::open(&bad).and_then(|l| l.collect());
+            let got: Result<Vec<Record>, SweepError> =
+                super::super::TableReader::open(&bad).and_then(|l| l.collect());
             assert!(got.is_err(), "a file cut at {cut} bytes is refused");
         }
         let short = d.join("short.csv");
-        std::fs::write(&short, "# x\nindex,x\n0\n").expect("w");
+        std::fs::write(&short, "# hvrs-sweep v1 spec=0 configs=1\nindex,x\n0\n").expect("w");
         let e = csv_to_parquet(&short, &d.join("s.parquet")).expect_err("short row");
         assert!(e.to_string().contains("1 fields, the header has 2"), "{e}");
         assert!(!d.join("s.parquet").exists() && !writing_path(&d.join("s.parquet")).exists());

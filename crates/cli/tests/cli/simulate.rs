@@ -1,8 +1,7 @@
 //! The command line as a user meets it: outputs, files, and every bad input answered with one
 //! line, exit code 2 and no file left behind.
 
-mod common;
-use common::{hvrs, listing, tmpdir};
+use crate::common::{hvrs, listing, tmpdir};
 
 #[test]
 fn simulate_prints_the_metrics_table_for_the_built_in_paper_set() {
@@ -131,7 +130,9 @@ fn unwritable_output_folder_is_refused_cleanly() {
     let mut perm = std::fs::metadata(&ro).expect("meta").permissions();
     std::os::unix::fs::PermissionsExt::set_mode(&mut perm, 0o555);
     std::fs::set_permissions(&ro, perm).expect("chmod");
-    // Root ignores permission bits; the check then only proves nothing panics.
+    // Root ignores permission bits: whether the folder is writable decides what is right.
+    let writable = std::fs::write(ro.join("probe"), b"x").is_ok();
+    let _ = std::fs::remove_file(ro.join("probe"));
     let o = hvrs(&[
         "simulate",
         "--t-end",
@@ -139,10 +140,14 @@ fn unwritable_output_folder_is_refused_cleanly() {
         "--out",
         ro.join("x.csv").to_str().expect("p"),
     ]);
-    if o.status.code() == Some(2) {
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert!(err.contains("cannot write in folder"), "{err}");
+    let err = String::from_utf8_lossy(&o.stderr);
+    if writable {
+        assert!(
+            o.status.success(),
+            "a writable folder takes the output: {err}"
+        );
     } else {
-        assert!(o.status.success());
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(err.contains("cannot write in folder"), "{err}");
     }
 }

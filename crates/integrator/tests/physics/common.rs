@@ -1,8 +1,17 @@
 //! Shared helpers: configurations from presets with overrides, a configuration's road inputs,
-//! and a small Welch PSD.
-#![allow(dead_code)]
+//! and what every topic module uses.
+#![allow(unused_imports)]
 
-use hvrs_model::{presets, Config, RawConfig};
+pub use crate::problems::*;
+pub use hvrs_integrator::lyapunov::{continuous_covariance, output_rms, stationary_rms};
+pub use hvrs_integrator::spectrum::welch;
+pub use hvrs_integrator::{simulate, Engine, SimError};
+pub use hvrs_model::config::{Config, RoadSpec};
+pub use hvrs_model::plant::{plastic_impact, Mode, Plant, Row9, ZS, ZU};
+pub use hvrs_model::road;
+pub use nalgebra::{Complex, Matrix3, Vector3};
+
+use hvrs_model::{presets, RawConfig};
 
 /// A preset with `key=value` overrides, validated.
 pub fn cfg(preset: &str, sets: &[(&str, &str)]) -> Config {
@@ -18,5 +27,3 @@ pub fn road_inputs(c: &Config) -> Vec<f64> {
     let mut r = hvrs_model::road::source(&c.road, c.sim.dt, c.sim.steps).expect("road");
     (0..c.sim.steps).map(|_| r.next_input()).collect()
 }
-
-pub use hvrs_integrator::spectrum::welch;

@@ -2,9 +2,12 @@
 //! arrays), with the same kernel as a single run: a configuration's row has the same bits
 //! batched or alone, and on any instruction set.
 
-use hvrs_integrator::kernel::{accumulate, step, Cols, Lane, Lanes, Sums, KR};
-use hvrs_integrator::metrics::passive_metrics;
-use hvrs_integrator::{LinearKernel, Metrics};
+use crate::accumulator::{accumulate, passive_metrics, Sums};
+use crate::engine::LinearKernel;
+use crate::kernel::{step, Cols, KR};
+use crate::lanes::{Lane, Lanes};
+use crate::metrics::Metrics;
+use crate::step::diverged;
 
 /// Configurations per batch: one AVX-512 register (two AVX2) per row; wider batches spill registers.
 pub const LANES: usize = 8;
@@ -14,7 +17,7 @@ pub type LaneResult = Option<(Metrics, [f64; 7])>;
 
 // Runs up to LANES kernels sharing the damper layout (`lower`, `has_node`) over the same held
 // inputs `w` from road height `z0`, counting samples from `warmup`.
-hvrs_integrator::simd_dispatch! {
+crate::simd_dispatch! {
     #[doc = "Runs up to [`LANES`] kernels that share the damper layout over the same held inputs."]
     pub fn run_batch(kernels: &[LinearKernel], w: &[f64], z0: f64, warmup: u64, dt: f64) -> Vec<LaneResult> => run_batch_impl
 }
@@ -63,8 +66,7 @@ fn run_batch_impl(
         .map(|l| {
             let s = sums.lane(l);
             let xf: [f64; 7] = std::array::from_fn(|i| x[i].0[l]);
-            let finite =
-                xf.iter().all(|v| v.is_finite()) && xf.iter().map(|v| v * v).sum::<f64>() < 1e12;
+            let finite = !diverged(&xf);
             let k = &kernels[l];
             finite.then(|| {
                 (

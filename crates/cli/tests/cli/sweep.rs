@@ -4,8 +4,7 @@ use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-mod common;
-use common::{bin, hvrs, report, tmpdir};
+use crate::common::{bin, hvrs, report, tmpdir};
 
 /// About 1500 stroke-limited 20 s runs: a few seconds, long enough to be killed mid-way.
 const LONG: &str = r#"
@@ -348,7 +347,7 @@ fn freq_and_plots_produce_figures_with_their_series() {
         ),
         (
             vec!["plot", "freq", s(&f), "--out", s(&d.join("x.png"))],
-            "give a .svg name",
+            "extension must be .svg",
         ),
         (
             vec![
@@ -482,7 +481,7 @@ fn parquet_tables_hold_the_csv_rows_and_merge_across_formats() {
     // A resume against a complete Parquet file checks its spec and has nothing to do.
     let o = hvrs(&["sweep", s(&spec), "--out", s(&pq), "--resume", "--quiet"]);
     assert!(
-        String::from_utf8_lossy(&o.stderr).contains("already complete"),
+        o.status.success() && String::from_utf8_lossy(&o.stdout).contains("already complete"),
         "{}",
         String::from_utf8_lossy(&o.stderr)
     );

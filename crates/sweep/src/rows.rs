@@ -4,25 +4,28 @@
 
 use std::ops::Range;
 
-use hvrs_integrator::lyapunov::{stationary_rms, StationaryRms};
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use hvrs_integrator::batch::{run_batch, LANES};
+use hvrs_integrator::lyapunov::stationary_rms;
 use hvrs_integrator::{Engine, LinearKernel, Metrics, SimError, SliceRoad};
 use hvrs_model::config::{Config, RoadSpec};
 use hvrs_model::road;
 
-use crate::batch::{run_batch, LANES};
 use crate::spec::{Analysis, Sweep};
+use crate::status::Status;
 
 /// A configuration's outcome.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Row {
     /// Stable index in the sweep.
     pub index: u64,
-    /// `ok`, or `invalid: …`, `refused: …`, `diverged: …`, `failed: …`.
-    pub status: String,
+    /// `ok`, or why not.
+    pub status: Status,
     /// Time-domain metrics.
     pub time: Option<Metrics>,
-    /// Exact stationary RMS of the linear system.
-    pub stationary: Option<StationaryRms>,
+    /// Exact stationary RMS of the linear system (the metrics flagged `STAT`).
+    pub stationary: Option<Metrics>,
     /// Main frequencies, peaks and crossings with the reference ([`crate::freqsum::FREQ_COLUMNS`]).
     pub freq: Option<[f64; 7]>,
 }
@@ -63,15 +66,6 @@ impl SharedRoad {
     }
 }
 
-fn status_of(e: &SimError) -> String {
-    match e {
-        SimError::Model(m) => format!("invalid: {m}"),
-        SimError::UnstableStep { .. } => format!("refused: {e}"),
-        SimError::Diverged { .. } | SimError::Chatter { .. } => format!("diverged: {e}"),
-        SimError::Output(_) | SimError::Internal(_) => format!("failed: {e}"),
-    }
-}
-
 /// Runs one configuration in the time domain on its own (or the shared) road.
 pub fn run_single(cfg: &Config, shared: Option<&SharedRoad>) -> Result<Metrics, SimError> {
     let mut engine = Engine::new(cfg)?;
@@ -88,9 +82,28 @@ pub fn run_single(cfg: &Config, shared: Option<&SharedRoad>) -> Result<Metrics, 
 
 /// Computes the rows of `range`, in index order.
 pub fn compute_rows(sweep: &Sweep, shared: Option<&SharedRoad>, range: Range<u64>) -> Vec<Row> {
+    let mut rows = Vec::with_capacity((range.end - range.start) as usize);
+    compute_rows_into(sweep, shared, range, &AtomicBool::new(false), &mut |r| {
+        rows.push(r)
+    });
+    rows.sort_by_key(|r| r.index);
+    rows
+}
+
+/// Computes the rows of `range`, handing each to `emit` as soon as it is finished (batched rows
+/// finish together, so the order is not the index order); stops between batches once `cancel`
+/// is set.
+pub fn compute_rows_into(
+    sweep: &Sweep,
+    shared: Option<&SharedRoad>,
+    range: Range<u64>,
+    cancel: &AtomicBool,
+    emit: &mut dyn FnMut(Row),
+) {
     let time = matches!(sweep.analysis, Analysis::Time | Analysis::Both);
     let stat = matches!(sweep.analysis, Analysis::Stationary | Analysis::Both);
-    let mut rows: Vec<Row> = Vec::with_capacity((range.end - range.start) as usize);
+    // Rows waiting for a batch, by position; handed out as their batch finishes.
+    let mut rows: Vec<Option<Row>> = Vec::with_capacity((range.end - range.start) as usize);
     let grid = crate::freqsum::grid();
     let reference_acc = match (sweep.frequencies, Config::from_raw(&sweep.reference)) {
         (true, Ok(r)) => Some(crate::freqsum::body_acc(&r, &grid)),
@@ -106,7 +119,7 @@ pub fn compute_rows(sweep: &Sweep, shared: Option<&SharedRoad>, range: Range<u64
     for index in range {
         let mut row = Row {
             index,
-            status: "ok".into(),
+            status: Status::Ok,
             time: None,
             stationary: None,
             freq: None,
@@ -114,8 +127,8 @@ pub fn compute_rows(sweep: &Sweep, shared: Option<&SharedRoad>, range: Range<u64
         let cfg = match sweep.config_at(index) {
             Ok(c) => c,
             Err(e) => {
-                row.status = format!("invalid: {e}");
-                rows.push(row);
+                row.status = Status::Invalid(e.to_string().replace('\n', " "));
+                emit(row);
                 continue;
             }
         };
@@ -129,18 +142,18 @@ pub fn compute_rows(sweep: &Sweep, shared: Option<&SharedRoad>, range: Range<u64
         if stat {
             match stationary_rms(&cfg) {
                 Ok(s) => row.stationary = Some(s),
-                Err(e) if !time => row.status = status_of(&e),
+                Err(e) if !time => row.status = Status::from(&e),
                 Err(_) => {}
             }
         }
         if time {
             match Engine::new(&cfg) {
-                Err(e) => row.status = status_of(&e),
+                Err(e) => row.status = Status::from(&e),
                 Ok(mut engine) => {
                     let batchable = shared.filter(|s| s.fits(&cfg)).is_some();
                     if batchable && engine.pwm_groupable() {
                         pwm.push((rows.len(), engine));
-                        rows.push(row);
+                        rows.push(Some(row));
                         continue;
                     }
                     if batchable && engine.stops_batchable() {
@@ -150,40 +163,54 @@ pub fn compute_rows(sweep: &Sweep, shared: Option<&SharedRoad>, range: Range<u64
                             cfg.sim.warmup_steps,
                         );
                         stops.push((rows.len(), key, engine));
-                        rows.push(row);
+                        rows.push(Some(row));
                         continue;
                     }
-                    match engine.linear_kernel().filter(|_| batchable) {
-                        Some(k) => pending.push((rows.len(), k, cfg.sim.warmup_steps, cfg.sim.dt)),
-                        None => match run_single(&cfg, shared) {
-                            Ok(m) => row.time = Some(m),
-                            Err(e) => row.status = status_of(&e),
-                        },
+                    if let Some(k) = engine.linear_kernel().filter(|_| batchable) {
+                        pending.push((rows.len(), k, cfg.sim.warmup_steps, cfg.sim.dt));
+                        rows.push(Some(row));
+                        continue;
+                    }
+                    match run_single(&cfg, shared) {
+                        Ok(m) => row.time = Some(m),
+                        Err(e) => row.status = Status::from(&e),
                     }
                 }
             }
         }
-        rows.push(row);
+        emit(row);
     }
+    // A finished batch hands its rows out at once.
+    let mut done = |rows: &mut Vec<Option<Row>>, pos: usize| {
+        if let Some(r) = rows[pos].take() {
+            emit(r);
+        }
+    };
     if let Some(s) = shared {
         // The shared road fixes the step count, so any configurations group together.
         let mut queue = pwm.into_iter().peekable();
-        while queue.peek().is_some() {
+        while queue.peek().is_some() && !cancel.load(Ordering::Relaxed) {
             let (at, mut engines): (Vec<usize>, Vec<Engine>) = queue
                 .by_ref()
                 .take(hvrs_integrator::semiactive::GROUP)
                 .unzip();
             let results = hvrs_integrator::semiactive::run_group(&mut engines, &s.inputs, s.z0);
             for (pos, res) in at.into_iter().zip(results) {
-                match res {
-                    Ok(m) => rows[pos].time = Some(m),
-                    Err(e) => rows[pos].status = status_of(&e),
+                if let Some(r) = rows[pos].as_mut() {
+                    match res {
+                        Ok(m) => r.time = Some(m),
+                        Err(e) => r.status = Status::from(&e),
+                    }
                 }
+                done(&mut rows, pos);
             }
         }
         stops.sort_by_key(|(pos, key, _)| (*key, *pos));
         let mut queue = stops.into_iter().peekable();
         while let Some((pos, key, engine)) = queue.next() {
+            if cancel.load(Ordering::Relaxed) {
+                break;
+            }
             let (mut at, mut engines) = (vec![pos], vec![engine]);
             while engines.len() < hvrs_integrator::stops::LANES {
                 let Some((p, _, e)) = queue.next_if(|n| n.1 == key) else {
@@ -194,35 +221,39 @@ pub fn compute_rows(sweep: &Sweep, shared: Option<&SharedRoad>, range: Range<u64
             }
             let results = hvrs_integrator::stops::run_batch(&mut engines, &s.inputs, s.z0);
             for (pos, res) in at.into_iter().zip(results) {
-                match res {
-                    Ok(m) => rows[pos].time = Some(m),
-                    Err(e) => rows[pos].status = status_of(&e),
+                if let Some(r) = rows[pos].as_mut() {
+                    match res {
+                        Ok(m) => r.time = Some(m),
+                        Err(e) => r.status = Status::from(&e),
+                    }
                 }
+                done(&mut rows, pos);
             }
         }
         // Group by what a batch must share: damper layout and warm-up.
         pending.sort_by_key(|(pos, k, warm, _)| (k.lower, *warm, *pos));
         for group in pending.chunk_by(|a, b| a.1.lower == b.1.lower && a.2 == b.2) {
             for part in group.chunks(LANES) {
+                if cancel.load(Ordering::Relaxed) {
+                    break;
+                }
                 let kernels: Vec<LinearKernel> = part.iter().map(|p| p.1).collect();
                 let results = run_batch(&kernels, &s.inputs, s.z0, part[0].2, part[0].3);
                 for ((pos, _, _, _), res) in part.iter().zip(results) {
-                    match res {
-                        Some((m, _)) => rows[*pos].time = Some(m),
-                        None => {
-                            rows[*pos].status = format!(
-                                "diverged: {}",
-                                SimError::Diverged {
-                                    t: s.dt * s.steps as f64
-                                }
-                            )
+                    if let Some(r) = rows[*pos].as_mut() {
+                        match res {
+                            Some((m, _)) => r.time = Some(m),
+                            None => {
+                                let t = s.dt * s.steps as f64;
+                                r.status = Status::from(&SimError::Diverged { t });
+                            }
                         }
                     }
+                    done(&mut rows, *pos);
                 }
             }
         }
     }
-    rows
 }
 
 /// The reference configuration's metrics (time and stationary), for the relative changes.
@@ -231,7 +262,7 @@ pub struct Reference {
     /// Time-domain metrics.
     pub time: Option<Metrics>,
     /// Stationary RMS.
-    pub stationary: Option<StationaryRms>,
+    pub stationary: Option<Metrics>,
 }
 
 /// Computes the reference row of a sweep.

@@ -1,8 +1,7 @@
 //! `hvrs reproduce` and `hvrs dyno`: every figure there with its series, the tables in the
 //! direction the paper reports, nothing half-written on bad input.
 
-mod common;
-use common::{hvrs, tmpdir};
+use crate::common::{hvrs, tmpdir};
 
 #[test]
 fn reproduce_writes_every_figure_and_the_tables() {

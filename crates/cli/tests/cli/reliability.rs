@@ -8,8 +8,7 @@ use std::path::Path;
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
 
-mod common;
-use common::{bin, listing, report, tmpdir};
+use crate::common::{bin, listing, report, tmpdir};
 
 /// Files the table's cases read. `{D}` in a case stands for this folder.
 fn fixtures(d: &Path) {
@@ -85,7 +84,10 @@ const TABLE: &[(&str, &str)] = &[
     ),
     ("simulate --set nonsense=1", "unknown parameter 'nonsense'"),
     ("simulate --set k_h", "expected KEY=VALUE"),
-    ("simulate --set k_h=abc", "hvrs.k_h = 'abc' is not a number"),
+    (
+        "simulate --set k_h=abc",
+        "hvrs.k_h = 'abc': expected a number",
+    ),
     ("simulate --set seed=-4", "road.seed = '-4'"),
     ("simulate --set road.class=Z", "road.class = 'Z'"),
     ("simulate --set speed_kmh=0", "road.speed_kmh = 0"),
@@ -169,7 +171,7 @@ const TABLE: &[(&str, &str)] = &[
     ),
     (
         "sweep {D}/ok.toml --resume --out {D}/not_sweep.csv",
-        "different sweep spec",
+        "not_sweep.csv: is not an hvrs sweep output",
     ),
     (
         "merge {D}/not_sweep.csv --out {D}/m.csv",
@@ -209,6 +211,19 @@ const PY_TABLE: &[(&str, &str)] = &[
     ("hvrs.stationary_rms(road__kind='sine', road__amplitude=0.01, road__frequency=1.0)", "needs the iso-filtered road"),
 ];
 
+/// The error is one line, followed (for a TOML file) only by the excerpt that shows the
+/// place: a gutter, the source line, a caret.
+fn one_line_with_excerpt(err: &str) -> bool {
+    let mut lines = err.trim_end().lines();
+    let first = lines.next().unwrap_or("");
+    first.starts_with("hvrs: error: ")
+        && lines.all(|l| {
+            l.trim_start().starts_with('|')
+                || l.split_once(" | ")
+                    .is_some_and(|(n, _)| n.trim().parse::<u32>().is_ok())
+        })
+}
+
 fn run_case(args: &str, d: &Path) -> Output {
     let argv: Vec<String> = args
         .split_whitespace()
@@ -227,11 +242,7 @@ fn every_bad_input_is_one_line_exit_2_and_leaves_nothing() {
         let o = run_case(args, &d);
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "{args}: {err}");
-        assert_eq!(
-            err.trim_end().lines().count(),
-            1,
-            "{args}: one line, got {err}"
-        );
+        assert!(one_line_with_excerpt(&err), "{args}: one line, got {err}");
         assert!(err.contains(want), "{args}: expected '{want}' in {err}");
         assert!(!err.contains("panicked"), "{args}");
         assert_eq!(listing(&d), before, "{args} left a file behind");

@@ -1,0 +1,240 @@
+//! Stop events inside a step (SPEC §2): the cheap screen every step runs, and what happens when
+//! it fires — the event located in the step (by the in-step series of the mode to rounding of
+//! τ, or by dyadic bisection to dt/2^24 with RK4 and the energy audit), the switch applied there
+//! (a plastic impact, a release, a buffer contact) and the rest of the step in the new mode.
+//! Single runs and batched lanes both come here, so both decide on the same bits.
+
+use hvrs_model::plant::{plastic_impact, Event, Mat3, Mode, State, VH, VS, VU};
+use nalgebra::Vector3;
+
+use crate::accumulator::Accumulator;
+use crate::error::SimError;
+use crate::lanes::Lane;
+use crate::metrics::EnergyAudit;
+use crate::modes::ModeCache;
+use crate::propagator::{augment, LEVELS};
+
+/// Most stop events accepted inside one step before the run is declared chattering.
+pub const MAX_EVENTS_PER_STEP: u32 = 64;
+
+/// An event function r·z at z = (x, w, 1), for one run or for lanes side by side: the single
+/// and the batched screens share this, so they decide on the same bits.
+#[inline(always)]
+pub(crate) fn event_value<L: Lane>(row: &[L; 9], x: &[L; 7], w: L) -> L {
+    let mut g = row[8] + row[7] * w;
+    for i in 0..7 {
+        g = g + row[i] * x[i];
+    }
+    g
+}
+
+/// True when an event function is on or past its surface at (x, w): at the end of a step
+/// (`strict`: positive) or at its start (non-negative). Impact events need outward motion,
+/// which [`settle`] and the locators check exactly; this is the cheap screen.
+#[inline(always)]
+pub(crate) fn near_event(events: &[([f64; 9], bool)], x: &[f64; 7], w: f64, strict: bool) -> bool {
+    events.iter().any(|(row, _)| {
+        let g = event_value(row, x, w);
+        if strict {
+            g > 0.0
+        } else {
+            g >= 0.0
+        }
+    })
+}
+
+/// Applies a mode switch at the current state: a plastic impact through the coupled mass
+/// matrix when entering a rigid lock (momentum conserved, sprung mass jumps via the inerter).
+fn switch(modes: &ModeCache, x: &mut State, ev: &Event, mass: &Mat3, acc: &mut Accumulator) {
+    if ev.impact {
+        let (v2, p, loss) = plastic_impact(mass, &Vector3::new(x[VS], x[VH], x[VU]));
+        x[VS] = v2[0];
+        x[VH] = v2[1];
+        x[VU] = v2[2];
+        acc.impacts += 1;
+        acc.impulse += p.abs();
+        acc.impact_energy += loss;
+    }
+    modes.plant.snap(x, ev.next);
+}
+
+/// Resolves what must happen at an instant: an impact when the node meets a stop moving
+/// outward, a release when the contact force would have to pull. Returns switches made.
+pub(crate) fn settle(
+    modes: &mut ModeCache,
+    x: &mut State,
+    mode: &mut Mode,
+    slot: usize,
+    w: f64,
+    acc: &mut Accumulator,
+) -> Result<u32, SimError> {
+    let mut count = 0;
+    'outer: for _ in 0..8 {
+        let z = augment(x, w);
+        let e = modes.entry(*mode, slot);
+        for ev in &e.sys.events {
+            let g = ev.row.dot(&z);
+            if g < 0.0 {
+                continue;
+            }
+            // Only on or past the switching surface is the rate needed.
+            let gdot = ev.row.dot(&(e.sys.abar * z));
+            let fire = if ev.impact {
+                gdot > 0.0
+            } else {
+                g > 0.0 || gdot > 0.0
+            };
+            if fire {
+                let (ev, mass) = (*ev, e.sys.mass);
+                switch(modes, x, &ev, &mass, acc);
+                *mode = ev.next;
+                count += 1;
+                continue 'outer;
+            }
+        }
+        return Ok(count);
+    }
+    Ok(count)
+}
+
+/// Advances one step in which an event fires, by segments: the in-step series of the current
+/// mode gives each event function as a polynomial in τ, the earliest upward crossing is the
+/// event (to rounding of τ), the switch is applied there and the rest of the step continues
+/// in the new mode. Needs [`ModeCache::series_ready`] for this slot.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn advance_series(
+    modes: &mut ModeCache,
+    x: &mut State,
+    mode: &mut Mode,
+    slot: usize,
+    w: f64,
+    t: f64,
+    dt: f64,
+    acc: &mut Accumulator,
+) -> Result<u32, SimError> {
+    let mut tau = 0.0;
+    let mut events = 0u32;
+    loop {
+        let h = dt - tau;
+        let z = augment(x, w);
+        let e = modes.entry(*mode, slot);
+        let Some(Some(flow)) = &e.flow else {
+            return Err(SimError::Internal(
+                "event series used before it was built".into(),
+            ));
+        };
+        let seg = flow.segment(&z);
+        let mut first: Option<(f64, Event)> = None;
+        for ev in &e.sys.events {
+            if let Some(te) = seg.event_poly(&ev.row, w).first_crossing(h) {
+                if first.is_none_or(|(t0, _)| te < t0) {
+                    first = Some((te, *ev));
+                }
+            }
+        }
+        let mass = e.sys.mass;
+        let Some((mut te, ev)) = first else {
+            *x = seg.state(h);
+            modes.plant.snap(x, *mode);
+            return Ok(events);
+        };
+        *x = seg.state(te);
+        // The switch happens on the far side of the surface, as the state gives it (not
+        // only the polynomial): otherwise the new mode would see its own exit event at
+        // once and switch back, over and over.
+        let mut nudge = f64::EPSILON * h;
+        while ev.row.dot(&augment(x, w)) <= 0.0 && te < h {
+            te = (te + nudge).min(h);
+            nudge *= 2.0;
+            *x = seg.state(te);
+        }
+        modes.plant.snap(x, *mode);
+        switch(modes, x, &ev, &mass, acc);
+        *mode = ev.next;
+        events += 1 + settle(modes, x, mode, slot, w, acc)?;
+        tau += te;
+        if events > MAX_EVENTS_PER_STEP {
+            return Err(SimError::Chatter {
+                t: t + tau,
+                count: events,
+            });
+        }
+        if tau >= dt {
+            return Ok(events);
+        }
+    }
+}
+
+/// Advances one step by dyadic chunks, bisecting to dt/2^LEVELS where an event fires (RK4,
+/// the energy audit, modes whose series does not converge); the audit's integrals are summed
+/// chunk by chunk.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn advance_dyadic(
+    modes: &mut ModeCache,
+    x: &mut State,
+    mode: &mut Mode,
+    slot: usize,
+    w: f64,
+    t: f64,
+    dt: f64,
+    acc: &mut Accumulator,
+    mut audit: Option<&mut EnergyAudit>,
+) -> Result<u32, SimError> {
+    let total: u64 = 1 << LEVELS;
+    let mut p = 0u64;
+    let mut refine = 0u32;
+    let mut events = 0u32;
+    while p < total {
+        let align = if p == 0 {
+            0
+        } else {
+            LEVELS - p.trailing_zeros()
+        };
+        let lvl = align.max(refine);
+        let chunk = total >> lvl;
+        let z = augment(x, w);
+        let e = modes.with_table(*mode, slot);
+        let xn = *x + e.table[lvl as usize] * z;
+        let fired = if e.sys.events.is_empty() {
+            None
+        } else {
+            let zn = augment(&xn, w);
+            // An impact needs the node moving outward: a release leaves s on the stop to
+            // rounding, and that alone must not count as a new contact.
+            e.sys
+                .events
+                .iter()
+                .find(|ev| {
+                    ev.row.dot(&zn) > 0.0 && (!ev.impact || ev.row.dot(&(e.sys.abar * zn)) > 0.0)
+                })
+                .copied()
+        };
+        if fired.is_some() && lvl < LEVELS {
+            refine = lvl + 1;
+            continue;
+        }
+        if let Some(a) = audit.as_deref_mut() {
+            let wt = &e.energy[lvl as usize];
+            a.road_work += (z.transpose() * wt[0] * z)[(0, 0)];
+            a.dissipated += (z.transpose() * wt[1] * z)[(0, 0)];
+            a.damper += (z.transpose() * wt[2] * z)[(0, 0)];
+        }
+        let mass = e.sys.mass;
+        *x = xn;
+        modes.plant.snap(x, *mode);
+        p += chunk;
+        if let Some(ev) = fired {
+            switch(modes, x, &ev, &mass, acc);
+            *mode = ev.next;
+            events += 1 + settle(modes, x, mode, slot, w, acc)?;
+            refine = 0;
+            if events > MAX_EVENTS_PER_STEP {
+                return Err(SimError::Chatter {
+                    t: t + dt * p as f64 / total as f64,
+                    count: events,
+                });
+            }
+        }
+    }
+    Ok(events)
+}

@@ -1,0 +1,125 @@
+//! The kernels of the duty levels a semi-active run visits: built from the damping family a
+//! chunk of neighbouring duty slots at a time, when a run first reaches one of them, and found
+//! by slot through a small index.
+
+use crate::kernel::Cols;
+
+/// Duty levels built together, one per lane of [`DampingFamily::eval8`]: eight consecutive
+/// duty slots, whose kernels a run at neighbouring duties soon needs anyway.
+///
+/// [`DampingFamily::eval8`]: crate::damping::DampingFamily::eval8
+pub(crate) const CHUNK: usize = crate::damping::LANES;
+
+/// The kernels and settings of [`CHUNK`] consecutive duty slots.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct LevelChunk {
+    pub(crate) cols: [Cols<f64>; CHUNK],
+    /// Damping per slot, N·s/m.
+    pub(crate) c_s: [f64; CHUNK],
+    /// Recoverable share R_d/(R_d+R_m) per slot.
+    pub(crate) share: [f64; CHUNK],
+    /// PWM duty per slot.
+    pub(crate) duty: [f64; CHUNK],
+}
+
+/// One duty level as the step loop uses it.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Level<'a> {
+    pub(crate) cols: &'a Cols<f64>,
+    pub(crate) c_s: f64,
+    pub(crate) share: f64,
+    pub(crate) duty: f64,
+}
+
+/// The duty levels a run has visited, built a chunk of consecutive slots at a time, found by
+/// slot through a small index. The chunks' memory is recycled through a per-thread spare list:
+/// a sweep builds hundreds of levels per configuration, and fresh memory each time costs more
+/// in page faults than the levels cost to compute.
+#[derive(Debug, Default)]
+pub(crate) struct LevelTable {
+    /// Per chunk of slots: position in `chunks`, or `MISSING`.
+    index: Vec<u32>,
+    chunks: Vec<LevelChunk>,
+}
+
+const MISSING: u32 = u32::MAX;
+
+/// Chunk stores kept per thread for reuse (a group's worth and then some).
+const SPARES: usize = 2 * crate::semiactive::GROUP;
+
+thread_local! {
+    static SPARE: std::cell::RefCell<Vec<Vec<LevelChunk>>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+impl Drop for LevelTable {
+    fn drop(&mut self) {
+        let mut chunks = std::mem::take(&mut self.chunks);
+        if chunks.capacity() == 0 {
+            return;
+        }
+        chunks.clear();
+        // During thread teardown the spare list may be gone; the memory is then just freed.
+        let _ = SPARE.try_with(|s| {
+            if let Ok(mut s) = s.try_borrow_mut() {
+                if s.len() < SPARES {
+                    s.push(chunks);
+                }
+            }
+        });
+    }
+}
+
+impl LevelTable {
+    /// An empty table over `slots` duty slots.
+    pub(crate) fn new(slots: usize) -> Self {
+        let chunks = SPARE
+            .try_with(|s| s.try_borrow_mut().ok().and_then(|mut s| s.pop()))
+            .ok()
+            .flatten()
+            .unwrap_or_default();
+        LevelTable {
+            index: vec![MISSING; slots.div_ceil(CHUNK)],
+            chunks,
+        }
+    }
+
+    /// The level of `slot`, if its chunk is built.
+    #[inline(always)]
+    pub(crate) fn get(&self, slot: usize) -> Option<Level<'_>> {
+        let at = *self.index.get(slot / CHUNK)?;
+        let c = self.chunks.get(at as usize)?;
+        let l = slot % CHUNK;
+        Some(Level {
+            cols: &c.cols[l],
+            c_s: c.c_s[l],
+            share: c.share[l],
+            duty: c.duty[l],
+        })
+    }
+
+    /// Builds the chunk holding `slot` with `build(first slot of the chunk, chunk)`; false if
+    /// `build` cannot (no converged family).
+    pub(crate) fn build(
+        &mut self,
+        slot: usize,
+        build: impl FnOnce(usize, &mut LevelChunk) -> bool,
+    ) -> bool {
+        let ci = slot / CHUNK;
+        if ci >= self.index.len() {
+            self.index.resize(ci + 1, MISSING);
+        }
+        self.chunks.push(LevelChunk {
+            cols: [[[0.0; crate::kernel::KR]; 9]; CHUNK],
+            c_s: [0.0; CHUNK],
+            share: [0.0; CHUNK],
+            duty: [0.0; CHUNK],
+        });
+        let at = self.chunks.len() - 1;
+        if !build(ci * CHUNK, &mut self.chunks[at]) {
+            self.chunks.pop();
+            return false;
+        }
+        self.index[ci] = at as u32;
+        true
+    }
+}

@@ -1,0 +1,129 @@
+//! Time stepping: RK4 converges at fourth order to the exact discretisation, the stiff case, the energy balance closed to rounding.
+
+use crate::common::*;
+
+fn final_state(preset: &str, sets: &[(&str, &str)]) -> nalgebra::SVector<f64, 7> {
+    simulate(&cfg(preset, sets)).expect("run").final_state
+}
+
+#[test]
+fn rk4_converges_at_fourth_order_to_the_exact_discretisation() {
+    // Same held inputs at each dt, so RK4 − exact is RK4's truncation error alone.
+    let mut errs = vec![];
+    for dt in ["0.002", "0.001", "0.0005"] {
+        let sets = [
+            ("kind", "hvrs"),
+            ("l_h", "inf"),
+            ("road.kind", "sine"),
+            ("amplitude", "0.01"),
+            ("frequency", "3"),
+            ("t_end", "1"),
+            ("dt", dt),
+        ];
+        let exact = final_state("paper-bench", &sets);
+        let mut rk = sets.to_vec();
+        rk.push(("method", "rk4"));
+        let rk4 = final_state("paper-bench", &rk);
+        errs.push((rk4 - exact).amax());
+    }
+    for w in errs.windows(2) {
+        let order = (w[0] / w[1]).log2();
+        assert!(
+            (3.6..4.6).contains(&order),
+            "observed order {order:.2} from {errs:?}"
+        );
+    }
+}
+
+#[test]
+fn stiff_case_is_refused_by_rk4_and_solved_by_the_exact_method() {
+    // m_r → 0: the HVRS node (0.26 kg) has a real eigenvalue near −(c_s + c_h)/m_h ≈ −5900 1/s.
+    let sets = [
+        ("m_r", "0"),
+        ("l_h", "inf"),
+        ("road.kind", "sine"),
+        ("amplitude", "0.01"),
+        ("frequency", "10"),
+        ("t_end", "2"),
+    ];
+    let mut rk = sets.to_vec();
+    rk.push(("method", "rk4"));
+    match Engine::new(&cfg("paper-bench", &rk)) {
+        Err(SimError::UnstableStep { limit, .. }) => {
+            assert!(limit < 0.001 && limit > 1e-5, "limit {limit}")
+        }
+        Err(e) => panic!("wrong error {e}"),
+        Ok(_) => panic!("RK4 at 1 ms must be refused for m_r = 0"),
+    }
+    let exact = simulate(&cfg("paper-bench", &sets)).expect("exact").metrics;
+    let mut fine = rk.clone();
+    fine.push(("dt", "0.00005"));
+    let reference = simulate(&cfg("paper-bench", &fine))
+        .expect("rk4 small step")
+        .metrics;
+    let rel = (exact.rms_body_acc - reference.rms_body_acc).abs() / reference.rms_body_acc;
+    assert!(
+        rel < 0.01,
+        "exact {} vs RK4(50 µs) {}",
+        exact.rms_body_acc,
+        reference.rms_body_acc
+    );
+}
+
+#[test]
+fn energy_balance_closes_to_rounding_for_the_exact_method() {
+    for (preset, lh) in [
+        ("paper-bench-traditional", "inf"),
+        ("paper-bench", "inf"),
+        ("paper-bench", "0.01"),
+    ] {
+        let r = simulate(&cfg(preset, &[("l_h", lh), ("energy_audit", "true")])).expect("run");
+        let a = r.audit.expect("audit");
+        let tol = if lh == "inf" { 1e-12 } else { 1e-8 };
+        assert!(
+            a.residual.abs() < tol * a.road_work,
+            "{preset} l_h={lh}: {a:?}"
+        );
+        assert!(a.dissipated > 0.5 * a.road_work, "{a:?}");
+        if lh != "inf" {
+            assert!(a.impact_loss > 0.0 && (a.impact_loss - r.metrics.impact_energy).abs() < 1e-9);
+        }
+        // The exact damper energy agrees with the sampled mean power.
+        let sampled = r.metrics.mean_power * 20.0;
+        assert!(
+            (a.damper - sampled).abs() < 0.02 * a.damper,
+            "{} vs {}",
+            a.damper,
+            sampled
+        );
+    }
+}
+
+#[test]
+fn rk4_energy_residual_shrinks_at_fourth_order() {
+    let mut res = vec![];
+    for dt in ["0.002", "0.001", "0.0005"] {
+        let sets = [
+            ("l_h", "inf"),
+            ("energy_audit", "true"),
+            ("method", "rk4"),
+            ("dt", dt),
+            ("t_end", "2"),
+            ("road.kind", "sine"),
+            ("amplitude", "0.01"),
+            ("frequency", "4"),
+        ];
+        res.push(
+            simulate(&cfg("paper-bench", &sets))
+                .expect("run")
+                .audit
+                .expect("audit")
+                .residual
+                .abs(),
+        );
+    }
+    for w in res.windows(2) {
+        let order = (w[0] / w[1]).log2();
+        assert!(order > 3.5, "energy residual order {order:.2} from {res:?}");
+    }
+}

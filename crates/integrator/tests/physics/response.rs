@@ -1,0 +1,96 @@
+//! Modes and frequency responses: modal frequencies against SPEC, |H|² integrated against Lyapunov, the P(H) weighting.
+
+use crate::common::*;
+
+#[test]
+fn modal_frequencies_match_the_spec() {
+    let modes = |preset: &str, sets: &[(&str, &str)]| -> Vec<f64> {
+        let p = Plant::new(&cfg(preset, sets));
+        let mut f: Vec<f64> =
+            hvrs_integrator::stability::eigenvalues(&p.mode_system(Mode::Free, 1274.7).abar)
+                .iter()
+                .filter(|l| l.im > 1e-6)
+                .map(|l| l.norm() / (2.0 * std::f64::consts::PI))
+                .collect();
+        f.sort_by(f64::total_cmp);
+        f
+    };
+    for PaperModes {
+        preset,
+        sets,
+        hz: want,
+    } in paper_modes()
+    {
+        let got = modes(preset, sets);
+        assert_eq!(got.len(), want.len(), "{preset}: {got:?}");
+        for (g, w) in got.iter().zip(want) {
+            assert!(
+                (g - w).abs() / w < 0.02,
+                "{preset}: mode {g:.3} Hz vs SPEC {w} Hz ({got:?})"
+            );
+        }
+    }
+    // m_r = 0: the node's real eigenvalue near −(c_s + c_h)/m_h ≈ −5900 1/s.
+    let p = Plant::new(&cfg("paper-bench", &[("m_r", "0")]));
+    let fast = hvrs_integrator::stability::eigenvalues(&p.mode_system(Mode::Free, 1274.7).abar)
+        .iter()
+        .map(|l| l.re)
+        .fold(0.0, f64::min);
+    assert!((fast + 5900.0).abs() < 100.0, "{fast}");
+}
+
+#[test]
+fn frequency_response_integrates_to_the_lyapunov_variance() {
+    use hvrs_integrator::freq::{log_grid, response};
+    for preset in ["paper-bench-traditional", "paper-bench"] {
+        let c = cfg(preset, &[("l_h", "inf")]);
+        let (a, b) = c.road.filter();
+        let f = log_grid(1e-3, 2e3, 40_000);
+        let r = response(&c, &f);
+        let sd = r.channel("suspension_deflection").expect("channel");
+        // Unit two-sided intensity: one-sided PSD of b·w is 2 b²; the filter passes ω²/(ω²+a²).
+        let mut var = 0.0;
+        for i in 1..f.len() {
+            let s = |k: usize| {
+                let w = 2.0 * std::f64::consts::PI * f[k];
+                sd[k] * sd[k] * 2.0 * b * b * w * w / (w * w + a * a)
+            };
+            var += 0.5 * (s(i) + s(i - 1)) * (f[i] - f[i - 1]);
+        }
+        let p = continuous_covariance(&Plant::new(&c), c.absorber.c_s(), 1.0).expect("lyap");
+        let mut row = Row9::zeros();
+        row[ZS] = 1.0;
+        row[ZU] = -1.0;
+        let want = output_rms(&p, &row, 0.0);
+        assert!(
+            (var.sqrt() - want).abs() / want < 2e-3,
+            "{preset}: ∫|H|²S = {} vs Lyapunov {want}",
+            var.sqrt()
+        );
+    }
+}
+
+#[test]
+fn stroke_limited_response_weights_between_hvrs_and_traditional() {
+    use hvrs_integrator::freq::{crossings, log_grid, peaks, response, stroke_limited};
+    let f = log_grid(0.1, 100.0, 2000);
+    let h = cfg("paper-bench", &[]);
+    let (lim, p) = stroke_limited(&h, &f, 0.1);
+    let free = response(&h, &f);
+    let t = response(&cfg("paper-bench-traditional", &[]), &f);
+    assert!(p.iter().all(|&x| (0.0..=1.0).contains(&x)) && p.iter().any(|&x| x < 1.0));
+    let acc = |r: &hvrs_integrator::freq::Response| r.channel("body_acc").expect("ch").to_vec();
+    for i in 0..f.len() {
+        let (lo, hi) = (acc(&free)[i].min(acc(&t)[i]), acc(&free)[i].max(acc(&t)[i]));
+        assert!(acc(&lim)[i] >= lo * (1.0 - 1e-12) && acc(&lim)[i] <= hi * (1.0 + 1e-12));
+    }
+    let unlimited = stroke_limited(&cfg("paper-bench", &[("l_h", "inf")]), &f, 0.1).0;
+    assert_eq!(unlimited, free);
+    // The traditional body-acceleration response peaks at its two main frequencies.
+    let pk = peaks(&f, &acc(&t));
+    assert!(
+        pk.len() >= 2 && (pk[0].0 - 1.1).abs() < 0.2 && (pk[1].0 - 7.0).abs() < 1.0,
+        "{pk:?}"
+    );
+    assert!(!crossings(&f, &acc(&free), &acc(&t)).is_empty());
+}

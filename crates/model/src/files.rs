@@ -1,0 +1,102 @@
+//! Reading the files a configuration names, within bounds, and telling whether two paths are
+//! one file: no reader buffers more than its limit (`/dev/zero` is refused, not swallowed), and
+//! no command writes over a file it reads.
+
+use std::fs::File;
+use std::io::Read;
+use std::path::Path;
+
+use crate::error::ModelError;
+
+/// Largest road profile read, bytes (a million distance–height rows is about 40 MB).
+pub const MAX_ROAD_FILE: u64 = 64 << 20;
+
+/// Reads a whole file of at most `limit` bytes; a directory, an unreadable file or a longer
+/// stream is an error naming the path.
+pub fn read_limited(path: &Path, limit: u64) -> Result<Vec<u8>, ModelError> {
+    if path.is_dir() {
+        return Err(ModelError::RoadFile {
+            path: path.into(),
+            message: "is a directory, expected a file".into(),
+        });
+    }
+    let f = File::open(path).map_err(|e| ModelError::io(path, e))?;
+    let mut bytes = Vec::new();
+    f.take(limit + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|e| ModelError::io(path, e))?;
+    if bytes.len() as u64 > limit {
+        return Err(ModelError::RoadFile {
+            path: path.into(),
+            message: format!(
+                "is larger than {} MB, the most hvrs reads (is it a data file?)",
+                limit >> 20
+            ),
+        });
+    }
+    Ok(bytes)
+}
+
+/// FNV-1a hash of some bytes.
+pub fn fnv1a(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in bytes {
+        h ^= *b as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
+/// The content hash of a file the run reads (None when it cannot be read: the run then says
+/// why).
+pub fn content_hash(path: &Path) -> Option<u64> {
+    read_limited(path, MAX_ROAD_FILE).ok().map(|b| fnv1a(&b))
+}
+
+/// True when two paths name the same file (after symbolic links; by device and inode where
+/// both exist, so hard links count too).
+pub fn same_file(a: &Path, b: &Path) -> bool {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        if let (Ok(x), Ok(y)) = (std::fs::metadata(a), std::fs::metadata(b)) {
+            return x.dev() == y.dev() && x.ino() == y.ino();
+        }
+    }
+    match (a.canonicalize(), b.canonicalize()) {
+        (Ok(x), Ok(y)) => x == y,
+        _ => {
+            // A file that does not exist yet: compare its folder and name.
+            let norm = |p: &Path| {
+                let dir = p.parent().filter(|d| !d.as_os_str().is_empty());
+                let dir = dir.map_or_else(|| Path::new(".").canonicalize(), |d| d.canonicalize());
+                dir.ok().map(|d| d.join(p.file_name().unwrap_or_default()))
+            };
+            matches!((norm(a), norm(b)), (Some(x), Some(y)) if x == y)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn links_and_spellings_of_one_file_are_the_same_file() {
+        let d = std::env::temp_dir().join(format!("hvrs-files-{}", std::process::id()));
+        std::fs::create_dir_all(d.join("sub")).expect("dir");
+        let a = d.join("a.csv");
+        std::fs::write(&a, "0,0\n1,0\n").expect("write");
+        let _ = std::fs::remove_file(d.join("link.csv"));
+        #[cfg(unix)]
+        std::os::unix::fs::symlink(&a, d.join("link.csv")).expect("symlink");
+        assert!(same_file(&a, &d.join("sub/../a.csv")));
+        #[cfg(unix)]
+        assert!(same_file(&a, &d.join("link.csv")));
+        assert!(!same_file(&a, &d.join("b.csv")));
+        assert!(same_file(&d.join("new.csv"), &d.join("sub/../new.csv")));
+        let e = read_limited(&a, 4).expect_err("too long");
+        assert!(e.to_string().contains("larger than"), "{e}");
+        assert_eq!(read_limited(&a, 100).expect("read").len(), 8);
+    }
+}

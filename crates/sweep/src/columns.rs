@@ -1,0 +1,185 @@
+//! The columns of a sweep table, derived from the metric schema ([`hvrs_integrator::METRICS`])
+//! and the sweep's axes: one definition serves the CSV and Parquet header, every row's cells,
+//! the Python dictionaries, the units of plots and the check of rows read back.
+
+use hvrs_integrator::metrics::{CHANGED, STAT, TIME};
+use hvrs_integrator::{Metric, METRICS};
+use hvrs_model::fmt::num;
+
+use crate::freqsum::FREQ_SUMMARY;
+use crate::rows::{Reference, Row};
+use crate::spec::{Analysis, AxisValue, Sweep};
+use crate::status::Status;
+
+/// One value of a row, typed (the CSV writes its text, Python keeps the number).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Cell {
+    /// A number.
+    Num(f64),
+    /// A word (status, a word-valued axis).
+    Text(String),
+    /// No value (a failed configuration's metrics, an undefined change).
+    Empty,
+}
+
+impl Cell {
+    /// The cell's text in a CSV file (index as a whole number, numbers as [`num`]).
+    pub fn text(&self) -> String {
+        match self {
+            Cell::Num(v) => num(*v),
+            Cell::Text(s) => s.clone(),
+            Cell::Empty => String::new(),
+        }
+    }
+}
+
+/// A column of a sweep table.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Column {
+    /// The configuration's index.
+    Index,
+    /// The value of axis k.
+    Axis(usize),
+    /// The [`Status`].
+    Status,
+    /// A time-domain metric.
+    Time(Metric),
+    /// Its relative change against the reference's (`chg_*`).
+    TimeChange(Metric),
+    /// A stationary metric (`stat_*`).
+    Stat(Metric),
+    /// Its relative change (`stat_chg_*`).
+    StatChange(Metric),
+    /// Frequency-summary value k (main frequencies, peaks, crossings).
+    Freq(usize),
+}
+
+/// The columns of a sweep's table, in order.
+pub fn layout(sweep: &Sweep) -> Vec<Column> {
+    let mut c = vec![Column::Index];
+    c.extend((0..sweep.axes.len()).map(Column::Axis));
+    c.push(Column::Status);
+    let of = |flags: u8| METRICS.iter().filter(move |d| d.has(flags)).map(|d| d.id);
+    if matches!(sweep.analysis, Analysis::Time | Analysis::Both) {
+        c.extend(of(TIME).map(Column::Time));
+        c.extend(of(TIME | CHANGED).map(Column::TimeChange));
+    }
+    if matches!(sweep.analysis, Analysis::Stationary | Analysis::Both) {
+        c.extend(of(STAT).map(Column::Stat));
+        c.extend(of(STAT | CHANGED).map(Column::StatChange));
+    }
+    if sweep.frequencies {
+        c.extend((0..FREQ_SUMMARY.len()).map(Column::Freq));
+    }
+    c
+}
+
+impl Column {
+    /// The header name.
+    pub fn name(&self, sweep: &Sweep) -> String {
+        match *self {
+            Column::Index => "index".into(),
+            Column::Axis(k) => sweep.axes[k].name.clone(),
+            Column::Status => "status".into(),
+            Column::Time(m) => m.def().name.into(),
+            Column::TimeChange(m) => format!("chg_{}", m.def().name),
+            Column::Stat(m) => format!("stat_{}", m.def().name),
+            Column::StatChange(m) => format!("stat_chg_{}", m.def().name),
+            Column::Freq(k) => FREQ_SUMMARY[k].name.into(),
+        }
+    }
+
+    /// The SI unit ("–" for ratios and relative changes, "" for words).
+    pub fn unit(&self, sweep: &Sweep) -> &'static str {
+        match *self {
+            Column::Index | Column::Status => "",
+            Column::Axis(k) => sweep.axes[k].param.def().unit,
+            Column::Time(m) | Column::Stat(m) => m.def().unit,
+            Column::TimeChange(_) | Column::StatChange(_) => "–",
+            Column::Freq(k) => FREQ_SUMMARY[k].unit,
+        }
+    }
+
+    /// The cell of a row.
+    pub fn cell(&self, sweep: &Sweep, row: &Row, reference: &Reference) -> Cell {
+        let metric = |m: Option<&hvrs_integrator::Metrics>, id| {
+            m.map_or(Cell::Empty, |m| Cell::Num(m.get(id)))
+        };
+        let change = |m: Option<&hvrs_integrator::Metrics>,
+                      r: Option<&hvrs_integrator::Metrics>,
+                      id| match (m, r) {
+            (Some(m), Some(r)) => change(m.get(id), r.get(id)),
+            _ => Cell::Empty,
+        };
+        match *self {
+            Column::Index => Cell::Num(row.index as f64),
+            Column::Axis(k) => match sweep.value_at(row.index, k) {
+                AxisValue::Num(x) => Cell::Num(*x),
+                AxisValue::Text(s) => Cell::Text(s.clone()),
+            },
+            Column::Status => Cell::Text(row.status.to_string()),
+            Column::Time(m) => metric(row.time.as_ref(), m),
+            Column::TimeChange(m) => change(row.time.as_ref(), reference.time.as_ref(), m),
+            Column::Stat(m) => metric(row.stationary.as_ref(), m),
+            Column::StatChange(m) => {
+                change(row.stationary.as_ref(), reference.stationary.as_ref(), m)
+            }
+            Column::Freq(k) => match row.freq.map(|f| f[k]) {
+                Some(v) if v.is_finite() => Cell::Num(v),
+                _ => Cell::Empty,
+            },
+        }
+    }
+
+    /// Checks a cell read back from a file against what this column holds for `row_index`
+    /// and the row's status; the message says what is wrong.
+    pub fn check(&self, sweep: &Sweep, row_index: u64, text: &str, ok: bool) -> Result<(), String> {
+        let number = |t: &str| t.parse::<f64>().ok().filter(|v| num(*v) == t);
+        match *self {
+            Column::Index => (text == row_index.to_string())
+                .then_some(())
+                .ok_or_else(|| format!("index '{text}' where {row_index} belongs")),
+            Column::Axis(k) => {
+                let want = match sweep.value_at(row_index, k) {
+                    AxisValue::Num(x) => num(*x),
+                    AxisValue::Text(s) => s.clone(),
+                };
+                (text == want).then_some(()).ok_or_else(|| {
+                    format!(
+                        "{} = '{text}' where the spec gives {want}",
+                        sweep.axes[k].name
+                    )
+                })
+            }
+            Column::Status => Status::parse(text)
+                .map(|_| ())
+                .ok_or_else(|| format!("status '{text}' is none of ok, invalid: …, diverged: …")),
+            Column::Time(_) if ok && number(text).is_none() => {
+                Err(format!("{} = '{text}' is not a number", self.name(sweep)))
+            }
+            _ if text.is_empty() || number(text).is_some() => Ok(()),
+            _ => Err(format!("{} = '{text}' is not a number", self.name(sweep))),
+        }
+    }
+}
+
+fn change(v: f64, r: f64) -> Cell {
+    if r == 0.0 || !r.is_finite() {
+        Cell::Empty
+    } else {
+        Cell::Num((v - r) / r)
+    }
+}
+
+/// The column names of a sweep's table.
+pub fn columns(sweep: &Sweep) -> Vec<String> {
+    layout(sweep).iter().map(|c| c.name(sweep)).collect()
+}
+
+/// The cells of one row, in [`layout`] order.
+pub fn cells(sweep: &Sweep, layout: &[Column], row: &Row, reference: &Reference) -> Vec<Cell> {
+    layout
+        .iter()
+        .map(|c| c.cell(sweep, row, reference))
+        .collect()
+}
