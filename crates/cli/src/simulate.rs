@@ -3,7 +3,8 @@
 use std::io::Write;
 use std::path::PathBuf;
 
-use hvrs_integrator::{Engine, RecordError, Recorder, Sample};
+use hvrs_integrator::metrics::TIME;
+use hvrs_integrator::{Engine, RecordError, Recorder, Sample, METRICS};
 use hvrs_model::config::Config;
 use serde_json::json;
 
@@ -93,76 +94,16 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
         );
         return Ok(());
     }
-    let rows: Vec<(&str, String, &str)> = vec![
-        (
-            "σ body acceleration z̈_s",
-            format!("{:.4}", m.rms_body_acc),
-            "m/s²",
-        ),
-        (
-            "σ relative dynamic load F_d/G_j",
-            format!("{:.4}", m.rms_rel_dynamic_load),
-            "–",
-        ),
-        (
-            "σ suspension deflection s_d",
-            format!("{:.5}", m.rms_suspension_deflection),
-            "m",
-        ),
-        (
-            "σ inertial force F_r",
-            format!("{:.1}", m.rms_inertial_force),
-            "N",
-        ),
-        (
-            "peak inertial force |F_r|",
-            format!("{:.1}", m.peak_inertial_force),
-            "N",
-        ),
-        (
-            "σ damper velocity",
-            format!("{:.4}", m.rms_damper_velocity),
-            "m/s",
-        ),
-        (
-            "σ HVRS deformation",
-            format!("{:.5}", m.rms_hvrs_deflection),
-            "m",
-        ),
-        (
-            "time at stroke limit",
-            format!("{:.2}", 100.0 * m.stop_time_fraction),
-            "%",
-        ),
-        ("impacts", format!("{}", m.impacts), "–"),
-        ("impact impulse", format!("{:.2}", m.impact_impulse), "N·s"),
-        ("impact energy loss", format!("{:.1}", m.impact_energy), "J"),
-        ("mean electrical power", format!("{:.2}", m.mean_power), "W"),
-        (
-            "  recoverable (R_d)",
-            format!("{:.2}", m.mean_recoverable_power),
-            "W",
-        ),
-        (
-            "  winding loss (R_m)",
-            format!("{:.2}", m.mean_winding_loss),
-            "W",
-        ),
-        (
-            "recoverable energy",
-            format!("{:.1}", m.recoverable_energy),
-            "J",
-        ),
-        ("mean duty", format!("{:.3}", m.duty_mean), "–"),
-        (
-            "duty std / switches",
-            format!("{:.3} / {}", m.duty_std, m.duty_switches),
-            "–",
-        ),
-    ];
     let _ = writeln!(out, "{}", describe(&cfg));
-    for (name, value, unit) in rows {
-        let _ = writeln!(out, "  {name:<34} {value:>12}  {unit}");
+    for d in METRICS.iter().filter(|d| d.has(TIME)) {
+        let v = m.get(d.id);
+        let _ = writeln!(
+            out,
+            "  {:<34} {:>12}  {}",
+            d.label,
+            hvrs_model::fmt::significant(v, 5),
+            d.unit
+        );
     }
     if let Some(a) = report.audit {
         let _ = writeln!(

@@ -270,70 +270,7 @@ pub fn heatmap(
     ys: &[f64],
     z: &[Vec<f64>],
 ) -> String {
-    let cell = |v: &[f64], i: usize, log: bool| -> (f64, f64) {
-        let n = v.len();
-        let mid = |a: f64, b: f64| if log { (a * b).sqrt() } else { 0.5 * (a + b) };
-        let lo = if i == 0 {
-            if n > 1 {
-                2.0 * v[0] - mid(v[0], v[1])
-            } else {
-                v[0] * 0.9
-            }
-        } else {
-            mid(v[i - 1], v[i])
-        };
-        let hi = if i + 1 == n {
-            if n > 1 {
-                2.0 * v[n - 1] - mid(v[n - 2], v[n - 1])
-            } else {
-                v[0] * 1.1
-            }
-        } else {
-            mid(v[i], v[i + 1])
-        };
-        (lo, hi)
-    };
-    let log_edges = |v: &[f64], i: usize| -> (f64, f64) {
-        let n = v.len();
-        let g = |a: f64, b: f64| (a * b).sqrt();
-        let lo = if i == 0 {
-            if n > 1 {
-                v[0] * v[0] / g(v[0], v[1])
-            } else {
-                v[0] / 1.2
-            }
-        } else {
-            g(v[i - 1], v[i])
-        };
-        let hi = if i + 1 == n {
-            if n > 1 {
-                v[n - 1] * v[n - 1] / g(v[n - 2], v[n - 1])
-            } else {
-                v[0] * 1.2
-            }
-        } else {
-            g(v[i], v[i + 1])
-        };
-        (lo, hi)
-    };
-    let ex: Vec<(f64, f64)> = (0..xs.len())
-        .map(|i| {
-            if x.log {
-                log_edges(xs, i)
-            } else {
-                cell(xs, i, false)
-            }
-        })
-        .collect();
-    let ey: Vec<(f64, f64)> = (0..ys.len())
-        .map(|i| {
-            if y.log {
-                log_edges(ys, i)
-            } else {
-                cell(ys, i, false)
-            }
-        })
-        .collect();
+    let (ex, ey) = (cell_edges(xs, x.log), cell_edges(ys, y.log));
     let sx = Scale::padded(ex.iter().flat_map(|e| [e.0, e.1]), x.log, L, W - R, false);
     let sy = Scale::padded(ey.iter().flat_map(|e| [e.0, e.1]), y.log, H - B, T, false);
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
@@ -364,6 +301,48 @@ pub fn heatmap(
             );
         }
     }
+    colour_bar(&mut out, lo, hi, z_label);
+    out
+}
+
+/// The edges of the cells around the grid values `v` (midpoints, geometric on a log axis; the
+/// outer edges mirror the inner ones).
+fn cell_edges(v: &[f64], log: bool) -> Vec<(f64, f64)> {
+    let n = v.len();
+    if n == 1 {
+        return vec![if log {
+            (v[0] / 1.2, v[0] * 1.2)
+        } else {
+            (v[0] * 0.9, v[0] * 1.1)
+        }];
+    }
+    let mid = |a: f64, b: f64| if log { (a * b).sqrt() } else { 0.5 * (a + b) };
+    let mirror = |end: f64, inner: f64| {
+        if log {
+            end * end / inner
+        } else {
+            2.0 * end - inner
+        }
+    };
+    (0..n)
+        .map(|i| {
+            let lo = if i == 0 {
+                mirror(v[0], mid(v[0], v[1]))
+            } else {
+                mid(v[i - 1], v[i])
+            };
+            let hi = if i + 1 == n {
+                mirror(v[n - 1], mid(v[n - 2], v[n - 1]))
+            } else {
+                mid(v[i], v[i + 1])
+            };
+            (lo, hi)
+        })
+        .collect()
+}
+
+/// The colour scale from `lo` to `hi` at the right of a heatmap, with five ticks and a label.
+fn colour_bar(out: &mut String, lo: f64, hi: f64, label: &str) {
     let (bx, by, bh) = (W - R + 30.0, T, H - B - T);
     for k in 0..50 {
         let t = k as f64 / 49.0;
@@ -390,9 +369,8 @@ pub fn heatmap(
         r#"<text transform="translate({:.1},{:.1}) rotate(-90)" text-anchor="middle">{}</text></svg>"#,
         W - 14.0,
         T + bh / 2.0,
-        esc(z_label)
+        esc(label)
     );
-    out
 }
 
 /// The embedded font (DejaVu Sans, see assets/DejaVuSans-LICENSE.txt): PNG figures need no

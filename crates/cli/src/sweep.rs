@@ -9,7 +9,7 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use hvrs_sweep::driver::{run_to_file, Options};
-use hvrs_sweep::summary::{pareto_path, summarise, write_front};
+use hvrs_sweep::summary::{objectives, pareto_path, summarise, write_front};
 use hvrs_sweep::{parse_shard, Sweep};
 
 use crate::settings::read_toml_file;
@@ -192,19 +192,13 @@ pub fn run(args: &SweepArgs) -> Result<(), CliError> {
         report.range.end,
         args.out.display()
     );
-    if let Some(r) = report.reference.time {
-        let _ = writeln!(
-            out,
-            "reference (time domain): σ z̈_s = {:.4} m/s², σ F_d/G_j = {:.4}, σ s_d = {:.5} m, recoverable power = {:.2} W",
-            r.rms_body_acc, r.rms_rel_dynamic_load, r.rms_suspension_deflection, r.mean_recoverable_power
-        );
-    }
-    if let Some(r) = report.reference.stationary {
-        let _ = writeln!(
-            out,
-            "reference (stationary):  σ z̈_s = {:.4} m/s², σ F_d/G_j = {:.4}, σ s_d = {:.5} m, recoverable power = {:.2} W",
-            r.rms_body_acc, r.rms_rel_dynamic_load, r.rms_suspension_deflection, r.mean_recoverable_power
-        );
+    for (what, m) in [
+        ("time domain", &report.reference.time),
+        ("stationary", &report.reference.stationary),
+    ] {
+        if let Some(m) = m {
+            let _ = writeln!(out, "reference ({what}): {}", objective_values(m));
+        }
     }
     if shard.is_none() {
         print_summary(&args.out, &mut out)?;
@@ -256,13 +250,32 @@ fn print_summary(path: &std::path::Path, out: &mut dyn Write) -> Result<(), CliE
     }
     let front = pareto_path(path);
     write_front(&s, &front)?;
+    let names: Vec<&str> = objectives().iter().map(|(n, _)| *n).collect();
     let _ = writeln!(
         out,
-        "Pareto front over (σ z̈_s, σ F_d/G_j, σ s_d, recoverable power): {} configurations -> {}",
+        "Pareto front over ({}): {} configurations -> {}",
+        names.join(", "),
         s.front.len(),
         front.display()
     );
     Ok(())
+}
+
+/// The default objectives of a row's metrics, as label = value unit.
+fn objective_values(m: &hvrs_integrator::Metrics) -> String {
+    objectives()
+        .iter()
+        .filter_map(|(n, _)| hvrs_integrator::Metric::lookup(n))
+        .map(|id| {
+            let d = id.def();
+            format!(
+                "{} = {}",
+                d.label.trim(),
+                hvrs_model::fmt::with_unit(m.get(id), 5, d.unit)
+            )
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// Runs `hvrs merge`.

@@ -222,6 +222,7 @@ impl Engine {
         let dt = sim.dt;
         let mut x = State::zeros();
         x[ZR] = road.initial_height();
+        let stored0 = self.modes.stored(&x, Mode::Free, 0);
         let mut mode = Mode::Free;
         let mut slot = 0usize;
         let active = self.modes.controller.is_active();
@@ -231,7 +232,6 @@ impl Engine {
             self.passive_accumulator()
         };
         let mut audit = sim.energy_audit.then(EnergyAudit::default);
-        let stored0 = self.modes.stored(&x, mode, slot);
         let lower = self.plant().damper_lower_end();
         let lower_v = 3 + lower;
         let mut clock = ControlClock::new(self.modes.controller.period_steps());
@@ -252,7 +252,7 @@ impl Engine {
                 slot = clock.slot(c, xa[VS], xa[lower_v], slot, n, &mut acc.switches);
             }
             if self.has_events && near_event(&cur.events, &xa, w, false) {
-                x = State::from(xa);
+                let mut x = State::from(xa);
                 switches += settle(&mut self.modes, &mut x, &mut mode, slot, w, &mut acc)? as u64;
                 xa = x.into();
             }
@@ -281,63 +281,21 @@ impl Engine {
             }
             if let Some(rec) = recorder.as_mut() {
                 if n % decimate == 0 {
-                    let xb = State::from(before);
-                    let z = augment(&xb, w);
-                    let vd = before[lower_v] - before[VS];
-                    let p = c_s * vd * vd;
-                    let zr_dot = self
-                        .modes
-                        .entry(mode, 0)
-                        .sys
-                        .abar
-                        .row(ZR)
-                        .transpose()
-                        .dot(&z);
-                    rec(&Sample {
-                        t,
-                        x: xb,
-                        road_velocity: zr_dot,
-                        body_acc: y[0],
-                        tyre_load: y[1],
-                        inertial_force: y[2],
-                        damper_velocity: vd,
-                        c_s,
-                        duty,
-                        power: p,
-                        recoverable_power: p * share,
-                        mode,
-                    })
-                    .map_err(|e| SimError::Record(e.into()))?;
+                    let sample = self.sample(t, &before, &y, w, mode, (c_s, share, duty));
+                    rec(&sample).map_err(|e| SimError::Record(e.into()))?;
                 }
             }
             // The full step is taken unless an event fires inside it, or another method or the
             // audit needs the dyadic machinery.
-            let full_ok = audit.is_none() && !near_event(&cur.events, &xa, w, true);
-            if full_ok {
-                if self.has_events {
-                    x = State::from(xa);
-                    self.modes.plant.snap(&mut x, mode);
-                    xa = x.into();
-                }
-            } else {
-                x = State::from(before);
-                let m = &mut self.modes;
-                let series = audit.is_none() && sim.method == Method::Exact && m.series_ready(slot);
-                switches += if series {
-                    advance_series(m, &mut x, &mut mode, slot, w, t, dt, &mut acc)?
-                } else {
-                    advance_dyadic(
-                        m,
-                        &mut x,
-                        &mut mode,
-                        slot,
-                        w,
-                        t,
-                        dt,
-                        &mut acc,
-                        audit.as_mut(),
-                    )?
-                } as u64;
+            if audit.is_some() || near_event(&cur.events, &xa, w, true) {
+                let mut x = State::from(before);
+                let step = (w, t, dt);
+                switches +=
+                    self.through_events(&mut x, &mut mode, slot, step, &mut acc, audit.as_mut())?;
+                xa = x.into();
+            } else if self.has_events {
+                let mut x = State::from(xa);
+                self.modes.plant.snap(&mut x, mode);
                 xa = x.into();
             }
             if check_due(n, sim.steps) && diverged(&xa) {
@@ -357,6 +315,70 @@ impl Engine {
             final_state: x,
             mode_switches: switches,
         })
+    }
+}
+
+impl Engine {
+    /// The sample a recorder receives for the step from `before` (the state at its start),
+    /// with outputs `y` and the damping setting (c_s, recoverable share, duty) in force.
+    fn sample(
+        &mut self,
+        t: f64,
+        before: &[f64; 7],
+        y: &[f64; 3],
+        w: f64,
+        mode: Mode,
+        (c_s, share, duty): (f64, f64, f64),
+    ) -> Sample {
+        let xb = State::from(*before);
+        let lower_v = 3 + self.plant().damper_lower_end();
+        let vd = before[lower_v] - before[VS];
+        let p = c_s * vd * vd;
+        let z = augment(&xb, w);
+        let zr_dot = self
+            .modes
+            .entry(mode, 0)
+            .sys
+            .abar
+            .row(ZR)
+            .transpose()
+            .dot(&z);
+        Sample {
+            t,
+            x: xb,
+            road_velocity: zr_dot,
+            body_acc: y[0],
+            tyre_load: y[1],
+            inertial_force: y[2],
+            damper_velocity: vd,
+            c_s,
+            duty,
+            power: p,
+            recoverable_power: p * share,
+            mode,
+        }
+    }
+
+    /// Advances a step in which an event fires (or that the audit integrates) from its start
+    /// `x`, by the in-step series where it converges, else by dyadic bisection; `step` is
+    /// (held input w, t, dt). Returns the mode switches made.
+    fn through_events(
+        &mut self,
+        x: &mut State,
+        mode: &mut Mode,
+        slot: usize,
+        (w, t, dt): (f64, f64, f64),
+        acc: &mut Accumulator,
+        audit: Option<&mut EnergyAudit>,
+    ) -> Result<u64, SimError> {
+        let m = &mut self.modes;
+        let series =
+            audit.is_none() && self.cfg.sim.method == Method::Exact && m.series_ready(slot);
+        Ok(if series {
+            advance_series(m, x, mode, slot, w, t, dt, acc)?
+        } else {
+            advance_dyadic(m, x, mode, slot, w, t, dt, acc, audit)?
+        } as u64)
     }
 }
 

@@ -24,6 +24,8 @@ pub struct MetricDef {
     pub id: Metric,
     /// Column and dictionary name.
     pub name: &'static str,
+    /// Short label for tables (`σ body acceleration z̈_s`).
+    pub label: &'static str,
     /// SI unit ("–" for a ratio or a count).
     pub unit: &'static str,
     /// What it is, in one line.
@@ -53,7 +55,7 @@ impl MetricDef {
 macro_rules! metrics {
     ($(
         $(#[doc = $doc:literal])+
-        $name:ident: $ty:ty [$unit:literal] $($flag:ident)|+;
+        $name:ident: $ty:ty [$unit:literal] $label:literal, $($flag:ident)|+;
     )*) => {
         /// The metrics of one run (or, for the fields flagged [`STAT`], of the stationary
         /// analysis), named as in [`METRICS`].
@@ -76,6 +78,7 @@ macro_rules! metrics {
             $( MetricDef {
                 id: Metric::$name,
                 name: stringify!($name),
+                label: $label,
                 unit: $unit,
                 doc: concat!($($doc),+),
                 flags: $($flag)|+,
@@ -95,43 +98,43 @@ macro_rules! metrics {
 
 metrics! {
     /// σ of the sprung-mass acceleration z̈_s.
-    rms_body_acc: f64 ["m/s²"] TIME | STAT | CHANGED | MINIMIZE;
+    rms_body_acc: f64 ["m/s²"] "σ body acceleration z̈_s", TIME | STAT | CHANGED | MINIMIZE;
     /// σ of the relative dynamic tyre load F_d/G_j.
-    rms_rel_dynamic_load: f64 ["–"] TIME | STAT | CHANGED | MINIMIZE;
+    rms_rel_dynamic_load: f64 ["–"] "σ relative dynamic load F_d/G_j", TIME | STAT | CHANGED | MINIMIZE;
     /// σ of the suspension dynamic deflection s_d = z_s − z_u.
-    rms_suspension_deflection: f64 ["m"] TIME | STAT | CHANGED | MINIMIZE;
+    rms_suspension_deflection: f64 ["m"] "σ suspension deflection s_d", TIME | STAT | CHANGED | MINIMIZE;
     /// σ of the inertial force F_r of the inerter (Eq. 2).
-    rms_inertial_force: f64 ["N"] TIME | STAT;
+    rms_inertial_force: f64 ["N"] "σ inertial force F_r", TIME | STAT;
     /// Peak |F_r|.
-    peak_inertial_force: f64 ["N"] TIME;
+    peak_inertial_force: f64 ["N"] "peak inertial force |F_r|", TIME;
     /// σ of the damper's relative velocity.
-    rms_damper_velocity: f64 ["m/s"] TIME | STAT;
+    rms_damper_velocity: f64 ["m/s"] "σ damper velocity", TIME | STAT;
     /// σ of the HVRS deformation s = z_h − z_u (0 without HVRS).
-    rms_hvrs_deflection: f64 ["m"] TIME | STAT;
+    rms_hvrs_deflection: f64 ["m"] "σ HVRS deformation", TIME | STAT;
     /// Fraction of samples with the HVRS at (or in) its end stop.
-    stop_time_fraction: f64 ["–"] TIME;
+    stop_time_fraction: f64 ["–"] "time at the end stop", TIME;
     /// Number of rigid end-stop impacts.
-    impacts: u64 ["–"] TIME;
+    impacts: u64 ["–"] "impacts", TIME;
     /// Sum of the impact impulses.
-    impact_impulse: f64 ["N·s"] TIME;
+    impact_impulse: f64 ["N·s"] "impact impulse", TIME;
     /// Kinetic energy lost in the impacts.
-    impact_energy: f64 ["J"] TIME;
+    impact_energy: f64 ["J"] "impact energy loss", TIME;
     /// Mean electrical power c_s v_d² of the damper.
-    mean_power: f64 ["W"] TIME | STAT;
+    mean_power: f64 ["W"] "mean electrical power", TIME | STAT;
     /// Mean power reaching R_d (recoverable).
-    mean_recoverable_power: f64 ["W"] TIME | STAT | CHANGED | MAXIMIZE;
+    mean_recoverable_power: f64 ["W"] "mean recoverable power", TIME | STAT | CHANGED | MAXIMIZE;
     /// Mean power heating the winding R_m.
-    mean_winding_loss: f64 ["W"] TIME;
+    mean_winding_loss: f64 ["W"] "mean winding loss", TIME;
     /// Recoverable energy over the counted time.
-    recoverable_energy: f64 ["J"] TIME;
+    recoverable_energy: f64 ["J"] "recoverable energy", TIME;
     /// Mean PWM duty (semi-active; the passive duty otherwise).
-    duty_mean: f64 ["–"] TIME;
+    duty_mean: f64 ["–"] "mean duty", TIME;
     /// Standard deviation of the PWM duty.
-    duty_std: f64 ["–"] TIME;
+    duty_std: f64 ["–"] "duty standard deviation", TIME;
     /// Number of duty changes.
-    duty_switches: u64 ["–"] TIME;
+    duty_switches: u64 ["–"] "duty switches", TIME;
     /// Mean damping coefficient c_s.
-    c_s_mean: f64 ["N·s/m"] TIME;
+    c_s_mean: f64 ["N·s/m"] "mean damping c_s", TIME;
 }
 
 impl Metric {

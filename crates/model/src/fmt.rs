@@ -11,6 +11,26 @@ pub fn num(v: f64) -> String {
     }
 }
 
+/// A value with `digits` significant digits for a table (whole numbers as they are).
+pub fn significant(v: f64, digits: i32) -> String {
+    if v.fract() == 0.0 && v.abs() < 1e15 {
+        return format!("{v}");
+    }
+    if !v.is_finite() {
+        return format!("{v}");
+    }
+    let decimals = digits - 1 - v.abs().log10().floor().clamp(-12.0, 15.0) as i32;
+    format!("{v:.*}", decimals.max(0) as usize)
+}
+
+/// A value with its unit ("–" and "" mean none).
+pub fn with_unit(v: f64, digits: i32, unit: &str) -> String {
+    match unit {
+        "" | "–" => significant(v, digits),
+        u => format!("{} {u}", significant(v, digits)),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::num;
@@ -36,5 +56,10 @@ mod tests {
         assert_eq!(num(0.0000021817238409798107), "0.0000021817238409798107");
         assert_eq!(num(30000.0), "30000");
         assert!(num(f64::NAN) == "NaN");
+        assert_eq!(super::significant(1.39771, 5), "1.3977");
+        assert_eq!(super::significant(0.0146871, 5), "0.014687");
+        assert_eq!(super::significant(830.934, 5), "830.93");
+        assert_eq!(super::significant(29.0, 5), "29");
+        assert_eq!(super::with_unit(0.5, 3, "–"), "0.500");
     }
 }

@@ -101,116 +101,153 @@ pub fn compute_rows_into(
     emit: &mut dyn FnMut(Row),
 ) {
     let time = matches!(sweep.analysis, Analysis::Time | Analysis::Both);
-    let stat = matches!(sweep.analysis, Analysis::Stationary | Analysis::Both);
-    // Rows waiting for a batch, by position; handed out as their batch finishes.
-    let mut rows: Vec<Option<Row>> = Vec::with_capacity((range.end - range.start) as usize);
     let grid = crate::freqsum::grid();
     let reference_acc = match (sweep.frequencies, Config::from_raw(&sweep.reference)) {
         (true, Ok(r)) => Some(crate::freqsum::body_acc(&r, &grid)),
         _ => None,
     };
-    // Linear passive configurations on the shared road wait here to be batched.
-    let mut pending: Vec<(usize, LinearKernel, u64, f64)> = Vec::new();
-    // Stroke-limited passive configurations wait to be batched too, keyed by what a batch must
-    // share: (damper lower end, HVRS layout, warm-up).
-    let mut stops: Vec<(usize, (usize, bool, u64), Engine)> = Vec::new();
-    // Semi-active configurations without stops wait to be run in interleaved groups.
-    let mut pwm: Vec<(usize, Engine)> = Vec::new();
+    let mut batches = Batches::default();
     for index in range {
-        let mut row = Row {
-            index,
-            status: Status::Ok,
-            time: None,
-            stationary: None,
-            freq: None,
-        };
-        let cfg = match sweep.config_at(index) {
-            Ok(c) => c,
-            Err(e) => {
-                row.status = Status::Invalid(e.to_string().replace('\n', " "));
-                emit(row);
-                continue;
-            }
-        };
-        if let Some(r) = &reference_acc {
-            row.freq = Some(crate::freqsum::summary(
-                &grid,
-                &crate::freqsum::body_acc(&cfg, &grid),
-                r,
-            ));
-        }
-        if stat {
-            match stationary_rms(&cfg) {
-                Ok(s) => row.stationary = Some(s),
-                Err(e) if !time => row.status = Status::from(&e),
-                Err(_) => {}
-            }
-        }
-        if time {
+        let (mut row, cfg) = analyse(sweep, index, &grid, reference_acc.as_deref());
+        if let (Some(cfg), true) = (cfg, time) {
             match Engine::new(&cfg) {
                 Err(e) => row.status = Status::from(&e),
-                Ok(mut engine) => {
-                    let batchable = shared.filter(|s| s.fits(&cfg)).is_some();
-                    if batchable && engine.pwm_groupable() {
-                        pwm.push((rows.len(), engine));
-                        rows.push(Some(row));
-                        continue;
+                Ok(engine) => match batches.queue(row, engine, &cfg, shared) {
+                    None => continue,
+                    Some(r) => {
+                        row = r;
+                        match run_single(&cfg, shared) {
+                            Ok(m) => row.time = Some(m),
+                            Err(e) => row.status = Status::from(&e),
+                        }
                     }
-                    if batchable && engine.stops_batchable() {
-                        let key = (
-                            engine.plant().damper_lower_end(),
-                            engine.plant().has_node(),
-                            cfg.sim.warmup_steps,
-                        );
-                        stops.push((rows.len(), key, engine));
-                        rows.push(Some(row));
-                        continue;
-                    }
-                    if let Some(k) = engine.linear_kernel().filter(|_| batchable) {
-                        pending.push((rows.len(), k, cfg.sim.warmup_steps, cfg.sim.dt));
-                        rows.push(Some(row));
-                        continue;
-                    }
-                    match run_single(&cfg, shared) {
-                        Ok(m) => row.time = Some(m),
-                        Err(e) => row.status = Status::from(&e),
-                    }
-                }
+                },
             }
         }
         emit(row);
     }
-    // A finished batch hands its rows out at once.
-    let mut done = |rows: &mut Vec<Option<Row>>, pos: usize| {
-        if let Some(r) = rows[pos].take() {
-            emit(r);
+    if let Some(s) = shared {
+        batches.run(s, cancel, emit);
+    }
+}
+
+/// A configuration's row with every analysis but the time-domain run (validation, frequency
+/// summary, stationary RMS), and its configuration when it is valid.
+fn analyse(
+    sweep: &Sweep,
+    index: u64,
+    grid: &[f64],
+    reference_acc: Option<&[f64]>,
+) -> (Row, Option<Config>) {
+    let time = matches!(sweep.analysis, Analysis::Time | Analysis::Both);
+    let stat = matches!(sweep.analysis, Analysis::Stationary | Analysis::Both);
+    let mut row = Row {
+        index,
+        status: Status::Ok,
+        time: None,
+        stationary: None,
+        freq: None,
+    };
+    let cfg = match sweep.config_at(index) {
+        Ok(c) => c,
+        Err(e) => {
+            row.status = Status::Invalid(e.to_string().replace('\n', " "));
+            return (row, None);
         }
     };
-    if let Some(s) = shared {
+    if let Some(r) = reference_acc {
+        row.freq = Some(crate::freqsum::summary(
+            grid,
+            &crate::freqsum::body_acc(&cfg, grid),
+            r,
+        ));
+    }
+    if stat {
+        match stationary_rms(&cfg) {
+            Ok(s) => row.stationary = Some(s),
+            Err(e) if !time => row.status = Status::from(&e),
+            Err(_) => {}
+        }
+    }
+    (row, Some(cfg))
+}
+
+/// What stroke-limited lanes of one batch must share: (damper lower end, HVRS layout, warm-up).
+type LaneKey = (usize, bool, u64);
+
+/// Configurations waiting to run together on the shared road, each with its row (by position
+/// in `rows`); a finished batch hands its rows out at once.
+#[derive(Default)]
+struct Batches {
+    rows: Vec<Option<Row>>,
+    /// Linear passive configurations: (position, kernel, warm-up steps, dt).
+    linear: Vec<(usize, LinearKernel, u64, f64)>,
+    /// Stroke-limited passive configurations.
+    stops: Vec<(usize, LaneKey, Engine)>,
+    /// Semi-active configurations without stops, run in interleaved groups.
+    pwm: Vec<(usize, Engine)>,
+}
+
+impl Batches {
+    /// Queues a configuration that can run batched on the shared road; gives the row back
+    /// when it cannot (it then runs alone).
+    fn queue(
+        &mut self,
+        row: Row,
+        mut engine: Engine,
+        cfg: &Config,
+        shared: Option<&SharedRoad>,
+    ) -> Option<Row> {
+        if !shared.is_some_and(|s| s.fits(cfg)) {
+            return Some(row);
+        }
+        let pos = self.rows.len();
+        if engine.pwm_groupable() {
+            self.pwm.push((pos, engine));
+        } else if engine.stops_batchable() {
+            let p = engine.plant();
+            let key = (p.damper_lower_end(), p.has_node(), cfg.sim.warmup_steps);
+            self.stops.push((pos, key, engine));
+        } else if let Some(k) = engine.linear_kernel() {
+            self.linear.push((pos, k, cfg.sim.warmup_steps, cfg.sim.dt));
+        } else {
+            return Some(row);
+        }
+        self.rows.push(Some(row));
+        None
+    }
+
+    /// Sets a queued row's time-domain result and hands the row out.
+    fn settle(&mut self, pos: usize, result: Result<Metrics, SimError>, emit: &mut dyn FnMut(Row)) {
+        if let Some(mut r) = self.rows[pos].take() {
+            match result {
+                Ok(m) => r.time = Some(m),
+                Err(e) => r.status = Status::from(&e),
+            }
+            emit(r);
+        }
+    }
+
+    /// Runs every queued batch (until `cancel`).
+    fn run(mut self, s: &SharedRoad, cancel: &AtomicBool, emit: &mut dyn FnMut(Row)) {
+        let go = || !cancel.load(Ordering::Relaxed);
         // The shared road fixes the step count, so any configurations group together.
+        let pwm = std::mem::take(&mut self.pwm);
         let mut queue = pwm.into_iter().peekable();
-        while queue.peek().is_some() && !cancel.load(Ordering::Relaxed) {
+        while queue.peek().is_some() && go() {
             let (at, mut engines): (Vec<usize>, Vec<Engine>) = queue
                 .by_ref()
                 .take(hvrs_integrator::semiactive::GROUP)
                 .unzip();
             let results = hvrs_integrator::semiactive::run_group(&mut engines, &s.inputs, s.z0);
             for (pos, res) in at.into_iter().zip(results) {
-                if let Some(r) = rows[pos].as_mut() {
-                    match res {
-                        Ok(m) => r.time = Some(m),
-                        Err(e) => r.status = Status::from(&e),
-                    }
-                }
-                done(&mut rows, pos);
+                self.settle(pos, res, emit);
             }
         }
+        let mut stops = std::mem::take(&mut self.stops);
         stops.sort_by_key(|(pos, key, _)| (*key, *pos));
         let mut queue = stops.into_iter().peekable();
-        while let Some((pos, key, engine)) = queue.next() {
-            if cancel.load(Ordering::Relaxed) {
-                break;
-            }
+        while let Some((pos, key, engine)) = queue.next().filter(|_| go()) {
             let (mut at, mut engines) = (vec![pos], vec![engine]);
             while engines.len() < hvrs_integrator::stops::LANES {
                 let Some((p, _, e)) = queue.next_if(|n| n.1 == key) else {
@@ -221,35 +258,20 @@ pub fn compute_rows_into(
             }
             let results = hvrs_integrator::stops::run_batch(&mut engines, &s.inputs, s.z0);
             for (pos, res) in at.into_iter().zip(results) {
-                if let Some(r) = rows[pos].as_mut() {
-                    match res {
-                        Ok(m) => r.time = Some(m),
-                        Err(e) => r.status = Status::from(&e),
-                    }
-                }
-                done(&mut rows, pos);
+                self.settle(pos, res, emit);
             }
         }
-        // Group by what a batch must share: damper layout and warm-up.
-        pending.sort_by_key(|(pos, k, warm, _)| (k.lower, *warm, *pos));
-        for group in pending.chunk_by(|a, b| a.1.lower == b.1.lower && a.2 == b.2) {
-            for part in group.chunks(LANES) {
-                if cancel.load(Ordering::Relaxed) {
-                    break;
-                }
+        // Linear batches share the damper layout and the warm-up.
+        let mut linear = std::mem::take(&mut self.linear);
+        linear.sort_by_key(|(pos, k, warm, _)| (k.lower, *warm, *pos));
+        for group in linear.chunk_by(|a, b| a.1.lower == b.1.lower && a.2 == b.2) {
+            for part in group.chunks(LANES).filter(|_| go()) {
                 let kernels: Vec<LinearKernel> = part.iter().map(|p| p.1).collect();
                 let results = run_batch(&kernels, &s.inputs, s.z0, part[0].2, part[0].3);
                 for ((pos, _, _, _), res) in part.iter().zip(results) {
-                    if let Some(r) = rows[*pos].as_mut() {
-                        match res {
-                            Some((m, _)) => r.time = Some(m),
-                            None => {
-                                let t = s.dt * s.steps as f64;
-                                r.status = Status::from(&SimError::Diverged { t });
-                            }
-                        }
-                    }
-                    done(&mut rows, *pos);
+                    let t = s.dt * s.steps as f64;
+                    let res = res.map(|(m, _)| m).ok_or(SimError::Diverged { t });
+                    self.settle(*pos, res, emit);
                 }
             }
         }

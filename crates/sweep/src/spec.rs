@@ -405,154 +405,191 @@ fn build_axis(a: &RawAxis, i: usize, seed: u64, baseline: &RawConfig) -> Result<
     let field = |f: &str| format!("axis[{i}].{f}");
     let param = RawConfig::resolve_key(&a.param)
         .map_err(|e| SweepError::spec(field("param"), e.to_string()))?;
-    let dotted = param.def().dotted();
-    let values = if let Some(vs) = &a.values {
-        if a.start.is_some()
-            || a.stop.is_some()
-            || a.count.is_some()
-            || a.step.is_some()
-            || a.sample.is_some()
-        {
-            return Err(SweepError::spec(
-                field("values"),
-                "give either values or a range/sample, not both",
-            ));
-        }
-        if vs.is_empty() {
-            return Err(SweepError::spec(
-                field("values"),
-                "is empty: give at least one value",
-            ));
-        }
-        vs.iter()
-            .map(|v| match v {
-                toml::Value::Integer(n) => Ok(AxisValue::Num(*n as f64)),
-                toml::Value::Float(x) => Ok(AxisValue::Num(*x)),
-                toml::Value::String(s) => Ok(match parse_real(s) {
-                    Some(x) if s.trim().eq_ignore_ascii_case("inf") || s.parse::<f64>().is_ok() => {
-                        AxisValue::Num(x)
-                    }
-                    _ => AxisValue::Text(s.clone()),
-                }),
-                toml::Value::Boolean(b) => Ok(AxisValue::Text(b.to_string())),
-                other => Err(SweepError::spec(
-                    field("values"),
-                    format!("{other} is neither a number nor a word"),
-                )),
-            })
-            .collect::<Result<Vec<_>, _>>()?
-    } else {
-        let start = a
-            .start
-            .ok_or_else(|| SweepError::spec(field("start"), "is missing (or give values)"))?;
-        let stop = a
-            .stop
-            .ok_or_else(|| SweepError::spec(field("stop"), "is missing"))?;
-        if !start.is_finite() || !stop.is_finite() {
-            return Err(SweepError::spec(
-                field("start"),
-                format!("range {start}..{stop} must be finite"),
-            ));
-        }
-        let scale = a.scale.unwrap_or_default();
-        if scale == Scale::Log && (start <= 0.0 || stop <= 0.0) {
-            return Err(SweepError::spec(
-                field("scale"),
-                format!("log range {start}..{stop} needs start, stop > 0"),
-            ));
-        }
-        let count = match (a.count, a.step) {
-            (Some(_), Some(_)) => {
-                return Err(SweepError::spec(
-                    field("step"),
-                    "give count or step, not both",
-                ))
-            }
-            (Some(0), _) => {
-                return Err(SweepError::spec(
-                    field("count"),
-                    "= 0 is out of range: must be ≥ 1",
-                ))
-            }
-            (Some(n), None) => n,
-            (None, Some(step)) => {
-                if a.sample.is_some() || scale == Scale::Log {
-                    return Err(SweepError::spec(
-                        field("step"),
-                        "a step applies to linear ranges only; give count",
-                    ));
+    let values = match &a.values {
+        Some(vs) => listed_values(a, vs, &field)?,
+        None => range_values(a, i, seed, &field)?,
+    };
+    check_values(&values, param, i, a, baseline)?;
+    Ok(Axis {
+        name: a.param.clone(),
+        param,
+        values,
+    })
+}
+
+/// The values of an axis that lists them (numbers, `"inf"`, words).
+fn listed_values(
+    a: &RawAxis,
+    vs: &[toml::Value],
+    field: &dyn Fn(&str) -> String,
+) -> Result<Vec<AxisValue>, SweepError> {
+    if a.start.is_some()
+        || a.stop.is_some()
+        || a.count.is_some()
+        || a.step.is_some()
+        || a.sample.is_some()
+    {
+        return Err(SweepError::spec(
+            field("values"),
+            "give either values or a range/sample, not both",
+        ));
+    }
+    if vs.is_empty() {
+        return Err(SweepError::spec(
+            field("values"),
+            "is empty: give at least one value",
+        ));
+    }
+    vs.iter()
+        .map(|v| match v {
+            toml::Value::Integer(n) => Ok(AxisValue::Num(*n as f64)),
+            toml::Value::Float(x) => Ok(AxisValue::Num(*x)),
+            toml::Value::String(s) => Ok(match parse_real(s) {
+                Some(x) if s.trim().eq_ignore_ascii_case("inf") || s.parse::<f64>().is_ok() => {
+                    AxisValue::Num(x)
                 }
-                if !(step.is_finite() && step != 0.0) || (stop - start) * step < 0.0 {
-                    return Err(SweepError::spec(
-                        field("step"),
-                        format!("= {step} does not lead from {start} to {stop}: the range would be empty"),
-                    ));
-                }
-                // Point i = start + i·step; the 1e−9 keeps 0..1 step 0.1 at exactly 11 points.
-                ((stop - start) / step + 1e-9).floor() as u64 + 1
-            }
-            (None, None) => {
-                return Err(SweepError::spec(
-                    field("count"),
-                    "is missing: give count or step",
-                ))
-            }
-        };
-        if count > MAX_AXIS_VALUES {
+                _ => AxisValue::Text(s.clone()),
+            }),
+            toml::Value::Boolean(b) => Ok(AxisValue::Text(b.to_string())),
+            other => Err(SweepError::spec(
+                field("values"),
+                format!("{other} is neither a number nor a word"),
+            )),
+        })
+        .collect::<Result<Vec<_>, _>>()
+}
+
+/// The values of a range or a random design: ends exact, inner points by the (log) spacing or
+/// point i = start + i·step, or seeded draws.
+fn range_values(
+    a: &RawAxis,
+    i: usize,
+    seed: u64,
+    field: &dyn Fn(&str) -> String,
+) -> Result<Vec<AxisValue>, SweepError> {
+    let start = a
+        .start
+        .ok_or_else(|| SweepError::spec(field("start"), "is missing (or give values)"))?;
+    let stop = a
+        .stop
+        .ok_or_else(|| SweepError::spec(field("stop"), "is missing"))?;
+    if !start.is_finite() || !stop.is_finite() {
+        return Err(SweepError::spec(
+            field("start"),
+            format!("range {start}..{stop} must be finite"),
+        ));
+    }
+    let scale = a.scale.unwrap_or_default();
+    if scale == Scale::Log && (start <= 0.0 || stop <= 0.0) {
+        return Err(SweepError::spec(
+            field("scale"),
+            format!("log range {start}..{stop} needs start, stop > 0"),
+        ));
+    }
+    let count = match (a.count, a.step) {
+        (Some(_), Some(_)) => {
+            return Err(SweepError::spec(
+                field("step"),
+                "give count or step, not both",
+            ))
+        }
+        (Some(0), _) => {
             return Err(SweepError::spec(
                 field("count"),
-                format!("= {count} is out of range: at most {MAX_AXIS_VALUES}"),
-            ));
+                "= 0 is out of range: must be ≥ 1",
+            ))
         }
-        if a.sample.is_none() && start == stop && count > 1 {
+        (Some(n), None) => n,
+        (None, Some(step)) => {
+            if a.sample.is_some() || scale == Scale::Log {
+                return Err(SweepError::spec(
+                    field("step"),
+                    "a step applies to linear ranges only; give count",
+                ));
+            }
+            if !(step.is_finite() && step != 0.0) || (stop - start) * step < 0.0 {
+                return Err(SweepError::spec(
+                    field("step"),
+                    format!(
+                        "= {step} does not lead from {start} to {stop}: the range would be empty"
+                    ),
+                ));
+            }
+            // Point i = start + i·step; the 1e−9 keeps 0..1 step 0.1 at exactly 11 points.
+            ((stop - start) / step + 1e-9).floor() as u64 + 1
+        }
+        (None, None) => {
             return Err(SweepError::spec(
-                field("stop"),
-                format!("= start = {start}: the range is empty"),
-            ));
+                field("count"),
+                "is missing: give count or step",
+            ))
         }
-        let (lo, hi) = match scale {
-            Scale::Linear => (start, stop),
-            Scale::Log => (start.log10(), stop.log10()),
-        };
-        let map = |u: f64| match scale {
-            Scale::Linear => lo + u * (hi - lo),
-            Scale::Log => 10f64.powf(lo + u * (hi - lo)),
-        };
-        let n = count as usize;
-        let pts: Vec<f64> = match (a.sample, a.step) {
-            (None, Some(step)) => (0..n).map(|k| start + k as f64 * step).collect(),
-            // Ends are given exactly; inner points from the (log) spacing.
-            (None, None) => (0..n)
-                .map(|k| match k {
-                    0 => start,
-                    _ if k == n - 1 => stop,
-                    _ => map(k as f64 / (n - 1) as f64),
-                })
-                .collect(),
-            (Some(kind), _) => {
-                let mut rng = Xoshiro256PlusPlus::seed_from_u64(
-                    seed ^ (i as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15),
-                );
-                match kind {
-                    Sampling::Random => (0..n).map(|_| map(rng.random::<f64>())).collect(),
-                    Sampling::Lhs => {
-                        let mut perm: Vec<usize> = (0..n).collect();
-                        for k in (1..n).rev() {
-                            let j = rng.random_range(0..=k);
-                            perm.swap(k, j);
-                        }
-                        perm.iter()
-                            .map(|&p| map((p as f64 + rng.random::<f64>()) / n as f64))
-                            .collect()
+    };
+    if count > MAX_AXIS_VALUES {
+        return Err(SweepError::spec(
+            field("count"),
+            format!("= {count} is out of range: at most {MAX_AXIS_VALUES}"),
+        ));
+    }
+    if a.sample.is_none() && start == stop && count > 1 {
+        return Err(SweepError::spec(
+            field("stop"),
+            format!("= start = {start}: the range is empty"),
+        ));
+    }
+    let (lo, hi) = match scale {
+        Scale::Linear => (start, stop),
+        Scale::Log => (start.log10(), stop.log10()),
+    };
+    let map = |u: f64| match scale {
+        Scale::Linear => lo + u * (hi - lo),
+        Scale::Log => 10f64.powf(lo + u * (hi - lo)),
+    };
+    let n = count as usize;
+    let pts: Vec<f64> = match (a.sample, a.step) {
+        (None, Some(step)) => (0..n).map(|k| start + k as f64 * step).collect(),
+        // Ends are given exactly; inner points from the (log) spacing.
+        (None, None) => (0..n)
+            .map(|k| match k {
+                0 => start,
+                _ if k == n - 1 => stop,
+                _ => map(k as f64 / (n - 1) as f64),
+            })
+            .collect(),
+        (Some(kind), _) => {
+            let mut rng = Xoshiro256PlusPlus::seed_from_u64(
+                seed ^ (i as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15),
+            );
+            match kind {
+                Sampling::Random => (0..n).map(|_| map(rng.random::<f64>())).collect(),
+                Sampling::Lhs => {
+                    let mut perm: Vec<usize> = (0..n).collect();
+                    for k in (1..n).rev() {
+                        let j = rng.random_range(0..=k);
+                        perm.swap(k, j);
                     }
+                    perm.iter()
+                        .map(|&p| map((p as f64 + rng.random::<f64>()) / n as f64))
+                        .collect()
                 }
             }
-        };
-        pts.into_iter().map(AxisValue::Num).collect()
+        }
     };
-    // Refuse values that leave the physical domain, naming the field and the value.
+    Ok(pts.into_iter().map(AxisValue::Num).collect())
+}
+
+/// Refuses axis values that leave the physical domain, naming the field and the value.
+fn check_values(
+    values: &[AxisValue],
+    param: Param,
+    i: usize,
+    a: &RawAxis,
+    baseline: &RawConfig,
+) -> Result<(), SweepError> {
+    let field = |f: &str| format!("axis[{i}].{f}");
+    let dotted = param.def().dotted();
     let mut seen_ok = false;
-    for v in &values {
+    for v in values {
         let mut raw = baseline.clone();
         apply(&mut raw, param, v).map_err(|e| SweepError::spec(field("values"), e.to_string()))?;
         match Config::from_raw(&raw) {
@@ -586,9 +623,5 @@ fn build_axis(a: &RawAxis, i: usize, seed: u64, baseline: &RawConfig) -> Result<
             }
         }
     }
-    Ok(Axis {
-        name: a.param.clone(),
-        param,
-        values,
-    })
+    Ok(())
 }

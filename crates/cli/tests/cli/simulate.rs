@@ -12,7 +12,7 @@ fn simulate_prints_the_metrics_table_for_the_built_in_paper_set() {
         "σ body acceleration",
         "F_d/G_j",
         "impacts",
-        "recoverable (R_d)",
+        "mean recoverable power",
         "HVRS layout",
     ] {
         assert!(s.contains(want), "missing {want} in\n{s}");
