@@ -59,6 +59,11 @@ enum Command {
 
 fn main() {
     let cli = Cli::parse();
+    // A sweep stops gracefully on the first signal; every other command removes its temporary
+    // files and ends.
+    if !matches!(cli.command, Command::Sweep(_)) {
+        atomic::handle_signals(None);
+    }
     let result = match &cli.command {
         Command::Simulate(a) => simulate::run(a),
         Command::Sweep(a) => sweep::run(a),

@@ -285,6 +285,14 @@ fn unit_of_channel(channel: &str) -> &'static str {
 
 /// Runs `hvrs plot`.
 pub fn run(kind: &PlotKind) -> Result<(), CliError> {
+    // The output is checked before anything is read.
+    let (file, out) = match kind {
+        PlotKind::Freq { file, out, .. }
+        | PlotKind::Heatmap { file, out, .. }
+        | PlotKind::Pareto { file, out, .. }
+        | PlotKind::Series { file, out, .. } => (file, out),
+    };
+    check_output(out, std::slice::from_ref(file), &["svg"])?;
     match kind {
         PlotKind::Freq {
             file,

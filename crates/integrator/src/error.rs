@@ -13,7 +13,8 @@ pub enum SimError {
     Model(#[from] ModelError),
     /// An explicit step too large for the fastest mode.
     #[error(
-        "sim.dt = {dt} s is beyond the RK4 stability limit {limit:.4e} s of this configuration (fastest mode λ = {lambda} 1/s, {mode} mode); use method = exact, stable for every step, or dt ≤ {limit:.4e} s"
+        "sim.dt = {} s is beyond the RK4 stability limit {limit:.4e} s of this configuration (fastest mode λ = {lambda} 1/s, {mode} mode); use method = exact, stable for every step, or dt ≤ {limit:.4e} s",
+        hvrs_model::fmt::num(*dt)
     )]
     UnstableStep {
         /// Step asked for, s.
@@ -26,13 +27,25 @@ pub enum SimError {
         mode: String,
     },
     /// The state became non-finite or absurdly large.
-    #[error("diverged at t = {t} s: the state is no longer finite (|x| > 1e6)")]
+    #[error("diverged at t = {} s: the state is no longer finite (|x| > 1e6)", hvrs_model::fmt::num(*t))]
     Diverged {
         /// Time of detection, s.
         t: f64,
     },
+    /// The linear system has no stationary statistics (a growing or undamped mode).
+    #[error("{reason}")]
+    Unstable {
+        /// Which mode, in words.
+        reason: String,
+    },
+    /// A stationary solution that cannot be trusted to the digits reported.
+    #[error("{reason}")]
+    IllConditioned {
+        /// What check failed, with the numbers.
+        reason: String,
+    },
     /// Too many stop events inside one step.
-    #[error("stroke-limit chattering at t = {t} s: more than {count} end-stop events in one step; use a compliant end stop or a smaller dt")]
+    #[error("stroke-limit chattering at t = {} s: more than {count} end-stop events in one step; use a compliant end stop or a smaller dt", hvrs_model::fmt::num(*t))]
     Chatter {
         /// Time, s.
         t: f64,

@@ -45,7 +45,7 @@ const WIDTH: usize = 32;
 type Row = [Lanes<8>; WIDTH / 8];
 
 crate::simd_dispatch! {
-    fn solve_dispatched(m: &mut [[f64; WIDTH]; NSYM]) -> Option<[f64; NSYM]> => solve_augmented
+    fn solve_dispatched(m: &mut [[f64; WIDTH]; NSYM]) -> Option<([f64; NSYM], f64)> => solve_augmented
 }
 
 /// Gaussian elimination with partial pivoting of the augmented system (right-hand side in
@@ -54,7 +54,7 @@ crate::simd_dispatch! {
 /// on every instruction set.
 #[inline(always)]
 #[allow(clippy::needless_range_loop)]
-fn solve_augmented(a: &mut [[f64; WIDTH]; NSYM]) -> Option<[f64; NSYM]> {
+fn solve_augmented(a: &mut [[f64; WIDTH]; NSYM]) -> Option<([f64; NSYM], f64)> {
     let mut m = [[Lanes([0.0; 8]); WIDTH / 8]; NSYM];
     for (row, src) in m.iter_mut().zip(a.iter()) {
         for (q, lane) in row.iter_mut().enumerate() {
@@ -62,6 +62,7 @@ fn solve_augmented(a: &mut [[f64; WIDTH]; NSYM]) -> Option<[f64; NSYM]> {
         }
     }
     let at = |row: &Row, c: usize| row[c / 8].0[c % 8];
+    let (mut small, mut large) = (f64::INFINITY, 0.0f64);
     for c in 0..NSYM {
         let mut piv = c;
         for r in c + 1..NSYM {
@@ -73,6 +74,8 @@ fn solve_augmented(a: &mut [[f64; WIDTH]; NSYM]) -> Option<[f64; NSYM]> {
         if p == 0.0 || p.is_nan() {
             return None;
         }
+        small = small.min(p.abs());
+        large = large.max(p.abs());
         m.swap(c, piv);
         let (top, rest) = m.split_at_mut(c + 1);
         let pivot_row = &top[c];
@@ -95,18 +98,29 @@ fn solve_augmented(a: &mut [[f64; WIDTH]; NSYM]) -> Option<[f64; NSYM]> {
         }
         x[c] = v / at(&m[c], c);
     }
-    Some(x)
+    Some((x, small / large))
 }
 
 /// Discrete stationary covariance by a direct solve of `P − Φ P Φᵀ = γ γᵀ var_w` for the 28
 /// symmetric unknowns (fixed size, on the stack); states outside `active` are held at zero.
-#[allow(clippy::needless_range_loop)]
 pub fn discrete_covariance_direct(
     phi: &Cov,
     gamma: &SVector<f64, NX>,
     var_w: f64,
     active: &[usize],
 ) -> Option<Cov> {
+    solve_covariance(phi, gamma, var_w, active).map(|(p, _)| p)
+}
+
+/// [`discrete_covariance_direct`] with the ratio of the smallest to the largest pivot of the
+/// elimination (a measure of how well the solution is determined).
+#[allow(clippy::needless_range_loop)]
+fn solve_covariance(
+    phi: &Cov,
+    gamma: &SVector<f64, NX>,
+    var_w: f64,
+    active: &[usize],
+) -> Option<(Cov, f64)> {
     let mut pos = [[0usize; NX]; NX];
     let mut r = 0;
     for i in 0..NX {
@@ -141,14 +155,160 @@ pub fn discrete_covariance_direct(
             row[NSYM] = gamma[i] * gamma[j] * var_w;
         }
     }
-    let x = solve_dispatched(&mut m)?;
+    let (x, ratio) = solve_dispatched(&mut m)?;
     let mut p = Cov::zeros();
     for i in 0..NX {
         for j in 0..NX {
             p[(i, j)] = x[pos[i][j]];
         }
     }
-    p.iter().all(|v| v.is_finite()).then_some(p)
+    p.iter().all(|v| v.is_finite()).then_some((p, ratio))
+}
+
+/// Pivot ratio of the elimination below which the system's modes are examined: a nearly
+/// singular equation means a mode that is undamped or growing, or states of very different
+/// scales (a stiff k_h), which the error estimate then judges.
+pub const PIVOT_RATIO: f64 = 1e-12;
+
+/// Largest estimated relative error of a reported stationary σ.
+pub const SIGMA_ERROR: f64 = 1e-6;
+
+/// The residual of a Lyapunov solution, entry by entry relative to the scale of the states it
+/// couples: max |R_ij| / (σ_i σ_j) with R = P − Φ P Φᵀ − Q (what the solve's rounding left).
+fn scaled_residual(phi: &Cov, q: &Cov, p: &Cov, active: &[usize]) -> f64 {
+    let r = p - phi * p * phi.transpose() - q;
+    let mut worst: f64 = 0.0;
+    for &i in active {
+        for &j in active {
+            let d = (p[(i, i)].max(0.0) * p[(j, j)].max(0.0)).sqrt();
+            let e = if d > 0.0 {
+                r[(i, j)].abs() / d
+            } else {
+                r[(i, j)].abs()
+            };
+            worst = worst.max(e);
+        }
+    }
+    if worst.is_nan() {
+        f64::INFINITY
+    } else {
+        worst
+    }
+}
+
+/// The estimated relative error of an output's σ: the residual times the cancellation in
+/// cᵀ P c + d² var_w (how much larger the sum of its terms' sizes is than the sum).
+fn sigma_error(p: &Cov, row: &Row9, var_w: f64, active: &[usize], residual: f64) -> f64 {
+    let mut amp = row[W].abs() * var_w.sqrt();
+    for &i in active {
+        amp += row[i].abs() * p[(i, i)].max(0.0).sqrt();
+    }
+    let sigma = output_rms(p, row, var_w);
+    if amp == 0.0 {
+        return 0.0;
+    }
+    if sigma.is_nan() || sigma <= 0.0 {
+        return f64::INFINITY;
+    }
+    0.5 * residual * (amp / sigma).powi(2)
+}
+
+/// Checks a stationary solution before it is reported: a nearly singular solve sends the
+/// system's modes to be examined (an undamped or growing mode: no stationary statistics
+/// exist); the covariance must be positive semi-definite; and every reported σ must be known
+/// to [`SIGMA_ERROR`] (the solve's residual times the cancellation in the output).
+#[allow(clippy::too_many_arguments)]
+fn validate(
+    phi: &Cov,
+    q: &Cov,
+    solved: Option<(Cov, f64)>,
+    active: &[usize],
+    abar: &hvrs_model::plant::Mat9,
+    outputs: &[(&str, &Row9)],
+    var_w: f64,
+) -> Result<Cov, SimError> {
+    let singular = solved
+        .as_ref()
+        .is_none_or(|(_, ratio)| *ratio < PIVOT_RATIO);
+    if singular {
+        if let Some(reason) = undamped_mode(abar) {
+            return Err(SimError::Unstable { reason });
+        }
+    }
+    let Some((p, _)) = solved else {
+        return Err(SimError::IllConditioned {
+            reason: "the Lyapunov equation is singular at this step".into(),
+        });
+    };
+    if !positive_semidefinite(&p, active) {
+        return Err(SimError::IllConditioned {
+            reason: "the stationary covariance came out indefinite (rounding swamped it)".into(),
+        });
+    }
+    let residual = scaled_residual(phi, q, &p, active);
+    for (name, row) in outputs {
+        let e = sigma_error(&p, row, var_w, active, residual);
+        if e.is_nan() || e > SIGMA_ERROR {
+            return Err(SimError::IllConditioned {
+                reason: format!(
+                    "σ of {name} is known to {} only (limit {SIGMA_ERROR:e}): its terms cancel, as when one stiffness is far beyond the others",
+                    if e.is_finite() { format!("{e:.1e} relative") } else { "no digit".into() }
+                ),
+            });
+        }
+    }
+    Ok(p)
+}
+
+/// True when the active block of P is positive semi-definite (Cholesky with a tolerance for
+/// rounding).
+fn positive_semidefinite(p: &Cov, active: &[usize]) -> bool {
+    let n = active.len();
+    let tol = 1e-10 * p.amax();
+    let mut l = [[0.0f64; NX]; NX];
+    for i in 0..n {
+        for j in 0..=i {
+            let mut v = p[(active[i], active[j])];
+            for (a, b) in l[i][..j].iter().zip(&l[j][..j]) {
+                v -= a * b;
+            }
+            if i == j {
+                if v.is_nan() || v < -tol {
+                    return false;
+                }
+                l[i][i] = v.max(0.0).sqrt();
+            } else {
+                l[i][j] = if l[j][j] > 0.0 { v / l[j][j] } else { 0.0 };
+            }
+        }
+    }
+    true
+}
+
+/// A mode of the free system that does not decay (Re λ ≥ −1e-9 |λ|), in words, if any.
+fn undamped_mode(abar: &hvrs_model::plant::Mat9) -> Option<String> {
+    let eigs = crate::stability::eigenvalues(abar);
+    let fastest = eigs.iter().map(|l| l.norm()).fold(0.0, f64::max);
+    // Eigenvalues are known to about ε‖A‖: below that a real part is zero.
+    let noise = |l: &nalgebra::Complex<f64>| 1e-9 * l.norm() + 1e-13 * abar.amax();
+    let worst = eigs
+        .iter()
+        .filter(|l| l.norm() > 1e-9 * fastest)
+        .max_by(|a, b| (a.re / a.norm()).total_cmp(&(b.re / b.norm())))?;
+    if worst.re < -noise(worst) {
+        return None;
+    }
+    let f = worst.im.abs() / (2.0 * std::f64::consts::PI);
+    Some(if worst.re > noise(worst) {
+        format!(
+            "the free linear system has a mode at {f:.4} Hz that grows at {:.3e} 1/s: no stationary RMS exists",
+            worst.re
+        )
+    } else {
+        format!(
+            "the free linear system has an undamped mode at {f:.4} Hz: no stationary RMS exists (give it some damping)"
+        )
+    })
 }
 
 /// Continuous stationary covariance on the active states (Kronecker solve).
@@ -207,8 +367,6 @@ pub fn stationary_rms(cfg: &Config) -> Result<Metrics, SimError> {
     let active: Vec<usize> = (0..NX)
         .filter(|&i| plant.has_node() || (i != ZH && i != VH))
         .collect();
-    let p = discrete_covariance_direct(&phi, &gamma, var_w, &active)
-        .ok_or(SimError::Diverged { t: f64::INFINITY })?;
     let mut sd = Row9::zeros();
     sd[ZS] = 1.0;
     sd[ZU] = -1.0;
@@ -217,6 +375,17 @@ pub fn stationary_rms(cfg: &Config) -> Result<Metrics, SimError> {
         s[ZH] = 1.0;
         s[ZU] = -1.0;
     }
+    let q = gamma * gamma.transpose() * var_w;
+    let outputs = [
+        ("z̈_s", &sys.body_acc),
+        ("F_d", &sys.tyre_load),
+        ("s_d", &sd),
+        ("F_r", &sys.inertial_force),
+        ("the damper velocity", &sys.damper_velocity),
+        ("s_h", &s),
+    ];
+    let solved = solve_covariance(&phi, &gamma, var_w, &active);
+    let p = validate(&phi, &q, solved, &active, &sys.abar, &outputs, var_w)?;
     let vd = output_rms(&p, &sys.damper_velocity, var_w);
     let power = c_s * vd * vd;
     let share =

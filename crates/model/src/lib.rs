@@ -9,6 +9,7 @@ pub mod control;
 pub mod error;
 pub mod files;
 pub mod fmt;
+pub mod limits;
 pub mod params;
 pub mod plant;
 pub mod presets;

@@ -376,6 +376,14 @@ pub fn source(spec: &RoadSpec, dt: f64, steps: u64) -> Result<Box<dyn RoadSource
 /// Road heights z_r(t_n), n = 0..=steps, for any road spec (the filtered road integrated exactly
 /// with its noise held per step), so users can inspect and plot the excitation.
 pub fn heights(spec: &RoadSpec, dt: f64, steps: u64) -> Result<Vec<f64>, ModelError> {
+    crate::limits::check_buffer(
+        "sim.t_end",
+        &crate::fmt::num(dt * steps as f64),
+        "the road heights",
+        steps + 1,
+        8,
+        "shorten sim.t_end or take a larger sim.dt",
+    )?;
     Ok(match spec {
         RoadSpec::IsoFiltered { seed, .. } => {
             let (a, b) = spec.filter();

@@ -14,12 +14,20 @@ use hvrs_model::{presets as model_presets, RawConfig};
 use hvrs_sweep::columns::{cells, columns, layout, Cell};
 use hvrs_sweep::{Prepared, Sweep};
 use numpy::{IntoPyArray, PyReadonlyArray1};
-use pyo3::exceptions::{PyKeyboardInterrupt, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-fn bad(e: impl std::fmt::Display) -> PyErr {
-    PyValueError::new_err(e.to_string())
+mod errors;
+
+/// A whole number argument ≥ `min`, from a Python int of any size (a negative or huge value is
+/// an `ArgumentError` naming the argument, never an `OverflowError`).
+fn whole(name: &str, v: i128, min: i128, max: i128) -> PyResult<u64> {
+    if v < min || v > max {
+        return Err(errors::argument(format!(
+            "{name} = {v} is out of range: must be in {min}..={max}"
+        )));
+    }
+    Ok(v as u64)
 }
 
 fn config(
@@ -27,8 +35,8 @@ fn config(
     toml: Option<&str>,
     overrides: Vec<(String, String)>,
 ) -> PyResult<(RawConfig, Config)> {
-    let raw = model_presets::compose(preset, toml, &overrides).map_err(bad)?;
-    let cfg = Config::from_raw(&raw).map_err(bad)?;
+    let raw = model_presets::compose(preset, toml, &overrides).map_err(|e| errors::model(&e))?;
+    let cfg = Config::from_raw(&raw).map_err(|e| errors::model(&e))?;
     Ok((raw, cfg))
 }
 
@@ -99,25 +107,40 @@ fn simulate<'py>(
     overrides: Vec<(String, String)>,
     road: Option<PyReadonlyArray1<'py, f64>>,
     record: bool,
-    decimate: u64,
+    decimate: i128,
 ) -> PyResult<Bound<'py, PyDict>> {
-    if decimate == 0 {
-        return Err(bad("decimate = 0 is out of range: must be ≥ 1"));
-    }
+    let decimate = whole("decimate", decimate, 1, u64::MAX as i128)?;
     let (_, cfg) = config(preset, toml, overrides)?;
     let steps = cfg.sim.steps;
+    if record {
+        hvrs_model::limits::check_buffer(
+            "sim.t_end",
+            &hvrs_model::fmt::num(cfg.sim.dt * steps as f64),
+            "the recorded series",
+            (steps / decimate + 1) * SERIES_COLUMNS.len() as u64,
+            8,
+            "pass record=False for the metrics alone, or decimate=N to keep every N-th sample",
+        )
+        .map_err(|e| errors::argument(e.to_string()))?;
+    }
     let heights: Option<Vec<f64>> = match road {
         Some(a) => {
-            let v = a.as_slice().map_err(bad)?.to_vec();
+            let v = a
+                .as_slice()
+                .map_err(|e| errors::argument(format!("road: {e}")))?
+                .to_vec();
             if v.len() as u64 != steps + 1 {
-                return Err(bad(format!(
+                return Err(errors::argument(format!(
                     "road: {} heights given, the run needs steps + 1 = {} (one per time step, t = 0..t_end)",
                     v.len(),
                     steps + 1
                 )));
             }
             if let Some(i) = v.iter().position(|x| !x.is_finite()) {
-                return Err(bad(format!("road[{i}] = {} is not finite", v[i])));
+                return Err(errors::argument(format!(
+                    "road[{i}] = {} is not finite",
+                    v[i]
+                )));
             }
             Some(v)
         }
@@ -129,14 +152,12 @@ fn simulate<'py>(
     } else {
         0
     };
-    let result = py.detach(move || -> Result<_, String> {
+    let result = py.detach(move || -> Result<_, hvrs_integrator::SimError> {
         let t0 = std::time::Instant::now();
-        let mut engine = Engine::new(&cfg).map_err(|e| e.to_string())?;
+        let mut engine = Engine::new(&cfg)?;
         let mut src: Box<dyn RoadSource> = match heights {
             Some(h) => Box::new(Prescribed::new(move |n| h[n as usize], cfg.sim.dt)),
-            None => {
-                hvrs_model::road::source(&cfg.road, cfg.sim.dt, steps).map_err(|e| e.to_string())?
-            }
+            None => hvrs_model::road::source(&cfg.road, cfg.sim.dt, steps)?,
         };
         let mut cols: Vec<Vec<f64>> = (0..SERIES_COLUMNS.len())
             .map(|_| Vec::with_capacity(n_rec))
@@ -149,12 +170,10 @@ fn simulate<'py>(
             Ok(())
         };
         let recorder: Option<Recorder<'_>> = if record { Some(&mut rec) } else { None };
-        let report = engine
-            .run(src.as_mut(), recorder, decimate)
-            .map_err(|e| e.to_string())?;
+        let report = engine.run(src.as_mut(), recorder, decimate)?;
         Ok((report, cols, t0.elapsed().as_secs_f64()))
     });
-    let (report, cols, rust_seconds) = result.map_err(bad)?;
+    let (report, cols, rust_seconds) = result.map_err(|e| errors::sim(&e))?;
     let out = PyDict::new(py);
     out.set_item("rust_seconds", rust_seconds)?;
     out.set_item("metrics", metrics_dict(py, &report.metrics)?)?;
@@ -182,7 +201,9 @@ fn stationary<'py>(
     overrides: Vec<(String, String)>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let (_, cfg) = config(preset, toml, overrides)?;
-    let s = stationary_rms(&cfg).map_err(bad)?;
+    let s = py
+        .detach(|| stationary_rms(&cfg))
+        .map_err(|e| errors::sim(&e))?;
     stationary_dict(py, &s)
 }
 
@@ -198,18 +219,27 @@ fn freq_response<'py>(
     stroke_limited: bool,
     l_s: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
-    if freqs.is_empty() || freqs.iter().any(|f| !(f.is_finite() && *f > 0.0)) {
-        return Err(bad("freqs: every frequency must be finite and > 0 Hz"));
-    }
+    freq::check_grid(&freqs).map_err(|m| errors::argument(format!("freqs: {m}")))?;
     if !(l_s > 0.0 && l_s.is_finite()) {
-        return Err(bad(format!("l_s = {l_s} is out of range: must be > 0")));
+        return Err(errors::argument(format!(
+            "l_s = {} is out of range: must be finite and > 0",
+            hvrs_model::fmt::num(l_s)
+        )));
     }
     let (_, cfg) = config(preset, toml, overrides)?;
-    let (r, p) = if stroke_limited {
-        freq::stroke_limited(&cfg, &freqs, l_s)
-    } else {
-        (freq::response(&cfg, &freqs), vec![1.0; freqs.len()])
-    };
+    let (r, p) = py.detach(|| {
+        if stroke_limited {
+            freq::stroke_limited(&cfg, &freqs, l_s)
+        } else {
+            (freq::response(&cfg, &freqs), vec![1.0; freqs.len()])
+        }
+    });
+    if let Some(f) = r.first_non_finite() {
+        return Err(errors::RunError::new_err(format!(
+            "the response at {} Hz is not finite (the system is singular there)",
+            hvrs_model::fmt::num(f)
+        )));
+    }
     let d = PyDict::new(py);
     d.set_item("freq", freqs.into_pyarray(py))?;
     for ((name, _), m) in freq::CHANNELS.iter().zip(r.mag) {
@@ -235,7 +265,9 @@ fn road_heights<'py>(
     overrides: Vec<(String, String)>,
 ) -> PyResult<ArrayPair<'py>> {
     let (_, cfg) = config(preset, toml, overrides)?;
-    let z = hvrs_model::road::heights(&cfg.road, cfg.sim.dt, cfg.sim.steps).map_err(bad)?;
+    let z = py
+        .detach(|| hvrs_model::road::heights(&cfg.road, cfg.sim.dt, cfg.sim.steps))
+        .map_err(|e| errors::model(&e))?;
     let t: Vec<f64> = (0..z.len()).map(|n| n as f64 * cfg.sim.dt).collect();
     Ok((t.into_pyarray(py), z.into_pyarray(py)))
 }
@@ -250,7 +282,7 @@ fn sweep_info(spec: Option<&str>) -> PyResult<(u64, String, Vec<String>)> {
 
 fn load_sweep(spec: Option<&str>) -> PyResult<Sweep> {
     match spec {
-        Some(t) => Sweep::from_toml(t).map_err(bad),
+        Some(t) => Sweep::from_toml(t).map_err(|e| errors::sweep(&e)),
         None => Ok(Sweep::default_sweep()),
     }
 }
@@ -261,25 +293,40 @@ fn load_sweep(spec: Option<&str>) -> PyResult<Sweep> {
 fn sweep<'py>(
     py: Python<'py>,
     spec: Option<&str>,
-    shard: Option<(u64, u64)>,
-    threads: Option<usize>,
-    window: u64,
+    shard: Option<(i128, i128)>,
+    threads: Option<i128>,
+    window: i128,
 ) -> PyResult<Bound<'py, PyDict>> {
     let s = load_sweep(spec)?;
-    if let Some((i, n)) = shard {
-        hvrs_sweep::parse_shard(&format!("{i}/{n}")).map_err(bad)?;
-    }
-    if threads == Some(0) {
-        return Err(bad("threads = 0 is out of range: must be ≥ 1"));
-    }
-    if window == 0 {
-        return Err(bad("window = 0 is out of range: must be ≥ 1"));
-    }
+    let shard = match shard {
+        Some((i, n)) => {
+            let (i, n) = (
+                whole("shard[0]", i, 0, u64::MAX as i128)?,
+                whole("shard[1]", n, 1, u64::MAX as i128)?,
+            );
+            Some(
+                hvrs_sweep::driver::check_shard(i, n)
+                    .map_err(|m| errors::argument(format!("shard = ({i}, {n}): {m}")))?,
+            )
+        }
+        None => None,
+    };
+    let threads = threads.map(|t| whole("threads", t, 1, 4096)).transpose()?;
+    let window = whole("window", window, 1, u64::MAX as i128)?;
     let range = hvrs_sweep::driver::shard_range(s.count, shard);
+    hvrs_model::limits::check_buffer(
+        "spec",
+        &format!("{} rows", range.end - range.start),
+        "the sweep's rows in memory",
+        (range.end - range.start) * hvrs_sweep::columns::layout(&s).len() as u64,
+        16,
+        "run it with `hvrs sweep` into a file, or take a shard=(i, n) at a time",
+    )
+    .map_err(|e| errors::argument(e.to_string()))?;
     let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads.unwrap_or(0))
+        .num_threads(threads.unwrap_or(0) as usize)
         .build()
-        .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+        .map_err(|e| errors::InternalError::new_err(format!("cannot start threads: {e}")))?;
     let cols = columns(&s);
     let lay = layout(&s);
     let mut data: Vec<Vec<Cell>> =
@@ -287,7 +334,7 @@ fn sweep<'py>(
     // The shared road and the reference are computed once for the whole sweep.
     let prepared = py
         .detach(|| pool.install(|| Prepared::new(&s)))
-        .map_err(bad)?;
+        .map_err(|e| errors::sweep(&e))?;
     let mut start = range.start;
     while start < range.end {
         let end = (start + window).min(range.end);
@@ -302,12 +349,7 @@ fn sweep<'py>(
         }
         start = end;
         // Ctrl-C reaches Python only here: windows keep this to about half a second.
-        if let Err(e) = py.check_signals() {
-            if e.is_instance_of::<PyKeyboardInterrupt>(py) {
-                return Err(e);
-            }
-            return Err(e);
-        }
+        py.check_signals()?;
     }
     let out = PyDict::new(py);
     let d = PyDict::new(py);
@@ -322,7 +364,7 @@ fn sweep<'py>(
             let v: Vec<String> = col
                 .into_iter()
                 .map(|c| match c {
-                    Cell::Num(x) => format!("{x}"),
+                    Cell::Num(x) => hvrs_model::fmt::num(x),
                     Cell::Text(t) => t,
                     Cell::Empty => String::new(),
                 })
@@ -364,5 +406,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sweep, m)?)?;
     m.add_function(wrap_pyfunction!(instruction_set, m)?)?;
     m.add("DEFAULT_SWEEP", hvrs_sweep::spec::DEFAULT_SWEEP)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    errors::register(m)?;
     Ok(())
 }

@@ -155,12 +155,15 @@ impl<'a> Prepared<'a> {
     }
 }
 
+/// Seconds a chunk of configurations should take (see `stream`).
+const CHUNK_SECONDS: f64 = 0.25;
+
 /// A message from a worker to the writing thread.
 enum Msg {
     /// A finished row: its index and its encoded line.
     Row(u64, Vec<u8>),
-    /// A chunk is done (Err: it panicked, a bug).
-    Done(Result<(), String>),
+    /// A chunk is done (Err: it panicked, a bug), with its rows and the seconds it took.
+    Done(Result<(), String>, u64, f64),
 }
 
 /// Runs the sweep into `out` on `pool`, calling `progress(done, total)` as rows are written
@@ -246,6 +249,17 @@ fn stream(
     let columns = layout(sweep);
     let chunk = chunk.max(1);
     let in_flight_max = 4 * pool.current_num_threads().max(1);
+    // Chunks shrink when configurations are slow, so that a chunk takes about a quarter of a
+    // second and its rows reach the file within a second, whatever `chunk` asks (the rows are
+    // the same bits for any chunking). Multiples of the lane width keep batches full.
+    let mut seconds_per_config = 0.0f64;
+    let size = |spc: f64| -> u64 {
+        if spc <= 0.0 {
+            return chunk.min(16);
+        }
+        let fit = ((CHUNK_SECONDS / spc) as u64 / 8 * 8).max(8);
+        fit.min(chunk)
+    };
     // Set on Ctrl-C or a write error: workers stop between batches.
     let stop = AtomicBool::new(false);
     let mut result = Ok(());
@@ -265,7 +279,7 @@ fn stream(
                 && next_chunk < todo.end
             {
                 let a = next_chunk;
-                let b = (a + chunk).min(todo.end);
+                let b = (a + size(seconds_per_config)).min(todo.end);
                 next_chunk = b;
                 in_flight += 1;
                 let (tx, columns, stop) = (tx.clone(), &columns, &stop);
@@ -278,8 +292,16 @@ fn stream(
                 Ok(Msg::Row(i, line)) => {
                     ready.insert(i, line);
                 }
-                Ok(Msg::Done(r)) => {
+                Ok(Msg::Done(r, rows, secs)) => {
                     in_flight -= 1;
+                    if rows > 0 {
+                        let spc = secs / rows as f64;
+                        seconds_per_config = if seconds_per_config > 0.0 {
+                            0.5 * (seconds_per_config + spc)
+                        } else {
+                            spc
+                        };
+                    }
                     if let Err(m) = r {
                         stop.store(true, Ordering::Relaxed);
                         result = Err(SweepError::Internal(m));
@@ -323,6 +345,7 @@ fn run_chunk(
     tx: &mpsc::Sender<Msg>,
 ) {
     let sweep = prepared.sweep;
+    let t0 = Instant::now();
     let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         compute_rows_into(
             sweep,
@@ -351,5 +374,9 @@ fn run_chunk(
             range.start, range.end
         )
     });
-    let _ = tx.send(Msg::Done(r));
+    let _ = tx.send(Msg::Done(
+        r,
+        range.end - range.start,
+        t0.elapsed().as_secs_f64(),
+    ));
 }

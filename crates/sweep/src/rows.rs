@@ -42,6 +42,14 @@ pub struct SharedRoad {
 impl SharedRoad {
     /// Generates the inputs of a configuration's road.
     pub fn new(cfg: &Config) -> Result<SharedRoad, hvrs_model::ModelError> {
+        hvrs_model::limits::check_buffer(
+            "sim.t_end",
+            &hvrs_model::fmt::num(cfg.sim.dt * cfg.sim.steps as f64),
+            "the road a sweep shares",
+            cfg.sim.steps,
+            8,
+            "shorten sim.t_end or take a larger sim.dt",
+        )?;
         let mut src = road::source(&cfg.road, cfg.sim.dt, cfg.sim.steps)?;
         let z0 = src.initial_height();
         let inputs = (0..cfg.sim.steps).map(|_| src.next_input()).collect();
@@ -165,6 +173,11 @@ fn analyse(
     if stat {
         match stationary_rms(&cfg) {
             Ok(s) => row.stationary = Some(s),
+            // With time-domain runs too, a road without stationary statistics (a sine, a
+            // profile) leaves the stationary cells empty; a system without them says so.
+            Err(e @ (SimError::Unstable { .. } | SimError::IllConditioned { .. })) => {
+                row.status = Status::from(&e)
+            }
             Err(e) if !time => row.status = Status::from(&e),
             Err(_) => {}
         }

@@ -69,12 +69,15 @@ impl OutputLock {
             }
             Err(std::fs::TryLockError::Error(e)) => return Err(SweepError::io("lock", &path, e)),
         }
-        file.set_len(0)
-            .and_then(|_| file.seek(SeekFrom::Start(0)))
-            .and_then(|_| write!(file, "{}", std::process::id()))
-            .and_then(|_| file.flush())
-            .map_err(|e| SweepError::io("write", &path, e))?;
-        Ok(OutputLock { file, path })
+        let lock = OutputLock { file, path };
+        let mut f = &lock.file;
+        f.set_len(0)
+            .and_then(|_| f.seek(SeekFrom::Start(0)))
+            .and_then(|_| write!(f, "{}", std::process::id()))
+            .and_then(|_| f.flush())
+            // Dropping the lock removes its file: a full disk leaves nothing behind.
+            .map_err(|e| SweepError::io("write", &lock.path, e))?;
+        Ok(lock)
     }
 }
 
@@ -236,6 +239,7 @@ impl Sink {
     /// resumed) and an output another process is writing; writes the first line and header.
     pub fn create(out: &Path, sweep: &Sweep, range: &Range<u64>) -> Result<Sink, SweepError> {
         let lock = OutputLock::acquire(out)?;
+        remove_stale(out);
         let partial = partial_path(out);
         if partial.exists() {
             return Err(SweepError::table(
@@ -269,6 +273,7 @@ impl Sink {
     /// other input files, or of another shard.
     pub fn resume(out: &Path, sweep: &Sweep, range: &Range<u64>) -> Result<Resumed, SweepError> {
         let lock = OutputLock::acquire(out)?;
+        remove_stale(out);
         let partial = partial_path(out);
         let columns = layout(sweep);
         if !partial.exists() {
@@ -400,6 +405,12 @@ impl Sink {
             .map_err(|e| SweepError::io("write", &self.partial, e))?;
         finish_table(&self.partial, &self.out)
     }
+}
+
+/// Removes what a killed earlier run of the same output left (a Parquet conversion cut short);
+/// only the lock holder calls this, so no other process is writing it.
+fn remove_stale(out: &Path) {
+    let _ = std::fs::remove_file(crate::table::writing_path(out));
 }
 
 /// Opens a table and checks it is this sweep's (its first line), with the way out if not.

@@ -2,6 +2,7 @@
 //! row, and axes over any parameter, combined as a Cartesian grid or zipped. Every
 //! configuration has a stable index; the spec's hash goes into every output file.
 
+use hvrs_model::fmt::num;
 use hvrs_model::raw::{parse_real, Value};
 use hvrs_model::{presets, Config, Param, RawConfig};
 use rand::{RngExt, SeedableRng};
@@ -120,7 +121,7 @@ pub enum AxisValue {
 impl std::fmt::Display for AxisValue {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            AxisValue::Num(v) => write!(f, "{v}"),
+            AxisValue::Num(v) => write!(f, "{}", num(*v)),
             AxisValue::Text(s) => write!(f, "{s}"),
         }
     }
@@ -476,14 +477,18 @@ fn range_values(
     if !start.is_finite() || !stop.is_finite() {
         return Err(SweepError::spec(
             field("start"),
-            format!("range {start}..{stop} must be finite"),
+            format!("range {}..{} must be finite", num(start), num(stop)),
         ));
     }
     let scale = a.scale.unwrap_or_default();
     if scale == Scale::Log && (start <= 0.0 || stop <= 0.0) {
         return Err(SweepError::spec(
             field("scale"),
-            format!("log range {start}..{stop} needs start, stop > 0"),
+            format!(
+                "log range {}..{} needs start, stop > 0",
+                num(start),
+                num(stop)
+            ),
         ));
     }
     let count = match (a.count, a.step) {
@@ -511,7 +516,10 @@ fn range_values(
                 return Err(SweepError::spec(
                     field("step"),
                     format!(
-                        "= {step} does not lead from {start} to {stop}: the range would be empty"
+                        "= {} does not lead from {} to {}: the range would be empty",
+                        num(step),
+                        num(start),
+                        num(stop)
                     ),
                 ));
             }
@@ -534,7 +542,7 @@ fn range_values(
     if a.sample.is_none() && start == stop && count > 1 {
         return Err(SweepError::spec(
             field("stop"),
-            format!("= start = {start}: the range is empty"),
+            format!("= start = {}: the range is empty", num(start)),
         ));
     }
     let (lo, hi) = match scale {

@@ -82,6 +82,8 @@ impl From<&hvrs_integrator::SimError> for Status {
             E::Model(_) => Status::Invalid(r),
             E::UnstableStep { .. } => Status::Refused(r),
             E::Diverged { .. } | E::Chatter { .. } => Status::Diverged(r),
+            E::Unstable { .. } => Status::Unstable(r),
+            E::IllConditioned { .. } => Status::IllConditioned(r),
             E::Record(_) | E::Internal(_) => Status::Failed(r),
         }
     }

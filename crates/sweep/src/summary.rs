@@ -61,8 +61,9 @@ pub fn summarise(path: &Path) -> Result<Summary, SweepError> {
     let mut ok = 0;
     let mut failed: Vec<(String, u64)> = Vec::new();
     let mut best: Vec<Option<(u64, f64, Vec<String>)>> = vec![None; k_obj];
-    // Only indices and objectives are kept: memory stays small for millions of rows.
-    let mut points: Vec<(u64, Vec<f64>)> = Vec::new();
+    // Only indices and objectives are kept, flat: memory stays small for millions of rows.
+    let mut indices: Vec<u64> = Vec::new();
+    let mut keys: Vec<[f64; 4]> = Vec::new();
     let magic = reader.magic.clone();
     for rec in reader {
         let f = rec?.fields;
@@ -87,9 +88,11 @@ pub fn summarise(path: &Path) -> Result<Summary, SweepError> {
             continue;
         }
         ok += 1;
-        let key: Vec<f64> = (0..k_obj)
-            .map(|k| if objectives[k].1 { -vals[k] } else { vals[k] })
-            .collect();
+        let key: [f64; 4] = std::array::from_fn(|k| match objectives.get(k) {
+            Some((_, true)) => -vals[k],
+            Some((_, false)) => vals[k],
+            None => 0.0,
+        });
         for k in 0..k_obj {
             if best[k].as_ref().is_none_or(|b| {
                 let bk = if objectives[k].1 { -b.1 } else { b.1 };
@@ -98,18 +101,15 @@ pub fn summarise(path: &Path) -> Result<Summary, SweepError> {
                 best[k] = Some((idx, vals[k], f.clone()));
             }
         }
-        points.push((idx, key));
+        indices.push(idx);
+        keys.push(key);
     }
-    let keys: Vec<[f64; 4]> = points
-        .iter()
-        .map(|p| std::array::from_fn(|k| p.1.get(k).copied().unwrap_or(0.0)))
-        .collect();
     let mask = crate::pareto::front_mask(&keys);
-    let mut front: Vec<u64> = points
+    let mut front: Vec<u64> = indices
         .iter()
         .zip(mask)
         .filter(|(_, on)| *on)
-        .map(|(p, _)| p.0)
+        .map(|(i, _)| *i)
         .collect();
     front.sort_unstable();
     Ok(Summary {

@@ -3,6 +3,7 @@
 //! reliability suite (every bad input, fuzzing, resource limits).
 
 mod common;
+mod guarantees;
 mod reliability;
 mod reproduce;
 mod simulate;

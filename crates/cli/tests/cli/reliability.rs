@@ -461,12 +461,45 @@ fn fuzzed_configs_sweeps_and_road_csvs_never_panic() {
             let _ = p.resample(10.0, 0.01, 20);
         }
     });
-    println!("fuzz: config {n1} inputs in {t1:.1} s, sweep {n2} in {t2:.1} s, road CSV {n3} in {t3:.1} s");
+    // The readers of sweep tables: a partial file resumed, shards merged, tables read back.
+    let d = tmpdir("fuzz-tables");
+    let spec_text = "[baseline]\npreset = \"paper-bench\"\n[baseline.sim]\nt_end = 0.2\n[[axis]]\nparam = \"k_h\"\nvalues = [2e4, 3e4, 4e4]\n[[axis]]\nparam = \"l_h\"\nvalues = [0.01, \"inf\"]\n";
+    let spec = d.join("s.toml");
+    std::fs::write(&spec, spec_text).expect("spec");
+    let whole = d.join("whole.csv");
+    let o = Command::new(bin())
+        .args(["sweep", "--quiet", "--out"])
+        .arg(&whole)
+        .arg(&spec)
+        .output()
+        .expect("sweep");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let table = std::fs::read_to_string(&whole).expect("table");
+    let sweep = hvrs_sweep::Sweep::from_toml(spec_text).expect("sweep");
+    let range = 0..sweep.count;
+    let (f, out) = (d.join("f.csv"), d.join("o.csv"));
+    let partial = hvrs_sweep::sink::partial_path(&out);
+    let seeds = [table.as_str()];
+    let (n4, t4) = fuzz("partial", &seeds, &|t| {
+        std::fs::write(&partial, t).expect("partial");
+        let _ = std::fs::remove_file(&out);
+        let _ = hvrs_sweep::sink::Sink::resume(&out, &sweep, &range);
+    });
+    let (n5, t5) = fuzz("merge", &seeds, &|t| {
+        std::fs::write(&f, t).expect("shard");
+        let _ = hvrs_sweep::merge::merge(std::slice::from_ref(&f), &d.join("m.csv"));
+        if let Ok(r) = hvrs_sweep::table::TableReader::open(&f) {
+            for rec in r {
+                let _ = rec;
+            }
+        }
+    });
+    println!("fuzz: config {n1} inputs in {t1:.1} s, sweep {n2} in {t2:.1} s, road CSV {n3} in {t3:.1} s, partial {n4} in {t4:.1} s, merge {n5} in {t5:.1} s");
     report(
         "fuzz",
-        &format!("fuzzing: {:.0} s, {} executions (config {n1}, sweep spec {n2}, road CSV {n3}), 0 crashes", t1 + t2 + t3, n1 + n2 + n3),
+        &format!("fuzzing: {:.0} s, {} executions (config {n1}, sweep spec {n2}, road CSV {n3}, partial file {n4}, merge and table reader {n5}), 0 crashes", t1 + t2 + t3 + t4 + t5, n1 + n2 + n3 + n4 + n5),
     );
-    assert!(n1 > 100 && n2 > 10 && n3 > 100);
+    assert!(n1 > 100 && n2 > 10 && n3 > 100 && n4 > 10 && n5 > 10);
 }
 
 #[test]

@@ -15,8 +15,27 @@ from typing import Any, Dict, Iterable, List, Mapping, Optional, Tuple, Union
 import numpy as np
 
 from . import _core
+from ._core import (
+    ArgumentError,
+    ConfigError,
+    FileError,
+    HvrsError,
+    InternalError,
+    RunError,
+    SpecError,
+)
+
+__version__: str = _core.__version__
 
 __all__ = [
+    "__version__",
+    "HvrsError",
+    "ArgumentError",
+    "ConfigError",
+    "SpecError",
+    "RunError",
+    "FileError",
+    "InternalError",
     "Config",
     "Run",
     "presets",
