@@ -146,8 +146,12 @@ def test_parquet_output_reads_in_pandas_as_the_python_sweep(hvrs_bin, tmp_path):
     assert list(table.columns) == list(py.columns)
     assert table["index"].dtype == np.int64
     assert table["status"].tolist() == py["status"].tolist()
+    words = {"status", "comfort", "stat_comfort"}
+    assert set(py.columns) & words == words
     for c in py.columns:
-        if c != "status":
+        if c in words:
+            assert table[c].tolist() == py[c].tolist(), c
+        else:
             np.testing.assert_array_equal(table[c].to_numpy(dtype=float), py[c].to_numpy(dtype=float), err_msg=c)
 
 

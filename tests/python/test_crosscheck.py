@@ -97,3 +97,59 @@ def test_road_spectrum_against_scipy_welch():
         want = g0 * 0.01 * (1 / lo - 1 / hi)
         assert got / want == pytest.approx(1.0, abs=0.10), (lo, hi)
         lo = hi
+
+
+def wk_analogue():
+    """W_k of ISO 2631-1:1997 Annex A as numerator and denominator polynomials in s, written
+    from the standard (independent of the engine's realisation)."""
+    w = lambda f: 2 * math.pi * f
+    w1, w2, w3, w4, w5, w6 = w(0.4), w(100.0), w(12.5), w(12.5), w(2.37), w(3.35)
+    q1 = q2 = 1 / math.sqrt(2)
+    q4, q5, q6 = 0.63, 0.91, 0.91
+    num = np.polymul([1, 0, 0], [w2**2])  # high pass s², low pass ω2²
+    den = np.polymul([1, w1 / q1, w1**2], [1, w2 / q2, w2**2])
+    num = np.polymul(num, [1 / w3, 1])  # acceleration–velocity transition
+    den = np.polymul(den, [1 / w4**2, 1 / (q4 * w4), 1])
+    num = np.polymul(num, np.array([1 / w5**2, 1 / (q5 * w5), 1]) * (w5**2 / w6**2))  # upward step
+    den = np.polymul(den, [1 / w6**2, 1 / (q6 * w6), 1])
+    return num, den
+
+
+@pytest.mark.parametrize("hvrs_layout", [False, True])
+def test_weighted_response_is_the_standards_w_k_times_the_response(hvrs_layout):
+    preset = "paper-bench" if hvrs_layout else "paper-bench-traditional"
+    f = np.geomspace(0.1, 400, 200)
+    got = hvrs.freq_response(preset, f)
+    _, h = scipy.signal.freqs(*wk_analogue(), worN=2 * math.pi * f)
+    np.testing.assert_allclose(np.asarray(got["body_acc_wk"]), np.abs(h) * np.asarray(got["body_acc"]), rtol=1e-9)
+    # The standard's own table (Table 3, factors × 1000: 0.5, 4, 8, 16 and 80 Hz).
+    fs = np.array([0.5, 4.0, 8.0, 16.0, 80.0])
+    _, ht = scipy.signal.freqs(*wk_analogue(), worN=2 * math.pi * fs)
+    np.testing.assert_allclose(np.abs(ht), [0.418, 0.967, 1.036, 0.768, 0.132], rtol=0.015)
+
+
+@pytest.mark.parametrize("hvrs_layout", [False, True])
+def test_stationary_a_w_against_a_frequency_integration(hvrs_layout):
+    # σ² of a_w under the white road noise w of unit intensity: 2 ∫ |W_k H_acc|² df, with H_acc
+    # from the independent state space; the engine's held-noise value at dt = 1e-4 s is within
+    # its first-order distance of the continuous one (a_w has no feedthrough).
+    preset = "paper-bench" if hvrs_layout else "paper-bench-traditional"
+    A, B, info = state_space(hvrs_layout)
+    n = info["n"]
+    acc_row, acc_w = A[n], B[n]
+    num, den = wk_analogue()
+    eye = np.eye(A.shape[0])
+
+    def integrand(logf):
+        f = math.exp(logf)
+        s = 2j * math.pi * f
+        h_acc = acc_row @ np.linalg.solve(s * eye - A, B) + acc_w
+        wk = np.polyval(num, s) / np.polyval(den, s)
+        return 2 * abs(wk * h_acc) ** 2 * f
+
+    var, err = scipy.integrate.quad(integrand, math.log(1e-4), math.log(1e4), limit=400)
+    assert err < 1e-8 * var
+    got = hvrs.stationary_rms(preset, l_h=float("inf"), dt=1e-4)["rms_body_acc_wk"]
+    assert got == pytest.approx(math.sqrt(var), rel=2e-3)
+    # And the weighting matters: a_w is not σ z̈_s.
+    assert got < 0.99 * hvrs.stationary_rms(preset, l_h=float("inf"), dt=1e-4)["rms_body_acc"]

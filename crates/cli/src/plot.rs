@@ -62,6 +62,10 @@ pub enum PlotKind {
         /// Metric on y.
         #[arg(long, default_value = "rms_rel_dynamic_load")]
         y: String,
+        /// The front's objectives, comma-separated, each optionally `max:` or `min:` (default:
+        /// the sweep's own front file when it is there, else the schema's four).
+        #[arg(long, value_delimiter = ',')]
+        objectives: Vec<String>,
         /// Output SVG.
         #[arg(long)]
         out: PathBuf,
@@ -308,7 +312,13 @@ pub fn run(kind: &PlotKind) -> Result<(), CliError> {
             filters,
             out,
         } => plot_heatmap(file, x, y, metric, filters, out),
-        PlotKind::Pareto { file, x, y, out } => plot_pareto(file, x, y, out),
+        PlotKind::Pareto {
+            file,
+            x,
+            y,
+            objectives,
+            out,
+        } => plot_pareto(file, x, y, objectives, out),
         PlotKind::Series { file, columns, out } => plot_series(file, columns, out),
     }
 }
@@ -473,11 +483,28 @@ fn plot_heatmap(
 }
 
 /// Two metrics of every ok row, the rows of the sweep's Pareto front highlighted.
-fn plot_pareto(file: &Path, x: &str, y: &str, out: &Path) -> Result<(), CliError> {
+fn plot_pareto(
+    file: &Path,
+    x: &str,
+    y: &str,
+    objectives: &[String],
+    out: &Path,
+) -> Result<(), CliError> {
     let t = Columns::read_sweep(file, &[x, y, "status", "index"])?;
     let (vx, vy) = (t.numeric(x)?, t.numeric(y)?);
-    let summary = hvrs_sweep::summary::summarise(file)?;
-    let front: std::collections::HashSet<u64> = summary.front.iter().copied().collect();
+    let front_file = hvrs_sweep::summary::pareto_path(file);
+    // The sweep's own front (its spec's objectives) unless others are asked for.
+    let front: std::collections::HashSet<u64> = if objectives.is_empty() && front_file.is_file() {
+        Columns::read_sweep(&front_file, &["index"])?
+            .numbers("index")
+            .iter()
+            .map(|v| *v as u64)
+            .collect()
+    } else {
+        let objectives = crate::sweep::objectives_arg(objectives)?;
+        let summary = hvrs_sweep::summary::summarise(file, &objectives)?;
+        summary.front.iter().copied().collect()
+    };
     let idx = t.numbers("index");
     let status = t.text("status");
     let (mut all, mut fr) = (vec![], vec![]);

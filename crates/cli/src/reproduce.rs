@@ -336,6 +336,66 @@ fn md_table(title: &str, rows: &[(String, [f64; 3], bool)]) -> String {
     md
 }
 
+/// Comfort as ISO 2631-1 reports it (not in the paper): the W_k-weighted a_w, VDV, MTVV and
+/// crest factor of the Table 6 and 7 runs, with the exact stationary a_w of the free systems
+/// and the standard's comfort band (Annex C).
+fn comfort_table(r: &mut Report, sims: &[TableRun; 3]) {
+    use hvrs_model::comfort::comfort_band;
+    let mut md = String::from(
+        "## Comfort (ISO 2631-1, W_k, seated, vertical)\n\n\
+Not in the paper: the frequency-weighted acceleration the standard asks for, from the same runs (the filter's states are integrated with the vehicle; impacts reach it as shocks).\n\n\
+| | a_w (m/s²) | VDV (m/s^1.75) | MTVV (m/s²) | crest factor | comfort (Annex C) |\n|---|---|---|---|---|---|\n",
+    );
+    let mut json_rows = serde_json::Map::new();
+    for t in sims {
+        let m = &t.metrics;
+        let _ = writeln!(
+            md,
+            "| simulated, {} | {:.4} | {:.4} | {:.4} | {:.2} | {} |",
+            t.name,
+            m.rms_body_acc_wk,
+            m.vdv_wk,
+            m.mtvv_wk,
+            m.crest_factor_wk,
+            comfort_band(m.rms_body_acc_wk)
+        );
+        json_rows.insert(
+            t.name.replace(' ', "_"),
+            json!({"a_w": m.rms_body_acc_wk, "vdv": m.vdv_wk, "mtvv": m.mtvv_wk,
+                   "crest_factor": m.crest_factor_wk, "comfort": comfort_band(m.rms_body_acc_wk)}),
+        );
+    }
+    let (a, b) = (
+        sims[0].metrics.rms_body_acc_wk,
+        sims[1].metrics.rms_body_acc_wk,
+    );
+    let _ = writeln!(
+        md,
+        "| simulated, changed (with vs without HVRS) | {:+.1} % | | | | |",
+        100.0 * (b - a) / a
+    );
+    for (k, what) in [(0usize, "without HVRS"), (1, "free HVRS")] {
+        if let Some(st) = &sims[k].stationary {
+            let _ = writeln!(
+                md,
+                "| stationary (exact), {what} | {:.4} | | | | {} |",
+                st.rms_body_acc_wk,
+                comfort_band(st.rms_body_acc_wk)
+            );
+            json_rows.insert(
+                format!("stationary_{}", what.replace(' ', "_")),
+                json!({"a_w": st.rms_body_acc_wk}),
+            );
+        }
+    }
+    md.push('\n');
+    r.markdown.push_str(&md);
+    r.tables.insert(
+        "comfort_iso2631".into(),
+        serde_json::Value::Object(json_rows),
+    );
+}
+
 /// Table 6 (passive, without and with HVRS) and Table 7 (passive and skyhook HVRS) beside the
 /// paper's numbers, with the "Changed" rows.
 fn tables_6_7(r: &mut Report, sims: &[TableRun; 3]) {
@@ -608,6 +668,7 @@ pub fn run(args: &ReproduceArgs) -> Result<(), CliError> {
     fig12_13(&mut r)?;
     let sims = table_runs()?;
     tables_6_7(&mut r, &sims);
+    comfort_table(&mut r, &sims);
     fig14_16(&mut r, &sims);
     fig15(&mut r, &sims);
     write_folder(&args.out, replace, &r)?;

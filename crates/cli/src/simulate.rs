@@ -95,15 +95,28 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
         return Ok(());
     }
     let _ = writeln!(out, "{}", describe(&cfg));
-    for d in METRICS.iter().filter(|d| d.has(TIME)) {
+    let shown: Vec<_> = METRICS
+        .iter()
+        .filter(|d| d.has(TIME) && !m.get(d.id).is_nan())
+        .collect();
+    let width = shown
+        .iter()
+        .map(|d| d.label.chars().count())
+        .max()
+        .unwrap_or(0);
+    for d in shown {
         let v = m.get(d.id);
         let _ = writeln!(
             out,
-            "  {:<34} {:>12}  {}",
+            "  {:<width$} {:>12}  {}",
             d.label,
             hvrs_model::fmt::significant(v, 5),
             d.unit
         );
+    }
+    let band = hvrs_model::comfort::comfort_band(m.rms_body_acc_wk);
+    if !band.is_empty() {
+        let _ = writeln!(out, "  {:<width$} {band}", "comfort (ISO 2631-1 Annex C)");
     }
     if let Some(a) = report.audit {
         let _ = writeln!(

@@ -9,7 +9,8 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use hvrs_sweep::driver::{run_to_file, Options};
-use hvrs_sweep::summary::{objectives, pareto_path, summarise, write_front};
+use hvrs_sweep::objectives::Objective;
+use hvrs_sweep::summary::{pareto_path, summarise, write_front};
 use hvrs_sweep::{parse_shard, Sweep};
 
 use crate::settings::read_toml_file;
@@ -52,6 +53,19 @@ pub struct MergeArgs {
     /// Merged output: `.csv` or `.parquet`.
     #[arg(long)]
     pub out: PathBuf,
+    /// The summary's objectives, comma-separated metric names, each optionally `max:` or
+    /// `min:` (default: the schema's four, as a spec without `objectives`).
+    #[arg(long, value_delimiter = ',')]
+    pub objectives: Vec<String>,
+}
+
+/// Objectives from the command line (empty: the defaults).
+pub fn objectives_arg(names: &[String]) -> Result<Vec<Objective>, CliError> {
+    if names.is_empty() {
+        return Ok(hvrs_sweep::objectives::defaults());
+    }
+    hvrs_sweep::objectives::parse(names, hvrs_sweep::spec::Analysis::Both)
+        .map_err(|e| CliError::input(e.to_string().replacen("objectives", "--objectives", 1)))
 }
 
 fn progress_printer(quiet: bool, banner: String) -> impl FnMut(u64, u64) {
@@ -197,11 +211,15 @@ pub fn run(args: &SweepArgs) -> Result<(), CliError> {
         ("stationary", &report.reference.stationary),
     ] {
         if let Some(m) = m {
-            let _ = writeln!(out, "reference ({what}): {}", objective_values(m));
+            let _ = writeln!(
+                out,
+                "reference ({what}): {}",
+                objective_values(m, &sweep.objectives)
+            );
         }
     }
     if shard.is_none() {
-        print_summary(&args.out, &mut out)?;
+        print_summary(&args.out, &sweep.objectives, &mut out)?;
     }
     if let Some(kb) = peak_rss_kb() {
         let _ = writeln!(out, "peak memory (VmHWM): {:.1} MB", kb as f64 / 1024.0);
@@ -217,8 +235,12 @@ fn peak_rss_kb() -> Option<u64> {
         .and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
 }
 
-fn print_summary(path: &std::path::Path, out: &mut dyn Write) -> Result<(), CliError> {
-    let s = summarise(path)?;
+fn print_summary(
+    path: &std::path::Path,
+    objectives: &[Objective],
+    out: &mut dyn Write,
+) -> Result<(), CliError> {
+    let s = summarise(path, objectives)?;
     let failed: Vec<String> = s.failed.iter().map(|(k, n)| format!("{n} {k}")).collect();
     let _ = writeln!(
         out,
@@ -250,7 +272,7 @@ fn print_summary(path: &std::path::Path, out: &mut dyn Write) -> Result<(), CliE
     }
     let front = pareto_path(path);
     write_front(&s, &front)?;
-    let names: Vec<&str> = objectives().iter().map(|(n, _)| *n).collect();
+    let names: Vec<String> = objectives.iter().map(|o| o.spelled()).collect();
     let _ = writeln!(
         out,
         "Pareto front over ({}): {} configurations -> {}",
@@ -261,11 +283,12 @@ fn print_summary(path: &std::path::Path, out: &mut dyn Write) -> Result<(), CliE
     Ok(())
 }
 
-/// The default objectives of a row's metrics, as label = value unit.
-fn objective_values(m: &hvrs_integrator::Metrics) -> String {
-    objectives()
+/// The objectives of a row's metrics, as label = value unit.
+fn objective_values(m: &hvrs_integrator::Metrics, objectives: &[Objective]) -> String {
+    objectives
         .iter()
-        .filter_map(|(n, _)| hvrs_integrator::Metric::lookup(n))
+        .map(|o| o.metric)
+        .filter(|id| !m.get(*id).is_nan())
         .map(|id| {
             let d = id.def();
             format!(
@@ -288,5 +311,5 @@ pub fn merge(args: &MergeArgs) -> Result<(), CliError> {
         args.inputs.len(),
         args.out.display()
     );
-    print_summary(&args.out, &mut out)
+    print_summary(&args.out, &objectives_arg(&args.objectives)?, &mut out)
 }

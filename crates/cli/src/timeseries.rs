@@ -15,7 +15,7 @@ use crate::CliError;
 /// MCAP channels: topic and the signals of [`SERIES`] each message carries; `/hvrs` also
 /// carries the mode and whether the node is at its stop.
 pub const MCAP_CHANNELS: &[(&str, &[&str])] = &[
-    ("/body", &["z_s", "v_s", "a_s"]),
+    ("/body", &["z_s", "v_s", "a_s", "a_w"]),
     ("/wheel", &["z_u", "v_u", "f_d", "f_d_rel"]),
     ("/damper", &["s_d", "v_d", "c_s", "f_r"]),
     ("/hvrs", &["z_h", "v_h", "s_h"]),

@@ -5,6 +5,8 @@
 // Index loops over lanes are the clearest way to show the element-wise structure.
 #![allow(clippy::needless_range_loop)]
 
+use crate::comfort::WkTrack;
+use crate::kernel::Outputs;
 use crate::lanes::{Lane, Lanes};
 use crate::metrics::Metrics;
 
@@ -27,6 +29,16 @@ pub struct Sums<L> {
     pub s2: L,
     /// Σ c_s v_d².
     pub power: L,
+    /// Σ a_w² (W_k-weighted z̈_s).
+    pub wk2: L,
+    /// Σ a_w⁴.
+    pub wk4: L,
+    /// max |a_w|.
+    pub wk_peak: L,
+    /// The running mean square of a_w (exponential, τ = 1 s) at the last sample.
+    pub wk_run: L,
+    /// Its largest value.
+    pub wk_run_max: L,
 }
 
 impl<const N: usize> Sums<Lanes<N>> {
@@ -41,6 +53,11 @@ impl<const N: usize> Sums<Lanes<N>> {
             vd2: self.vd2.0[l],
             s2: self.s2.0[l],
             power: self.power.0[l],
+            wk2: self.wk2.0[l],
+            wk4: self.wk4.0[l],
+            wk_peak: self.wk_peak.0[l],
+            wk_run: self.wk_run.0[l],
+            wk_run_max: self.wk_run_max.0[l],
         }
     }
 }
@@ -58,6 +75,11 @@ impl<L: Lane> Sums<L> {
             vd2: z,
             s2: z,
             power: z,
+            wk2: z,
+            wk4: z,
+            wk_peak: z,
+            wk_run: z,
+            wk_run_max: z,
         }
     }
 }
@@ -67,7 +89,7 @@ impl<L: Lane> Sums<L> {
 pub fn accumulate<L: Lane>(
     s: &mut Sums<L>,
     x: &[L; 7],
-    y: &[L; 3],
+    y: &Outputs<L>,
     lower: usize,
     c_s: L,
     has_node: bool,
@@ -85,6 +107,40 @@ pub fn accumulate<L: Lane>(
         let sh = x[1] - x[2];
         s.s2 = sh.fma(sh, s.s2);
     }
+}
+
+/// Adds one sample of the weighted acceleration a_w (m/s²) to the comfort sums; `alpha` is
+/// the running RMS's weight per step ([`crate::comfort::running_weight`]).
+#[inline(always)]
+pub fn accumulate_wk<L: Lane>(s: &mut Sums<L>, a: L, alpha: L) {
+    let sq = a * a;
+    s.wk2 = a.fma(a, s.wk2);
+    s.wk4 = sq.fma(sq, s.wk4);
+    s.wk_peak = a.max_abs(s.wk_peak);
+    s.wk_run = alpha.fma(s.wk_run - sq, sq);
+    s.wk_run_max = s.wk_run.max_abs(s.wk_run_max);
+}
+
+/// The comfort metrics from the sums over `n` samples of `dt` s (ISO 2631-1): a_w, VDV =
+/// (Σ a_w⁴ dt)^¼, MTVV = √(max running mean square), crest factor = max |a_w| / a_w. Not
+/// computed (`on` false): NaN, never a number that looks measured.
+pub fn comfort_metrics(s: &Sums<f64>, n: u64, dt: f64, on: bool, m: &mut Metrics) {
+    if !on {
+        m.rms_body_acc_wk = f64::NAN;
+        m.vdv_wk = f64::NAN;
+        m.mtvv_wk = f64::NAN;
+        m.crest_factor_wk = f64::NAN;
+        return;
+    }
+    let nf = n.max(1) as f64;
+    m.rms_body_acc_wk = (s.wk2 / nf).sqrt();
+    m.vdv_wk = (s.wk4 * dt).sqrt().sqrt();
+    m.mtvv_wk = s.wk_run_max.sqrt();
+    m.crest_factor_wk = if m.rms_body_acc_wk > 0.0 {
+        s.wk_peak / m.rms_body_acc_wk
+    } else {
+        0.0
+    };
 }
 
 /// Running sums behind [`Metrics`].
@@ -105,6 +161,8 @@ pub struct Accumulator {
     pub(crate) impulse: f64,
     pub(crate) impact_energy: f64,
     pub(crate) switches: u64,
+    /// The W_k filter of a single run, when its comfort metrics are on.
+    pub(crate) wk: Option<Box<WkTrack>>,
 }
 
 impl Accumulator {
@@ -124,6 +182,7 @@ impl Accumulator {
             impulse: 0.0,
             impact_energy: 0.0,
             switches: 0,
+            wk: None,
         }
     }
 
@@ -135,7 +194,7 @@ impl Accumulator {
     pub(crate) fn add_sample(
         &mut self,
         before: &[f64; 7],
-        y: &[f64; 3],
+        y: &Outputs<f64>,
         lower: usize,
         has_node: bool,
         c_s: f64,
@@ -144,6 +203,10 @@ impl Accumulator {
     ) {
         self.n += 1;
         accumulate(&mut self.sums, before, y, lower, c_s, has_node);
+        if let Some(wk) = &self.wk {
+            let a = wk.weighted(y[3]);
+            accumulate_wk(&mut self.sums, a, wk.alpha);
+        }
         self.at_stop += at_stop as u64;
         if let Some((share, duty)) = setting {
             self.add_setting(before[3 + lower] - before[3], c_s, share, duty);
@@ -163,15 +226,20 @@ impl Accumulator {
 
     /// Turns sums into metrics; `g_j` is the static wheel load (N), `dt` the step (s).
     pub fn finish(&self, g_j: f64, dt: f64) -> Metrics {
+        let on = self.wk.is_some();
         let mut m = match self.passive_share {
-            Some(share) => {
-                passive_metrics(&self.sums, self.n, share, self.passive_setting, g_j, dt)
-            }
+            Some(share) => passive_metrics(
+                &self.sums,
+                self.n,
+                share,
+                self.passive_setting,
+                (g_j, dt, on),
+            ),
             None => {
                 let n = self.n.max(1) as f64;
                 let duty_mean = self.duty / n;
-                let mut m =
-                    passive_metrics(&self.sums, self.n, 1.0, (duty_mean, self.c_s / n), g_j, dt);
+                let setting = (duty_mean, self.c_s / n);
+                let mut m = passive_metrics(&self.sums, self.n, 1.0, setting, (g_j, dt, on));
                 m.mean_recoverable_power = self.recoverable / n;
                 m.mean_winding_loss = (self.sums.power - self.recoverable) / n;
                 m.recoverable_energy = self.recoverable * dt;
@@ -189,19 +257,19 @@ impl Accumulator {
 }
 
 /// Metrics of a run with constant damping from its sums over `n` samples: `share` is
-/// R_d/(R_d+R_m), `setting` the (duty, c_s) in force. Shared by single and batched runs.
+/// R_d/(R_d+R_m), `setting` the (duty, c_s) in force, then (static wheel load G_j in N, dt
+/// in s, whether the comfort sums were taken). Shared by single and batched runs.
 pub fn passive_metrics(
     s: &Sums<f64>,
     n: u64,
     share: f64,
     setting: (f64, f64),
-    g_j: f64,
-    dt: f64,
+    (g_j, dt, comfort): (f64, f64, bool),
 ) -> Metrics {
     let nf = n.max(1) as f64;
     let rms = |v: f64| (v / nf).sqrt();
     let recoverable = share * s.power;
-    Metrics {
+    let mut m = Metrics {
         samples: n,
         rms_body_acc: rms(s.acc2),
         rms_rel_dynamic_load: rms(s.load2) / g_j,
@@ -222,5 +290,8 @@ pub fn passive_metrics(
         duty_std: 0.0,
         duty_switches: 0,
         c_s_mean: setting.1,
-    }
+        ..Metrics::default()
+    };
+    comfort_metrics(s, n, dt, comfort, &mut m);
+    m
 }

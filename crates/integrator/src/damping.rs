@@ -10,14 +10,10 @@
 
 use std::f64::consts::PI;
 
-use crate::kernel::{Cols, KR};
 use crate::lanes::{Lane, Lanes};
 
 /// Relative agreement, per kernel entry, with exact evaluations at check points.
 pub const TOLERANCE: f64 = 1e-13;
-
-/// Entries of the kernel columns, flattened.
-const L: usize = 9 * KR;
 
 /// Degrees tried.
 const DEGREES: [usize; 3] = [12, 18, 26];
@@ -63,27 +59,24 @@ pub struct DampingFamily {
     blocks: Vec<Block>,
     /// Entries that are zero for every c.
     zeros: Vec<usize>,
-}
-
-fn flat(m: &Cols<f64>) -> [f64; L] {
-    let mut f = [0.0; L];
-    for j in 0..9 {
-        f[j * KR..(j + 1) * KR].copy_from_slice(&m[j]);
-    }
-    f
+    /// Entries of a kernel (its flat length).
+    len: usize,
 }
 
 /// Packs per-entry coefficients `coef[k][i]`, each entry trimmed to the terms above DROP of
 /// its size `scale[i]`, into blocks of entries needing about as many terms.
-fn pack(coef: &[[f64; L]], scale: &[f64; L]) -> Vec<Block> {
+fn pack(coef: &[Vec<f64>], scale: &[f64]) -> Vec<Block> {
+    let len = scale.len();
     let terms = |i: usize| {
         (0..coef.len())
             .rev()
             .find(|&k| coef[k][i].abs() > DROP * scale[i])
             .map_or(0, |k| k + 1)
     };
-    let mut order: Vec<(usize, usize)> =
-        (0..L).map(|i| (terms(i), i)).filter(|t| t.0 > 0).collect();
+    let mut order: Vec<(usize, usize)> = (0..len)
+        .map(|i| (terms(i), i))
+        .filter(|t| t.0 > 0)
+        .collect();
     // Most terms first; ties by entry, so the packing is the same on every run.
     order.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
     order
@@ -111,38 +104,39 @@ fn pack(coef: &[[f64; L]], scale: &[f64; L]) -> Vec<Block> {
 impl DampingFamily {
     /// Interpolates `exact(c)` over [lo, hi]; None when no degree reaches the tolerance (or the
     /// range is empty, where a family is not needed).
-    pub fn new(lo: f64, hi: f64, exact: &mut dyn FnMut(f64) -> Cols<f64>) -> Option<DampingFamily> {
+    pub fn new(lo: f64, hi: f64, exact: &mut dyn FnMut(f64) -> Vec<f64>) -> Option<DampingFamily> {
         if !(hi > lo && lo.is_finite() && hi.is_finite()) {
             return None;
         }
         for n in DEGREES {
-            let values: Vec<Cols<f64>> = (0..n)
+            let values: Vec<Vec<f64>> = (0..n)
                 .map(|j| {
                     let x = (PI * (j as f64 + 0.5) / n as f64).cos();
                     exact(0.5 * (lo + hi) + 0.5 * (hi - lo) * x)
                 })
                 .collect();
-            let mut coef = vec![[0.0; L]; n];
+            let len = values[0].len();
+            let mut coef = vec![vec![0.0; len]; n];
             for (k, ck) in coef.iter_mut().enumerate() {
                 for (j, v) in values.iter().enumerate() {
                     let w = (PI * k as f64 * (j as f64 + 0.5) / n as f64).cos() * 2.0 / n as f64;
-                    for (i, x) in flat(v).iter().enumerate() {
+                    for (i, x) in v.iter().enumerate() {
                         ck[i] += w * x;
                     }
                 }
             }
             // Each entry is judged against its own size over the range (entries differ by
             // many orders: Φ − I against the output rows).
-            let mut scale = [0.0f64; L];
+            let mut scale = vec![0.0f64; len];
             for v in &values {
-                for (i, x) in flat(v).iter().enumerate() {
+                for (i, x) in v.iter().enumerate() {
                     scale[i] = scale[i].max(x.abs());
                 }
             }
             let within = |i: usize, err: f64| err <= TOLERANCE * scale[i];
             // Trailing coefficients must be at rounding level, and the interpolant must match
             // exact columns at the ends and between nodes.
-            let tail_small = (0..L).all(|i| (n - 2..n).all(|k| within(i, coef[k][i].abs())));
+            let tail_small = (0..len).all(|i| (n - 2..n).all(|k| within(i, coef[k][i].abs())));
             if !tail_small {
                 continue;
             }
@@ -152,6 +146,7 @@ impl DampingFamily {
                 degree: n,
                 blocks: pack(&coef, &scale),
                 zeros: Vec::new(),
+                len,
             };
             let mut family = family;
             let kept: Vec<usize> = family
@@ -159,15 +154,15 @@ impl DampingFamily {
                 .iter()
                 .flat_map(|b| b.entries.iter().copied())
                 .collect();
-            family.zeros = (0..L).filter(|i| !kept.contains(i)).collect();
+            family.zeros = (0..len).filter(|i| !kept.contains(i)).collect();
             let checks = [
                 lo,
                 hi,
                 0.5 * (lo + hi) + 0.25 * (hi - lo) * (PI / n as f64).cos(),
             ];
             let close = checks.iter().all(|&c| {
-                let (want, got) = (flat(&exact(c)), flat(&family.eval(c)));
-                (0..L).all(|i| within(i, (want[i] - got[i]).abs()))
+                let (want, got) = (exact(c), family.eval(c));
+                (0..len).all(|i| within(i, (want[i] - got[i]).abs()))
             });
             if close {
                 return Some(family);
@@ -176,12 +171,12 @@ impl DampingFamily {
         None
     }
 
-    /// The kernel columns at damping c (Clenshaw's recurrence on a block of entries at a time,
+    /// The kernel at damping c, flat (Clenshaw's recurrence on a block of entries at a time,
     /// kept in registers), c in [lo, hi]. Inlined so that a dispatched caller vectorises it.
     #[inline(always)]
-    pub fn eval(&self, c: f64) -> Cols<f64> {
+    pub fn eval(&self, c: f64) -> Vec<f64> {
         let x2 = 2.0 * (2.0 * c - (self.lo + self.hi)) / (self.hi - self.lo);
-        let mut out = [0.0; L];
+        let mut out = vec![0.0; self.len];
         for block in &self.blocks {
             // b_k = 2x b_{k+1} + (a_k − b_{k+2}): the bracket is off the dependent chain.
             // f = a_0/2 + x b_1 − b_2.
@@ -204,27 +199,35 @@ impl DampingFamily {
                 }
             }
         }
-        let mut cols = [[0.0; KR]; 9];
-        for j in 0..9 {
-            cols[j].copy_from_slice(&out[j * KR..(j + 1) * KR]);
-        }
-        cols
+        out
     }
 
-    /// [`DampingFamily::eval`] at eight dampings at once, one per SIMD lane, into `out` (the
-    /// same bits per lane as `eval`: the same operations in the same order, none fused).
+    /// Entries of one kernel.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// True for a family of kernels without entries (never built).
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// [`DampingFamily::eval`] at eight dampings at once, one per SIMD lane, into `out` (lane
+    /// l's kernel at `out[l * len..]`; the same bits per lane as `eval`: the same operations in
+    /// the same order, none fused).
     #[inline(always)]
-    pub fn eval8(&self, c: &[f64; LANES], out: &mut [Cols<f64>; LANES]) {
+    pub fn eval8(&self, c: &[f64; LANES], out: &mut [f64]) {
+        let l_len = self.len;
+        assert!(out.len() >= LANES * l_len, "room for eight kernels");
         let mut x2 = Lanes([0.0; LANES]);
         for l in 0..LANES {
             x2.0[l] = 2.0 * (2.0 * c[l] - (self.lo + self.hi)) / (self.hi - self.lo);
         }
         let half = Lanes::<LANES>::splat(0.5);
-        // Lane l's entry i (column × KR + row) is out[l * L + i].
-        let out = out.as_flattened_mut().as_flattened_mut();
+        // Lane l's entry i is out[l * len + i].
         for &i in &self.zeros {
             for l in 0..LANES {
-                out[l * L + i] = 0.0;
+                out[l * l_len + i] = 0.0;
             }
         }
         for block in &self.blocks {
@@ -232,7 +235,7 @@ impl DampingFamily {
                 let f = sub_block(&block.coef, e0, x2, half);
                 for (e, &i) in block.entries[e0..].iter().take(SUB).enumerate() {
                     for l in 0..LANES {
-                        out[l * L + i] = f[e].0[l];
+                        out[l * l_len + i] = f[e].0[l];
                     }
                 }
             }
@@ -241,7 +244,7 @@ impl DampingFamily {
 
     /// [`DampingFamily::eval8`] compiled for the best instruction set of this CPU (same bits on
     /// every one), for callers outside a dispatched loop.
-    pub fn eval8_dispatched(&self, c: &[f64; LANES], out: &mut [Cols<f64>; LANES]) {
+    pub fn eval8_dispatched(&self, c: &[f64; LANES], out: &mut [f64]) {
         eval8_best(self, c, out)
     }
 
@@ -303,16 +306,21 @@ fn sub_block(
 }
 
 crate::simd_dispatch! {
-    fn eval8_best(family: &DampingFamily, c: &[f64; LANES], out: &mut [Cols<f64>; LANES]) -> () => DampingFamily::eval8
+    fn eval8_best(family: &DampingFamily, c: &[f64; LANES], out: &mut [f64]) -> () => DampingFamily::eval8
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::kernel::{Cols, KR};
+
+    fn flat(m: &Cols<f64>) -> Vec<f64> {
+        m.iter().flatten().copied().collect()
+    }
 
     #[test]
     fn an_entire_function_is_reproduced_to_rounding() {
-        let mut f = |c: f64| {
+        let f = |c: f64| {
             let mut cols = [[0.0; KR]; 9];
             for j in 0..9 {
                 for r in 0..KR {
@@ -321,22 +329,21 @@ mod tests {
             }
             cols
         };
-        let fam = DampingFamily::new(0.0, 3000.0, &mut f).expect("converges");
+        let mut g = |c: f64| flat(&f(c));
+        let fam = DampingFamily::new(0.0, 3000.0, &mut g).expect("converges");
         for c in [0.0, 17.0, 1234.5, 2999.0, 3000.0] {
-            let (a, b) = (f(c), fam.eval(c));
-            for j in 0..9 {
-                for r in 0..KR {
-                    assert!((a[j][r] - b[j][r]).abs() <= 1e-12 * a[j][r].abs(), "{c}");
-                }
+            let (a, b) = (flat(&f(c)), fam.eval(c));
+            for i in 0..9 * KR {
+                assert!((a[i] - b[i]).abs() <= 1e-12 * a[i].abs(), "{c}");
             }
         }
-        assert!(DampingFamily::new(1.0, 1.0, &mut f).is_none());
+        assert!(DampingFamily::new(1.0, 1.0, &mut g).is_none());
     }
 
     #[test]
     fn eight_lanes_give_the_bits_of_one_and_constant_entries_need_one_term() {
         // Entries of every kind: zero, constant, affine and entire in c.
-        let mut f = |c: f64| {
+        let f = |c: f64| {
             let mut cols = [[0.0; KR]; 9];
             for j in 0..9 {
                 for r in 0..KR {
@@ -350,7 +357,8 @@ mod tests {
             }
             cols
         };
-        let fam = DampingFamily::new(10.0, 3000.0, &mut f).expect("converges");
+        let mut g = |c: f64| flat(&f(c));
+        let fam = DampingFamily::new(10.0, 3000.0, &mut g).expect("converges");
         assert!(
             fam.entries() < 90 && fam.entries() > 60,
             "{}",
@@ -358,23 +366,22 @@ mod tests {
         );
         assert!(fam.terms() < fam.degree() * 90, "{} terms", fam.terms());
         let c = [10.0, 11.5, 400.0, 1234.5, 2000.0, 2999.0, 3000.0, 77.0];
-        let mut out = [[[f64::NAN; KR]; 9]; LANES];
+        let len = 9 * KR;
+        let mut out = vec![f64::NAN; LANES * len];
         fam.eval8_dispatched(&c, &mut out);
         for (l, &cl) in c.iter().enumerate() {
-            let (one, want) = (fam.eval(cl), f(cl));
-            for j in 0..9 {
-                for r in 0..KR {
-                    assert_eq!(out[l][j][r].to_bits(), one[j][r].to_bits(), "lane {l}");
-                    let tol = 1e-12 * want[j][r].abs().max(1.0);
-                    assert!((one[j][r] - want[j][r]).abs() <= tol, "{cl}: {j},{r}");
-                }
+            let (one, want) = (fam.eval(cl), flat(&f(cl)));
+            for i in 0..len {
+                assert_eq!(out[l * len + i].to_bits(), one[i].to_bits(), "lane {l}");
+                let tol = 1e-12 * want[i].abs().max(1.0);
+                assert!((one[i] - want[i]).abs() <= tol, "{cl}: {i}");
             }
         }
     }
 
     #[test]
     fn a_function_with_a_kink_is_refused() {
-        let mut f = |c: f64| [[(c - 1000.0).abs(); KR]; 9];
+        let mut f = |c: f64| vec![(c - 1000.0).abs(); 9 * KR];
         assert!(DampingFamily::new(0.0, 3000.0, &mut f).is_none());
     }
 }

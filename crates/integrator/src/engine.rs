@@ -11,9 +11,10 @@ use hvrs_model::plant::{Mode, Plant, State, VS, ZR};
 use hvrs_model::road::RoadSource;
 
 use crate::accumulator::Accumulator;
+use crate::comfort::{WkMode, WkTrack};
 use crate::error::{RecordError, SimError};
-use crate::events::{advance_dyadic, advance_series, near_event, settle};
-use crate::kernel::{self, Cols};
+use crate::events::{advance_dyadic, advance_series, near_event, settle, z_of, At};
+use crate::kernel::{self, Cols, Outputs};
 use crate::levels::LevelTable;
 use crate::metrics::{EnergyAudit, Metrics};
 use crate::modes::ModeCache;
@@ -55,6 +56,10 @@ pub struct LinearKernel {
     pub has_node: bool,
     /// Static wheel load, N.
     pub g_j: f64,
+    /// The W_k filter's X, when the comfort metrics are on.
+    pub wk: Option<WkMode>,
+    /// The step method (the filter's own step follows it).
+    pub method: Method,
 }
 
 /// A configuration prepared for running: plant, controller and mode kernels (built lazily per
@@ -151,6 +156,11 @@ impl Engine {
         if self.has_events || self.modes.controller.is_active() || self.cfg.sim.energy_audit {
             return None;
         }
+        self.modes.entry(Mode::Free, 0);
+        if self.modes.wk_failed {
+            // The general loop reports why.
+            return None;
+        }
         let lower = self.plant().damper_lower_end();
         let e = self.modes.entry(Mode::Free, 0);
         Some(LinearKernel {
@@ -161,6 +171,8 @@ impl Engine {
             lower,
             has_node: self.cfg.kind == Kind::Hvrs,
             g_j: self.g_j,
+            wk: self.cfg.sim.comfort.then(|| *e.wk),
+            method: self.cfg.sim.method,
         })
     }
 
@@ -244,16 +256,31 @@ impl Engine {
         let decimate = decimate.max(1);
         let mut xa: [f64; 7] = x.into();
         let mut cur = self.modes.current(mode, slot);
+        if self.modes.comfort() {
+            let mut wk = WkTrack::new(dt, sim.method, &cur.wk, (mode, slot), &xa);
+            if family && self.modes.family_ready() {
+                if let (Some(fam), Some(start)) =
+                    (self.modes.wk_damping.as_ref(), self.modes.passive_level())
+                {
+                    wk.on_levels(fam, &start, &xa);
+                }
+            }
+            acc.wk = Some(Box::new(wk));
+        }
         for n in 0..sim.steps {
             let t = n as f64 * dt;
             let w = road.next_input();
+            if let Some(wk) = acc.wk.as_deref_mut() {
+                wk.enter(w);
+            }
             if active {
                 let c = &self.modes.controller;
                 slot = clock.slot(c, xa[VS], xa[lower_v], slot, n, &mut acc.switches);
             }
             if self.has_events && near_event(&cur.events, &xa, w, false) {
                 let mut x = State::from(xa);
-                switches += settle(&mut self.modes, &mut x, &mut mode, slot, w, &mut acc)? as u64;
+                let at = At { slot, w, tau: 0.0 };
+                switches += settle(&mut self.modes, &mut x, &mut mode, at, &mut acc)? as u64;
                 xa = x.into();
             }
             if family && slot > 0 && levels.get(slot).is_none() {
@@ -273,6 +300,15 @@ impl Engine {
                 Some(l) => (l.cols, l.c_s, l.share, l.duty),
                 None => (&*cur.cols, cur.c_s, cur.share, cur.duty),
             };
+            if let Some(wk) = acc.wk.as_deref_mut() {
+                if wk.key != (mode, slot) {
+                    let z = z_of(&State::from(xa), w);
+                    match (level, self.modes.wk_damping.as_ref()) {
+                        (Some(l), Some(fam)) => wk.relevel_family(fam, l.wk, (mode, slot), &z),
+                        _ => wk.relevel(&cur.wk, (mode, slot), &z),
+                    }
+                }
+            }
             let before = xa;
             let y = kernel::step_one(cols, &mut xa, w);
             if n >= sim.warmup_steps {
@@ -281,7 +317,9 @@ impl Engine {
             }
             if let Some(rec) = recorder.as_mut() {
                 if n % decimate == 0 {
-                    let sample = self.sample(t, &before, &y, w, mode, (c_s, share, duty));
+                    let a_w = acc.wk.as_deref().map_or(f64::NAN, |wk| wk.weighted(y[3]));
+                    let setting = (c_s, share, duty);
+                    let sample = self.sample(t, &before, &y, a_w, w, mode, setting);
                     rec(&sample).map_err(|e| SimError::Record(e.into()))?;
                 }
             }
@@ -298,11 +336,15 @@ impl Engine {
                 self.modes.plant.snap(&mut x, mode);
                 xa = x.into();
             }
+            if let Some(wk) = acc.wk.as_deref_mut() {
+                wk.advance();
+            }
             if check_due(n, sim.steps) && diverged(&xa) {
                 return Err(SimError::Diverged { t: t + dt });
             }
         }
         self.put_levels(levels);
+        self.check_comfort()?;
         let x = State::from(xa);
         if let Some(a) = audit.as_mut() {
             a.stored_change = self.modes.stored(&x, mode, slot) - stored0;
@@ -319,13 +361,26 @@ impl Engine {
 }
 
 impl Engine {
+    /// A run whose W_k filter met a mode it cannot be split from reports why, not a number.
+    pub(crate) fn check_comfort(&self) -> Result<(), SimError> {
+        if self.modes.wk_failed {
+            return Err(SimError::IllConditioned {
+                reason: "a pole of the W_k filter is an eigenvalue of the vehicle: the weighted acceleration is not determined (set sim.comfort = false to run without it)".into(),
+            });
+        }
+        Ok(())
+    }
+
     /// The sample a recorder receives for the step from `before` (the state at its start),
-    /// with outputs `y` and the damping setting (c_s, recoverable share, duty) in force.
+    /// with outputs `y`, the weighted acceleration a_w and the damping setting (c_s,
+    /// recoverable share, duty) in force.
+    #[allow(clippy::too_many_arguments)]
     fn sample(
         &mut self,
         t: f64,
         before: &[f64; 7],
-        y: &[f64; 3],
+        y: &Outputs<f64>,
+        a_w: f64,
         w: f64,
         mode: Mode,
         (c_s, share, duty): (f64, f64, f64),
@@ -348,6 +403,7 @@ impl Engine {
             x: xb,
             road_velocity: zr_dot,
             body_acc: y[0],
+            body_acc_wk: a_w,
             tyre_load: y[1],
             inertial_force: y[2],
             damper_velocity: vd,

@@ -43,9 +43,32 @@ pub(crate) fn near_event(events: &[([f64; 9], bool)], x: &[f64; 7], w: f64, stri
     })
 }
 
+/// z = (x, w, 1) as an array.
+pub(crate) fn z_of(x: &State, w: f64) -> [f64; 9] {
+    [x[0], x[1], x[2], x[3], x[4], x[5], x[6], w, 1.0]
+}
+
+/// Where a switch happens: the duty slot in force, the held input w and τ, s into the step.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct At {
+    pub(crate) slot: usize,
+    pub(crate) w: f64,
+    pub(crate) tau: f64,
+}
+
 /// Applies a mode switch at the current state: a plastic impact through the coupled mass
-/// matrix when entering a rigid lock (momentum conserved, sprung mass jumps via the inerter).
-fn switch(modes: &ModeCache, x: &mut State, ev: &Event, mass: &Mat3, acc: &mut Accumulator) {
+/// matrix when entering a rigid lock (momentum conserved, sprung mass jumps via the inerter);
+/// the W_k filter, if on, is moved to the new mode with the impact's Dirac in z̈_s.
+fn switch(
+    modes: &mut ModeCache,
+    x: &mut State,
+    ev: &Event,
+    mass: &Mat3,
+    at: At,
+    acc: &mut Accumulator,
+) {
+    let z_minus = z_of(x, at.w);
+    let v_s = x[VS];
     if ev.impact {
         let (v2, p, loss) = plastic_impact(mass, &Vector3::new(x[VS], x[VH], x[VU]));
         x[VS] = v2[0];
@@ -56,18 +79,30 @@ fn switch(modes: &ModeCache, x: &mut State, ev: &Event, mass: &Mat3, acc: &mut A
         acc.impact_energy += loss;
     }
     modes.plant.snap(x, ev.next);
+    if let Some(wk) = acc.wk.as_deref_mut() {
+        let to = modes.entry(ev.next, at.slot).wk.clone();
+        let z_plus = z_of(x, at.w);
+        wk.switch(
+            &to,
+            (ev.next, at.slot),
+            &z_minus,
+            &z_plus,
+            x[VS] - v_s,
+            at.tau,
+        );
+    }
 }
 
-/// Resolves what must happen at an instant: an impact when the node meets a stop moving
-/// outward, a release when the contact force would have to pull. Returns switches made.
+/// Resolves what must happen at an instant (`at`): an impact when the node meets a stop
+/// moving outward, a release when the contact force would have to pull. Returns switches made.
 pub(crate) fn settle(
     modes: &mut ModeCache,
     x: &mut State,
     mode: &mut Mode,
-    slot: usize,
-    w: f64,
+    at: At,
     acc: &mut Accumulator,
 ) -> Result<u32, SimError> {
+    let (slot, w) = (at.slot, at.w);
     let mut count = 0;
     'outer: for _ in 0..8 {
         let z = augment(x, w);
@@ -86,7 +121,7 @@ pub(crate) fn settle(
             };
             if fire {
                 let (ev, mass) = (*ev, e.sys.mass);
-                switch(modes, x, &ev, &mass, acc);
+                switch(modes, x, &ev, &mass, at, acc);
                 *mode = ev.next;
                 count += 1;
                 continue 'outer;
@@ -149,9 +184,14 @@ pub(crate) fn advance_series(
             *x = seg.state(te);
         }
         modes.plant.snap(x, *mode);
-        switch(modes, x, &ev, &mass, acc);
+        let at = At {
+            slot,
+            w,
+            tau: tau + te,
+        };
+        switch(modes, x, &ev, &mass, at, acc);
         *mode = ev.next;
-        events += 1 + settle(modes, x, mode, slot, w, acc)?;
+        events += 1 + settle(modes, x, mode, at, acc)?;
         tau += te;
         if events > MAX_EVENTS_PER_STEP {
             return Err(SimError::Chatter {
@@ -224,9 +264,14 @@ pub(crate) fn advance_dyadic(
         modes.plant.snap(x, *mode);
         p += chunk;
         if let Some(ev) = fired {
-            switch(modes, x, &ev, &mass, acc);
+            let at = At {
+                slot,
+                w,
+                tau: dt * p as f64 / total as f64,
+            };
+            switch(modes, x, &ev, &mass, at, acc);
             *mode = ev.next;
-            events += 1 + settle(modes, x, mode, slot, w, acc)?;
+            events += 1 + settle(modes, x, mode, at, acc)?;
             refine = 0;
             if events > MAX_EVENTS_PER_STEP {
                 return Err(SimError::Chatter {

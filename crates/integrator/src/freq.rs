@@ -11,8 +11,9 @@ use nalgebra::{Complex, Matrix3, Vector3};
 use serde::Serialize;
 
 /// Response channels, in output order, with units of |H| (per m/s of road velocity).
-pub const CHANNELS: [(&str, &str); 7] = [
+pub const CHANNELS: [(&str, &str); 8] = [
     ("body_acc", "1/s"),
+    ("body_acc_wk", "1/s"),
     ("rel_dynamic_load", "s/m"),
     ("suspension_deflection", "s"),
     ("damper_velocity", "–"),
@@ -111,8 +112,10 @@ pub fn response(cfg: &Config, freq: &[f64]) -> Response {
         let per_v = |v: Complex<f64>| v / jw;
         let (xs, xh, xu) = (x[0], if hvrs { x[1] } else { x[2] }, x[2]);
         let xl = x[lower];
+        let acc = per_v(jw * jw * xs);
         let vals = [
-            per_v(jw * jw * xs),
+            acc,
+            acc * hvrs_model::comfort::wk(jw),
             per_v((c(k_u) + jw * c_u) * (c(1.0) - xu)) / g_j,
             per_v(xs - xu),
             per_v(jw * (xl - xs)),
@@ -141,9 +144,14 @@ pub fn stroke_limited(cfg: &Config, freq: &[f64], l_s: f64) -> (Response, Vec<f6
     let mut trad_cfg = cfg.clone();
     trad_cfg.kind = Kind::Traditional;
     let trad = response(&trad_cfg, freq);
-    let m_peak = trad.mag[2].iter().copied().fold(0.0, f64::max);
+    let at = |name: &str| CHANNELS.iter().position(|(n, _)| *n == name).unwrap_or(0);
+    let m_peak = trad.mag[at("suspension_deflection")]
+        .iter()
+        .copied()
+        .fold(0.0, f64::max);
     let m_h = m_peak * cfg.hvrs.l_h / l_s;
-    let s_h = &free.mag[6];
+    let s_h = &free.mag[at("hvrs_deflection")];
+    let first_hvrs = at("hvrs_velocity");
     let p: Vec<f64> = s_h
         .iter()
         .map(|&s| if s <= m_h { 1.0 } else { m_h / s })
@@ -159,7 +167,7 @@ pub fn stroke_limited(cfg: &Config, freq: &[f64], l_s: f64) -> (Response, Vec<f6
                 .zip(&p)
                 // Eq. 24: the HVRS channels exist only while the HVRS works.
                 .map(|((h, t), p)| {
-                    if ch >= 5 {
+                    if ch >= first_hvrs {
                         h * p
                     } else {
                         h * p + t * (1.0 - p)

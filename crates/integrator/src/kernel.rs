@@ -8,54 +8,66 @@
 
 use crate::lanes::{Lane, Lanes};
 
-/// Rows of a kernel column: 7 state increments, then z̈_s, F_d, F_r.
-pub const KR: usize = 10;
+/// Rows of a kernel column: 7 state increments, then z̈_s, F_d, F_r and the vehicle's share
+/// of the weighted acceleration a_w (r·z, [`crate::comfort::WkMode::output_row`]).
+pub const KR: usize = 11;
+
+/// What a step puts out over z at its start: z̈_s (m/s²), F_d (N), F_r (N), r·z (m/s²).
+pub type Outputs<L> = [L; 4];
 
 /// Column-major step matrix over z = (x, w, 1): `cols[j][r]`.
 pub type Cols<L> = [[L; KR]; 9];
 
-/// Outputs at z and the state after a full step: `x ← x + E₀ z`, y = (z̈_s, F_d, F_r).
+/// Outputs at z and the state after a full step: `x ← x + E₀ z`, y = (z̈_s, F_d, F_r, r·z).
 ///
 /// Every row is one fused chain: the constant column, then the eight z columns in order. All
-/// ten rows follow this one pattern, so a single run can take them in SIMD registers
+/// eleven rows follow this one pattern, so a single run can take them in SIMD registers
 /// ([`step_one`], [`PaddedStep`]) with the same bits as a batch lane.
 #[inline(always)]
-pub fn step<L: Lane>(cols: &Cols<L>, x: &mut [L; 7], w: L) -> [L; 3] {
+pub fn step<L: Lane>(cols: &Cols<L>, x: &mut [L; 7], w: L) -> Outputs<L> {
+    step_rows::<L, KR>(cols, x, w)
+}
+
+/// [`step`] over the first `R` rows only (`R` = KR − 1 leaves out r·z, which is then zero):
+/// a batch without the comfort metrics does not pay for the row.
+#[inline(always)]
+pub fn step_rows<L: Lane, const R: usize>(cols: &Cols<L>, x: &mut [L; 7], w: L) -> Outputs<L> {
     let z = [x[0], x[1], x[2], x[3], x[4], x[5], x[6], w];
-    let mut acc = cols[8];
+    let mut acc = [L::splat(0.0); KR];
+    acc[..R].copy_from_slice(&cols[8][..R]);
     for j in 0..8 {
-        for r in 0..KR {
+        for r in 0..R {
             acc[r] = cols[j][r].fma(z[j], acc[r]);
         }
     }
     for r in 0..7 {
         x[r] = x[r] + acc[r];
     }
-    [acc[7], acc[8], acc[9]]
+    [acc[7], acc[8], acc[9], acc[10]]
 }
 
 /// [`step`] for one configuration with the rows in SIMD registers: rows 0–7 (state and z̈_s)
-/// in one 8-wide register, F_d and F_r in a 2-wide one. Each lane does what [`step`] does for
-/// its row, in the same order, so the bits are the same.
+/// in one 8-wide register, F_d, F_r and r·z in a narrower one. Each lane does what [`step`]
+/// does for its row, in the same order, so the bits are the same.
 #[inline(always)]
-pub fn step_one(cols: &Cols<f64>, x: &mut [f64; 7], w: f64) -> [f64; 3] {
+pub fn step_one(cols: &Cols<f64>, x: &mut [f64; 7], w: f64) -> Outputs<f64> {
     let mut xe = [x[0], x[1], x[2], x[3], x[4], x[5], x[6], 0.0];
-    let [f_d, f_r] = step_padded(cols, &mut xe, w);
+    let [f_d, f_r, rz] = step_padded(cols, &mut xe, w);
     x.copy_from_slice(&xe[..7]);
-    [xe[7], f_d, f_r]
+    [xe[7], f_d, f_r, rz]
 }
 
 /// [`step_one`] on a state padded to 8 entries, kept so by a caller's loop: `xe[..7]` is the
-/// state, `xe[7]` (ignored on entry) receives z̈_s; returns (F_d, F_r). Whole-register loads
-/// and stores let the compiler keep the rows in one 8-wide register.
+/// state, `xe[7]` (ignored on entry) receives z̈_s; returns (F_d, F_r, r·z). Whole-register
+/// loads and stores let the compiler keep the rows in one 8-wide register.
 #[inline(always)]
-pub fn step_padded(cols: &Cols<f64>, xe: &mut [f64; 8], w: f64) -> [f64; 2] {
+pub fn step_padded(cols: &Cols<f64>, xe: &mut [f64; 8], w: f64) -> [f64; 3] {
     let head = |j: usize| {
         let mut v = Lanes([0.0; 8]);
         v.0.copy_from_slice(&cols[j][..8]);
         v
     };
-    let tail = |j: usize| Lanes([cols[j][8], cols[j][9]]);
+    let tail = |j: usize| Lanes([cols[j][8], cols[j][9], cols[j][10]]);
     let mut z = *xe;
     z[7] = w;
     let mut acc = head(8);
@@ -80,7 +92,7 @@ pub trait PaddedStep {
     /// # Safety
     /// The CPU must have the variant's instruction set (see [`PaddedStep::available`]), and
     /// the caller should be compiled with it, or the intrinsics are not inlined.
-    unsafe fn step(cols: &Cols<f64>, xe: &mut [f64; 8], w: f64) -> [f64; 2];
+    unsafe fn step(cols: &Cols<f64>, xe: &mut [f64; 8], w: f64) -> [f64; 3];
     /// True when this CPU can run the variant.
     fn available() -> bool;
 }
@@ -90,7 +102,7 @@ pub struct PortableStep;
 
 impl PaddedStep for PortableStep {
     #[inline(always)]
-    unsafe fn step(cols: &Cols<f64>, xe: &mut [f64; 8], w: f64) -> [f64; 2] {
+    unsafe fn step(cols: &Cols<f64>, xe: &mut [f64; 8], w: f64) -> [f64; 3] {
         step_padded(cols, xe, w)
     }
     fn available() -> bool {
@@ -98,64 +110,69 @@ impl PaddedStep for PortableStep {
     }
 }
 
-/// AVX-512: rows 0–7 in one 512-bit register, F_d and F_r in a 128-bit one.
+/// AVX-512: rows 0–7 in one 512-bit register, F_d, F_r and r·z in a 256-bit one (masked
+/// loads: the last column's rows end the kernel).
 #[cfg(target_arch = "x86_64")]
 pub struct Avx512Step;
 
 #[cfg(target_arch = "x86_64")]
 impl PaddedStep for Avx512Step {
     #[inline(always)]
-    unsafe fn step(cols: &Cols<f64>, xe: &mut [f64; 8], w: f64) -> [f64; 2] {
+    unsafe fn step(cols: &Cols<f64>, xe: &mut [f64; 8], w: f64) -> [f64; 3] {
         use std::arch::x86_64::*;
-        // SAFETY: the caller guarantees AVX-512F and FMA; `cols` holds 9 × KR contiguous f64,
-        // so every column's rows 0..8 and 8..10 are in bounds.
+        // SAFETY: the caller guarantees AVX-512F/VL and FMA; `cols` holds 9 × KR contiguous
+        // f64, so every column's rows 0..8 are in bounds and rows 8..11 are read masked.
         unsafe {
             let c = cols.as_ptr() as *const f64;
             let head = |j: usize| _mm512_loadu_pd(c.add(j * KR));
-            let tail = |j: usize| _mm_loadu_pd(c.add(j * KR + 8));
+            let tail = |j: usize| _mm256_maskz_loadu_pd(0b0111, c.add(j * KR + 8));
             let mut acc = head(8);
             let mut acc2 = tail(8);
             for j in 0..8 {
                 let zj = if j < 7 { xe[j] } else { w };
                 acc = _mm512_fmadd_pd(head(j), _mm512_set1_pd(zj), acc);
-                acc2 = _mm_fmadd_pd(tail(j), _mm_set1_pd(zj), acc2);
+                acc2 = _mm256_fmadd_pd(tail(j), _mm256_set1_pd(zj), acc2);
             }
             // x + acc on the state lanes; the output lane takes acc as it is.
             let x = _mm512_loadu_pd(xe.as_ptr());
             let sum = _mm512_mask_add_pd(acc, 0x7f, x, acc);
             _mm512_storeu_pd(xe.as_mut_ptr(), sum);
-            let mut out = [0.0; 2];
-            _mm_storeu_pd(out.as_mut_ptr(), acc2);
-            out
+            let mut out = [0.0; 4];
+            _mm256_storeu_pd(out.as_mut_ptr(), acc2);
+            [out[0], out[1], out[2]]
         }
     }
     fn available() -> bool {
-        std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("fma")
+        std::arch::is_x86_feature_detected!("avx512f")
+            && std::arch::is_x86_feature_detected!("avx512vl")
+            && std::arch::is_x86_feature_detected!("fma")
     }
 }
 
-/// AVX2: rows 0–3 and 4–7 in two 256-bit registers.
+/// AVX2: rows 0–3 and 4–7 in two 256-bit registers, rows 8–10 in a third (masked loads).
 #[cfg(target_arch = "x86_64")]
 pub struct Avx2Step;
 
 #[cfg(target_arch = "x86_64")]
 impl PaddedStep for Avx2Step {
     #[inline(always)]
-    unsafe fn step(cols: &Cols<f64>, xe: &mut [f64; 8], w: f64) -> [f64; 2] {
+    unsafe fn step(cols: &Cols<f64>, xe: &mut [f64; 8], w: f64) -> [f64; 3] {
         use std::arch::x86_64::*;
-        // SAFETY: the caller guarantees AVX2 and FMA; every load is inside `cols` or `xe`.
+        // SAFETY: the caller guarantees AVX2 and FMA; every load is inside `cols` or `xe` (the
+        // tail's fourth entry is masked off).
         unsafe {
             let c = cols.as_ptr() as *const f64;
+            let mask = _mm256_setr_epi64x(-1, -1, -1, 0);
             let lo = |j: usize| _mm256_loadu_pd(c.add(j * KR));
             let hi = |j: usize| _mm256_loadu_pd(c.add(j * KR + 4));
-            let tail = |j: usize| _mm_loadu_pd(c.add(j * KR + 8));
+            let tail = |j: usize| _mm256_maskload_pd(c.add(j * KR + 8), mask);
             let (mut a0, mut a1, mut a2) = (lo(8), hi(8), tail(8));
             for j in 0..8 {
                 let zj = if j < 7 { xe[j] } else { w };
                 let z = _mm256_set1_pd(zj);
                 a0 = _mm256_fmadd_pd(lo(j), z, a0);
                 a1 = _mm256_fmadd_pd(hi(j), z, a1);
-                a2 = _mm_fmadd_pd(tail(j), _mm_set1_pd(zj), a2);
+                a2 = _mm256_fmadd_pd(tail(j), z, a2);
             }
             let x0 = _mm256_loadu_pd(xe.as_ptr());
             let x1 = _mm256_loadu_pd(xe.as_ptr().add(4));
@@ -163,9 +180,9 @@ impl PaddedStep for Avx2Step {
             let s1 = _mm256_blend_pd(_mm256_add_pd(x1, a1), a1, 0b1000);
             _mm256_storeu_pd(xe.as_mut_ptr(), _mm256_add_pd(x0, a0));
             _mm256_storeu_pd(xe.as_mut_ptr().add(4), s1);
-            let mut out = [0.0; 2];
-            _mm_storeu_pd(out.as_mut_ptr(), a2);
-            out
+            let mut out = [0.0; 4];
+            _mm256_storeu_pd(out.as_mut_ptr(), a2);
+            [out[0], out[1], out[2]]
         }
     }
     fn available() -> bool {
@@ -323,12 +340,15 @@ mod tests {
                 numbers(&mut seed),
             ];
             // SAFETY: `available` said this CPU has the instruction set.
-            let [f_d, f_r] = unsafe { K::step(&cols, &mut xe, w) };
+            let [f_d, f_r, rz] = unsafe { K::step(&cols, &mut xe, w) };
             assert_eq!(
                 xa.map(f64::to_bits),
                 std::array::from_fn(|i| xe[i].to_bits())
             );
-            assert_eq!(ya.map(f64::to_bits), [xe[7], f_d, f_r].map(f64::to_bits));
+            assert_eq!(
+                ya.map(f64::to_bits),
+                [xe[7], f_d, f_r, rz].map(f64::to_bits)
+            );
         }
     }
 
@@ -362,6 +382,6 @@ mod tests {
         for r in 0..7 {
             assert_eq!(x[r], x0[r] + want[r], "row {r}");
         }
-        assert_eq!(y, [want[7], want[8], want[9]]);
+        assert_eq!(y, [want[7], want[8], want[9], want[10]]);
     }
 }

@@ -2,6 +2,7 @@
 //! chunk of neighbouring duty slots at a time, when a run first reaches one of them, and found
 //! by slot through a small index.
 
+use crate::comfort::WkLevel;
 use crate::kernel::Cols;
 
 /// Duty levels built together, one per lane of [`DampingFamily::eval8`]: eight consecutive
@@ -14,6 +15,8 @@ pub(crate) const CHUNK: usize = crate::damping::LANES;
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct LevelChunk {
     pub(crate) cols: [Cols<f64>; CHUNK],
+    /// The W_k filter's X per slot (rank-one form).
+    pub(crate) wk: [WkLevel; CHUNK],
     /// Damping per slot, N·s/m.
     pub(crate) c_s: [f64; CHUNK],
     /// Recoverable share R_d/(R_d+R_m) per slot.
@@ -26,6 +29,7 @@ pub(crate) struct LevelChunk {
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Level<'a> {
     pub(crate) cols: &'a Cols<f64>,
+    pub(crate) wk: &'a WkLevel,
     pub(crate) c_s: f64,
     pub(crate) share: f64,
     pub(crate) duty: f64,
@@ -91,6 +95,7 @@ impl LevelTable {
         let l = slot % CHUNK;
         Some(Level {
             cols: &c.cols[l],
+            wk: &c.wk[l],
             c_s: c.c_s[l],
             share: c.share[l],
             duty: c.duty[l],
@@ -110,6 +115,7 @@ impl LevelTable {
         }
         self.chunks.push(LevelChunk {
             cols: [[[0.0; crate::kernel::KR]; 9]; CHUNK],
+            wk: [WkLevel::ZERO; CHUNK],
             c_s: [0.0; CHUNK],
             share: [0.0; CHUNK],
             duty: [0.0; CHUNK],

@@ -13,6 +13,7 @@
 
 pub mod accumulator;
 pub mod batch;
+pub mod comfort;
 pub mod damping;
 pub mod dyno;
 mod engine;
@@ -33,6 +34,8 @@ pub mod spectrum;
 pub mod stability;
 mod step;
 pub mod stops;
+pub mod weighted;
+pub mod wk_lanes;
 
 pub use engine::{simulate, Engine, LinearKernel, Recorder, RunReport, SliceRoad};
 pub use error::{RecordError, SimError};

@@ -390,7 +390,19 @@ pub fn stationary_rms(cfg: &Config) -> Result<Metrics, SimError> {
     let power = c_s * vd * vd;
     let share =
         hvrs_model::config::Absorber::recoverable_share(cfg.absorber.r_d(), cfg.absorber.r_m);
+    let a_w = if cfg.sim.comfort {
+        let filter = crate::comfort::filter();
+        let wk = crate::comfort::WkMode::new(&sys.abar, &sys.body_acc, &filter).ok_or_else(|| {
+            SimError::IllConditioned {
+                reason: "a pole of the W_k filter is an eigenvalue of the vehicle: the weighted acceleration is not determined".into(),
+            }
+        })?;
+        crate::weighted::stationary_weighted(&p, &e0, var_w, &wk, &filter, dt)?
+    } else {
+        f64::NAN
+    };
     Ok(Metrics {
+        rms_body_acc_wk: a_w,
         rms_body_acc: output_rms(&p, &sys.body_acc, var_w),
         rms_rel_dynamic_load: output_rms(&p, &sys.tyre_load, var_w)
             / cfg.vehicle.static_wheel_load(),

@@ -16,6 +16,10 @@ pub const CHANGED: u8 = 4;
 pub const MINIMIZE: u8 = 8;
 /// A default Pareto objective, higher is better.
 pub const MAXIMIZE: u8 = 16;
+/// Higher is better (the direction of an objective a spec names without one).
+pub const HIGHER: u8 = 32;
+/// May be absent from an ok row: an analysis the configuration switched off (no cell, NaN).
+pub const OPTIONAL: u8 = 64;
 
 /// One metric of the schema.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -38,6 +42,12 @@ impl MetricDef {
     /// True when the metric has all of `flags`.
     pub fn has(&self, flags: u8) -> bool {
         self.flags & flags == flags
+    }
+
+    /// True when higher values are better (power, energy): an objective's direction when a
+    /// spec names the metric without one.
+    pub fn higher_is_better(&self) -> bool {
+        self.has(MAXIMIZE) || self.has(HIGHER)
     }
 
     /// The default Pareto direction: Some(true) when higher is better.
@@ -120,13 +130,13 @@ metrics! {
     /// Kinetic energy lost in the impacts.
     impact_energy: f64 ["J"] "impact energy loss", TIME;
     /// Mean electrical power c_s v_d² of the damper.
-    mean_power: f64 ["W"] "mean electrical power", TIME | STAT;
+    mean_power: f64 ["W"] "mean electrical power", TIME | STAT | HIGHER;
     /// Mean power reaching R_d (recoverable).
     mean_recoverable_power: f64 ["W"] "mean recoverable power", TIME | STAT | CHANGED | MAXIMIZE;
     /// Mean power heating the winding R_m.
     mean_winding_loss: f64 ["W"] "mean winding loss", TIME;
     /// Recoverable energy over the counted time.
-    recoverable_energy: f64 ["J"] "recoverable energy", TIME;
+    recoverable_energy: f64 ["J"] "recoverable energy", TIME | HIGHER;
     /// Mean PWM duty (semi-active; the passive duty otherwise).
     duty_mean: f64 ["–"] "mean duty", TIME;
     /// Standard deviation of the PWM duty.
@@ -135,6 +145,15 @@ metrics! {
     duty_switches: u64 ["–"] "duty switches", TIME;
     /// Mean damping coefficient c_s.
     c_s_mean: f64 ["N·s/m"] "mean damping c_s", TIME;
+    /// RMS of the W_k-weighted sprung-mass acceleration a_w (ISO 2631-1, vertical, seated).
+    rms_body_acc_wk: f64 ["m/s²"] "weighted acceleration a_w (ISO 2631-1)", TIME | STAT | CHANGED | OPTIONAL;
+    /// Vibration dose value (∫ a_w⁴ dt)^¼ (ISO 2631-1).
+    vdv_wk: f64 ["m/s^1.75"] "vibration dose value VDV", TIME | OPTIONAL;
+    /// Maximum transient vibration value: the largest 1 s running RMS of a_w (the standard's
+    /// exponential running RMS, τ = 1 s).
+    mtvv_wk: f64 ["m/s²"] "maximum transient vibration value MTVV", TIME | OPTIONAL;
+    /// Crest factor max |a_w| / a_w.
+    crest_factor_wk: f64 ["–"] "crest factor of a_w", TIME | OPTIONAL;
 }
 
 impl Metric {

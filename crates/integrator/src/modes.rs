@@ -10,6 +10,7 @@ use hvrs_model::config::{Absorber, Config, Method, SimSpec};
 use hvrs_model::control::Controller;
 use hvrs_model::plant::{Mat9, Mode, ModeSystem, Plant, State};
 
+use crate::comfort::{WkDamping, WkMode};
 use crate::damping::DampingFamily;
 use crate::flow::Flow;
 use crate::kernel::{Cols, KR};
@@ -26,8 +27,10 @@ pub(crate) struct ModeEntry {
     pub(crate) sys: ModeSystem,
     /// Step tables, top rows of Φ(dt/2^j) − I (exact) or T₄(Ā dt/2^j) − I (RK4).
     pub(crate) table: Vec<Top>,
-    /// Kernel columns: full exact step (zero for RK4) and outputs (z̈_s, F_d, F_r).
+    /// Kernel columns: full exact step (zero for RK4) and outputs (z̈_s, F_d, F_r, r·z).
     pub(crate) cols: Arc<Cols<f64>>,
+    /// The W_k filter's X in this mode (zero when the comfort metrics are off).
+    pub(crate) wk: Arc<WkMode>,
     /// Event rows, shared with the step loops.
     pub(crate) event_rows: EventRows,
     /// Audit: W tables for road power, dissipation, damper power.
@@ -45,6 +48,7 @@ pub(crate) struct Current {
     pub(crate) mode: Mode,
     pub(crate) slot: usize,
     pub(crate) cols: Arc<Cols<f64>>,
+    pub(crate) wk: Arc<WkMode>,
     pub(crate) events: EventRows,
     pub(crate) c_s: f64,
     pub(crate) share: f64,
@@ -67,6 +71,10 @@ pub(crate) struct ModeCache {
     series: Vec<Option<bool>>,
     /// Per duty slot, from the family, built on first use.
     pub(crate) levels: LevelTable,
+    /// Set when a W_k filter pole met an eigenvalue of some mode (X does not exist there).
+    pub(crate) wk_failed: bool,
+    /// X over the PWM range, with the family.
+    pub(crate) wk_damping: Option<WkDamping>,
 }
 
 impl ModeCache {
@@ -89,6 +97,35 @@ impl ModeCache {
             family: None,
             series: vec![None; slots],
             levels: LevelTable::new(slots),
+            wk_failed: false,
+            wk_damping: None,
+        }
+    }
+
+    /// The passive setting's X in the family's rank-one form (a semi-active run on family
+    /// levels starts from it).
+    pub(crate) fn passive_level(&self) -> Option<crate::comfort::WkLevel> {
+        let fam = self.wk_damping.as_ref()?;
+        Some(fam.phi(self.slot_setting(0).0))
+    }
+
+    /// True when the run takes the comfort metrics (the W_k filter states).
+    pub(crate) fn comfort(&self) -> bool {
+        self.sim.comfort
+    }
+
+    /// X of a mode system (zero with the comfort metrics off; zero and `wk_failed` set where
+    /// it does not exist).
+    fn wk_mode(&mut self, sys: &ModeSystem) -> WkMode {
+        if !self.sim.comfort {
+            return WkMode::ZERO;
+        }
+        match WkMode::new(&sys.abar, &sys.body_acc, &crate::comfort::filter()) {
+            Some(x) => x,
+            None => {
+                self.wk_failed = true;
+                WkMode::ZERO
+            }
         }
     }
 
@@ -124,12 +161,13 @@ impl ModeCache {
     pub(crate) fn entry(&mut self, mode: Mode, slot: usize) -> &ModeEntry {
         let idx = self.index(mode, slot);
         if self.cache[idx].is_none() {
-            self.cache[idx] = Some(Box::new(self.build(mode, slot)));
+            let e = self.build(mode, slot);
+            self.cache[idx] = Some(Box::new(e));
         }
         self.cache[idx].as_deref().expect("entry just built")
     }
 
-    fn build(&self, mode: Mode, slot: usize) -> ModeEntry {
+    fn build(&mut self, mode: Mode, slot: usize) -> ModeEntry {
         let (c_s, r_d, duty) = self.slot_setting(slot);
         let sys = self.plant.mode_system(mode, c_s);
         let dt = self.sim.dt;
@@ -160,7 +198,8 @@ impl ModeCache {
             (true, Method::Rk4) => tops(&dyadic_rk4(&sys.abar, dt)),
             (false, _) => Vec::new(),
         };
-        let cols = Arc::new(kernel_cols(&full_step, &sys));
+        let wk = self.wk_mode(&sys);
+        let cols = Arc::new(kernel_cols(&full_step, &sys, &wk));
         let event_rows = sys
             .events
             .iter()
@@ -170,6 +209,7 @@ impl ModeCache {
             sys,
             table,
             cols,
+            wk: Arc::new(wk),
             event_rows,
             energy,
             share: Absorber::recoverable_share(r_d, self.absorber.r_m),
@@ -226,6 +266,7 @@ impl ModeCache {
             mode,
             slot,
             cols: e.cols.clone(),
+            wk: e.wk.clone(),
             events: e.event_rows.clone(),
             c_s: e.sys.c_s,
             share: e.share,
@@ -238,12 +279,30 @@ impl ModeCache {
         if self.family.is_none() {
             let (lo, hi) = self.controller.c_range();
             let dt = self.sim.dt;
+            let comfort = self.sim.comfort;
             let plant = &self.plant;
+            let filter = crate::comfort::filter();
             let mut exact = |c: f64| {
                 let sys = plant.mode_system(Mode::Free, c);
-                kernel_cols(&expm1(&sys.abar, dt), &sys)
+                kernel_cols(&expm1(&sys.abar, dt), &sys, &WkMode::ZERO)
+                    .iter()
+                    .flatten()
+                    .copied()
+                    .collect()
             };
             self.family = Some(DampingFamily::new(lo, hi, &mut exact));
+            if comfort {
+                let (s0, s1) = (
+                    plant.mode_system(Mode::Free, lo),
+                    plant.mode_system(Mode::Free, hi),
+                );
+                self.wk_damping = WkDamping::new(
+                    (lo, &s0.abar, &s0.body_acc),
+                    (hi, &s1.abar, &s1.body_acc),
+                    &filter,
+                );
+                self.wk_failed |= self.wk_damping.is_none();
+            }
         }
         matches!(self.family, Some(Some(_)))
     }
@@ -271,7 +330,26 @@ impl ModeCache {
         }
         match &self.family {
             Some(Some(family)) => {
-                family.eval8_dispatched(&c, &mut chunk.cols);
+                let len = family.len();
+                let mut flat = vec![0.0; CHUNK * len];
+                family.eval8_dispatched(&c, &mut flat);
+                let filter = crate::comfort::filter();
+                for (l, &cl) in c.iter().enumerate() {
+                    let cols = &mut chunk.cols[l];
+                    for (j, col) in cols.iter_mut().enumerate() {
+                        let at = l * len + j * KR;
+                        col.copy_from_slice(&flat[at..at + KR]);
+                    }
+                    // X at the same clamped damping as the kernel, exactly (not interpolated).
+                    if let Some(wk) = &self.wk_damping {
+                        let level = wk.phi(cl);
+                        let r = wk.at_level(&level).output_row(&filter);
+                        for (j, col) in cols.iter_mut().enumerate() {
+                            col[10] = r[j];
+                        }
+                        chunk.wk[l] = level;
+                    }
+                }
                 true
             }
             _ => false,
@@ -298,8 +376,9 @@ fn full_top(cols: &Cols<f64>) -> Top {
 }
 
 /// Kernel columns of a mode: top rows of the full step Φ(dt) − I (or RK4's T₄ − I) and the
-/// output rows z̈_s, F_d, F_r over z.
-pub(crate) fn kernel_cols(full_step: &Mat9, sys: &ModeSystem) -> Cols<f64> {
+/// output rows z̈_s, F_d, F_r and the W_k row r = C X over z.
+pub(crate) fn kernel_cols(full_step: &Mat9, sys: &ModeSystem, wk: &WkMode) -> Cols<f64> {
+    let r = wk.output_row(&crate::comfort::filter());
     let mut cols: Cols<f64> = [[0.0; KR]; 9];
     for (j, col) in cols.iter_mut().enumerate() {
         for r in 0..7 {
@@ -308,6 +387,7 @@ pub(crate) fn kernel_cols(full_step: &Mat9, sys: &ModeSystem) -> Cols<f64> {
         col[7] = sys.body_acc[j];
         col[8] = sys.tyre_load[j];
         col[9] = sys.inertial_force[j];
+        col[10] = r[j];
     }
     cols
 }

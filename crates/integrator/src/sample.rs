@@ -14,6 +14,8 @@ pub struct Sample {
     pub road_velocity: f64,
     /// Sprung-mass acceleration, m/s².
     pub body_acc: f64,
+    /// Its ISO 2631-1 W_k-weighted value a_w, m/s² (NaN with the comfort metrics off).
+    pub body_acc_wk: f64,
     /// Dynamic tyre load F_d, N.
     pub tyre_load: f64,
     /// Inertial force F_r, N.
@@ -47,9 +49,12 @@ const fn sig(name: &'static str, unit: &'static str, doc: &'static str) -> Serie
     SeriesDef { name, unit, doc }
 }
 
+/// Signals in a time series.
+pub const N_SERIES: usize = 21;
+
 /// The signals of [`Sample::values`], in order: the columns of every time-series output (CSV,
 /// MCAP, Python), each with its unit.
-pub const SERIES: [SeriesDef; 20] = [
+pub const SERIES: [SeriesDef; N_SERIES] = [
     sig("t", "s", "time"),
     sig("z_s", "m", "sprung-mass displacement"),
     sig("z_h", "m", "HVRS node displacement"),
@@ -60,6 +65,11 @@ pub const SERIES: [SeriesDef; 20] = [
     sig("z_r", "m", "road height"),
     sig("v_r", "m/s", "road velocity over the step"),
     sig("a_s", "m/s²", "sprung-mass acceleration"),
+    sig(
+        "a_w",
+        "m/s²",
+        "W_k-weighted sprung-mass acceleration (ISO 2631-1)",
+    ),
     sig("f_d", "N", "dynamic tyre load"),
     sig(
         "f_d_rel",
@@ -77,10 +87,10 @@ pub const SERIES: [SeriesDef; 20] = [
 ];
 
 /// The names of [`SERIES`], in order.
-pub const SERIES_COLUMNS: [&str; 20] = {
-    let mut names = [""; 20];
+pub const SERIES_COLUMNS: [&str; N_SERIES] = {
+    let mut names = [""; N_SERIES];
     let mut i = 0;
-    while i < 20 {
+    while i < N_SERIES {
         names[i] = SERIES[i].name;
         i += 1;
     }
@@ -89,7 +99,7 @@ pub const SERIES_COLUMNS: [&str; 20] = {
 
 impl Sample {
     /// The sample as the numbers of [`SERIES_COLUMNS`] (SI); `g_j` is the static wheel load, N.
-    pub fn values(&self, g_j: f64) -> [f64; 20] {
+    pub fn values(&self, g_j: f64) -> [f64; N_SERIES] {
         let x = &self.x;
         [
             self.t,
@@ -102,6 +112,7 @@ impl Sample {
             x[6],
             self.road_velocity,
             self.body_acc,
+            self.body_acc_wk,
             self.tyre_load,
             self.tyre_load / g_j,
             x[0] - x[2],

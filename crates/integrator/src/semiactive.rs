@@ -5,10 +5,11 @@
 //! configuration gets the same bits alone, interleaved or recorded.
 
 use hvrs_model::control::Controller;
-use hvrs_model::plant::{VS, ZR};
+use hvrs_model::plant::{Mode, VS, ZR};
 use hvrs_model::road::RoadSource;
 
 use crate::accumulator::Accumulator;
+use crate::comfort::WkTrack;
 use crate::engine::Engine;
 use crate::error::SimError;
 use crate::kernel::PaddedStep;
@@ -39,6 +40,19 @@ impl Run {
         let sim = engine.config().sim;
         let mut x = [0.0; 8];
         x[ZR] = z0;
+        let mut acc = Accumulator::new(None);
+        if engine.modes.comfort() {
+            let passive = engine.modes.current(Mode::Free, 0).wk;
+            let x0 = [x[0], x[1], x[2], x[3], x[4], x[5], x[6]];
+            let mut wk = WkTrack::new(sim.dt, sim.method, &passive, (Mode::Free, 0), &x0);
+            if let (Some(fam), Some(start)) = (
+                engine.modes.wk_damping.as_ref(),
+                engine.modes.passive_level(),
+            ) {
+                wk.on_levels(fam, &start, &x0);
+            }
+            acc.wk = Some(Box::new(wk));
+        }
         Run {
             x,
             slot: 0,
@@ -48,7 +62,7 @@ impl Run {
             has_node: engine.plant().has_node(),
             controller: *engine.controller(),
             levels: engine.take_levels(),
-            acc: Accumulator::new(None),
+            acc,
             failed: None,
         }
     }
@@ -57,6 +71,9 @@ impl Run {
     /// built from the engine's damping family.
     #[inline(always)]
     fn step<K: PaddedStep>(&mut self, engine: &mut Engine, n: u64, steps: u64, w: f64, dt: f64) {
+        if let Some(wk) = self.acc.wk.as_deref_mut() {
+            wk.enter(w);
+        }
         let (v_s, v_l) = (self.x[VS], self.x[3 + self.lower]);
         let c = &self.controller;
         self.slot = self
@@ -72,15 +89,26 @@ impl Run {
             return;
         };
         let b = self.x;
+        if let Some(wk) = self.acc.wk.as_deref_mut() {
+            if wk.key != (Mode::Free, self.slot) {
+                if let Some(fam) = engine.modes.wk_damping.as_ref() {
+                    let z = [b[0], b[1], b[2], b[3], b[4], b[5], b[6], w, 1.0];
+                    wk.relevel_family(fam, level.wk, (Mode::Free, self.slot), &z);
+                }
+            }
+        }
         // SAFETY: `advance_best` picks K for this CPU and compiles this loop for it.
-        let [f_d, f_r] = unsafe { K::step(level.cols, &mut self.x, w) };
-        let y = [self.x[7], f_d, f_r];
+        let [f_d, f_r, rz] = unsafe { K::step(level.cols, &mut self.x, w) };
+        let y = [self.x[7], f_d, f_r, rz];
         let before = [b[0], b[1], b[2], b[3], b[4], b[5], b[6]];
         if n >= self.warmup {
             let setting = Some((level.share, level.duty));
             let (lower, node) = (self.lower, self.has_node);
             self.acc
                 .add_sample(&before, &y, lower, node, level.c_s, false, setting);
+        }
+        if let Some(wk) = self.acc.wk.as_deref_mut() {
+            wk.advance();
         }
         if check_due(n, steps) && diverged(&self.x[..7]) {
             // As the general loop says it: the end of step n.
@@ -158,7 +186,8 @@ fn finish(
         .zip(runs)
         .map(|(engine, run)| {
             engine.put_levels(run.levels);
-            match run.failed {
+            let failed = run.failed.or_else(|| engine.check_comfort().err());
+            match failed {
                 Some(e) => Err(e),
                 None => {
                     let x = run.x;

@@ -10,10 +10,13 @@
 
 use hvrs_model::plant::{Mode, State, VH, VU, ZH, ZR, ZU};
 
-use crate::accumulator::{accumulate, Accumulator, Sums};
+use hvrs_model::comfort::NF;
+
+use crate::accumulator::{accumulate, accumulate_wk, Accumulator, Sums};
+use crate::comfort::{enter, running_weight, WkStep, WkTrack};
 use crate::engine::Engine;
 use crate::error::SimError;
-use crate::events::{advance_series, event_value, settle};
+use crate::events::{advance_series, event_value, settle, At};
 use crate::kernel::{step, Cols, KR};
 use crate::lanes::{Lane, Lanes};
 use crate::metrics::Metrics;
@@ -31,19 +34,31 @@ crate::simd_dispatch! {
     pub fn run_batch(engines: &mut [Engine], w: &[f64], z0: f64) -> Vec<Result<Metrics, SimError>> => run_batch_impl
 }
 
+/// What every lane steps with: kernels, event rows, damping and the W_k filter's input
+/// column, each lane its current mode's.
+struct LaneKernels {
+    cols: Cols<Lanes<LANES>>,
+    rows: [[Lanes<LANES>; 9]; ROWS],
+    c_s: Lanes<LANES>,
+    xw: [Lanes<LANES>; NF],
+}
+
 /// Lane `l` of the batch takes the kernel and event rows of `cur`.
 #[inline(always)]
-fn load_lane(
-    cols: &mut Cols<Lanes<LANES>>,
-    rows: &mut [[Lanes<LANES>; 9]; ROWS],
-    c_s: &mut Lanes<LANES>,
-    l: usize,
-    cur: &Current,
-) {
+fn load_lane(k: &mut LaneKernels, l: usize, cur: &Current, comfort: bool) {
+    let (cols, rows) = (&mut k.cols, &mut k.rows);
     for j in 0..9 {
         for r in 0..KR {
             cols[j][r].0[l] = cur.cols[j][r];
         }
+    }
+    let xw = if comfort {
+        cur.wk.input_column()
+    } else {
+        [0.0; NF]
+    };
+    for i in 0..NF {
+        k.xw[i].0[l] = xw[i];
     }
     for e in 0..ROWS {
         // A missing row never fires: g = −1 whatever the state.
@@ -55,7 +70,26 @@ fn load_lane(
             rows[e][8].0[l] = -1.0;
         }
     }
-    c_s.0[l] = cur.c_s;
+    k.c_s.0[l] = cur.c_s;
+}
+
+/// Lane l's W_k state into its run's filter, before the run's event code moves it.
+fn wk_out(g: &[Lanes<LANES>; NF], l: usize, acc: &mut Accumulator) {
+    if let Some(wk) = acc.wk.as_deref_mut() {
+        wk.g = std::array::from_fn(|i| g[i].0[l]);
+    }
+}
+
+/// The run's filter back into lane l: its state, and the input column of the mode it is now
+/// relative to (the next step's start needs it before the lane's kernel is reloaded).
+fn wk_in(g: &mut [Lanes<LANES>; NF], xw: &mut [Lanes<LANES>; NF], l: usize, acc: &Accumulator) {
+    if let Some(wk) = acc.wk.as_deref() {
+        let col = wk.mode.input_column();
+        for i in 0..NF {
+            g[i].0[l] = wk.g[i];
+            xw[i].0[l] = col[i];
+        }
+    }
 }
 
 /// The event screen of every lane, as a single run screens its events: per lane, whether
@@ -101,21 +135,46 @@ fn run_batch_impl(engines: &mut [Engine], w: &[f64], z0: f64) -> Vec<Result<Metr
     let lower = engines[0].plant().damper_lower_end();
     let has_node = engines[0].plant().has_node();
     let zero = Lanes::<LANES>::splat(0.0);
-    let mut cols: Cols<Lanes<LANES>> = [[zero; KR]; 9];
-    let mut rows = [[zero; 9]; ROWS];
-    let mut c_s = zero;
+    let mut k = LaneKernels {
+        cols: [[zero; KR]; 9],
+        rows: [[zero; 9]; ROWS],
+        c_s: zero,
+        xw: [zero; NF],
+    };
     // Unused lanes repeat the last engine's kernel and are never settled; results dropped.
     let mut cur: Vec<Current> = (0..LANES)
         .map(|l| engines[l.min(n - 1)].modes.current(Mode::Free, 0))
         .collect();
+    let comfort: Vec<bool> = (0..LANES)
+        .map(|l| engines[l.min(n - 1)].modes.comfort())
+        .collect();
     for l in 0..LANES {
-        load_lane(&mut cols, &mut rows, &mut c_s, l, &cur[l]);
+        load_lane(&mut k, l, &cur[l], comfort[l]);
     }
     let mut mode = [Mode::Free; LANES];
+    let mut x0 = [0.0; 7];
+    x0[ZR] = z0;
     let mut acc: Vec<Accumulator> = engines
         .iter_mut()
-        .map(|e| e.passive_accumulator())
+        .zip(&comfort)
+        .map(|(e, &on)| {
+            let mut a = e.passive_accumulator();
+            if on {
+                let passive = e.modes.current(Mode::Free, 0).wk;
+                let wk = WkTrack::new(dt, sim.method, &passive, (Mode::Free, 0), &x0);
+                a.wk = Some(Box::new(wk));
+            }
+            a
+        })
         .collect();
+    let mut g = [zero; NF];
+    for (l, a) in acc.iter().enumerate() {
+        wk_in(&mut g, &mut k.xw, l, a);
+    }
+    let wk_step = WkStep::new(&crate::comfort::filter(), dt, sim.method);
+    let alpha = Lanes::splat(running_weight(dt));
+    let any_comfort = comfort.iter().any(|&c| c);
+    let mut w_prev = 0.0;
     let mut failed: Vec<Option<SimError>> = vec![None; n];
     let mut x = [zero; 7];
     x[ZR] = Lanes::splat(z0);
@@ -123,46 +182,59 @@ fn run_batch_impl(engines: &mut [Engine], w: &[f64], z0: f64) -> Vec<Result<Metr
     let mut at_stop = [0u64; LANES];
     let l_h: Vec<f64> = engines.iter().map(|e| e.plant().l_h).collect();
     let mut counted = 0u64;
-    for k in 0..sim.steps {
-        let t = k as f64 * dt;
-        let wn = shared_input(w, k);
+    for n_step in 0..sim.steps {
+        let t = n_step as f64 * dt;
+        let wn = shared_input(w, n_step);
         let wl = Lanes::splat(wn);
-        let start = screen(&rows, &x, wl, false);
+        if any_comfort {
+            enter(&mut g, &k.xw, Lanes::splat(wn - w_prev));
+            w_prev = wn;
+        }
+        let start = screen(&k.rows, &x, wl, false);
         for l in 0..n {
             if !start[l] || failed[l].is_some() {
                 continue;
             }
             let mut xs = lane_state(&x, l);
+            let at = At {
+                slot: 0,
+                w: wn,
+                tau: 0.0,
+            };
+            wk_out(&g, l, &mut acc[l]);
             match settle(
                 &mut engines[l].modes,
                 &mut xs,
                 &mut mode[l],
-                0,
-                wn,
+                at,
                 &mut acc[l],
             ) {
                 Ok(_) => set_lane(&mut x, l, &xs),
                 Err(e) => failed[l] = Some(e),
             }
+            wk_in(&mut g, &mut k.xw, l, &acc[l]);
         }
         // As a single run: the screen above used the rows of the mode the lane was in, and a
         // mode entered since (here or in the last step's event) takes over now.
         for l in 0..n {
             if mode[l] != cur[l].mode {
                 cur[l] = engines[l].modes.current(mode[l], 0);
-                load_lane(&mut cols, &mut rows, &mut c_s, l, &cur[l]);
+                load_lane(&mut k, l, &cur[l], comfort[l]);
             }
         }
         let before = x;
-        let y = step(&cols, &mut x, wl);
-        if k >= sim.warmup_steps {
+        let y = step(&k.cols, &mut x, wl);
+        if n_step >= sim.warmup_steps {
             counted += 1;
-            accumulate(&mut sums, &before, &y, lower, c_s, has_node);
+            accumulate(&mut sums, &before, &y, lower, k.c_s, has_node);
+            if any_comfort {
+                accumulate_wk(&mut sums, wk_step.output(&g) + y[3], alpha);
+            }
             for l in 0..LANES {
                 at_stop[l] += mode[l].at_stop() as u64;
             }
         }
-        let end = screen(&rows, &x, wl, true);
+        let end = screen(&k.rows, &x, wl, true);
         for l in 0..n {
             if failed[l].is_some() {
                 continue;
@@ -177,12 +249,17 @@ fn run_batch_impl(engines: &mut [Engine], w: &[f64], z0: f64) -> Vec<Result<Metr
             }
             let mut xs = lane_state(&before, l);
             let m = &mut engines[l].modes;
+            wk_out(&g, l, &mut acc[l]);
             match advance_series(m, &mut xs, &mut mode[l], 0, wn, t, dt, &mut acc[l]) {
                 Ok(_) => set_lane(&mut x, l, &xs),
                 Err(e) => failed[l] = Some(e),
             }
+            wk_in(&mut g, &mut k.xw, l, &acc[l]);
         }
-        if check_due(k, sim.steps) {
+        if any_comfort {
+            wk_step.advance(&mut g);
+        }
+        if check_due(n_step, sim.steps) {
             for l in 0..n {
                 let xl: [f64; 7] = std::array::from_fn(|i| x[i].0[l]);
                 if failed[l].is_none() && diverged(&xl) {
@@ -196,6 +273,7 @@ fn run_batch_impl(engines: &mut [Engine], w: &[f64], z0: f64) -> Vec<Result<Metr
             if let Some(e) = failed[l].take() {
                 return Err(e);
             }
+            engines[l].check_comfort()?;
             let a = &mut acc[l];
             a.n = counted;
             a.at_stop = at_stop[l];

@@ -305,6 +305,8 @@ pub struct SimSpec {
     pub method: Method,
     /// Exact energy accounting.
     pub energy_audit: bool,
+    /// ISO 2631-1 comfort metrics in time-domain runs (the W_k filter states).
+    pub comfort: bool,
 }
 
 /// A complete, validated configuration.
@@ -688,6 +690,7 @@ fn validate_sim(r: &Reader<'_>) -> Result<SimSpec, ModelError> {
         warmup_steps: (t_warmup / dt).round() as u64,
         method: Method::parse(r.word(Param::Method)?).unwrap_or(Method::Exact),
         energy_audit: r.flag(Param::EnergyAudit).unwrap_or(false),
+        comfort: r.flag(Param::Comfort).unwrap_or(true),
     })
 }
 

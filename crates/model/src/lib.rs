@@ -4,6 +4,7 @@
 #![warn(missing_docs)]
 #![deny(clippy::float_cmp)]
 
+pub mod comfort;
 pub mod config;
 pub mod control;
 pub mod error;

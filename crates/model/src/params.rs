@@ -338,6 +338,8 @@ parameters! {
     Method = Sim.method [""] Word(words::Method::WORDS), W("exact");
     /// Account every joule exactly (road work, storage, dissipation, impacts); costs time.
     EnergyAudit = Sim.energy_audit [""] Flag, Unset;
+    /// ISO 2631-1 comfort metrics (W_k-weighted a_w, VDV, MTVV, crest factor); default true.
+    Comfort = Sim.comfort [""] Flag, Unset;
 }
 
 impl Param {

@@ -182,6 +182,15 @@ pub fn workloads(n: usize, t_end: &str) -> Vec<(&'static str, &'static str, Box<
             Box::new(LinearBatched::new(&variants("paper-bench", &free, n))),
         ),
         (
+            "HVRS passive, exact, batched lanes, comfort metrics off",
+            "config-steps/s",
+            Box::new(LinearBatched::new(&variants(
+                "paper-bench",
+                &[("l_h", "inf"), ("comfort", "false"), ("t_end", t_end)],
+                n,
+            ))),
+        ),
+        (
             "traditional passive, exact, batched lanes",
             "config-steps/s",
             Box::new(LinearBatched::new(&variants(

@@ -2,8 +2,9 @@
 //! and the sweep's axes: one definition serves the CSV and Parquet header, every row's cells,
 //! the Python dictionaries, the units of plots and the check of rows read back.
 
-use hvrs_integrator::metrics::{CHANGED, STAT, TIME};
+use hvrs_integrator::metrics::{CHANGED, OPTIONAL, STAT, TIME};
 use hvrs_integrator::{Metric, METRICS};
+use hvrs_model::comfort::{comfort_band, COMFORT_WORDS};
 use hvrs_model::fmt::num;
 
 use crate::freqsum::FREQ_SUMMARY;
@@ -52,6 +53,10 @@ pub enum Column {
     StatChange(Metric),
     /// Frequency-summary value k (main frequencies, peaks, crossings).
     Freq(usize),
+    /// The ISO 2631-1 Annex C comfort reaction to the time-domain a_w, in words.
+    Comfort,
+    /// The same for the stationary a_w.
+    StatComfort,
 }
 
 /// The columns of a sweep's table, in order.
@@ -63,10 +68,12 @@ pub fn layout(sweep: &Sweep) -> Vec<Column> {
     if matches!(sweep.analysis, Analysis::Time | Analysis::Both) {
         c.extend(of(TIME).map(Column::Time));
         c.extend(of(TIME | CHANGED).map(Column::TimeChange));
+        c.push(Column::Comfort);
     }
     if matches!(sweep.analysis, Analysis::Stationary | Analysis::Both) {
         c.extend(of(STAT).map(Column::Stat));
         c.extend(of(STAT | CHANGED).map(Column::StatChange));
+        c.push(Column::StatComfort);
     }
     if sweep.frequencies {
         c.extend((0..FREQ_SUMMARY.len()).map(Column::Freq));
@@ -86,13 +93,15 @@ impl Column {
             Column::Stat(m) => format!("stat_{}", m.def().name),
             Column::StatChange(m) => format!("stat_chg_{}", m.def().name),
             Column::Freq(k) => FREQ_SUMMARY[k].name.into(),
+            Column::Comfort => "comfort".into(),
+            Column::StatComfort => "stat_comfort".into(),
         }
     }
 
     /// The SI unit ("–" for ratios and relative changes, "" for words).
     pub fn unit(&self, sweep: &Sweep) -> &'static str {
         match *self {
-            Column::Index | Column::Status => "",
+            Column::Index | Column::Status | Column::Comfort | Column::StatComfort => "",
             Column::Axis(k) => sweep.axes[k].param.def().unit,
             Column::Time(m) | Column::Stat(m) => m.def().unit,
             Column::TimeChange(_) | Column::StatChange(_) => "–",
@@ -102,8 +111,16 @@ impl Column {
 
     /// The cell of a row.
     pub fn cell(&self, sweep: &Sweep, row: &Row, reference: &Reference) -> Cell {
+        // A metric not computed (NaN: the comfort metrics switched off) has no cell.
         let metric = |m: Option<&hvrs_integrator::Metrics>, id| {
-            m.map_or(Cell::Empty, |m| Cell::Num(m.get(id)))
+            m.map(|m| m.get(id))
+                .filter(|v| !v.is_nan())
+                .map_or(Cell::Empty, Cell::Num)
+        };
+        let comfort = |m: Option<&hvrs_integrator::Metrics>| {
+            m.map(|m| comfort_band(m.rms_body_acc_wk))
+                .filter(|w| !w.is_empty())
+                .map_or(Cell::Empty, |w| Cell::Text(w.into()))
         };
         let change = |m: Option<&hvrs_integrator::Metrics>,
                       r: Option<&hvrs_integrator::Metrics>,
@@ -128,6 +145,8 @@ impl Column {
                 Some(v) if v.is_finite() => Cell::Num(v),
                 _ => Cell::Empty,
             },
+            Column::Comfort => comfort(row.time.as_ref()),
+            Column::StatComfort => comfort(row.stationary.as_ref()),
         }
     }
 
@@ -154,9 +173,20 @@ impl Column {
             Column::Status => Status::parse(text)
                 .map(|_| ())
                 .ok_or_else(|| format!("status '{text}' is none of ok, invalid: …, diverged: …")),
-            Column::Time(_) if ok && number(text).is_none() => {
+            Column::Time(m)
+                if ok && number(text).is_none() && !(text.is_empty() && m.def().has(OPTIONAL)) =>
+            {
                 Err(format!("{} = '{text}' is not a number", self.name(sweep)))
             }
+            Column::Comfort | Column::StatComfort => (text.is_empty()
+                || COMFORT_WORDS.contains(&text))
+            .then_some(())
+            .ok_or_else(|| {
+                format!(
+                    "{} = '{text}' is not a comfort band of ISO 2631-1",
+                    self.name(sweep)
+                )
+            }),
             _ if text.is_empty() || number(text).is_some() => Ok(()),
             _ => Err(format!("{} = '{text}' is not a number", self.name(sweep))),
         }
@@ -169,6 +199,11 @@ fn change(v: f64, r: f64) -> Cell {
     } else {
         Cell::Num((v - r) / r)
     }
+}
+
+/// The words a word-valued metric column (after the status) may hold, by its name.
+pub fn words_of(name: &str) -> Option<&'static [&'static str]> {
+    matches!(name, "comfort" | "stat_comfort").then_some(&COMFORT_WORDS[..])
 }
 
 /// The column names of a sweep's table.

@@ -14,6 +14,7 @@ pub mod driver;
 pub mod error;
 pub mod freqsum;
 pub mod merge;
+pub mod objectives;
 pub mod pareto;
 pub mod rows;
 pub mod sink;

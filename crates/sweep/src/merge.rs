@@ -43,6 +43,14 @@ fn malformed(header: &[String], r: &Record) -> Option<String> {
         ));
     }
     for (h, f) in header.iter().zip(&r.fields).skip(status + 1) {
+        if let Some(words) = crate::columns::words_of(h) {
+            if !f.is_empty() && !words.contains(&f.as_str()) {
+                return at(format!(
+                    "{h} = '{f}' is none of the words this column holds"
+                ));
+            }
+            continue;
+        }
         let number = f.parse::<f64>().ok().filter(|v| num(*v) == *f);
         if !f.is_empty() && number.is_none() {
             return at(format!("{h} = '{f}' is not a number"));

@@ -1,7 +1,47 @@
-//! Exact Pareto front (minimisation) of many points in four objectives in O(n log² n): sort
+//! Exact Pareto front (minimisation) of many points. Up to four objectives in O(n log² n): sort
 //! lexicographically, so every dominator of a point comes before it, then divide and conquer
 //! on that order, answering "is some earlier point ≤ in objectives 2–4" with a sweep over
 //! objective 2 and a prefix-minimum Fenwick tree over the ranks of objective 3 holding objective 4.
+
+/// The front of points with `k` objectives each, flat (`keys[i * k..(i + 1) * k]`): up to four
+/// by [`front_mask`] (padded with a constant objective, which changes no dominance), more by
+/// a sorted cull against the front so far, O(n · front · k).
+pub fn front_mask_k(keys: &[f64], k: usize) -> Vec<bool> {
+    if k == 0 {
+        return Vec::new();
+    }
+    let n = keys.len() / k;
+    let key = |i: usize| &keys[i * k..(i + 1) * k];
+    if k <= 4 {
+        let padded: Vec<[f64; 4]> = (0..n)
+            .map(|i| std::array::from_fn(|j| key(i).get(j).copied().unwrap_or(0.0)))
+            .collect();
+        return front_mask(&padded);
+    }
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&a, &b| {
+        key(a)
+            .iter()
+            .zip(key(b))
+            .map(|(x, y)| x.total_cmp(y))
+            .find(|o| o.is_ne())
+            .unwrap_or(std::cmp::Ordering::Equal)
+            .then(a.cmp(&b))
+    });
+    // In this order every dominator (and an identical earlier point) comes first.
+    let mut on = vec![false; n];
+    let mut front: Vec<usize> = Vec::new();
+    for &i in &order {
+        let dominated = front
+            .iter()
+            .any(|&j| key(j).iter().zip(key(i)).all(|(a, b)| a <= b));
+        if !dominated {
+            on[i] = true;
+            front.push(i);
+        }
+    }
+    on
+}
 
 /// True for the points no other point dominates (identical points: the first one is kept).
 pub fn front_mask(keys: &[[f64; 4]]) -> Vec<bool> {
@@ -112,7 +152,33 @@ fn cdq(
 
 #[cfg(test)]
 mod tests {
-    use super::front_mask;
+    use super::{front_mask, front_mask_k};
+
+    #[test]
+    fn any_number_of_objectives_matches_the_definition() {
+        let mut s: u64 = 11;
+        let mut rnd = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s % 6) as f64
+        };
+        for k in [1usize, 2, 3, 5, 6] {
+            for n in [1usize, 3, 50, 400] {
+                let keys: Vec<f64> = (0..n * k).map(|_| rnd()).collect();
+                let got = front_mask_k(&keys, k);
+                let key = |i: usize| &keys[i * k..(i + 1) * k];
+                for (i, &on) in got.iter().enumerate() {
+                    let dominated = (0..n).any(|j| {
+                        j != i
+                            && key(j).iter().zip(key(i)).all(|(a, b)| a <= b)
+                            && (key(j) != key(i) || j < i)
+                    });
+                    assert_eq!(on, !dominated, "k {k}, n {n}, point {i}");
+                }
+            }
+        }
+    }
 
     fn naive(keys: &[[f64; 4]]) -> Vec<bool> {
         (0..keys.len())

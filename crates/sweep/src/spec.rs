@@ -10,6 +10,7 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 use serde::{Deserialize, Serialize};
 
 use crate::error::SweepError;
+use crate::objectives::Objective;
 
 /// Largest number of configurations a sweep may have.
 pub const MAX_CONFIGS: u64 = 100_000_000;
@@ -100,6 +101,11 @@ pub struct RawSweep {
     /// Add main frequencies, peaks and crossings of the body-acceleration response to each row
     /// (default: yes unless the analysis is stationary only).
     pub frequencies: Option<bool>,
+    /// What the summary's best rows and the Pareto front optimise: metric names, each
+    /// optionally `max:` or `min:` (default: the schema's four). Not part of the spec's hash:
+    /// the rows do not depend on it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub objectives: Option<Vec<String>>,
     /// The configuration every axis starts from.
     pub baseline: RawConfig,
     /// Overrides on the baseline that make the reference of the relative changes.
@@ -157,6 +163,8 @@ pub struct Sweep {
     pub road_per_config: bool,
     /// Frequency summary columns.
     pub frequencies: bool,
+    /// The summary's objectives.
+    pub objectives: Vec<Objective>,
     /// Number of configurations.
     pub count: u64,
     /// FNV-1a hash of the canonical spec, stored in outputs.
@@ -209,7 +217,11 @@ impl Sweep {
     /// Validates a raw sweep: every axis value is checked against the baseline, so a range
     /// that leaves the physical domain is refused before anything runs.
     pub fn from_raw(raw: RawSweep) -> Result<Sweep, SweepError> {
-        let canonical = toml::to_string(&raw).unwrap_or_default();
+        let canonical = toml::to_string(&RawSweep {
+            objectives: None,
+            ..raw.clone()
+        })
+        .unwrap_or_default();
         let hash = fnv1a(format!("hvrs-sweep-v1\n{canonical}").as_bytes());
         let baseline = presets::resolve(&raw.baseline)?;
         Config::from_raw(&baseline).map_err(|e| SweepError::spec("baseline", e.to_string()))?;
@@ -292,6 +304,10 @@ impl Sweep {
             frequencies: raw
                 .frequencies
                 .unwrap_or(raw.analysis.unwrap_or_default() != Analysis::Stationary),
+            objectives: match &raw.objectives {
+                Some(names) => crate::objectives::parse(names, raw.analysis.unwrap_or_default())?,
+                None => crate::objectives::defaults(),
+            },
             count,
             hash,
         })

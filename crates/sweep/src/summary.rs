@@ -1,24 +1,15 @@
-//! After a sweep: the best configuration per metric and the Pareto front over (σ z̈_s,
-//! σ F_d/G_j, σ s_d: lower is better; recoverable power: higher is better), read back from the
-//! output file so that a resumed or merged sweep summarises the same way.
+//! After a sweep: the best configuration per objective and the Pareto front over the
+//! objectives (the spec's, default σ z̈_s, σ F_d/G_j, σ s_d lower and recoverable power
+//! higher), read back from the output file so that a resumed or merged sweep summarises the
+//! same way.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use hvrs_integrator::METRICS;
-
 use crate::error::SweepError;
+use crate::objectives::Objective;
 use crate::status::Status;
 use crate::table::{finish_table, LineEncoder, TableReader};
-
-/// The default objectives: the metrics the schema flags as objectives, as (column, true when
-/// larger is better).
-pub fn objectives() -> Vec<(&'static str, bool)> {
-    METRICS
-        .iter()
-        .filter_map(|d| d.objective().map(|up| (d.name, up)))
-        .collect()
-}
 
 /// A sweep's summary.
 #[derive(Debug, Clone, PartialEq)]
@@ -39,8 +30,8 @@ pub struct Summary {
     pub source: PathBuf,
 }
 
-/// Summarises a complete sweep output.
-pub fn summarise(path: &Path) -> Result<Summary, SweepError> {
+/// Summarises a complete sweep output over `objectives`.
+pub fn summarise(path: &Path, objectives: &[Objective]) -> Result<Summary, SweepError> {
     let reader = TableReader::open(path)?;
     let cols = reader.header.clone();
     let prefix = if cols.iter().any(|c| c == "rms_body_acc") {
@@ -48,7 +39,7 @@ pub fn summarise(path: &Path) -> Result<Summary, SweepError> {
     } else {
         "stat_"
     };
-    let objectives = objectives();
+    let objectives: Vec<(&str, bool)> = objectives.iter().map(|o| (o.name(), o.higher)).collect();
     let pos = |name: &str| cols.iter().position(|c| *c == format!("{prefix}{name}"));
     let obj_pos: Vec<usize> = objectives
         .iter()
@@ -63,7 +54,7 @@ pub fn summarise(path: &Path) -> Result<Summary, SweepError> {
     let mut best: Vec<Option<(u64, f64, Vec<String>)>> = vec![None; k_obj];
     // Only indices and objectives are kept, flat: memory stays small for millions of rows.
     let mut indices: Vec<u64> = Vec::new();
-    let mut keys: Vec<[f64; 4]> = Vec::new();
+    let mut keys: Vec<f64> = Vec::new();
     let magic = reader.magic.clone();
     for rec in reader {
         let f = rec?.fields;
@@ -88,11 +79,11 @@ pub fn summarise(path: &Path) -> Result<Summary, SweepError> {
             continue;
         }
         ok += 1;
-        let key: [f64; 4] = std::array::from_fn(|k| match objectives.get(k) {
-            Some((_, true)) => -vals[k],
-            Some((_, false)) => vals[k],
-            None => 0.0,
-        });
+        let key: Vec<f64> = objectives
+            .iter()
+            .zip(&vals)
+            .map(|((_, up), v)| if *up { -v } else { *v })
+            .collect();
         for k in 0..k_obj {
             if best[k].as_ref().is_none_or(|b| {
                 let bk = if objectives[k].1 { -b.1 } else { b.1 };
@@ -102,9 +93,9 @@ pub fn summarise(path: &Path) -> Result<Summary, SweepError> {
             }
         }
         indices.push(idx);
-        keys.push(key);
+        keys.extend(key);
     }
-    let mask = crate::pareto::front_mask(&keys);
+    let mask = crate::pareto::front_mask_k(&keys, k_obj);
     let mut front: Vec<u64> = indices
         .iter()
         .zip(mask)

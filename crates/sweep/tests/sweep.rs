@@ -163,7 +163,8 @@ fn shards_merged_give_the_single_run_file_byte_for_byte() {
         assert!(
             m.contains("cut short")
                 || m.contains("fields where the header has")
-                || m.contains("is not a number"),
+                || m.contains("is not a number")
+                || m.contains("none of the words"),
             "{what}: {m}"
         );
     }
@@ -337,7 +338,7 @@ values = ["iso-filtered", "csv"]
     let d = tmp("failing");
     let out = d.join("f.csv");
     to_file(&sweep, &out, &Options::default(), 2, &no, &mut |_, _| {}).expect("file");
-    let s = summarise(&out).expect("summary");
+    let s = summarise(&out, &sweep.objectives).expect("summary");
     assert_eq!(s.ok, 1);
     assert!(
         s.failed.contains(&("invalid".to_string(), 2))
@@ -455,4 +456,73 @@ fn rows_carry_main_frequencies_and_crossings_with_the_reference() {
     assert!(!hvrs_sweep::columns::columns(&stat)
         .iter()
         .any(|c| c.starts_with("f1_")));
+}
+
+#[test]
+fn a_spec_s_objectives_make_its_front_and_best_rows() {
+    // Two objectives, comfort against power: the front is the 2-D front of the file's rows.
+    let spec = r#"
+objectives = ["rms_body_acc_wk", "max:mean_recoverable_power"]
+[baseline]
+preset = "paper-bench"
+[baseline.hvrs]
+l_h = inf
+[baseline.sim]
+t_end = 2.0
+t_warmup = 0.5
+[[axis]]
+param = "k_h"
+start = 10000.0
+stop = 120000.0
+count = 6
+[[axis]]
+param = "c_h"
+start = 50.0
+stop = 1500.0
+count = 5
+"#;
+    let sweep = Sweep::from_toml(spec).expect("spec");
+    // The objectives do not change the rows: the hash is that of the spec without them.
+    let plain = Sweep::from_toml(&spec.replace(
+        "objectives = [\"rms_body_acc_wk\", \"max:mean_recoverable_power\"]\n",
+        "",
+    ))
+    .expect("spec");
+    assert_eq!(sweep.hash, plain.hash);
+    let bad = Sweep::from_toml(&format!(
+        "objectives = [\"bogus\"]\n{}",
+        &spec[spec.find("[baseline]").unwrap_or(0)..]
+    ));
+    let e = bad.expect_err("refused").to_string();
+    assert!(
+        e.contains("objectives[0]") && e.contains("'bogus' is not a metric"),
+        "{e}"
+    );
+    let d = tmp("objectives");
+    let out = d.join("o.csv");
+    let no = AtomicBool::new(false);
+    to_file(&sweep, &out, &Options::default(), 2, &no, &mut |_, _| {}).expect("file");
+    let s = summarise(&out, &sweep.objectives).expect("summary");
+    let rows = collect(&sweep, 2, 64);
+    let pts: Vec<(u64, f64, f64)> = rows
+        .iter()
+        .map(|r| {
+            let m = r.time.expect("time");
+            (r.index, m.rms_body_acc_wk, m.mean_recoverable_power)
+        })
+        .collect();
+    let want: Vec<u64> = pts
+        .iter()
+        .filter(|(i, a, p)| {
+            !pts.iter()
+                .any(|(j, b, q)| j != i && b <= a && q >= p && (b < a || q > p))
+        })
+        .map(|(i, _, _)| *i)
+        .collect();
+    assert_eq!(s.front, want);
+    assert!(want.len() > 1 && want.len() < pts.len());
+    assert_eq!(s.best.len(), 2);
+    let best_aw = pts.iter().map(|p| p.1).fold(f64::INFINITY, f64::min);
+    assert_eq!(s.best[0].2, best_aw);
+    assert_eq!(s.best[0].0, "rms_body_acc_wk");
 }

@@ -2,6 +2,7 @@
 //! RMS against Lyapunov, convergence order, limits that reproduce simpler models, energy
 //! balance, impacts, the ISO road spectrum, semi-active control, responses, the damper rig.
 
+mod comfort;
 mod common;
 mod dyno;
 mod limits;

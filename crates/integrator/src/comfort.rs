@@ -1,0 +1,810 @@
+//! The ISO 2631-1 W_k filter inside a run (SPEC §8): eight linear states f driven by the
+//! sprung-mass acceleration z̈_s, discretised with the vehicle by the same method. The
+//! augmented system [[Ā, 0], [B c, A_f]] (c the mode's z̈_s row) is split by g = f − X z
+//! ([`WkMode`]) into the vehicle and the free filter, so a run carries g: each step it takes
+//! the filter's own block-diagonal step, and a_w = C g + (C X)·z comes out of the kernel. A
+//! step change of the road input, a mode switch, an impact (whose velocity jump is a Dirac in
+//! z̈_s) or a new damping moves g so that f stays what it was. The direct form with the full
+//! coupling G of the augmented step ([`coupling`], [`WkStep::direct`]) is the check.
+
+// Index loops over rows and blocks mirror the matrix layout.
+#![allow(clippy::needless_range_loop)]
+
+use hvrs_model::comfort::{WkFilter, NF};
+use hvrs_model::config::Method;
+use hvrs_model::plant::{Mat9, Mode, Row9, W};
+use nalgebra::{Complex, SMatrix, SVector};
+
+use crate::lanes::Lane;
+
+/// Size of the augmented system: z = (x, w, 1) and the filter states.
+const NA: usize = 9 + NF;
+
+type Aug = SMatrix<f64, NA, NA>;
+
+/// The coupling of the filter to the vehicle over one step, column-major over z like a kernel:
+/// `cols[j][i]` is G_ij.
+pub type WkCols<L> = [[L; NF]; 9];
+
+/// The filter's own step over dt: E_f = Φ_f − I, block diagonal (two entries per row: the
+/// row's block), and the output row C.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WkStep {
+    /// Row i: (E_f[i][2k], E_f[i][2k+1]) for the block k = i / 2.
+    pub e: [[f64; 2]; NF],
+    /// a_w = C f.
+    pub c: [f64; NF],
+}
+
+/// The augmented matrix of a mode at damping setting: Ā on z, the filter driven by z̈_s = c·z.
+fn augmented(abar: &Mat9, body_acc: &Row9, filter: &WkFilter) -> Aug {
+    let mut m = Aug::zeros();
+    for r in 0..9 {
+        for j in 0..9 {
+            m[(r, j)] = abar[(r, j)];
+        }
+    }
+    for i in 0..NF {
+        for j in 0..9 {
+            m[(9 + i, j)] = filter.b[i] * body_acc[j];
+        }
+        for k in 0..NF {
+            m[(9 + i, 9 + k)] = filter.a[i][k];
+        }
+    }
+    m
+}
+
+/// `exp(M dt) − I` of a dense matrix: scaled to ‖M τ‖₁ ≤ 1/4, a 14-term Taylor series, then
+/// doubled with E(2τ) = 2E + E².
+fn expm1_dense(m: &Aug, dt: f64) -> Aug {
+    let norm = m.abs().row_sum().amax() * dt;
+    let s = if norm > 0.25 {
+        (norm / 0.25).log2().ceil() as i32
+    } else {
+        0
+    };
+    let x = m * (dt / 2f64.powi(s));
+    // Horner: X (I + X/2 (I + X/3 (… (I + X/14)))).
+    let id = Aug::identity();
+    let mut acc = id;
+    for k in (2..=14).rev() {
+        acc = id + x * acc / k as f64;
+    }
+    let mut e = x * acc;
+    for _ in 0..s {
+        e = e * 2.0 + e * e;
+    }
+    e
+}
+
+/// `T₄(M dt) − I`, RK4 of the augmented system as a matrix.
+fn rk4_dense(m: &Aug, dt: f64) -> Aug {
+    let id = Aug::identity();
+    let x = m * dt;
+    x * (id + x * (id + x * (id + x / 4.0) / 3.0) / 2.0)
+}
+
+/// The step of the augmented system by `method` at `dt`.
+fn augmented_step(m: &Aug, dt: f64, method: Method) -> Aug {
+    match method {
+        Method::Exact => expm1_dense(m, dt),
+        Method::Rk4 => rk4_dense(m, dt),
+    }
+}
+
+/// G of a mode (its z̈_s row over z, its Ā) at dt: the filter rows of the augmented step.
+pub fn coupling(
+    abar: &Mat9,
+    body_acc: &Row9,
+    filter: &WkFilter,
+    dt: f64,
+    method: Method,
+) -> WkCols<f64> {
+    let e = augmented_step(&augmented(abar, body_acc, filter), dt, method);
+    let mut g = [[0.0; NF]; 9];
+    for j in 0..9 {
+        for i in 0..NF {
+            g[j][i] = e[(9 + i, j)];
+        }
+    }
+    g
+}
+
+impl WkStep {
+    /// The filter's own step at dt (the same for every mode and damping).
+    pub fn new(filter: &WkFilter, dt: f64, method: Method) -> WkStep {
+        let e = augmented_step(
+            &augmented(&Mat9::zeros(), &Row9::zeros(), filter),
+            dt,
+            method,
+        );
+        let mut out = WkStep {
+            e: [[0.0; 2]; NF],
+            c: filter.c,
+        };
+        for i in 0..NF {
+            let b = 2 * (i / 2);
+            out.e[i] = [e[(9 + i, 9 + b)], e[(9 + i, 9 + b + 1)]];
+        }
+        out
+    }
+}
+
+impl WkStep {
+    /// C g, the filter's own share of a_w (the rest is r·z, a kernel row).
+    #[inline(always)]
+    pub fn output<L: Lane>(&self, f: &[L; NF]) -> L {
+        let mut a = L::splat(0.0);
+        for i in 0..NF {
+            a = L::splat(self.c[i]).fma(f[i], a);
+        }
+        a
+    }
+
+    /// The free filter over one full step: g ← g + E_f g (two fused terms per row, from the
+    /// step's start values).
+    #[inline(always)]
+    pub fn advance<L: Lane>(&self, g: &mut [L; NF]) {
+        let g0 = *g;
+        for i in 0..NF {
+            let b = 2 * (i / 2);
+            let d = L::splat(self.e[i][0]).fma(g0[b], L::splat(self.e[i][1]) * g0[b + 1]);
+            g[i] = g0[i] + d;
+        }
+    }
+
+    /// The direct form of one step, the independent check of the rebased one: f ← f + (G z +
+    /// E_f f) with G from [`coupling`].
+    pub fn direct<L: Lane>(&self, g: &WkCols<L>, f: &mut [L; NF], x: &[L; 7], w: L) {
+        let z = [x[0], x[1], x[2], x[3], x[4], x[5], x[6], w];
+        let mut acc = g[8];
+        for j in 0..8 {
+            for i in 0..NF {
+                acc[i] = g[j][i].fma(z[j], acc[i]);
+            }
+        }
+        let f0 = *f;
+        for i in 0..NF {
+            let b = 2 * (i / 2);
+            let d =
+                L::splat(self.e[i][0]).fma(f0[b], L::splat(self.e[i][1]).fma(f0[b + 1], acc[i]));
+            f[i] = f0[i] + d;
+        }
+    }
+}
+
+/// The filter's states relative to a mode (SPEC §8): with X solving X Ā − A_f X = B c (c the
+/// mode's z̈_s row), g = f − X z is free of the vehicle, ġ = A_f g, in every mode and for
+/// either method (the similarity [[I, 0], [−X, I]] splits the augmented system into Ā and
+/// A_f). So a step costs the filter's own 2×2 blocks, a_w = C g + (C X)·z is one more kernel
+/// row, and only a change of z that the step does not carry — the road input's step change,
+/// a mode switch, an impact, a new damping — moves g.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WkMode {
+    /// X, row i over z = (x, w, 1).
+    pub x: [[f64; 9]; NF],
+}
+
+impl WkMode {
+    /// No coupling: the comfort metrics are off (a_w's rows are zero).
+    pub const ZERO: WkMode = WkMode { x: [[0.0; 9]; NF] };
+
+    /// X of a mode from its Ā and z̈_s row, block by block in the filter's complex modal
+    /// coordinate ζ = f₁ + i f₂ (ζ̇ = p ζ + u): ŷ (Ā − p I) = c, X rows = (Re ŷ, Im ŷ). The
+    /// rows of w and 1 in Ā are zero, so ŷ_x (A − p I) = c_x is a 7×7 solve and ŷ_w, ŷ_1
+    /// follow. None when a filter pole is (to rounding) an eigenvalue of the mode.
+    pub fn new(abar: &Mat9, body_acc: &Row9, filter: &WkFilter) -> Option<WkMode> {
+        let mut x = [[0.0; 9]; NF];
+        for k in 0..NF / 2 {
+            let i = 2 * k;
+            let p = Complex::new(filter.a[i][i], filter.a[i + 1][i]);
+            // (A − p I)ᵀ ŷ_xᵀ = c_xᵀ.
+            let m: SMatrix<Complex<f64>, 7, 7> = SMatrix::from_fn(|r, j| {
+                let v = Complex::new(abar[(j, r)], 0.0);
+                if r == j {
+                    v - p
+                } else {
+                    v
+                }
+            });
+            let rhs: SVector<Complex<f64>, 7> =
+                SVector::from_fn(|r, _| Complex::new(body_acc[r], 0.0));
+            let yx = m.lu().solve(&rhs)?;
+            let size = |v: &SVector<Complex<f64>, 7>| v.iter().fold(0.0f64, |a, c| a.max(c.norm()));
+            let (resid, scale) = (size(&(m * yx - rhs)), size(&rhs).max(1e-300));
+            if resid.is_nan() || resid > 1e-9 * scale {
+                return None;
+            }
+            // Columns w and 1: ŷ_x·Ā[:7, j] − p ŷ_j = c_j.
+            let tail = |j: usize| {
+                let mut v = Complex::new(0.0, 0.0);
+                for r in 0..7 {
+                    v += yx[r] * abar[(r, j)];
+                }
+                (v - body_acc[j]) / p
+            };
+            let y: [Complex<f64>; 9] = std::array::from_fn(|j| if j < 7 { yx[j] } else { tail(j) });
+            if y.iter().any(|v| !v.re.is_finite() || !v.im.is_finite()) {
+                return None;
+            }
+            for j in 0..9 {
+                x[i][j] = y[j].re;
+                x[i + 1][j] = y[j].im;
+            }
+        }
+        Some(WkMode { x })
+    }
+
+    /// X's column for the road input w: how g moves when w steps.
+    pub fn input_column(&self) -> [f64; NF] {
+        std::array::from_fn(|i| self.x[i][W])
+    }
+
+    /// The kernel row C X over z: a_w = C g + r·z.
+    pub fn output_row(&self, filter: &WkFilter) -> [f64; 9] {
+        std::array::from_fn(|j| (0..NF).map(|i| filter.c[i] * self.x[i][j]).sum())
+    }
+
+    /// X z.
+    fn apply(&self, z: &[f64; 9]) -> [f64; NF] {
+        std::array::from_fn(|i| (0..9).map(|j| self.x[i][j] * z[j]).sum())
+    }
+}
+
+/// X over a range of damping c (the duty levels of a semi-active run), exact and cheap: c
+/// enters Ā and the z̈_s row as a rank-one term δ b dᵀ and δ a dᵀ (δ = c − c₀, the damper
+/// force along its velocity), so by Sherman–Morrison each block's ŷ(c) = ŷ₀ + q δ (a − s)/(1 +
+/// δ β), with q = dᵀ (Ā₀ − p I)⁻¹, s = ŷ₀·b, β = q·b. (X is a rational function of c with
+/// poles near the range where a vehicle mode passes a filter pole; a polynomial in c would
+/// need a very high degree.)
+#[derive(Debug, Clone, PartialEq)]
+pub struct WkDamping {
+    c0: f64,
+    a: f64,
+    y0: [SVector<Complex<f64>, 9>; NF / 2],
+    q: [SVector<Complex<f64>, 9>; NF / 2],
+    s: [Complex<f64>; NF / 2],
+    beta: [Complex<f64>; NF / 2],
+}
+
+impl WkDamping {
+    /// From a mode's Ā and z̈_s row at two dampings c₀ and c₁ (N·s/m); None when the change
+    /// is not rank one or a block's solve fails (the levels are then built exactly).
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        (c0, abar0, acc0): (f64, &Mat9, &Row9),
+        (c1, abar1, acc1): (f64, &Mat9, &Row9),
+        filter: &WkFilter,
+    ) -> Option<WkDamping> {
+        let h = c1 - c0;
+        if h == 0.0 || h.is_nan() {
+            return None;
+        }
+        let d_mat = (abar1 - abar0) / h;
+        let d_acc = (acc1 - acc0) / h;
+        // b dᵀ from the largest entry's column and row, checked entry by entry.
+        let (mut i0, mut j0) = (0, 0);
+        for i in 0..9 {
+            for j in 0..9 {
+                if d_mat[(i, j)].abs() > d_mat[(i0, j0)].abs() {
+                    (i0, j0) = (i, j);
+                }
+            }
+        }
+        let pivot = d_mat[(i0, j0)];
+        if pivot == 0.0 {
+            return None;
+        }
+        let b = d_mat.column(j0).into_owned();
+        let d = d_mat.row(i0).transpose() / pivot;
+        let scale = d_mat.amax();
+        if (d_mat - b * d.transpose()).amax() > 1e-12 * scale {
+            return None;
+        }
+        let a = d_acc[j0];
+        if (d_acc - d * a).amax() > 1e-12 * d_acc.amax().max(1e-300) {
+            return None;
+        }
+        let cx = |v: &SVector<f64, 9>| v.map(|x| Complex::new(x, 0.0));
+        let (bc, dc) = (cx(&b), cx(&d));
+        let acc0c: SVector<Complex<f64>, 9> = SVector::from_fn(|r, _| Complex::new(acc0[r], 0.0));
+        let zero = SVector::<Complex<f64>, 9>::zeros();
+        let mut out = WkDamping {
+            c0,
+            a,
+            y0: [zero; NF / 2],
+            q: [zero; NF / 2],
+            s: [Complex::new(0.0, 0.0); NF / 2],
+            beta: [Complex::new(0.0, 0.0); NF / 2],
+        };
+        for k in 0..NF / 2 {
+            let i = 2 * k;
+            let p = Complex::new(filter.a[i][i], filter.a[i + 1][i]);
+            let m: SMatrix<Complex<f64>, 9, 9> = SMatrix::from_fn(|r, j| {
+                let v = Complex::new(abar0[(j, r)], 0.0);
+                if r == j {
+                    v - p
+                } else {
+                    v
+                }
+            });
+            let lu = m.lu();
+            let y0 = lu.solve(&acc0c)?;
+            let q = lu.solve(&dc)?;
+            out.s[k] = y0.dot(&bc);
+            out.beta[k] = q.dot(&bc);
+            out.y0[k] = y0;
+            out.q[k] = q;
+        }
+        Some(out)
+    }
+
+    /// The block factors φ_k(c) = δ (a − s_k)/(1 + δ β_k) at damping c (N·s/m), with the
+    /// input column X_w they give.
+    pub fn phi(&self, c: f64) -> WkLevel {
+        let delta = c - self.c0;
+        let phi: [Complex<f64>; NF / 2] =
+            std::array::from_fn(|k| (self.a - self.s[k]) * delta / (1.0 + self.beta[k] * delta));
+        let xw = std::array::from_fn(|i| {
+            let y = self.y0[i / 2][W] + self.q[i / 2][W] * phi[i / 2];
+            if i % 2 == 0 {
+                y.re
+            } else {
+                y.im
+            }
+        });
+        WkLevel { phi, xw }
+    }
+
+    /// X at damping c (N·s/m).
+    pub fn at(&self, c: f64) -> WkMode {
+        self.at_level(&self.phi(c))
+    }
+
+    /// X of a level in rank-one form.
+    pub fn at_level(&self, level: &WkLevel) -> WkMode {
+        let mut wk = WkMode::ZERO;
+        for k in 0..NF / 2 {
+            for j in 0..9 {
+                let y = self.y0[k][j] + self.q[k][j] * level.phi[k];
+                wk.x[2 * k][j] = y.re;
+                wk.x[2 * k + 1][j] = y.im;
+            }
+        }
+        wk
+    }
+
+    /// How g moves when the damping changes from level `from` to `to` at z (the step's start):
+    /// g += (X_from − X_to) z = (Re, Im) of (φ_from − φ_to)(q·z) per block.
+    #[inline(always)]
+    pub fn shift(&self, from: &WkLevel, to: &WkLevel, z: &[f64; 9], g: &mut [f64; NF]) {
+        for k in 0..NF / 2 {
+            let mut qz = Complex::new(0.0, 0.0);
+            for j in 0..9 {
+                qz += self.q[k][j] * z[j];
+            }
+            let d = (from.phi[k] - to.phi[k]) * qz;
+            g[2 * k] += d.re;
+            g[2 * k + 1] += d.im;
+        }
+    }
+}
+
+/// A duty level's X in the rank-one form of [`WkDamping`]: its block factors and the input
+/// column X_w.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WkLevel {
+    /// φ_k per block.
+    pub phi: [Complex<f64>; NF / 2],
+    /// X_w.
+    pub xw: [f64; NF],
+}
+
+impl WkLevel {
+    /// Nothing (the comfort metrics off).
+    pub const ZERO: WkLevel = WkLevel {
+        phi: [Complex::new(0.0, 0.0); NF / 2],
+        xw: [0.0; NF],
+    };
+}
+
+/// The road input's change at a step start: g ← g − X_w (w − w_prev), every lane alike.
+#[inline(always)]
+pub fn enter<L: Lane>(g: &mut [L; NF], xw: &[L; NF], dw: L) {
+    for i in 0..NF {
+        g[i] = (L::splat(0.0) - xw[i]).fma(dw, g[i]);
+    }
+}
+
+/// A change inside a step at τ (s from its start): the mode `from` at z⁻ becomes `to` at z⁺,
+/// with an impact's velocity jump Δv_s of the sprung mass (m/s, whose Dirac in z̈_s the
+/// filter integrates: f ← f + B Δv_s). f stays as it was; g, kept at the step's start, takes
+/// e^{−A_f τ} (X_from z⁻ − X_to z⁺ + B Δv_s).
+#[allow(clippy::too_many_arguments)]
+pub fn rebase(
+    g: &mut [f64; NF],
+    filter: &WkFilter,
+    from: &WkMode,
+    to: &WkMode,
+    z_minus: &[f64; 9],
+    z_plus: &[f64; 9],
+    dv_s: f64,
+    tau: f64,
+) {
+    let (a, b) = (from.apply(z_minus), to.apply(z_plus));
+    if tau == 0.0 {
+        // At the step's start e^{−A_f τ} = I.
+        for i in 0..NF {
+            g[i] += a[i] - b[i] + filter.b[i] * dv_s;
+        }
+        return;
+    }
+    for k in 0..NF / 2 {
+        let i = 2 * k;
+        let p = Complex::new(filter.a[i][i], filter.a[i + 1][i]);
+        let d = Complex::new(
+            a[i] - b[i] + filter.b[i] * dv_s,
+            a[i + 1] - b[i + 1] + filter.b[i + 1] * dv_s,
+        );
+        let back = (-p * tau).exp() * d;
+        g[i] += back.re;
+        g[i + 1] += back.im;
+    }
+}
+
+/// g at a run's start, the filter at rest (f = 0) before the first input: g = −X (x₀, 0, 1).
+pub fn at_rest(mode: &WkMode, x0: &[f64; 7]) -> [f64; NF] {
+    let z = [x0[0], x0[1], x0[2], x0[3], x0[4], x0[5], x0[6], 0.0, 1.0];
+    mode.apply(&z).map(|v| -v)
+}
+
+/// The W_k realisation every run uses (built once per thread).
+pub fn filter() -> WkFilter {
+    thread_local! {
+        static FILTER: WkFilter = WkFilter::new();
+    }
+    FILTER.with(|f| *f)
+}
+
+/// The W_k filter of one run as it goes: g relative to the mode and damping in force.
+#[derive(Debug, Clone)]
+pub struct WkTrack {
+    /// g = f − X z at the current step's start.
+    pub g: [f64; NF],
+    /// The road input of the step before, m/s.
+    pub w_prev: f64,
+    /// The filter's own step.
+    pub step: WkStep,
+    /// The filter.
+    pub filter: WkFilter,
+    /// X of the mode and damping g is relative to.
+    pub mode: WkMode,
+    /// That mode and duty slot.
+    pub key: (Mode, usize),
+    /// X_w of what g is relative to.
+    pub xw: [f64; NF],
+    /// With semi-active duty levels from the damping family: X in the rank-one form.
+    pub level: Option<WkLevel>,
+    /// The running RMS's weight per step.
+    pub alpha: f64,
+}
+
+impl WkTrack {
+    /// The filter at rest before a run from x₀ in a mode and slot (`key`) with X `mode`.
+    pub fn new(
+        dt: f64,
+        method: Method,
+        mode: &WkMode,
+        key: (Mode, usize),
+        x0: &[f64; 7],
+    ) -> WkTrack {
+        let filter = filter();
+        WkTrack {
+            g: at_rest(mode, x0),
+            w_prev: 0.0,
+            step: WkStep::new(&filter, dt, method),
+            filter,
+            mode: *mode,
+            key,
+            xw: mode.input_column(),
+            level: None,
+            alpha: running_weight(dt),
+        }
+    }
+
+    /// The step's start with road input w (m/s).
+    #[inline(always)]
+    pub fn enter(&mut self, w: f64) {
+        enter(&mut self.g, &self.xw, w - self.w_prev);
+        self.w_prev = w;
+    }
+
+    /// a_w at the step's start from the kernel's r·z.
+    #[inline(always)]
+    pub fn weighted(&self, rz: f64) -> f64 {
+        self.step.output(&self.g) + rz
+    }
+
+    /// The free filter over the whole step (after any switch inside it).
+    #[inline(always)]
+    pub fn advance(&mut self) {
+        self.step.advance(&mut self.g);
+    }
+
+    /// A new mode or damping (X `to`, its mode and slot `key`) at τ (s) into the step, from
+    /// z⁻ to z⁺ with the sprung mass's velocity jump Δv_s (m/s) of an impact.
+    #[allow(clippy::too_many_arguments)]
+    pub fn switch(
+        &mut self,
+        to: &WkMode,
+        key: (Mode, usize),
+        z_minus: &[f64; 9],
+        z_plus: &[f64; 9],
+        dv_s: f64,
+        tau: f64,
+    ) {
+        rebase(
+            &mut self.g,
+            &self.filter,
+            &self.mode,
+            to,
+            z_minus,
+            z_plus,
+            dv_s,
+            tau,
+        );
+        self.mode = *to;
+        self.xw = to.input_column();
+        self.key = key;
+    }
+
+    /// The filter of a semi-active run on the damping family's levels, at rest at x₀ in the
+    /// passive setting `start` (X in rank-one form).
+    pub fn on_levels(&mut self, fam: &WkDamping, start: &WkLevel, x0: &[f64; 7]) {
+        let x = fam.at_level(start);
+        self.g = at_rest(&x, x0);
+        self.mode = x;
+        self.xw = start.xw;
+        self.level = Some(*start);
+    }
+
+    /// A new duty level from the family at the step's start (z unchanged); a run on family
+    /// levels has no mode switches, so only g, X_w and the key follow. Inlined into the
+    /// dispatched loops (a third of the steps change level).
+    #[inline(always)]
+    pub fn relevel_family(
+        &mut self,
+        fam: &WkDamping,
+        to: &WkLevel,
+        key: (Mode, usize),
+        z: &[f64; 9],
+    ) {
+        if key == self.key {
+            return;
+        }
+        if let Some(from) = self.level {
+            fam.shift(&from, to, z, &mut self.g);
+            self.level = Some(*to);
+            self.xw = to.xw;
+            self.key = key;
+        }
+    }
+
+    /// A new damping at the step's start (z unchanged): a semi-active level change.
+    #[inline]
+    pub fn relevel(&mut self, to: &WkMode, key: (Mode, usize), z: &[f64; 9]) {
+        if key != self.key {
+            self.switch(to, key, z, z, 0.0, 0.0);
+        }
+    }
+}
+
+/// The smoothing of the running RMS behind the MTVV over one step of dt: ISO 2631-1 §6.3.1's
+/// exponential running RMS with τ = 1 s, m ← α m + (1 − α) a_w², α = e^{−dt/τ}.
+pub fn running_weight(dt: f64) -> f64 {
+    (-dt / MTVV_TAU).exp()
+}
+
+/// Integration time of the running RMS (ISO 2631-1: τ = 1 s for the MTVV), s.
+pub const MTVV_TAU: f64 = 1.0;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hvrs_model::comfort::wk_magnitude;
+
+    #[test]
+    fn the_discrete_filter_weights_a_sine_as_the_analogue_w_k() {
+        // A sine of z̈_s through the filter alone (z̈_s given as a held input through the
+        // coupling of a system whose only state is the input): the steady amplitude ratio is
+        // |W_k| at that frequency.
+        let filter = WkFilter::new();
+        let dt = 1e-4;
+        let step = WkStep::new(&filter, dt, Method::Exact);
+        for f_hz in [1.0, 4.0, 8.0, 20.0] {
+            // z̈_s = the input w itself: Ā = 0, the output row picks w.
+            let mut row = Row9::zeros();
+            row[7] = 1.0;
+            let g = coupling(&Mat9::zeros(), &row, &filter, dt, Method::Exact);
+            let mut f = [0.0; NF];
+            let (mut peak_in, mut peak_out) = (0.0f64, 0.0f64);
+            let n = (20.0 / f_hz / dt) as usize;
+            for k in 0..n {
+                // The held input over step k is the sine at its midpoint (a smooth input).
+                let u = (2.0 * std::f64::consts::PI * f_hz * (k as f64 + 0.5) * dt).sin();
+                if k > n / 2 {
+                    peak_in = peak_in.max(u.abs());
+                    peak_out = peak_out.max(step.output(&f).abs());
+                }
+                step.direct(&g, &mut f, &[0.0; 7], u);
+            }
+            let ratio = peak_out / peak_in;
+            assert!(
+                (ratio / wk_magnitude(f_hz) - 1.0).abs() < 5e-3,
+                "{f_hz} Hz: {ratio} vs |W_k| = {}",
+                wk_magnitude(f_hz)
+            );
+        }
+    }
+
+    /// The road inputs of a test: a few step changes of either sign.
+    fn inputs(n: usize) -> Vec<f64> {
+        (0..n)
+            .map(|k| ((k * 7919 % 23) as f64 - 11.0) * 0.02)
+            .collect()
+    }
+
+    #[test]
+    fn the_rebased_filter_gives_the_direct_form_in_every_mode_and_method() {
+        use hvrs_model::plant::Plant;
+        use hvrs_model::{presets, Config};
+        let cfg = Config::from_raw(&presets::preset("paper-bench").expect("preset")).expect("cfg");
+        let plant = Plant::new(&cfg);
+        let filter = WkFilter::new();
+        let dt = cfg.sim.dt;
+        for method in [Method::Exact, Method::Rk4] {
+            let step = WkStep::new(&filter, dt, method);
+            for mode in plant.modes() {
+                let sys = plant.mode_system(mode, cfg.absorber.c_s());
+                let full = match method {
+                    Method::Exact => crate::propagator::expm1(&sys.abar, dt),
+                    Method::Rk4 => crate::propagator::rk4_matrix(&sys.abar, dt),
+                };
+                let g_direct = coupling(&sys.abar, &sys.body_acc, &filter, dt, method);
+                let wk = WkMode::new(&sys.abar, &sys.body_acc, &filter).expect("X");
+                let (xw, r) = (wk.input_column(), wk.output_row(&filter));
+                let mut x = [0.0; 7];
+                let mut f = [0.0; NF];
+                let mut g = at_rest(&wk, &x);
+                let mut w_prev = 0.0;
+                let (mut worst, mut size) = (0.0f64, 0.0f64);
+                for w in inputs(400) {
+                    enter(&mut g, &xw, w - w_prev);
+                    w_prev = w;
+                    let z = [x[0], x[1], x[2], x[3], x[4], x[5], x[6], w, 1.0];
+                    let rz: f64 = (0..9).map(|j| r[j] * z[j]).sum();
+                    let (a_rebased, a_direct) = (step.output(&g) + rz, step.output(&f));
+                    worst = worst.max((a_rebased - a_direct).abs());
+                    size = size.max(a_direct.abs());
+                    step.direct(&g_direct, &mut f, &x, w);
+                    step.advance(&mut g);
+                    let zv = crate::propagator::augment(&hvrs_model::plant::State::from(x), w);
+                    let dx = full * zv;
+                    for i in 0..7 {
+                        x[i] += dx[i];
+                    }
+                }
+                assert!(
+                    size > 1e-4,
+                    "{mode:?}: the test must excite the filter: {size}"
+                );
+                assert!(
+                    worst <= 1e-11 * size,
+                    "{mode:?} {method:?}: {worst:e} of {size:e}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn a_switch_inside_a_step_keeps_the_filter_continuous() {
+        // Half a step in one mode, a switch with a velocity jump, half a step in another: the
+        // rebased filter against the augmented system integrated piece by piece.
+        use hvrs_model::plant::{Mode, Plant};
+        use hvrs_model::{presets, Config};
+        let cfg = Config::from_raw(&presets::preset("paper-bench").expect("preset")).expect("cfg");
+        let plant = Plant::new(&cfg);
+        let modes = plant.modes();
+        assert!(modes.len() > 1, "the preset has stop modes");
+        let filter = WkFilter::new();
+        let dt = cfg.sim.dt;
+        let (m1, m2) = (
+            plant.mode_system(Mode::Free, cfg.absorber.c_s()),
+            plant.mode_system(modes[1], cfg.absorber.c_s()),
+        );
+        let (x1, x2) = (
+            WkMode::new(&m1.abar, &m1.body_acc, &filter).expect("X"),
+            WkMode::new(&m2.abar, &m2.body_acc, &filter).expect("X"),
+        );
+        let z0 = [0.01, -0.004, 0.002, 0.3, -0.5, 0.8, 0.001, 0.2, 1.0];
+        let f0 = [0.1, -0.2, 0.05, 0.3, -0.01, 0.02, 0.4, -0.3];
+        let tau = 0.37 * dt;
+        let dv = -0.05;
+        // Direct: f over τ in mode 1, the jump, f over dt − τ in mode 2.
+        let piece = |f: &[f64; NF], z: &[f64; 9], sys: &hvrs_model::plant::ModeSystem, h: f64| {
+            let g = coupling(&sys.abar, &sys.body_acc, &filter, h, Method::Exact);
+            let st = WkStep::new(&filter, h, Method::Exact);
+            let mut f = *f;
+            st.direct(
+                &g,
+                &mut f,
+                &[z[0], z[1], z[2], z[3], z[4], z[5], z[6]],
+                z[7],
+            );
+            let e = crate::propagator::expm1(&sys.abar, h);
+            let zv = nalgebra::SVector::<f64, 9>::from_column_slice(z);
+            let zn = zv + e * zv;
+            let zn: [f64; 9] = std::array::from_fn(|i| zn[i]);
+            (f, zn)
+        };
+        let (mut f, mut z) = piece(&f0, &z0, &m1, tau);
+        let z_minus = z;
+        z[3] += dv;
+        for i in 0..NF {
+            f[i] += filter.b[i] * dv;
+        }
+        let z_plus = z;
+        let (f_end, z_end) = piece(&f, &z, &m2, dt - tau);
+        // Rebased: g at the start in mode 1, the switch moved back to the start, a full step.
+        let mut g: [f64; NF] = std::array::from_fn(|i| f0[i] - x1.apply(&z0)[i]);
+        rebase(&mut g, &filter, &x1, &x2, &z_minus, &z_plus, dv, tau);
+        WkStep::new(&filter, dt, Method::Exact).advance(&mut g);
+        let f_rebased: [f64; NF] = std::array::from_fn(|i| g[i] + x2.apply(&z_end)[i]);
+        for i in 0..NF {
+            assert!(
+                (f_rebased[i] - f_end[i]).abs()
+                    <= 1e-12 * f_end.iter().fold(0.0f64, |a, v| a.max(v.abs())),
+                "state {i}: {} vs {}",
+                f_rebased[i],
+                f_end[i]
+            );
+        }
+    }
+
+    #[test]
+    fn x_over_the_damping_range_is_exact_from_two_dampings() {
+        use hvrs_model::plant::{Mode, Plant};
+        use hvrs_model::{presets, Config};
+        let cfg = Config::from_raw(&presets::preset("paper-bench").expect("preset")).expect("cfg");
+        let plant = Plant::new(&cfg);
+        let filter = WkFilter::new();
+        let (lo, hi) = (200.0, 4000.0);
+        let (s0, s1) = (
+            plant.mode_system(Mode::Free, lo),
+            plant.mode_system(Mode::Free, hi),
+        );
+        let fam = WkDamping::new(
+            (lo, &s0.abar, &s0.body_acc),
+            (hi, &s1.abar, &s1.body_acc),
+            &filter,
+        )
+        .expect("rank one");
+        for c in [lo, 333.3, 1000.0, 2718.0, hi] {
+            let sys = plant.mode_system(Mode::Free, c);
+            let want = WkMode::new(&sys.abar, &sys.body_acc, &filter).expect("X");
+            let got = fam.at(c);
+            let size = want.x.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+            for i in 0..NF {
+                for j in 0..9 {
+                    assert!(
+                        (got.x[i][j] - want.x[i][j]).abs() <= 1e-12 * size,
+                        "c = {c}: X[{i}][{j}] {} vs {}",
+                        got.x[i][j],
+                        want.x[i][j]
+                    );
+                }
+            }
+        }
+    }
+}

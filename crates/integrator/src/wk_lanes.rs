@@ -1,0 +1,216 @@
+//! The W_k filter's step for eight lanes of configurations, spelled per instruction set. The
+//! generic [`crate::comfort`] code is right for any lane type, but compilers pack its eight
+//! filter states across lanes with gathers and scatters, which costs more than the vehicle's
+//! step; these keep one register per state. Every variant performs the generic code's
+//! operations in its order, so the bits are those of a single run.
+
+// Index loops over states mirror the block layout.
+#![allow(clippy::needless_range_loop)]
+
+use hvrs_model::comfort::NF;
+
+use crate::comfort::WkStep;
+use crate::kernel::PortableStep;
+use crate::lanes::{Lane, Lanes};
+
+/// Eight lanes.
+pub type L8 = Lanes<8>;
+
+/// The filter's per-step operations on eight lanes, one variant per instruction set (the same
+/// marker types as [`crate::kernel::PaddedStep`]).
+pub trait WkLanes {
+    /// The road input's step change: g ← (0 − X_w)·Δw + g, per state, given `nxw` = 0 − X_w.
+    ///
+    /// # Safety
+    /// The CPU must have the variant's instruction set and the caller be compiled with it.
+    unsafe fn enter(g: &mut [L8; NF], nxw: &[L8; NF], dw: f64);
+    /// a_w = C g + r·z (the fused chain from zero, then the sum).
+    ///
+    /// # Safety
+    /// As [`WkLanes::enter`].
+    unsafe fn output(step: &WkStep, g: &[L8; NF], rz: L8) -> L8;
+    /// The free filter over one step: g ← g + (E₀ g_b + E₁ g_{b+1}).
+    ///
+    /// # Safety
+    /// As [`WkLanes::enter`].
+    unsafe fn advance(step: &WkStep, g: &mut [L8; NF]);
+}
+
+impl WkLanes for PortableStep {
+    #[inline(always)]
+    unsafe fn enter(g: &mut [L8; NF], nxw: &[L8; NF], dw: f64) {
+        for i in 0..NF {
+            g[i] = nxw[i].fma(L8::splat(dw), g[i]);
+        }
+    }
+    #[inline(always)]
+    unsafe fn output(step: &WkStep, g: &[L8; NF], rz: L8) -> L8 {
+        step.output(g) + rz
+    }
+    #[inline(always)]
+    unsafe fn advance(step: &WkStep, g: &mut [L8; NF]) {
+        step.advance(g);
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+impl WkLanes for crate::kernel::Avx512Step {
+    #[inline(always)]
+    unsafe fn enter(g: &mut [L8; NF], nxw: &[L8; NF], dw: f64) {
+        use std::arch::x86_64::*;
+        // SAFETY: AVX-512F per the caller; Lanes<8> is 64 bytes, 64-byte aligned.
+        unsafe {
+            let d = _mm512_set1_pd(dw);
+            for i in 0..NF {
+                let n = _mm512_load_pd(nxw[i].0.as_ptr());
+                let v = _mm512_fmadd_pd(n, d, _mm512_load_pd(g[i].0.as_ptr()));
+                _mm512_store_pd(g[i].0.as_mut_ptr(), v);
+            }
+        }
+    }
+    #[inline(always)]
+    unsafe fn output(step: &WkStep, g: &[L8; NF], rz: L8) -> L8 {
+        use std::arch::x86_64::*;
+        // SAFETY: as above.
+        unsafe {
+            let mut a = _mm512_setzero_pd();
+            for i in 0..NF {
+                a = _mm512_fmadd_pd(
+                    _mm512_set1_pd(step.c[i]),
+                    _mm512_load_pd(g[i].0.as_ptr()),
+                    a,
+                );
+            }
+            let mut out = L8::splat(0.0);
+            _mm512_store_pd(
+                out.0.as_mut_ptr(),
+                _mm512_add_pd(a, _mm512_load_pd(rz.0.as_ptr())),
+            );
+            out
+        }
+    }
+    #[inline(always)]
+    unsafe fn advance(step: &WkStep, g: &mut [L8; NF]) {
+        use std::arch::x86_64::*;
+        // SAFETY: as above.
+        unsafe {
+            let g0: [__m512d; NF] = std::array::from_fn(|i| _mm512_load_pd(g[i].0.as_ptr()));
+            for i in 0..NF {
+                let b = 2 * (i / 2);
+                let t = _mm512_mul_pd(_mm512_set1_pd(step.e[i][1]), g0[b + 1]);
+                let d = _mm512_fmadd_pd(_mm512_set1_pd(step.e[i][0]), g0[b], t);
+                _mm512_store_pd(g[i].0.as_mut_ptr(), _mm512_add_pd(g0[i], d));
+            }
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+impl WkLanes for crate::kernel::Avx2Step {
+    #[inline(always)]
+    unsafe fn enter(g: &mut [L8; NF], nxw: &[L8; NF], dw: f64) {
+        use std::arch::x86_64::*;
+        // SAFETY: AVX2 and FMA per the caller; each half is 32 bytes inside a 64-byte lane set.
+        unsafe {
+            let d = _mm256_set1_pd(dw);
+            for i in 0..NF {
+                for h in [0, 4] {
+                    let n = _mm256_load_pd(nxw[i].0.as_ptr().add(h));
+                    let v = _mm256_fmadd_pd(n, d, _mm256_load_pd(g[i].0.as_ptr().add(h)));
+                    _mm256_store_pd(g[i].0.as_mut_ptr().add(h), v);
+                }
+            }
+        }
+    }
+    #[inline(always)]
+    unsafe fn output(step: &WkStep, g: &[L8; NF], rz: L8) -> L8 {
+        use std::arch::x86_64::*;
+        // SAFETY: as above.
+        unsafe {
+            let mut out = L8::splat(0.0);
+            for h in [0, 4] {
+                let mut a = _mm256_setzero_pd();
+                for i in 0..NF {
+                    a = _mm256_fmadd_pd(
+                        _mm256_set1_pd(step.c[i]),
+                        _mm256_load_pd(g[i].0.as_ptr().add(h)),
+                        a,
+                    );
+                }
+                let r = _mm256_load_pd(rz.0.as_ptr().add(h));
+                _mm256_store_pd(out.0.as_mut_ptr().add(h), _mm256_add_pd(a, r));
+            }
+            out
+        }
+    }
+    #[inline(always)]
+    unsafe fn advance(step: &WkStep, g: &mut [L8; NF]) {
+        use std::arch::x86_64::*;
+        // SAFETY: as above.
+        unsafe {
+            for h in [0, 4] {
+                let g0: [__m256d; NF] =
+                    std::array::from_fn(|i| _mm256_load_pd(g[i].0.as_ptr().add(h)));
+                for i in 0..NF {
+                    let b = 2 * (i / 2);
+                    let t = _mm256_mul_pd(_mm256_set1_pd(step.e[i][1]), g0[b + 1]);
+                    let d = _mm256_fmadd_pd(_mm256_set1_pd(step.e[i][0]), g0[b], t);
+                    _mm256_store_pd(g[i].0.as_mut_ptr().add(h), _mm256_add_pd(g0[i], d));
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hvrs_model::config::Method;
+
+    fn variant_matches<K: WkLanes + crate::kernel::PaddedStep>() {
+        if !K::available() {
+            eprintln!("skipped: this CPU lacks the variant's instruction set");
+            return;
+        }
+        let step = WkStep::new(&crate::comfort::filter(), 1e-3, Method::Exact);
+        let mut s = 0x1234_5678_9abc_def1u64;
+        let mut num = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let mut g: [L8; NF] = std::array::from_fn(|_| Lanes(std::array::from_fn(|_| num())));
+        let xw: [L8; NF] = std::array::from_fn(|_| Lanes(std::array::from_fn(|_| num())));
+        let nxw = xw.map(|v| L8::splat(0.0) - v);
+        let mut h = g;
+        for _ in 0..50 {
+            let (dw, rz) = (num(), Lanes(std::array::from_fn(|_| num())));
+            // SAFETY: `available` said the CPU has the instruction set.
+            let (a, b) = unsafe {
+                K::enter(&mut g, &nxw, dw);
+                let a = K::output(&step, &g, rz);
+                K::advance(&step, &mut g);
+                crate::comfort::enter(&mut h, &xw, L8::splat(dw));
+                let b = PortableStep::output(&step, &h, rz);
+                PortableStep::advance(&step, &mut h);
+                (a, b)
+            };
+            assert_eq!(a.0.map(f64::to_bits), b.0.map(f64::to_bits));
+            assert_eq!(
+                g.map(|v| v.0.map(f64::to_bits)),
+                h.map(|v| v.0.map(f64::to_bits))
+            );
+        }
+    }
+
+    #[test]
+    fn every_variant_gives_the_generic_bits() {
+        #[cfg(target_arch = "x86_64")]
+        {
+            variant_matches::<crate::kernel::Avx512Step>();
+            variant_matches::<crate::kernel::Avx2Step>();
+        }
+        variant_matches::<PortableStep>();
+    }
+}
