@@ -121,8 +121,8 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
     if let Some(a) = report.audit {
         let _ = writeln!(
             out,
-            "  energy audit (J): road {:.3} = Δstored {:.3} + dissipated {:.3} + impacts {:.3} + residual {:.3e}",
-            a.road_work, a.stored_change, a.dissipated, a.impact_loss, a.residual
+            "  energy audit (J): road {:.3} = Δstored {:.3} + dissipated {:.3} + impacts {:.3} + contact {:.3} + residual {:.3e}",
+            a.road_work, a.stored_change, a.dissipated, a.impact_loss, a.contact_loss, a.residual
         );
     }
     if let Some(p) = &args.out {

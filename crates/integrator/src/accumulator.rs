@@ -5,6 +5,8 @@
 // Index loops over lanes are the clearest way to show the element-wise structure.
 #![allow(clippy::needless_range_loop)]
 
+use hvrs_model::plant::Mode;
+
 use crate::comfort::WkTrack;
 use crate::kernel::Outputs;
 use crate::lanes::{Lane, Lanes};
@@ -39,7 +41,33 @@ pub struct Sums<L> {
     pub wk_run: L,
     /// Its largest value.
     pub wk_run_max: L,
+    /// max |z̈_s|.
+    pub acc_peak: L,
+    /// max F_d.
+    pub load_max: L,
+    /// min F_d.
+    pub load_min: L,
+    /// max |s_d|.
+    pub defl_peak: L,
+    /// Samples with the tyre force negative (F_d < −F_st).
+    pub tension: L,
+    /// The last sample index with |z̈_s| above 5 % of its running peak (−1: none).
+    pub settle_last: L,
 }
+
+/// What one sample's sums need beside the state and outputs.
+#[derive(Debug, Clone, Copy)]
+pub struct SampleCtx<L> {
+    /// The sample's index among the counted ones.
+    pub k: L,
+    /// −F_st: below it the tyre force is negative, N.
+    pub neg_fst: L,
+    /// Track the settling of a transient road.
+    pub settle: bool,
+}
+
+/// Share of its peak below which |z̈_s| counts as settled.
+pub const SETTLED: f64 = 0.05;
 
 impl<const N: usize> Sums<Lanes<N>> {
     /// The sums of lane `l` alone.
@@ -58,6 +86,12 @@ impl<const N: usize> Sums<Lanes<N>> {
             wk_peak: self.wk_peak.0[l],
             wk_run: self.wk_run.0[l],
             wk_run_max: self.wk_run_max.0[l],
+            acc_peak: self.acc_peak.0[l],
+            load_max: self.load_max.0[l],
+            load_min: self.load_min.0[l],
+            defl_peak: self.defl_peak.0[l],
+            tension: self.tension.0[l],
+            settle_last: self.settle_last.0[l],
         }
     }
 }
@@ -80,6 +114,12 @@ impl<L: Lane> Sums<L> {
             wk_peak: z,
             wk_run: z,
             wk_run_max: z,
+            acc_peak: z,
+            load_max: L::splat(f64::NEG_INFINITY),
+            load_min: L::splat(f64::INFINITY),
+            defl_peak: z,
+            tension: z,
+            settle_last: L::splat(-1.0),
         }
     }
 }
@@ -93,9 +133,20 @@ pub fn accumulate<L: Lane>(
     lower: usize,
     c_s: L,
     has_node: bool,
+    ctx: &SampleCtx<L>,
 ) {
     let vd = x[3 + lower] - x[3];
     let sd = x[0] - x[2];
+    let zero = L::splat(0.0);
+    s.acc_peak = y[0].max_abs(s.acc_peak);
+    s.load_max = y[1].max(s.load_max);
+    s.load_min = y[1].min(s.load_min);
+    s.defl_peak = sd.max_abs(s.defl_peak);
+    s.tension = s.tension + ctx.neg_fst.select_gt(y[1], L::splat(1.0), zero);
+    if ctx.settle {
+        let a = y[0].max_abs(zero);
+        s.settle_last = a.select_gt(s.acc_peak * L::splat(SETTLED), ctx.k, s.settle_last);
+    }
     s.acc2 = y[0].fma(y[0], s.acc2);
     s.load2 = y[1].fma(y[1], s.load2);
     s.defl2 = sd.fma(sd, s.defl2);
@@ -143,12 +194,56 @@ pub fn comfort_metrics(s: &Sums<f64>, n: u64, dt: f64, on: bool, m: &mut Metrics
     };
 }
 
+/// What turning sums into metrics needs of the run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RunInfo {
+    /// Static wheel load G_j (normalises F_d), N.
+    pub g_j: f64,
+    /// Static tyre force F_st (static load the tyre carries), N.
+    pub f_st: f64,
+    /// Step, s.
+    pub dt: f64,
+    /// Whether the comfort sums were taken.
+    pub comfort: bool,
+    /// Transient roads: (the first obstacle's time, the first counted sample's time), s.
+    pub settle: Option<(f64, f64)>,
+}
+
+impl RunInfo {
+    /// The run information of a configuration.
+    pub fn of(cfg: &hvrs_model::Config) -> RunInfo {
+        let plant = hvrs_model::plant::Plant::new(cfg);
+        let dt = cfg.sim.dt;
+        RunInfo {
+            g_j: cfg.vehicle.static_wheel_load(),
+            f_st: plant.static_tyre_force,
+            dt,
+            comfort: cfg.sim.comfort,
+            settle: cfg
+                .road
+                .obstacle_time()
+                .map(|t| (t, cfg.sim.warmup_steps as f64 * dt)),
+        }
+    }
+
+    /// The per-sample context of sample k (lanes alike).
+    #[inline(always)]
+    pub fn ctx<L: Lane>(&self, k: u64) -> SampleCtx<L> {
+        SampleCtx {
+            k: L::splat(k as f64),
+            neg_fst: L::splat(-self.f_st),
+            settle: self.settle.is_some(),
+        }
+    }
+}
+
 /// Running sums behind [`Metrics`].
 #[derive(Debug, Clone)]
 pub struct Accumulator {
     pub(crate) n: u64,
     pub(crate) sums: Sums<f64>,
     pub(crate) at_stop: u64,
+    pub(crate) airborne: u64,
     /// Σ recoverable power when the share varies (semi-active); None: passive share × Σ power.
     pub(crate) recoverable: f64,
     pub(crate) passive_share: Option<f64>,
@@ -160,18 +255,31 @@ pub struct Accumulator {
     pub(crate) impacts: u64,
     pub(crate) impulse: f64,
     pub(crate) impact_energy: f64,
+    /// Stored energy left at regime switches (the audit's contact loss), J.
+    pub(crate) switch_energy: f64,
     pub(crate) switches: u64,
+    pub(crate) liftoffs: u64,
+    /// When the wheel last left the road, s (while it is off).
+    pub(crate) flight_start: Option<f64>,
+    pub(crate) longest_flight: f64,
+    pub(crate) bump_hits: u64,
+    pub(crate) bump_peak: f64,
+    /// The run's constants for the finish.
+    pub(crate) info: RunInfo,
+    /// Bump stops (for their force).
+    pub(crate) bump: Option<hvrs_model::config::BumpStops>,
     /// The W_k filter of a single run, when its comfort metrics are on.
     pub(crate) wk: Option<Box<WkTrack>>,
 }
 
 impl Accumulator {
     /// Empty sums; `passive_share` is R_d/(R_d+R_m) of a passive run.
-    pub fn new(passive_share: Option<f64>) -> Self {
+    pub fn new(passive_share: Option<f64>, info: RunInfo) -> Self {
         Accumulator {
             n: 0,
             sums: Sums::zero(),
             at_stop: 0,
+            airborne: 0,
             recoverable: 0.0,
             passive_share,
             passive_setting: (0.0, 0.0),
@@ -181,14 +289,22 @@ impl Accumulator {
             impacts: 0,
             impulse: 0.0,
             impact_energy: 0.0,
+            switch_energy: 0.0,
             switches: 0,
+            liftoffs: 0,
+            flight_start: None,
+            longest_flight: 0.0,
+            bump_hits: 0,
+            bump_peak: 0.0,
+            info,
+            bump: None,
             wk: None,
         }
     }
 
     /// Adds step n's sample once past the warm-up: the state `before` at the step's start, the
-    /// outputs `y` = (z̈_s, F_d, F_r) over it, the damping c_s (N·s/m) in force, whether the
-    /// HVRS is at its stop, and for semi-active runs the setting (recoverable share, duty).
+    /// outputs `y` = (z̈_s, F_d, F_r, r·z) over it, the damping c_s (N·s/m) in force, the mode,
+    /// and for semi-active runs the setting (recoverable share, duty).
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     pub(crate) fn add_sample(
@@ -198,18 +314,54 @@ impl Accumulator {
         lower: usize,
         has_node: bool,
         c_s: f64,
-        at_stop: bool,
+        mode: Mode,
         setting: Option<(f64, f64)>,
     ) {
+        let ctx = self.info.ctx(self.n);
         self.n += 1;
-        accumulate(&mut self.sums, before, y, lower, c_s, has_node);
+        accumulate(&mut self.sums, before, y, lower, c_s, has_node, &ctx);
         if let Some(wk) = &self.wk {
             let a = wk.weighted(y[3]);
             accumulate_wk(&mut self.sums, a, wk.alpha);
         }
-        self.at_stop += at_stop as u64;
+        self.add_mode(before, mode);
         if let Some((share, duty)) = setting {
             self.add_setting(before[3 + lower] - before[3], c_s, share, duty);
+        }
+    }
+
+    /// The mode's share of a sample: at the stop, airborne, the bump-stop force.
+    #[inline(always)]
+    pub(crate) fn add_mode(&mut self, x: &[f64; 7], mode: Mode) {
+        self.at_stop += mode.at_stop() as u64;
+        self.airborne += mode.airborne() as u64;
+        if let (Some(b), true) = (self.bump, mode.bump_side() != 0.0) {
+            let side = mode.bump_side();
+            let force = b.k * (side * (x[0] - x[2]) - b.l_s) + b.c * side * (x[3] - x[5]);
+            self.bump_peak = self.bump_peak.max(force);
+        }
+    }
+
+    /// A regime change at time t (s): counts lift-offs and bump hits and times flights.
+    pub(crate) fn add_switch(&mut self, from: Mode, to: Mode, t: f64) {
+        if to.airborne() && !from.airborne() {
+            self.liftoffs += 1;
+            self.flight_start = Some(t);
+        }
+        if from.airborne() && !to.airborne() {
+            if let Some(t0) = self.flight_start.take() {
+                self.longest_flight = self.longest_flight.max(t - t0);
+            }
+        }
+        if to.bump_side() != 0.0 && from.bump_side() == 0.0 {
+            self.bump_hits += 1;
+        }
+    }
+
+    /// The run ends at t (s): a flight still going counts to here.
+    pub(crate) fn end(&mut self, t: f64) {
+        if let Some(t0) = self.flight_start.take() {
+            self.longest_flight = self.longest_flight.max(t - t0);
         }
     }
 
@@ -224,22 +376,20 @@ impl Accumulator {
         self.c_s += c_s;
     }
 
-    /// Turns sums into metrics; `g_j` is the static wheel load (N), `dt` the step (s).
-    pub fn finish(&self, g_j: f64, dt: f64) -> Metrics {
-        let on = self.wk.is_some();
+    /// Turns sums into metrics.
+    pub fn finish(&self) -> Metrics {
+        let info = RunInfo {
+            comfort: self.wk.is_some(),
+            ..self.info
+        };
         let mut m = match self.passive_share {
-            Some(share) => passive_metrics(
-                &self.sums,
-                self.n,
-                share,
-                self.passive_setting,
-                (g_j, dt, on),
-            ),
+            Some(share) => passive_metrics(&self.sums, self.n, share, self.passive_setting, &info),
             None => {
                 let n = self.n.max(1) as f64;
                 let duty_mean = self.duty / n;
                 let setting = (duty_mean, self.c_s / n);
-                let mut m = passive_metrics(&self.sums, self.n, 1.0, setting, (g_j, dt, on));
+                let dt = info.dt;
+                let mut m = passive_metrics(&self.sums, self.n, 1.0, setting, &info);
                 m.mean_recoverable_power = self.recoverable / n;
                 m.mean_winding_loss = (self.sums.power - self.recoverable) / n;
                 m.recoverable_energy = self.recoverable * dt;
@@ -248,24 +398,30 @@ impl Accumulator {
                 m
             }
         };
-        m.stop_time_fraction = self.at_stop as f64 / self.n.max(1) as f64;
+        let nf = self.n.max(1) as f64;
+        m.stop_time_fraction = self.at_stop as f64 / nf;
+        m.airborne_fraction = self.airborne as f64 / nf;
         m.impacts = self.impacts;
         m.impact_impulse = self.impulse;
         m.impact_energy = self.impact_energy;
+        m.liftoffs = self.liftoffs;
+        m.longest_flight = self.longest_flight;
+        m.bump_hits = self.bump_hits;
+        m.peak_bump_force = self.bump_peak;
         m
     }
 }
 
 /// Metrics of a run with constant damping from its sums over `n` samples: `share` is
-/// R_d/(R_d+R_m), `setting` the (duty, c_s) in force, then (static wheel load G_j in N, dt
-/// in s, whether the comfort sums were taken). Shared by single and batched runs.
+/// R_d/(R_d+R_m), `setting` the (duty, c_s) in force. Shared by single and batched runs.
 pub fn passive_metrics(
     s: &Sums<f64>,
     n: u64,
     share: f64,
     setting: (f64, f64),
-    (g_j, dt, comfort): (f64, f64, bool),
+    info: &RunInfo,
 ) -> Metrics {
+    let (g_j, dt) = (info.g_j, info.dt);
     let nf = n.max(1) as f64;
     let rms = |v: f64| (v / nf).sqrt();
     let recoverable = share * s.power;
@@ -292,6 +448,21 @@ pub fn passive_metrics(
         c_s_mean: setting.1,
         ..Metrics::default()
     };
-    comfort_metrics(s, n, dt, comfort, &mut m);
+    comfort_metrics(s, n, dt, info.comfort, &mut m);
+    let counted = n > 0;
+    m.peak_body_acc = s.acc_peak;
+    m.peak_tyre_load = if counted { info.f_st + s.load_max } else { 0.0 };
+    m.min_tyre_load = if counted { info.f_st + s.load_min } else { 0.0 };
+    m.peak_suspension_deflection = s.defl_peak;
+    m.tyre_tension_fraction = s.tension / nf;
+    m.settling_time = match info.settle {
+        None => f64::NAN,
+        // Still above 5 % at the last sample: not settled within the run.
+        Some(_) if counted && s.settle_last >= (n - 1) as f64 => f64::NAN,
+        Some((obstacle, first)) => {
+            let settled = first + (s.settle_last + 1.0) * dt;
+            (settled - obstacle).max(0.0)
+        }
+    };
     m
 }

@@ -4,7 +4,7 @@
 
 use hvrs_model::comfort::NF;
 
-use crate::accumulator::{accumulate, accumulate_wk, passive_metrics, Sums};
+use crate::accumulator::{accumulate, accumulate_wk, passive_metrics, RunInfo, SampleCtx, Sums};
 use crate::comfort::{at_rest, running_weight, WkMode, WkStep};
 use crate::engine::LinearKernel;
 use crate::kernel::{step, step_rows, Cols, KR};
@@ -67,6 +67,8 @@ fn run_batch_impl<K: WkLanes>(
     let mut lanes = BatchLanes {
         cols: [[Lanes::splat(0.0); KR]; 9],
         c_s: Lanes::splat(0.0),
+        neg_fst: Lanes::splat(0.0),
+        settle: kernels[0].info.settle.is_some(),
         xw: [Lanes::splat(0.0); NF],
         g: [Lanes::splat(0.0); NF],
         wk_step: WkStep::new(&crate::comfort::filter(), dt, kernels[0].method),
@@ -85,6 +87,7 @@ fn run_batch_impl<K: WkLanes>(
     for l in 0..LANES {
         let k = pick(l);
         lanes.c_s.0[l] = k.c_s;
+        lanes.neg_fst.0[l] = -k.info.f_st;
         let wk = k.wk.unwrap_or(WkMode::ZERO);
         let (xw, g) = (wk.input_column(), at_rest(&wk, &x0));
         for i in 0..NF {
@@ -105,10 +108,13 @@ fn run_batch_impl<K: WkLanes>(
             let xf: [f64; 7] = std::array::from_fn(|i| x[i].0[l]);
             let finite = !diverged(&xf);
             let k = &kernels[l];
-            let finish = (k.g_j, dt, k.wk.is_some());
+            let info = RunInfo {
+                comfort: k.wk.is_some(),
+                ..k.info
+            };
             finite.then(|| {
                 (
-                    passive_metrics(&s, counted, k.share, (k.duty, k.c_s), finish),
+                    passive_metrics(&s, counted, k.share, (k.duty, k.c_s), &info),
                     xf,
                 )
             })
@@ -120,6 +126,10 @@ fn run_batch_impl<K: WkLanes>(
 struct BatchLanes {
     cols: Cols<Lanes<LANES>>,
     c_s: Lanes<LANES>,
+    /// −F_st per lane, N.
+    neg_fst: Lanes<LANES>,
+    /// The road is transient: track the settling.
+    settle: bool,
     xw: [Lanes<LANES>; NF],
     g: [Lanes<LANES>; NF],
     wk_step: WkStep,
@@ -145,6 +155,11 @@ impl BatchLanes {
         // Locals, so that nothing the loop writes can alias what it reads.
         let cols = self.cols;
         let (c_s, lower, has_node) = (self.c_s, self.lower, self.has_node);
+        let mut ctx = SampleCtx {
+            k: Lanes::splat(0.0),
+            neg_fst: self.neg_fst,
+            settle: self.settle,
+        };
         let mut x = [Lanes::<LANES>::splat(0.0); 7];
         x[6] = Lanes::splat(z0);
         let mut sums = Sums::<Lanes<LANES>>::zero();
@@ -170,7 +185,8 @@ impl BatchLanes {
                 } else {
                     step_rows::<_, { KR - 1 }>(&cols, &mut x, Lanes::splat(wn))
                 };
-                accumulate(&mut sums, &before, &y, lower, c_s, has_node);
+                ctx.k = Lanes::splat((first + k - warm) as f64);
+                accumulate(&mut sums, &before, &y, lower, c_s, has_node, &ctx);
                 rz[k] = y[3];
             }
             if WK {

@@ -10,7 +10,7 @@ use hvrs_model::control::Controller;
 use hvrs_model::plant::{Mode, Plant, State, VS, ZR};
 use hvrs_model::road::RoadSource;
 
-use crate::accumulator::Accumulator;
+use crate::accumulator::{Accumulator, RunInfo};
 use crate::comfort::{WkMode, WkTrack};
 use crate::error::{RecordError, SimError};
 use crate::events::{advance_dyadic, advance_series, near_event, settle, z_of, At};
@@ -54,8 +54,8 @@ pub struct LinearKernel {
     pub lower: usize,
     /// HVRS layout.
     pub has_node: bool,
-    /// Static wheel load, N.
-    pub g_j: f64,
+    /// Static wheel load G_j, static tyre force, dt and the settling reference.
+    pub info: RunInfo,
     /// The W_k filter's X, when the comfort metrics are on.
     pub wk: Option<WkMode>,
     /// The step method (the filter's own step follows it).
@@ -67,7 +67,7 @@ pub struct LinearKernel {
 pub struct Engine {
     cfg: Config,
     pub(crate) modes: ModeCache,
-    g_j: f64,
+    pub(crate) info: RunInfo,
     has_events: bool,
     /// Semi-active without stops, exact, no audit: duty levels come from the damping family.
     use_family: bool,
@@ -85,7 +85,7 @@ impl Engine {
         let engine = Engine {
             cfg: cfg.clone(),
             modes,
-            g_j: cfg.vehicle.static_wheel_load(),
+            info: RunInfo::of(cfg),
             has_events,
             use_family,
         };
@@ -116,9 +116,12 @@ impl Engine {
         &self.modes.controller
     }
 
-    /// Static wheel load G_j, N.
-    pub(crate) fn static_wheel_load(&self) -> f64 {
-        self.g_j
+    /// An empty accumulator for a run of this configuration (`share`: a passive run's
+    /// recoverable share).
+    pub(crate) fn accumulator(&self, share: Option<f64>) -> Accumulator {
+        let mut acc = Accumulator::new(share, self.info);
+        acc.bump = self.cfg.vehicle.bump_stops;
+        acc
     }
 
     /// The duty levels built so far, taken out for a run's loop (put back with `put_levels`).
@@ -134,8 +137,9 @@ impl Engine {
     /// An accumulator for a passive run: its recoverable share and (duty, c_s) in force.
     pub(crate) fn passive_accumulator(&mut self) -> Accumulator {
         let e = self.modes.entry(Mode::Free, 0);
-        let mut acc = Accumulator::new(Some(e.share));
-        acc.passive_setting = (e.duty, e.sys.c_s);
+        let (share, setting) = (e.share, (e.duty, e.sys.c_s));
+        let mut acc = self.accumulator(Some(share));
+        acc.passive_setting = setting;
         acc
     }
 
@@ -170,7 +174,7 @@ impl Engine {
             duty: e.duty,
             lower,
             has_node: self.cfg.kind == Kind::Hvrs,
-            g_j: self.g_j,
+            info: self.info,
             wk: self.cfg.sim.comfort.then(|| *e.wk),
             method: self.cfg.sim.method,
         })
@@ -239,7 +243,7 @@ impl Engine {
         let mut slot = 0usize;
         let active = self.modes.controller.is_active();
         let mut acc = if active {
-            Accumulator::new(None)
+            self.accumulator(None)
         } else {
             self.passive_accumulator()
         };
@@ -279,7 +283,12 @@ impl Engine {
             }
             if self.has_events && near_event(&cur.events, &xa, w, false) {
                 let mut x = State::from(xa);
-                let at = At { slot, w, tau: 0.0 };
+                let at = At {
+                    slot,
+                    w,
+                    t,
+                    tau: 0.0,
+                };
                 switches += settle(&mut self.modes, &mut x, &mut mode, at, &mut acc)? as u64;
                 xa = x.into();
             }
@@ -313,7 +322,7 @@ impl Engine {
             let y = kernel::step_one(cols, &mut xa, w);
             if n >= sim.warmup_steps {
                 let setting = active.then_some((share, duty));
-                acc.add_sample(&before, &y, lower, has_node, c_s, mode.at_stop(), setting);
+                acc.add_sample(&before, &y, lower, has_node, c_s, mode, setting);
             }
             if let Some(rec) = recorder.as_mut() {
                 if n % decimate == 0 {
@@ -349,10 +358,15 @@ impl Engine {
         if let Some(a) = audit.as_mut() {
             a.stored_change = self.modes.stored(&x, mode, slot) - stored0;
             a.impact_loss = acc.impact_energy;
-            a.residual = a.road_work - a.stored_change - a.dissipated - a.impact_loss;
+            a.contact_loss = acc.switch_energy;
+            a.residual =
+                a.road_work - a.stored_change - a.dissipated - a.impact_loss - a.contact_loss;
         }
         Ok(RunReport {
-            metrics: acc.finish(self.g_j, dt),
+            metrics: {
+                acc.end(sim.steps as f64 * dt);
+                acc.finish()
+            },
             audit,
             final_state: x,
             mode_switches: switches,

@@ -48,11 +48,13 @@ pub(crate) fn z_of(x: &State, w: f64) -> [f64; 9] {
     [x[0], x[1], x[2], x[3], x[4], x[5], x[6], w, 1.0]
 }
 
-/// Where a switch happens: the duty slot in force, the held input w and τ, s into the step.
+/// Where a switch happens: the duty slot in force, the held input w, the step's start t and
+/// τ, s into the step.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct At {
     pub(crate) slot: usize,
     pub(crate) w: f64,
+    pub(crate) t: f64,
     pub(crate) tau: f64,
 }
 
@@ -62,11 +64,22 @@ pub(crate) struct At {
 fn switch(
     modes: &mut ModeCache,
     x: &mut State,
+    from: Mode,
     ev: &Event,
     mass: &Mat3,
     at: At,
     acc: &mut Accumulator,
 ) {
+    acc.add_switch(from, ev.next, at.t + at.tau);
+    if modes.audit() {
+        // A regime whose stored energy differs where it is entered (the tyre leaving or
+        // meeting the road with δ ≠ 0: ½ k_u δ²) exchanges that energy at the switch.
+        let (s_from, s_to) = (
+            modes.stored(x, from, at.slot),
+            modes.stored(x, ev.next, at.slot),
+        );
+        acc.switch_energy += s_from - s_to;
+    }
     let z_minus = z_of(x, at.w);
     let v_s = x[VS];
     if ev.impact {
@@ -114,14 +127,16 @@ pub(crate) fn settle(
             }
             // Only on or past the switching surface is the rate needed.
             let gdot = ev.row.dot(&(e.sys.abar * z));
-            let fire = if ev.impact {
-                gdot > 0.0
-            } else {
-                g > 0.0 || gdot > 0.0
-            };
+            let guarded = ev.guard.is_none_or(|r| r.dot(&z) >= 0.0);
+            let fire = guarded
+                && if ev.impact {
+                    gdot > 0.0
+                } else {
+                    g > 0.0 || gdot > 0.0
+                };
             if fire {
                 let (ev, mass) = (*ev, e.sys.mass);
-                switch(modes, x, &ev, &mass, at, acc);
+                switch(modes, x, *mode, &ev, &mass, at, acc);
                 *mode = ev.next;
                 count += 1;
                 continue 'outer;
@@ -130,6 +145,24 @@ pub(crate) fn settle(
         return Ok(count);
     }
     Ok(count)
+}
+
+/// The first crossing of an event's row inside a segment of length h where its guard holds:
+/// crossings where the guard is negative are passed over (a few at most).
+fn guarded_crossing(seg: &crate::flow::Segment, ev: &Event, w: f64, h: f64) -> Option<f64> {
+    let row = seg.event_poly(&ev.row, w);
+    let mut te = row.first_crossing(h)?;
+    let Some(g) = ev.guard else {
+        return Some(te);
+    };
+    let guard = seg.event_poly(&g, w);
+    for _ in 0..8 {
+        if guard.value(te) >= 0.0 {
+            return Some(te);
+        }
+        te = row.crossing_after(te, h)?;
+    }
+    None
 }
 
 /// Advances one step in which an event fires, by segments: the in-step series of the current
@@ -161,7 +194,7 @@ pub(crate) fn advance_series(
         let seg = flow.segment(&z);
         let mut first: Option<(f64, Event)> = None;
         for ev in &e.sys.events {
-            if let Some(te) = seg.event_poly(&ev.row, w).first_crossing(h) {
+            if let Some(te) = guarded_crossing(&seg, ev, w, h) {
                 if first.is_none_or(|(t0, _)| te < t0) {
                     first = Some((te, *ev));
                 }
@@ -187,9 +220,10 @@ pub(crate) fn advance_series(
         let at = At {
             slot,
             w,
+            t,
             tau: tau + te,
         };
-        switch(modes, x, &ev, &mass, at, acc);
+        switch(modes, x, *mode, &ev, &mass, at, acc);
         *mode = ev.next;
         events += 1 + settle(modes, x, mode, at, acc)?;
         tau += te;
@@ -245,7 +279,9 @@ pub(crate) fn advance_dyadic(
                 .events
                 .iter()
                 .find(|ev| {
-                    ev.row.dot(&zn) > 0.0 && (!ev.impact || ev.row.dot(&(e.sys.abar * zn)) > 0.0)
+                    ev.row.dot(&zn) > 0.0
+                        && ev.guard.is_none_or(|r| r.dot(&zn) >= 0.0)
+                        && (!ev.impact || ev.row.dot(&(e.sys.abar * zn)) > 0.0)
                 })
                 .copied()
         };
@@ -267,9 +303,10 @@ pub(crate) fn advance_dyadic(
             let at = At {
                 slot,
                 w,
+                t,
                 tau: dt * p as f64 / total as f64,
             };
-            switch(modes, x, &ev, &mass, at, acc);
+            switch(modes, x, *mode, &ev, &mass, at, acc);
             *mode = ev.next;
             events += 1 + settle(modes, x, mode, at, acc)?;
             refine = 0;

@@ -153,11 +153,16 @@ impl Poly {
         if bound <= 0.0 {
             return None;
         }
-        let mut a = 0.0;
-        let mut ga = self.c[0];
+        self.crossing_after(0.0, h)
+    }
+
+    /// The first crossing from ≤ 0 to > 0 in (start, h], to rounding of τ.
+    pub fn crossing_after(&self, start: f64, h: f64) -> Option<f64> {
+        let mut a = start;
+        let mut ga = self.value(start);
         let mut bracket = None;
         for i in 1..=SAMPLES {
-            let b = h * i as f64 / SAMPLES as f64;
+            let b = start + (h - start) * i as f64 / SAMPLES as f64;
             let gb = self.value(b);
             if ga <= 0.0 && gb > 0.0 {
                 bracket = Some((a, b, ga, gb));

@@ -15,6 +15,12 @@ pub trait Lane: Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Se
     fn fma(self, a: Self, b: Self) -> Self;
     /// Lane-wise max of |self| and m.
     fn max_abs(self, m: Self) -> Self;
+    /// Lane-wise max of self and m.
+    fn max(self, m: Self) -> Self;
+    /// Lane-wise min of self and m.
+    fn min(self, m: Self) -> Self;
+    /// Lane-wise: `yes` where self > other, else `no`.
+    fn select_gt(self, other: Self, yes: Self, no: Self) -> Self;
 }
 
 impl Lane for f64 {
@@ -29,6 +35,22 @@ impl Lane for f64 {
     #[inline(always)]
     fn max_abs(self, m: Self) -> Self {
         m.max(self.abs())
+    }
+    #[inline(always)]
+    fn max(self, m: Self) -> Self {
+        m.max(self)
+    }
+    #[inline(always)]
+    fn min(self, m: Self) -> Self {
+        m.min(self)
+    }
+    #[inline(always)]
+    fn select_gt(self, other: Self, yes: Self, no: Self) -> Self {
+        if self > other {
+            yes
+        } else {
+            no
+        }
     }
 }
 
@@ -74,6 +96,32 @@ impl<const N: usize> Lane for Lanes<N> {
         let mut r = m.0;
         for i in 0..N {
             r[i] = m.0[i].max(self.0[i].abs());
+        }
+        Lanes(r)
+    }
+    #[inline(always)]
+    fn max(self, m: Self) -> Self {
+        let mut r = m.0;
+        for i in 0..N {
+            r[i] = m.0[i].max(self.0[i]);
+        }
+        Lanes(r)
+    }
+    #[inline(always)]
+    fn min(self, m: Self) -> Self {
+        let mut r = m.0;
+        for i in 0..N {
+            r[i] = m.0[i].min(self.0[i]);
+        }
+        Lanes(r)
+    }
+    #[inline(always)]
+    fn select_gt(self, other: Self, yes: Self, no: Self) -> Self {
+        let mut r = no.0;
+        for i in 0..N {
+            if self.0[i] > other.0[i] {
+                r[i] = yes.0[i];
+            }
         }
         Lanes(r)
     }

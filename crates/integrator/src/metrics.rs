@@ -62,14 +62,32 @@ impl MetricDef {
     }
 }
 
+/// Equality of a metric's value: the same bits.
+trait SameBits {
+    fn same(&self, o: &Self) -> bool;
+}
+
+impl SameBits for f64 {
+    fn same(&self, o: &Self) -> bool {
+        self.to_bits() == o.to_bits()
+    }
+}
+
+impl SameBits for u64 {
+    fn same(&self, o: &Self) -> bool {
+        self == o
+    }
+}
+
 macro_rules! metrics {
     ($(
         $(#[doc = $doc:literal])+
         $name:ident: $ty:ty [$unit:literal] $label:literal, $($flag:ident)|+;
     )*) => {
         /// The metrics of one run (or, for the fields flagged [`STAT`], of the stationary
-        /// analysis), named as in [`METRICS`].
-        #[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
+        /// analysis), named as in [`METRICS`]. Equal means the same bits (a metric not
+        /// computed, NaN, equals itself).
+        #[derive(Debug, Clone, Copy, Serialize, Default)]
         pub struct Metrics {
             /// Samples counted (after warm-up).
             pub samples: u64,
@@ -94,6 +112,12 @@ macro_rules! metrics {
                 flags: $($flag)|+,
             }, )*
         ];
+
+        impl PartialEq for Metrics {
+            fn eq(&self, o: &Self) -> bool {
+                self.samples == o.samples $( && SameBits::same(&self.$name, &o.$name) )*
+            }
+        }
 
         impl Metrics {
             /// The value of a metric, as a number.
@@ -154,6 +178,30 @@ metrics! {
     mtvv_wk: f64 ["m/s²"] "maximum transient vibration value MTVV", TIME | OPTIONAL;
     /// Crest factor max |a_w| / a_w.
     crest_factor_wk: f64 ["–"] "crest factor of a_w", TIME | OPTIONAL;
+    /// Peak |z̈_s| over the samples.
+    peak_body_acc: f64 ["m/s²"] "peak body acceleration |z̈_s|", TIME;
+    /// Largest tyre force F_st + F_d (static load included).
+    peak_tyre_load: f64 ["N"] "peak tyre force", TIME;
+    /// Smallest tyre force F_st + F_d: below zero the linear tyre pulls on the road.
+    min_tyre_load: f64 ["N"] "minimum tyre force", TIME | HIGHER;
+    /// Peak |s_d| over the samples.
+    peak_suspension_deflection: f64 ["m"] "peak suspension deflection |s_d|", TIME;
+    /// Share of the samples with a negative tyre force (the linear tyre pulling on the road; a
+    /// unilateral tyre never does).
+    tyre_tension_fraction: f64 ["–"] "time the tyre pulls (linear model)", TIME;
+    /// Share of the samples with the wheel off the road (unilateral tyre).
+    airborne_fraction: f64 ["–"] "time airborne", TIME;
+    /// Times the wheel left the road.
+    liftoffs: u64 ["–"] "lift-offs", TIME;
+    /// Longest time off the road, events located inside steps.
+    longest_flight: f64 ["s"] "longest flight", TIME;
+    /// Entries into a bump stop.
+    bump_hits: u64 ["–"] "bump-stop hits", TIME;
+    /// Largest bump-stop force over the samples.
+    peak_bump_force: f64 ["N"] "peak bump-stop force", TIME;
+    /// After the first obstacle of a transient road: the time until |z̈_s| last exceeds 5 % of
+    /// its peak (none for stationary roads, or when it has not settled by the end).
+    settling_time: f64 ["s"] "settling time after the obstacle", TIME | OPTIONAL;
 }
 
 impl Metric {
@@ -191,19 +239,23 @@ pub struct EnergyAudit {
     pub damper: f64,
     /// Lost in plastic impacts.
     pub impact_loss: f64,
-    /// road_work − stored_change − dissipated − impact_loss.
+    /// Left at regime switches: the tyre's spring energy ½ k_u δ² when it leaves the road
+    /// compressed (its damper pulling) or meets it so (zero when c_u = 0).
+    pub contact_loss: f64,
+    /// road_work − stored_change − dissipated − impact_loss − contact_loss.
     pub residual: f64,
 }
 
 impl EnergyAudit {
     /// (name, joules) of every term, in declaration order.
-    pub fn fields(&self) -> [(&'static str, f64); 6] {
+    pub fn fields(&self) -> [(&'static str, f64); 7] {
         [
             ("road_work", self.road_work),
             ("stored_change", self.stored_change),
             ("dissipated", self.dissipated),
             ("damper", self.damper),
             ("impact_loss", self.impact_loss),
+            ("contact_loss", self.contact_loss),
             ("residual", self.residual),
         ]
     }

@@ -93,7 +93,7 @@ impl ModeCache {
             absorber: cfg.absorber,
             sim: cfg.sim,
             slots,
-            cache: (0..slots * Mode::ALL.len()).map(|_| None).collect(),
+            cache: (0..slots * Mode::COUNT).map(|_| None).collect(),
             family: None,
             series: vec![None; slots],
             levels: LevelTable::new(slots),
@@ -107,6 +107,11 @@ impl ModeCache {
     pub(crate) fn passive_level(&self) -> Option<crate::comfort::WkLevel> {
         let fam = self.wk_damping.as_ref()?;
         Some(fam.phi(self.slot_setting(0).0))
+    }
+
+    /// True when the run keeps the energy audit.
+    pub(crate) fn audit(&self) -> bool {
+        self.sim.energy_audit
     }
 
     /// True when the run takes the comfort metrics (the W_k filter states).

@@ -40,7 +40,7 @@ impl Run {
         let sim = engine.config().sim;
         let mut x = [0.0; 8];
         x[ZR] = z0;
-        let mut acc = Accumulator::new(None);
+        let mut acc = engine.accumulator(None);
         if engine.modes.comfort() {
             let passive = engine.modes.current(Mode::Free, 0).wk;
             let x0 = [x[0], x[1], x[2], x[3], x[4], x[5], x[6]];
@@ -105,7 +105,7 @@ impl Run {
             let setting = Some((level.share, level.duty));
             let (lower, node) = (self.lower, self.has_node);
             self.acc
-                .add_sample(&before, &y, lower, node, level.c_s, false, setting);
+                .add_sample(&before, &y, lower, node, level.c_s, Mode::Free, setting);
         }
         if let Some(wk) = self.acc.wk.as_deref_mut() {
             wk.advance();
@@ -176,11 +176,7 @@ crate::simd_dispatch! {
 }
 
 /// Ends each run: its level table back to its engine, its metrics or why it stopped.
-fn finish(
-    engines: &mut [Engine],
-    runs: Vec<Run>,
-    dt: f64,
-) -> Vec<Result<(Metrics, [f64; 7]), SimError>> {
+fn finish(engines: &mut [Engine], runs: Vec<Run>) -> Vec<Result<(Metrics, [f64; 7]), SimError>> {
     engines
         .iter_mut()
         .zip(runs)
@@ -192,7 +188,7 @@ fn finish(
                 None => {
                     let x = run.x;
                     let state = [x[0], x[1], x[2], x[3], x[4], x[5], x[6]];
-                    Ok((run.acc.finish(engine.static_wheel_load(), dt), state))
+                    Ok((run.acc.finish(), state))
                 }
             }
         })
@@ -218,7 +214,7 @@ pub fn run_group(engines: &mut [Engine], w: &[f64], z0: f64) -> Vec<Result<Metri
     let dt = engines.first().map_or(0.0, |e| e.config().sim.dt);
     let mut runs: Vec<Run> = engines.iter_mut().map(|e| Run::new(e, z0)).collect();
     advance_best(engines, &mut runs, steps, dt, &mut Inputs::Shared(w));
-    finish(engines, runs, dt)
+    finish(engines, runs)
         .into_iter()
         .map(|r| r.map(|(m, _)| m))
         .collect()
@@ -241,7 +237,7 @@ pub(crate) fn run_one(
         sim.dt,
         &mut Inputs::Source(road),
     );
-    finish(engines, runs, sim.dt)
+    finish(engines, runs)
         .pop()
         .unwrap_or_else(|| Err(SimError::Internal("empty semi-active group".into())))
 }

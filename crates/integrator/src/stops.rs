@@ -12,8 +12,8 @@ use hvrs_model::plant::{Mode, State, VH, VU, ZH, ZR, ZU};
 
 use hvrs_model::comfort::NF;
 
-use crate::accumulator::{accumulate, accumulate_wk, Accumulator, Sums};
-use crate::comfort::{enter, running_weight, WkStep, WkTrack};
+use crate::accumulator::{accumulate, accumulate_wk, Accumulator, SampleCtx, Sums};
+use crate::comfort::{running_weight, WkStep, WkTrack};
 use crate::engine::Engine;
 use crate::error::SimError;
 use crate::events::{advance_series, event_value, settle, At};
@@ -22,25 +22,27 @@ use crate::lanes::{Lane, Lanes};
 use crate::metrics::Metrics;
 use crate::modes::Current;
 use crate::step::{check_due, diverged, shared_input};
+use crate::wk_lanes::WkLanes;
 
 /// Configurations per batch (one AVX-512 register per kernel row).
 pub const LANES: usize = 8;
 
-/// Event rows per lane screened together (modes have at most two).
-const ROWS: usize = 2;
+/// Event rows per lane screened together: the HVRS stop's two, the tyre's two and the bump
+/// stops' two at most; a batch screens only as many as its modes have.
+const ROWS: usize = 6;
 
 crate::simd_dispatch! {
     #[doc = "Runs up to [`LANES`] engines that pass [`Engine::stops_batchable`] and share the damper layout, warm-up and step over the same held inputs `w` from road height `z0`; per engine, its metrics or why it stopped."]
-    pub fn run_batch(engines: &mut [Engine], w: &[f64], z0: f64) -> Vec<Result<Metrics, SimError>> => run_batch_impl
+    pub fn run_batch(engines: &mut [Engine], w: &[f64], z0: f64) -> Vec<Result<Metrics, SimError>> => run_batch_impl, with step
 }
 
 /// What every lane steps with: kernels, event rows, damping and the W_k filter's input
-/// column, each lane its current mode's.
+/// column (negated: 0 − X_w), each lane its current mode's.
 struct LaneKernels {
     cols: Cols<Lanes<LANES>>,
     rows: [[Lanes<LANES>; 9]; ROWS],
     c_s: Lanes<LANES>,
-    xw: [Lanes<LANES>; NF],
+    nxw: [Lanes<LANES>; NF],
 }
 
 /// Lane `l` of the batch takes the kernel and event rows of `cur`.
@@ -58,7 +60,7 @@ fn load_lane(k: &mut LaneKernels, l: usize, cur: &Current, comfort: bool) {
         [0.0; NF]
     };
     for i in 0..NF {
-        k.xw[i].0[l] = xw[i];
+        k.nxw[i].0[l] = 0.0 - xw[i];
     }
     for e in 0..ROWS {
         // A missing row never fires: g = −1 whatever the state.
@@ -82,12 +84,11 @@ fn wk_out(g: &[Lanes<LANES>; NF], l: usize, acc: &mut Accumulator) {
 
 /// The run's filter back into lane l: its state, and the input column of the mode it is now
 /// relative to (the next step's start needs it before the lane's kernel is reloaded).
-fn wk_in(g: &mut [Lanes<LANES>; NF], xw: &mut [Lanes<LANES>; NF], l: usize, acc: &Accumulator) {
+fn wk_in(g: &mut [Lanes<LANES>; NF], nxw: &mut [Lanes<LANES>; NF], l: usize, acc: &Accumulator) {
     if let Some(wk) = acc.wk.as_deref() {
-        let col = wk.mode.input_column();
         for i in 0..NF {
             g[i].0[l] = wk.g[i];
-            xw[i].0[l] = col[i];
+            nxw[i].0[l] = 0.0 - wk.xw[i];
         }
     }
 }
@@ -96,7 +97,7 @@ fn wk_in(g: &mut [Lanes<LANES>; NF], xw: &mut [Lanes<LANES>; NF], l: usize, acc:
 /// some event function is ≥ 0 (`strict`: > 0).
 #[inline(always)]
 fn screen(
-    rows: &[[Lanes<LANES>; 9]; ROWS],
+    rows: &[[Lanes<LANES>; 9]],
     x: &[Lanes<LANES>; 7],
     w: Lanes<LANES>,
     strict: bool,
@@ -122,7 +123,12 @@ fn set_lane(x: &mut [Lanes<LANES>; 7], l: usize, v: &State) {
 }
 
 #[inline(always)]
-fn run_batch_impl(engines: &mut [Engine], w: &[f64], z0: f64) -> Vec<Result<Metrics, SimError>> {
+fn run_batch_impl<K: WkLanes>(
+    engines: &mut [Engine],
+    w: &[f64],
+    z0: f64,
+    _variant: K,
+) -> Vec<Result<Metrics, SimError>> {
     let n = engines.len();
     if n == 0 || n > LANES || !engines.iter_mut().all(|e| e.stops_batchable()) {
         let why = SimError::Internal(format!(
@@ -139,8 +145,15 @@ fn run_batch_impl(engines: &mut [Engine], w: &[f64], z0: f64) -> Vec<Result<Metr
         cols: [[zero; KR]; 9],
         rows: [[zero; 9]; ROWS],
         c_s: zero,
-        xw: [zero; NF],
+        nxw: [zero; NF],
     };
+    // Rows screened: the most events any mode of the batch has.
+    let used = engines
+        .iter()
+        .map(|e| e.plant().max_events())
+        .max()
+        .unwrap_or(0)
+        .min(ROWS);
     // Unused lanes repeat the last engine's kernel and are never settled; results dropped.
     let mut cur: Vec<Current> = (0..LANES)
         .map(|l| engines[l.min(n - 1)].modes.current(Mode::Free, 0))
@@ -169,9 +182,17 @@ fn run_batch_impl(engines: &mut [Engine], w: &[f64], z0: f64) -> Vec<Result<Metr
         .collect();
     let mut g = [zero; NF];
     for (l, a) in acc.iter().enumerate() {
-        wk_in(&mut g, &mut k.xw, l, a);
+        wk_in(&mut g, &mut k.nxw, l, a);
     }
     let wk_step = WkStep::new(&crate::comfort::filter(), dt, sim.method);
+    let mut ctx = SampleCtx {
+        k: zero,
+        neg_fst: zero,
+        settle: engines[0].info.settle.is_some(),
+    };
+    for l in 0..LANES {
+        ctx.neg_fst.0[l] = -engines[l.min(n - 1)].info.f_st;
+    }
     let alpha = Lanes::splat(running_weight(dt));
     let any_comfort = comfort.iter().any(|&c| c);
     let mut w_prev = 0.0;
@@ -179,7 +200,6 @@ fn run_batch_impl(engines: &mut [Engine], w: &[f64], z0: f64) -> Vec<Result<Metr
     let mut x = [zero; 7];
     x[ZR] = Lanes::splat(z0);
     let mut sums = Sums::<Lanes<LANES>>::zero();
-    let mut at_stop = [0u64; LANES];
     let l_h: Vec<f64> = engines.iter().map(|e| e.plant().l_h).collect();
     let mut counted = 0u64;
     for n_step in 0..sim.steps {
@@ -187,10 +207,11 @@ fn run_batch_impl(engines: &mut [Engine], w: &[f64], z0: f64) -> Vec<Result<Metr
         let wn = shared_input(w, n_step);
         let wl = Lanes::splat(wn);
         if any_comfort {
-            enter(&mut g, &k.xw, Lanes::splat(wn - w_prev));
+            // SAFETY: K is the variant this copy of the loop is compiled for (`run_batch`).
+            unsafe { K::enter(&mut g, &k.nxw, wn - w_prev) };
             w_prev = wn;
         }
-        let start = screen(&k.rows, &x, wl, false);
+        let start = screen(&k.rows[..used], &x, wl, false);
         for l in 0..n {
             if !start[l] || failed[l].is_some() {
                 continue;
@@ -199,6 +220,7 @@ fn run_batch_impl(engines: &mut [Engine], w: &[f64], z0: f64) -> Vec<Result<Metr
             let at = At {
                 slot: 0,
                 w: wn,
+                t,
                 tau: 0.0,
             };
             wk_out(&g, l, &mut acc[l]);
@@ -212,7 +234,7 @@ fn run_batch_impl(engines: &mut [Engine], w: &[f64], z0: f64) -> Vec<Result<Metr
                 Ok(_) => set_lane(&mut x, l, &xs),
                 Err(e) => failed[l] = Some(e),
             }
-            wk_in(&mut g, &mut k.xw, l, &acc[l]);
+            wk_in(&mut g, &mut k.nxw, l, &acc[l]);
         }
         // As a single run: the screen above used the rows of the mode the lane was in, and a
         // mode entered since (here or in the last step's event) takes over now.
@@ -225,23 +247,31 @@ fn run_batch_impl(engines: &mut [Engine], w: &[f64], z0: f64) -> Vec<Result<Metr
         let before = x;
         let y = step(&k.cols, &mut x, wl);
         if n_step >= sim.warmup_steps {
+            ctx.k = Lanes::splat(counted as f64);
             counted += 1;
-            accumulate(&mut sums, &before, &y, lower, k.c_s, has_node);
+            accumulate(&mut sums, &before, &y, lower, k.c_s, has_node, &ctx);
             if any_comfort {
-                accumulate_wk(&mut sums, wk_step.output(&g) + y[3], alpha);
+                // SAFETY: as above.
+                let a = unsafe { K::output(&wk_step, &g, y[3]) };
+                accumulate_wk(&mut sums, a, alpha);
             }
-            for l in 0..LANES {
-                at_stop[l] += mode[l].at_stop() as u64;
+            for l in 0..n {
+                let xl: [f64; 7] = if acc[l].bump.is_some() {
+                    std::array::from_fn(|i| before[i].0[l])
+                } else {
+                    [0.0; 7]
+                };
+                acc[l].add_mode(&xl, mode[l]);
             }
         }
-        let end = screen(&k.rows, &x, wl, true);
+        let end = screen(&k.rows[..used], &x, wl, true);
         for l in 0..n {
             if failed[l].is_some() {
                 continue;
             }
             if !end[l] {
                 // `Engine::snap` on the lane: a locked node stays exactly on its stop.
-                if matches!(mode[l], Mode::LockedUpper | Mode::LockedLower) {
+                if mode[l].locked() {
                     x[VH].0[l] = x[VU].0[l];
                     x[ZH].0[l] = x[ZU].0[l] + mode[l].side() * l_h[l];
                 }
@@ -254,10 +284,11 @@ fn run_batch_impl(engines: &mut [Engine], w: &[f64], z0: f64) -> Vec<Result<Metr
                 Ok(_) => set_lane(&mut x, l, &xs),
                 Err(e) => failed[l] = Some(e),
             }
-            wk_in(&mut g, &mut k.xw, l, &acc[l]);
+            wk_in(&mut g, &mut k.nxw, l, &acc[l]);
         }
         if any_comfort {
-            wk_step.advance(&mut g);
+            // SAFETY: as above.
+            unsafe { K::advance(&wk_step, &mut g) };
         }
         if check_due(n_step, sim.steps) {
             for l in 0..n {
@@ -276,9 +307,9 @@ fn run_batch_impl(engines: &mut [Engine], w: &[f64], z0: f64) -> Vec<Result<Metr
             engines[l].check_comfort()?;
             let a = &mut acc[l];
             a.n = counted;
-            a.at_stop = at_stop[l];
             a.sums = sums.lane(l);
-            Ok(a.finish(engines[l].static_wheel_load(), dt))
+            a.end(sim.steps as f64 * dt);
+            Ok(a.finish())
         })
         .collect()
 }

@@ -7,7 +7,9 @@ use crate::error::ModelError;
 use crate::params::{self, Param};
 use crate::presets;
 use crate::raw::{RawConfig, Value};
-pub use crate::words::{ControlLaw, EndStopKind, Kind, Method, NoiseIntensity, RoadKind};
+pub use crate::words::{
+    ControlLaw, EndStopKind, Kind, Method, NoiseIntensity, RoadKind, TyreModel,
+};
 
 /// Quarter-car vehicle parameters, SI.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -22,6 +24,19 @@ pub struct Vehicle {
     pub k_u: f64,
     /// Tyre damping c_u, N·s/m.
     pub c_u: f64,
+    /// Compliant bump stops on s_d, when fitted.
+    pub bump_stops: Option<BumpStops>,
+}
+
+/// Compliant bump stops on the suspension deflection s_d = z_s − z_u at ±L_s.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BumpStops {
+    /// Stroke L_s to either stop, m.
+    pub l_s: f64,
+    /// Stiffness beyond L_s, N/m.
+    pub k: f64,
+    /// Damping beyond L_s, N·s/m.
+    pub c: f64,
 }
 
 impl Vehicle {
@@ -243,9 +258,110 @@ pub enum RoadSpec {
     },
     /// No excitation.
     Flat,
+    /// An obstacle (bump, pothole or step) after a flat run-up.
+    Obstacle {
+        /// Its shape.
+        shape: Obstacle,
+        /// Height (bump, step) or depth (pothole), m.
+        height: f64,
+        /// Length (bump, pothole) or rise length (step), m.
+        length: f64,
+        /// Flat distance before it, m.
+        start: f64,
+        /// Speed, m/s.
+        speed: f64,
+    },
+    /// Segments one after another.
+    Sequence {
+        /// The segments, in order.
+        segments: Vec<RoadSegment>,
+        /// Speed, m/s.
+        speed: f64,
+        /// Noise convention of the random segments.
+        intensity: NoiseIntensity,
+        /// Cut-off n00 of the random segments, cycle/m.
+        n00: f64,
+        /// Seed of the random segments.
+        seed: u64,
+    },
+}
+
+/// An obstacle's shape.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Obstacle {
+    /// z = h/2 (1 − cos 2πξ/ℓ) over ℓ.
+    Bump,
+    /// The bump upside down.
+    Pothole,
+    /// z = h/2 (1 − cos πξ/ℓ) over ℓ, then h.
+    Step,
+}
+
+impl Obstacle {
+    /// The height (m) the shape adds at ξ (m) from its start, for height h and length ℓ.
+    pub fn at(self, xi: f64, h: f64, l: f64) -> f64 {
+        let inside = (0.0..=l).contains(&xi);
+        match self {
+            Obstacle::Bump | Obstacle::Pothole if !inside => 0.0,
+            Obstacle::Bump => 0.5 * h * (1.0 - (2.0 * PI * xi / l).cos()),
+            Obstacle::Pothole => -0.5 * h * (1.0 - (2.0 * PI * xi / l).cos()),
+            Obstacle::Step if xi < 0.0 => 0.0,
+            Obstacle::Step if xi > l => h,
+            Obstacle::Step => 0.5 * h * (1.0 - (PI * xi / l).cos()),
+        }
+    }
+
+    /// The word of the shape.
+    pub fn word(self) -> &'static str {
+        match self {
+            Obstacle::Bump => "bump",
+            Obstacle::Pothole => "pothole",
+            Obstacle::Step => "step",
+        }
+    }
+}
+
+/// One segment of a sequence road.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RoadSegment {
+    /// Random road of an ISO class over a length, m.
+    Random(RoadClass, f64),
+    /// Flat (at the height reached) over a length, m.
+    Flat(f64),
+    /// An obstacle of road.height over a length, m.
+    Obstacle(Obstacle, f64, f64),
+}
+
+impl RoadSegment {
+    /// Its length, m.
+    pub fn length(&self) -> f64 {
+        match *self {
+            RoadSegment::Random(_, l) | RoadSegment::Flat(l) | RoadSegment::Obstacle(_, _, l) => l,
+        }
+    }
 }
 
 impl RoadSpec {
+    /// The time the first obstacle begins, s (transient roads); None for stationary roads.
+    pub fn obstacle_time(&self) -> Option<f64> {
+        match self {
+            RoadSpec::Obstacle { start, speed, .. } => Some(start / speed),
+            RoadSpec::Sequence {
+                segments, speed, ..
+            } => {
+                let mut x = 0.0;
+                for s in segments {
+                    if matches!(s, RoadSegment::Obstacle(..)) {
+                        return Some(x / speed);
+                    }
+                    x += s.length();
+                }
+                None
+            }
+            _ => None,
+        }
+    }
+
     /// Filter coefficients (a, b) in `ż_r = −a z_r + b w`; prescribed roads use (0, 1) with w
     /// the road velocity held over the step.
     pub fn filter(&self) -> (f64, f64) {
@@ -314,6 +430,8 @@ pub struct SimSpec {
 pub struct Config {
     /// Layout.
     pub kind: Kind,
+    /// Tyre model.
+    pub tyre: TyreModel,
     /// Vehicle.
     pub vehicle: Vehicle,
     /// Absorber.
@@ -346,7 +464,16 @@ impl Config {
             k_s: r.real(Param::KS)?,
             k_u: r.real(Param::KU)?,
             c_u: r.real(Param::CU)?,
+            bump_stops: match r.flag(Param::BumpStops) {
+                Some(true) => Some(BumpStops {
+                    l_s: r.real(Param::LS)?,
+                    k: r.real(Param::KBump)?,
+                    c: r.real(Param::CBump)?,
+                }),
+                _ => None,
+            },
         };
+        let tyre = TyreModel::parse(r.word(Param::Tyre)?).unwrap_or(TyreModel::Linear);
         let absorber = validate_absorber(&r)?;
         let hvrs = validate_hvrs(&r, kind)?;
         let road = validate_road(&r)?;
@@ -354,6 +481,7 @@ impl Config {
         let control = validate_control(&r, sim.dt)?;
         Ok(Config {
             kind,
+            tyre,
             vehicle,
             absorber,
             hvrs,
@@ -403,6 +531,28 @@ impl Config {
             } => format!("sine {:.1} mm at {frequency} Hz", amplitude * 1e3),
             RoadSpec::Csv { file, speed } => format!("profile {file} at {:.0} km/h", speed * 3.6),
             RoadSpec::Flat => "flat".into(),
+            RoadSpec::Obstacle {
+                shape,
+                height,
+                length,
+                start,
+                speed,
+            } => format!(
+                "{} {:.0} mm over {} m after {} m at {:.0} km/h",
+                shape.word(),
+                height * 1e3,
+                crate::fmt::num(*length),
+                crate::fmt::num(*start),
+                speed * 3.6
+            ),
+            RoadSpec::Sequence {
+                segments, speed, ..
+            } => format!(
+                "sequence of {} segments ({} m) at {:.0} km/h",
+                segments.len(),
+                crate::fmt::num(segments.iter().map(|s| s.length()).sum::<f64>()),
+                speed * 3.6
+            ),
         };
         let layout = match cfg.kind {
             Kind::Hvrs => "HVRS",
@@ -648,7 +798,101 @@ fn validate_road(r: &Reader<'_>) -> Result<RoadSpec, ModelError> {
             speed: speed()?,
         },
         RoadKind::Flat => RoadSpec::Flat,
+        RoadKind::Bump | RoadKind::Pothole | RoadKind::Step => RoadSpec::Obstacle {
+            shape: match kind {
+                RoadKind::Bump => Obstacle::Bump,
+                RoadKind::Pothole => Obstacle::Pothole,
+                _ => Obstacle::Step,
+            },
+            height: r.real(Param::Height)?,
+            length: r.real(Param::Length)?,
+            start: r.real_or(Param::Start, 10.0)?,
+            speed: speed()?,
+        },
+        RoadKind::Sequence => RoadSpec::Sequence {
+            segments: parse_segments(r)?,
+            speed: speed()?,
+            intensity: NoiseIntensity::parse(r.word(Param::Intensity)?)
+                .unwrap_or(NoiseIntensity::Unit),
+            n00: r.real_or(Param::N00, 0.011)?,
+            seed,
+        },
     })
+}
+
+/// Most segments a sequence road may have.
+pub const MAX_SEGMENTS: usize = 1000;
+
+/// The segments of `road.segments`: `kind[:length]` separated by commas, kind a class A–H,
+/// flat, bump, pothole or step; obstacles take road.height and (unless given) road.length.
+fn parse_segments(r: &Reader<'_>) -> Result<Vec<RoadSegment>, ModelError> {
+    let text = r.text(Param::Segments).ok_or_else(|| ModelError::Missing {
+        field: "road.segments".into(),
+        hint: "segments like \"C:200, flat:10, bump, flat:30\"".into(),
+    })?;
+    let bad = |part: &str, why: String| ModelError::Conflict {
+        field: "road.segments".into(),
+        message: format!("'{part}': {why}"),
+    };
+    let parts: Vec<&str> = text
+        .split(',')
+        .map(str::trim)
+        .filter(|p| !p.is_empty())
+        .collect();
+    if parts.is_empty() || parts.len() > MAX_SEGMENTS {
+        return Err(ModelError::Conflict {
+            field: "road.segments".into(),
+            message: format!("{} segments given: name 1 to {MAX_SEGMENTS}", parts.len()),
+        });
+    }
+    let mut out = Vec::with_capacity(parts.len());
+    for part in parts {
+        let (kind, len) = match part.split_once(':') {
+            Some((k, l)) => (k.trim(), Some(l.trim())),
+            None => (part, None),
+        };
+        let length = match len {
+            Some(l) => {
+                let v: f64 =
+                    l.trim_end_matches('m').trim().parse().map_err(|_| {
+                        bad(part, format!("length '{l}' is not a number of metres"))
+                    })?;
+                if !(v > 0.0 && v.is_finite()) {
+                    return Err(bad(part, format!("length {v} m must be finite and > 0")));
+                }
+                Some(v)
+            }
+            None => None,
+        };
+        let obstacle = match kind.to_ascii_lowercase().as_str() {
+            "bump" => Some(Obstacle::Bump),
+            "pothole" => Some(Obstacle::Pothole),
+            "step" => Some(Obstacle::Step),
+            _ => None,
+        };
+        let seg = if let Some(o) = obstacle {
+            let l = match length {
+                Some(l) => l,
+                None => r.real(Param::Length)?,
+            };
+            RoadSegment::Obstacle(o, r.real(Param::Height)?, l)
+        } else {
+            let l = length.ok_or_else(|| bad(part, "needs a length: kind:metres".into()))?;
+            if kind.eq_ignore_ascii_case("flat") {
+                RoadSegment::Flat(l)
+            } else {
+                let class = RoadClass::parse(kind).map_err(|_| {
+                    bad(
+                        part,
+                        "kind is none of A–H, flat, bump, pothole, step".into(),
+                    )
+                })?;
+                RoadSegment::Random(class, l)
+            }
+        };
+        out.push(seg);
+    }
+    Ok(out)
 }
 
 fn validate_sim(r: &Reader<'_>) -> Result<SimSpec, ModelError> {

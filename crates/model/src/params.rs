@@ -73,6 +73,8 @@ pub enum Range {
     Duty,
     /// > 0, `inf` allowed (a stroke limit; `inf` for none).
     PositiveOrInf,
+    /// Any finite number (a height that may be negative).
+    Finite,
 }
 
 impl Range {
@@ -84,6 +86,7 @@ impl Range {
             Range::Unit => (0.0..=1.0).contains(&v),
             Range::Duty => v > 0.0 && v <= 1.0,
             Range::PositiveOrInf => v > 0.0,
+            Range::Finite => v.is_finite(),
         }
     }
 }
@@ -96,6 +99,7 @@ impl fmt::Display for Range {
             Range::Unit => "in [0, 1]",
             Range::Duty => "in (0, 1] (d_u = 0 is open circuit: use c_s = 0)",
             Range::PositiveOrInf => "> 0 (inf for no stroke limit)",
+            Range::Finite => "finite",
         })
     }
 }
@@ -120,6 +124,8 @@ pub enum Kind {
     Flag,
     /// A file path.
     Path,
+    /// A short text in its own syntax (described here).
+    Text(&'static str),
 }
 
 impl Kind {
@@ -132,6 +138,7 @@ impl Kind {
             Kind::Word(w) => format!("one of {}", w.join(", ")),
             Kind::Flag => "true or false".into(),
             Kind::Path => "a file path".into(),
+            Kind::Text(what) => (*what).into(),
         }
     }
 }
@@ -221,8 +228,8 @@ macro_rules! parameters {
 }
 
 use Bench::{Real as B, Unset, Whole, Word as W};
-use Kind::{Count, Flag, Path, Real, Seed, Word};
-use Range::{NonNegative, Positive, PositiveOrInf, Unit};
+use Kind::{Count, Flag, Path, Real, Seed, Text, Word};
+use Range::{Finite, NonNegative, Positive, PositiveOrInf, Unit};
 
 /// ISO 8608 classes.
 pub const ROAD_CLASSES: &[&str] = &["A", "B", "C", "D", "E", "F", "G", "H"];
@@ -230,6 +237,8 @@ pub const ROAD_CLASSES: &[&str] = &["A", "B", "C", "D", "E", "F", "G", "H"];
 parameters! {
     /// Suspension layout: traditional (Eq. 4) or with the HVRS (Eq. 10).
     Kind = Top.kind [""] Word(words::Kind::WORDS), W("hvrs");
+    /// Tyre model: linear (the paper's, may pull on the road) or unilateral (lifts off).
+    Tyre = Top.tyre [""] Word(words::TyreModel::WORDS), W("linear");
 
     /// Sprung mass m_s (a quarter of the body).
     MS = Vehicle.m_s ["kg"] Real(Positive), B(312.5);
@@ -241,6 +250,14 @@ parameters! {
     KU = Vehicle.k_u ["N/m"] Real(Positive), B(180000.0);
     /// Tyre damping c_u (ε c_s = 0.043 × 1274.7).
     CU = Vehicle.c_u ["N·s/m"] Real(NonNegative), B(54.8);
+    /// Compliant bump stops on the suspension deflection s_d at ±L_s (default off).
+    BumpStops = Vehicle.bump_stops [""] Flag, Unset;
+    /// Suspension stroke L_s to the bump stops (the paper's 100 mm).
+    LS = Vehicle.l_s ["m"] Real(Positive), B(0.1);
+    /// Bump-stop stiffness beyond L_s (an assumption: the paper gives none).
+    KBump = Vehicle.k_bump ["N/m"] Real(Positive), B(5.0e5);
+    /// Bump-stop damping beyond L_s (an assumption).
+    CBump = Vehicle.c_bump ["N·s/m"] Real(NonNegative), B(1000.0);
 
     /// Motor rotor inertia J_m (Table 1).
     JM = Absorber.j_m ["kg·m²"] Real(NonNegative), B(0.000136);
@@ -310,6 +327,14 @@ parameters! {
     Frequency = Road.frequency ["Hz"] Real(Positive), Unset;
     /// Measured profile: CSV of distance (m), height (m).
     File = Road.file [""] Path, Unset;
+    /// Height of a bump or step (negative: a step down), depth of a pothole.
+    Height = Road.height ["m"] Real(Finite), Unset;
+    /// Length of a bump or pothole, rise length of a step.
+    Length = Road.length ["m"] Real(Positive), Unset;
+    /// Distance travelled before the obstacle (flat road).
+    Start = Road.start ["m"] Real(NonNegative), Unset;
+    /// A sequence road: segments one after another, e.g. "C:200, flat:10, bump, flat:30".
+    Segments = Road.segments [""] Text("segments kind[:length m] separated by commas (kind: a road class A–H, flat, bump, pothole, step)"), Unset;
 
     /// Control law: passive, skyhook (Eq. 27), groundhook or hybrid.
     Law = Control.law [""] Word(words::ControlLaw::WORDS), W("passive");

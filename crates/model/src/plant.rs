@@ -6,7 +6,7 @@
 
 use nalgebra::{SMatrix, SVector};
 
-use crate::config::{Config, EndStop, Kind};
+use crate::config::{BumpStops, Config, EndStop, Kind, TyreModel, G};
 
 /// 3×3 matrix over (z_s, z_h, z_u).
 pub type Mat3 = SMatrix<f64, 3, 3>;
@@ -40,9 +40,9 @@ pub const ONE: usize = 8;
 /// State dimension.
 pub const NX: usize = 7;
 
-/// A linear regime of the stroke-limited HVRS.
+/// The HVRS node's regime at its stroke limit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum Mode {
+pub enum StopMode {
     /// HVRS free within |s| < L_h (or no limit).
     Free,
     /// Rigid stop at s = +L_h: node moves with the unsprung mass.
@@ -55,42 +55,119 @@ pub enum Mode {
     ContactLower,
 }
 
+/// The tyre's regime: on the road, or in the air (the unilateral tyre only pushes).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum TyreMode {
+    /// In contact: spring k_u and damper c_u on the road.
+    Contact,
+    /// Airborne: no tyre force; the static wheel load is no longer carried.
+    Airborne,
+}
+
+/// The main suspension's bump stops on s_d = z_s − z_u at ±L_s.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum BumpMode {
+    /// |s_d| < L_s (or no bump stops).
+    Clear,
+    /// Beyond +L_s: the rebound stop (body above the wheel).
+    Upper,
+    /// Beyond −L_s: the compression stop.
+    Lower,
+}
+
+/// A linear regime of the plant: the HVRS stop, the tyre contact and the bump stops, each
+/// switching at its own events.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct Mode {
+    /// The HVRS stop.
+    pub stop: StopMode,
+    /// The tyre.
+    pub tyre: TyreMode,
+    /// The bump stops.
+    pub bump: BumpMode,
+}
+
+#[allow(non_upper_case_globals)]
 impl Mode {
-    /// All modes, in index order.
-    pub const ALL: [Mode; 5] = [
-        Mode::Free,
-        Mode::LockedUpper,
-        Mode::LockedLower,
-        Mode::ContactUpper,
-        Mode::ContactLower,
-    ];
-    /// Dense index 0..5.
-    pub fn index(self) -> usize {
-        self as usize
+    /// Everything free, tyre on the road: the paper's linear model.
+    pub const Free: Mode = Mode::stop(StopMode::Free);
+    /// Rigid stop at s = +L_h.
+    pub const LockedUpper: Mode = Mode::stop(StopMode::LockedUpper);
+    /// Rigid stop at s = −L_h.
+    pub const LockedLower: Mode = Mode::stop(StopMode::LockedLower);
+    /// Compliant buffer beyond +L_h.
+    pub const ContactUpper: Mode = Mode::stop(StopMode::ContactUpper);
+    /// Compliant buffer beyond −L_h.
+    pub const ContactLower: Mode = Mode::stop(StopMode::ContactLower);
+
+    /// A stop regime with the tyre on the road and the bump stops clear.
+    pub const fn stop(stop: StopMode) -> Mode {
+        Mode {
+            stop,
+            tyre: TyreMode::Contact,
+            bump: BumpMode::Clear,
+        }
     }
+
+    /// Number of modes (every combination).
+    pub const COUNT: usize = 5 * 2 * 3;
+
+    /// Dense index 0..COUNT.
+    pub fn index(self) -> usize {
+        self.stop as usize + 5 * (self.tyre as usize + 2 * self.bump as usize)
+    }
+
     /// True when the HVRS sits at (or in) its end stop.
     pub fn at_stop(self) -> bool {
-        self != Mode::Free
+        self.stop != StopMode::Free
     }
-    /// Stop side: +1 upper, −1 lower, 0 free.
+
+    /// True when the tyre is off the road.
+    pub fn airborne(self) -> bool {
+        self.tyre == TyreMode::Airborne
+    }
+
+    /// HVRS stop side: +1 upper, −1 lower, 0 free.
     pub fn side(self) -> f64 {
-        match self {
-            Mode::LockedUpper | Mode::ContactUpper => 1.0,
-            Mode::LockedLower | Mode::ContactLower => -1.0,
-            Mode::Free => 0.0,
+        match self.stop {
+            StopMode::LockedUpper | StopMode::ContactUpper => 1.0,
+            StopMode::LockedLower | StopMode::ContactLower => -1.0,
+            StopMode::Free => 0.0,
         }
+    }
+
+    /// Bump-stop side: +1 upper, −1 lower, 0 clear.
+    pub fn bump_side(self) -> f64 {
+        match self.bump {
+            BumpMode::Upper => 1.0,
+            BumpMode::Lower => -1.0,
+            BumpMode::Clear => 0.0,
+        }
+    }
+
+    /// True when the node is rigidly locked on its stop.
+    pub fn locked(self) -> bool {
+        matches!(self.stop, StopMode::LockedUpper | StopMode::LockedLower)
     }
 }
 
 impl std::fmt::Display for Mode {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
-            Mode::Free => "free",
-            Mode::LockedUpper => "locked-upper",
-            Mode::LockedLower => "locked-lower",
-            Mode::ContactUpper => "contact-upper",
-            Mode::ContactLower => "contact-lower",
-        })
+        f.write_str(match self.stop {
+            StopMode::Free => "free",
+            StopMode::LockedUpper => "locked-upper",
+            StopMode::LockedLower => "locked-lower",
+            StopMode::ContactUpper => "contact-upper",
+            StopMode::ContactLower => "contact-lower",
+        })?;
+        if self.airborne() {
+            f.write_str("+airborne")?;
+        }
+        match self.bump {
+            BumpMode::Clear => Ok(()),
+            BumpMode::Upper => f.write_str("+bump-upper"),
+            BumpMode::Lower => f.write_str("+bump-lower"),
+        }
     }
 }
 
@@ -113,7 +190,8 @@ pub struct MatrixForm {
     pub constraint: Option<Vec3>,
 }
 
-/// An event that ends a mode: fires when `row · z` becomes positive.
+/// An event that ends a mode: fires when `row · z` becomes positive while `guard · z` (if
+/// any) is not negative.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Event {
     /// Event function over z.
@@ -122,6 +200,9 @@ pub struct Event {
     pub next: Mode,
     /// True for a plastic impact (velocity jump) on entry.
     pub impact: bool,
+    /// A second condition that must hold where the row crosses (the tyre lands only where its
+    /// deflection and its force are both non-negative).
+    pub guard: Option<Row9>,
 }
 
 /// Quadratic forms over z for the energy balance: stored energy, road power, dissipation.
@@ -187,6 +268,12 @@ pub struct Plant {
     pub road_a: f64,
     /// Road filter gain b.
     pub road_b: f64,
+    /// True for the unilateral tyre (it lifts off).
+    pub unilateral: bool,
+    /// Static tyre force F_st = (m_s + m_h + m_u) g that the tyre carries at rest, N.
+    pub static_tyre_force: f64,
+    /// Bump stops on s_d, when fitted.
+    pub bump_stops: Option<BumpStops>,
 }
 
 fn link(i: usize, j: usize, value: f64) -> Mat3 {
@@ -233,7 +320,47 @@ impl Plant {
             end_stop: cfg.hvrs.end_stop,
             road_a,
             road_b,
+            unilateral: cfg.tyre == TyreModel::Unilateral,
+            static_tyre_force: (v.m_s
+                + v.m_u
+                + if cfg.kind == Kind::Hvrs {
+                    cfg.hvrs.m_h
+                } else {
+                    0.0
+                })
+                * G,
+            bump_stops: v.bump_stops,
         }
+    }
+
+    /// F_d of the tyre on the road, k_u (z_r − z_u) + c_u (ż_r − ż_u), as a row over z (the
+    /// road velocity from the road filter).
+    fn contact_tyre_load(&self) -> Row9 {
+        let mut zr_dot = Row9::zeros();
+        zr_dot[ZR] = -self.road_a;
+        zr_dot[W] = self.road_b;
+        (e(ZR) - e(ZU)) * self.k_u + (zr_dot - e(VU)) * self.c_u
+    }
+
+    /// Static tyre deflection F_st / k_u, m.
+    pub fn static_deflection(&self) -> f64 {
+        self.static_tyre_force / self.k_u
+    }
+
+    /// The most events any one mode has: two for a stroke-limited HVRS, two for a unilateral
+    /// tyre (landing has two guarded rows), two for bump stops.
+    pub fn max_events(&self) -> usize {
+        let stop = if self.has_node() && self.l_h.is_finite() {
+            2
+        } else {
+            0
+        };
+        stop + 2 * self.unilateral as usize + 2 * self.bump_stops.is_some() as usize
+    }
+
+    /// True when some regime change (an event) can happen in a run.
+    pub fn has_events(&self) -> bool {
+        self.modes().len() > 1
     }
 
     /// True for the HVRS layout (the node is a degree of freedom).
@@ -254,34 +381,81 @@ impl Plant {
     /// let it drift off the constraint surface over many steps).
     #[inline]
     pub fn snap(&self, x: &mut State, mode: Mode) {
-        if matches!(mode, Mode::LockedUpper | Mode::LockedLower) {
+        if mode.locked() {
             x[VH] = x[VU];
             x[ZH] = x[ZU] + mode.side() * self.l_h;
         }
     }
 
-    /// Modes this plant can be in.
+    /// Modes this plant can be in: every combination of its HVRS stop, tyre and bump-stop
+    /// regimes.
     pub fn modes(&self) -> Vec<Mode> {
-        if !self.has_node() || self.l_h.is_infinite() {
-            return vec![Mode::Free];
+        let stops: &[StopMode] = if !self.has_node() || self.l_h.is_infinite() {
+            &[StopMode::Free]
+        } else {
+            match self.end_stop {
+                EndStop::Rigid => &[StopMode::Free, StopMode::LockedUpper, StopMode::LockedLower],
+                EndStop::Compliant { .. } => &[
+                    StopMode::Free,
+                    StopMode::ContactUpper,
+                    StopMode::ContactLower,
+                ],
+            }
+        };
+        let tyres: &[TyreMode] = if self.unilateral {
+            &[TyreMode::Contact, TyreMode::Airborne]
+        } else {
+            &[TyreMode::Contact]
+        };
+        let bumps: &[BumpMode] = if self.bump_stops.is_some() {
+            &[BumpMode::Clear, BumpMode::Upper, BumpMode::Lower]
+        } else {
+            &[BumpMode::Clear]
+        };
+        let mut out = Vec::with_capacity(stops.len() * tyres.len() * bumps.len());
+        for &bump in bumps {
+            for &tyre in tyres {
+                for &stop in stops {
+                    out.push(Mode { stop, tyre, bump });
+                }
+            }
         }
-        match self.end_stop {
-            EndStop::Rigid => vec![Mode::Free, Mode::LockedUpper, Mode::LockedLower],
-            EndStop::Compliant { .. } => vec![Mode::Free, Mode::ContactUpper, Mode::ContactLower],
-        }
+        out
     }
 
     /// M, C, K and road terms of a mode at damping c_s (Eq. 4 or Eq. 10 plus the stop).
     pub fn matrix_form(&self, mode: Mode, c_s: f64) -> MatrixForm {
+        // Airborne, the tyre carries nothing: no spring, damper or road term, and the static
+        // load it carried (F_st, balanced in these equilibrium coordinates) is missing.
+        let on_road = !mode.airborne();
+        let (k_u, c_u) = if on_road {
+            (self.k_u, self.c_u)
+        } else {
+            (0.0, 0.0)
+        };
         let mut k_road = Vec3::zeros();
-        k_road[2] = self.k_u;
+        k_road[2] = k_u;
         let mut c_road = Vec3::zeros();
-        c_road[2] = self.c_u;
+        c_road[2] = c_u;
         let mut f_const = Vec3::zeros();
+        if !on_road {
+            f_const[2] -= self.static_tyre_force;
+        }
         let tyre = |v: f64| {
             let mut m = Mat3::zeros();
             m[(2, 2)] = v;
             m
+        };
+        // A bump stop beyond ±L_s: spring and damper between body and wheel, the spring's
+        // force −k (s_d − side·L_s) giving a preload +side·k·L_s on the body.
+        let bump = |k: &mut Mat3, c: &mut Mat3, f: &mut Vec3| {
+            if let (Some(b), true) = (self.bump_stops, mode.bump != BumpMode::Clear) {
+                *k += link(0, 2, b.k);
+                *c += link(0, 2, b.c);
+                let pre = mode.bump_side() * b.k * b.l_s;
+                f[0] += pre;
+                f[2] -= pre;
+            }
         };
         if !self.has_node() {
             // Eq. 4; the unused node row is a unit mass with no forces, so it stays at rest.
@@ -289,10 +463,13 @@ impl Plant {
             m[(0, 0)] += self.m_s;
             m[(2, 2)] += self.m_u;
             m[(1, 1)] = 1.0;
+            let mut c = link(0, 2, c_s) + tyre(c_u);
+            let mut k = link(0, 2, self.k_s) + tyre(k_u);
+            bump(&mut k, &mut c, &mut f_const);
             return MatrixForm {
                 m,
-                c: link(0, 2, c_s) + tyre(self.c_u),
-                k: link(0, 2, self.k_s) + tyre(self.k_u),
+                c,
+                k,
                 k_road,
                 c_road,
                 f_const,
@@ -304,13 +481,16 @@ impl Plant {
         m[(0, 0)] += self.m_s;
         m[(1, 1)] += self.m_h;
         m[(2, 2)] += self.m_u;
-        let mut c = link(0, 1, c_s) + link(1, 2, self.c_h) + tyre(self.c_u);
-        let mut k = link(0, 2, self.k_s) + link(1, 2, self.k_h) + tyre(self.k_u);
+        let mut c = link(0, 1, c_s) + link(1, 2, self.c_h) + tyre(c_u);
+        let mut k = link(0, 2, self.k_s) + link(1, 2, self.k_h) + tyre(k_u);
+        bump(&mut k, &mut c, &mut f_const);
         let mut constraint = None;
-        match mode {
-            Mode::Free => {}
-            Mode::LockedUpper | Mode::LockedLower => constraint = Some(Vec3::new(0.0, 1.0, -1.0)),
-            Mode::ContactUpper | Mode::ContactLower => {
+        match mode.stop {
+            StopMode::Free => {}
+            StopMode::LockedUpper | StopMode::LockedLower => {
+                constraint = Some(Vec3::new(0.0, 1.0, -1.0))
+            }
+            StopMode::ContactUpper | StopMode::ContactLower => {
                 if let EndStop::Compliant { k_stop, c_stop } = self.end_stop {
                     k += link(1, 2, k_stop);
                     c += link(1, 2, c_stop);
@@ -381,7 +561,12 @@ impl Plant {
         let lower = self.damper_lower_end();
         let body_acc = row(VS);
         let zr_dot = row(ZR);
-        let tyre_load = (e(ZR) - e(ZU)) * self.k_u + (zr_dot - e(VU)) * self.c_u;
+        // The dynamic tyre load F_d (the tyre force less F_st): −F_st while airborne.
+        let tyre_load = if mode.airborne() {
+            e(ONE) * -self.static_tyre_force
+        } else {
+            self.contact_tyre_load()
+        };
         let inertial_force = if self.has_node() {
             (row(VH) - row(VS)) * ((1.0 - self.split) * self.m_r)
                 + (row(VU) - row(VS)) * (self.split * self.m_r)
@@ -407,29 +592,73 @@ impl Plant {
         }
     }
 
+    /// The events that leave a mode: those of its HVRS stop, its tyre and its bump stops, each
+    /// entering the mode with that one regime changed.
     fn events(&self, mode: Mode, contact_force: &Row9) -> Vec<Event> {
-        if !self.has_node() || self.l_h.is_infinite() {
-            return Vec::new();
+        let mut out = Vec::new();
+        let ev = |row: Row9, next: Mode, impact: bool| Event {
+            row,
+            next,
+            impact,
+            guard: None,
+        };
+        if self.has_node() && self.l_h.is_finite() {
+            let s = e(ZH) - e(ZU);
+            let l = e(ONE) * self.l_h;
+            let rigid = matches!(self.end_stop, EndStop::Rigid);
+            let to = |stop: StopMode| Mode { stop, ..mode };
+            match mode.stop {
+                StopMode::Free if rigid => {
+                    out.push(ev(s - l, to(StopMode::LockedUpper), true));
+                    out.push(ev(-s - l, to(StopMode::LockedLower), true));
+                }
+                StopMode::Free => {
+                    out.push(ev(s - l, to(StopMode::ContactUpper), false));
+                    out.push(ev(-s - l, to(StopMode::ContactLower), false));
+                }
+                // The stop can only push: it lets go when the contact force would have to pull.
+                StopMode::LockedUpper => out.push(ev(*contact_force, to(StopMode::Free), false)),
+                StopMode::LockedLower => out.push(ev(-contact_force, to(StopMode::Free), false)),
+                StopMode::ContactUpper => out.push(ev(l - s, to(StopMode::Free), false)),
+                StopMode::ContactLower => out.push(ev(s + l, to(StopMode::Free), false)),
+            }
         }
-        let s = e(ZH) - e(ZU);
-        let l = e(ONE) * self.l_h;
-        let rigid = matches!(self.end_stop, EndStop::Rigid);
-        let ev = |row: Row9, next: Mode, impact: bool| Event { row, next, impact };
-        match mode {
-            Mode::Free if rigid => vec![
-                ev(s - l, Mode::LockedUpper, true),
-                ev(-s - l, Mode::LockedLower, true),
-            ],
-            Mode::Free => vec![
-                ev(s - l, Mode::ContactUpper, false),
-                ev(-s - l, Mode::ContactLower, false),
-            ],
-            // The stop can only push: it lets go when the contact force would have to pull.
-            Mode::LockedUpper => vec![ev(*contact_force, Mode::Free, false)],
-            Mode::LockedLower => vec![ev(-contact_force, Mode::Free, false)],
-            Mode::ContactUpper => vec![ev(l - s, Mode::Free, false)],
-            Mode::ContactLower => vec![ev(s + l, Mode::Free, false)],
+        if self.unilateral {
+            let to = |tyre: TyreMode| Mode { tyre, ..mode };
+            // The tyre pushes only: in contact while its deflection δ = δ_st + z_r − z_u and its
+            // force k_u δ + c_u δ̇ are both non-negative (SPEC §2).
+            let deflection = e(ZR) - e(ZU) + e(ONE) * self.static_deflection();
+            let force = self.contact_tyre_load() + e(ONE) * self.static_tyre_force;
+            match mode.tyre {
+                // Lift-off when the force would pull (with c_u > 0 it does before δ reaches 0).
+                TyreMode::Contact => out.push(ev(-force, to(TyreMode::Airborne), false)),
+                // Landing where both turn non-negative, whichever comes last.
+                TyreMode::Airborne => {
+                    out.push(Event {
+                        guard: Some(force),
+                        ..ev(deflection, to(TyreMode::Contact), false)
+                    });
+                    out.push(Event {
+                        guard: Some(deflection),
+                        ..ev(force, to(TyreMode::Contact), false)
+                    });
+                }
+            }
         }
+        if let Some(b) = self.bump_stops {
+            let sd = e(ZS) - e(ZU);
+            let l = e(ONE) * b.l_s;
+            let to = |bump: BumpMode| Mode { bump, ..mode };
+            match mode.bump {
+                BumpMode::Clear => {
+                    out.push(ev(sd - l, to(BumpMode::Upper), false));
+                    out.push(ev(-sd - l, to(BumpMode::Lower), false));
+                }
+                BumpMode::Upper => out.push(ev(l - sd, to(BumpMode::Clear), false)),
+                BumpMode::Lower => out.push(ev(sd + l, to(BumpMode::Clear), false)),
+            }
+        }
+        out
     }
 
     fn energy_forms(
@@ -453,19 +682,34 @@ impl Plant {
         let d_s = e(ZS) - e(ZU);
         let d_h = e(ZH) - e(ZU);
         let d_t = e(ZR) - e(ZU);
-        stored +=
-            d_s * d_s.transpose() * (0.5 * self.k_s) + d_t * d_t.transpose() * (0.5 * self.k_u);
+        stored += d_s * d_s.transpose() * (0.5 * self.k_s);
         let v_h = e(VH) - e(VU);
         let v_t = zr_dot - e(VU);
-        let mut dissipation =
-            damper_velocity * damper_velocity.transpose() * c_s + v_t * v_t.transpose() * self.c_u;
+        let mut dissipation = damper_velocity * damper_velocity.transpose() * c_s;
+        if mode.airborne() {
+            // The tyre's true energy is zero in the air; continuous with ½ k_u d_t² at the
+            // contact surface d_t = −δ_st: −F_st d_t − ½ k_u δ_st² (its road power is then
+            // F_d ż_r with F_d = −F_st, as the tyre-load row says).
+            let d = self.static_deflection();
+            stored += sym_outer(&d_t, &e(ONE)) * -self.static_tyre_force
+                + e(ONE) * e(ONE).transpose() * (-0.5 * self.k_u * d * d);
+        } else {
+            stored += d_t * d_t.transpose() * (0.5 * self.k_u);
+            dissipation += v_t * v_t.transpose() * self.c_u;
+        }
+        if let (Some(b), true) = (self.bump_stops, mode.bump != BumpMode::Clear) {
+            let gap = d_s - e(ONE) * (mode.bump_side() * b.l_s);
+            let v_s = e(VS) - e(VU);
+            stored += gap * gap.transpose() * (0.5 * b.k);
+            dissipation += v_s * v_s.transpose() * b.c;
+        }
         if self.has_node() {
             stored += d_h * d_h.transpose() * (0.5 * self.k_h);
             dissipation += v_h * v_h.transpose() * self.c_h;
             if let (
                 EndStop::Compliant { k_stop, c_stop },
-                Mode::ContactUpper | Mode::ContactLower,
-            ) = (self.end_stop, mode)
+                StopMode::ContactUpper | StopMode::ContactLower,
+            ) = (self.end_stop, mode.stop)
             {
                 let gap = d_h - e(ONE) * (mode.side() * self.l_h);
                 stored += gap * gap.transpose() * (0.5 * k_stop);

@@ -223,7 +223,7 @@ pub fn parse_text(d: &ParamDef, text: &str) -> Result<Value, ModelError> {
                 .to_string(),
         ),
         Kind::Flag => Value::Flag(text.parse().map_err(|_| bad("true or false"))?),
-        Kind::Path => Value::Text(text.to_string()),
+        Kind::Path | Kind::Text(_) => Value::Text(text.to_string()),
     })
 }
 
@@ -363,6 +363,7 @@ impl ValueSeed {
             match d.kind {
                 Kind::Real(_) => "a number".to_string(),
                 Kind::Path => "a file path in quotes".to_string(),
+                Kind::Text(what) => format!("{what} in quotes"),
                 k => k.describe(),
             }
         ))
@@ -403,7 +404,9 @@ impl Visitor<'_> for ValueSeed {
     fn visit_str<E: de::Error>(self, v: &str) -> Result<Value, E> {
         let d = self.0.def();
         match d.kind {
-            Kind::Word(_) | Kind::Path => parse_text(d, v).map_err(|e| E::custom(e.to_string())),
+            Kind::Word(_) | Kind::Path | Kind::Text(_) => {
+                parse_text(d, v).map_err(|e| E::custom(e.to_string()))
+            }
             _ => Err(self.wrong(&format!("\"{v}\""))),
         }
     }

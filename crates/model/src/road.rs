@@ -9,7 +9,7 @@ use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
-use crate::config::{RoadClass, RoadSpec, N0};
+use crate::config::{NoiseIntensity, RoadClass, RoadSegment, RoadSpec, N0};
 use crate::error::ModelError;
 
 /// A stream of held road inputs, one per time step.
@@ -424,7 +424,83 @@ pub fn heights(spec: &RoadSpec, dt: f64, steps: u64) -> Result<Vec<f64>, ModelEr
                 })?
         }
         RoadSpec::Flat => vec![0.0; steps as usize + 1],
+        RoadSpec::Obstacle {
+            shape,
+            height,
+            length,
+            start,
+            speed,
+        } => (0..=steps)
+            .map(|n| shape.at(speed * dt * n as f64 - start, *height, *length))
+            .collect(),
+        RoadSpec::Sequence {
+            segments,
+            speed,
+            intensity,
+            n00,
+            seed,
+        } => sequence_heights(segments, *speed, *intensity, *n00, *seed, dt, steps),
     })
+}
+
+/// Heights of a sequence road at t_n: each segment starts at the height the last one ended
+/// at; a random segment is the filtered noise of its class continued from there (one noise
+/// stream through the run, so a seed gives one road), an obstacle adds its shape, a step
+/// raises the level for what follows. Past the last segment the road stays flat.
+fn sequence_heights(
+    segments: &[RoadSegment],
+    speed: f64,
+    intensity: NoiseIntensity,
+    n00: f64,
+    seed: u64,
+    dt: f64,
+    steps: u64,
+) -> Vec<f64> {
+    let q = if intensity == NoiseIntensity::Iso {
+        0.5
+    } else {
+        1.0
+    };
+    let mut noise = FilteredNoise::new(seed, q, dt);
+    let a = 2.0 * PI * n00 * speed;
+    let decay = (-a * dt).exp();
+    let gain_a = -(-a * dt).exp_m1() / a;
+    let mut out = Vec::with_capacity(steps as usize + 1);
+    // (segment index, its start distance, the height it starts from, its random part).
+    let (mut k, mut x0, mut base, mut random) = (0usize, 0.0f64, 0.0f64, 0.0f64);
+    for n in 0..=steps {
+        let x = speed * dt * n as f64;
+        while k < segments.len() && x > x0 + segments[k].length() {
+            // The segment ends: its end height becomes the next one's start.
+            base = segment_end(&segments[k], base, random);
+            random = 0.0;
+            x0 += segments[k].length();
+            k += 1;
+        }
+        let z = match segments.get(k) {
+            None => base,
+            Some(RoadSegment::Flat(_)) => base,
+            Some(RoadSegment::Obstacle(shape, h, l)) => base + shape.at(x - x0, *h, *l),
+            Some(RoadSegment::Random(class, _)) => {
+                if n > 0 {
+                    let b = 2.0 * PI * N0 * (class.g_d_n0() * speed).sqrt();
+                    random = decay * random + gain_a * b * noise.next_input();
+                }
+                base + random
+            }
+        };
+        out.push(z);
+    }
+    out
+}
+
+/// The height a segment ends at, from the height it started at and its random part.
+fn segment_end(s: &RoadSegment, base: f64, random: f64) -> f64 {
+    match *s {
+        RoadSegment::Flat(_) => base,
+        RoadSegment::Random(..) => base + random,
+        RoadSegment::Obstacle(shape, h, l) => base + shape.at(l, h, l),
+    }
 }
 
 /// One-sided ISO 8608 displacement PSD G_d(n) of a class, m³.

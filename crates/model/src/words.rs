@@ -69,6 +69,21 @@ words! {
         Csv = "csv",
         /// A flat road (free response from the initial state).
         Flat = "flat",
+        /// A cosine bump: road.height over road.length, after road.start of flat road.
+        Bump = "bump",
+        /// A cosine pothole: road.height deep over road.length.
+        Pothole = "pothole",
+        /// A step of road.height rising over road.length (half cosine).
+        Step = "step",
+        /// Segments one after another (road.segments).
+        Sequence = "sequence",
+    }
+    /// The tyre's contact with the road.
+    TyreModel {
+        /// Linear spring and damper, always in contact (the paper's model; may pull).
+        Linear = "linear",
+        /// Pushes only: the wheel lifts off when the tyre force would pull.
+        Unilateral = "unilateral",
     }
     /// White-noise intensity convention of the filtered road (SPEC §4).
     NoiseIntensity {

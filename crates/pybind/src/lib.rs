@@ -44,8 +44,9 @@ fn config(
 fn metrics_dict<'py>(py: Python<'py>, m: &Metrics) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("samples", m.samples)?;
+    // A metric not computed (NaN) is None, as in the CLI's JSON.
     for (k, v) in m.fields(TIME) {
-        d.set_item(k, v)?;
+        d.set_item(k, (!v.is_nan()).then_some(v))?;
     }
     Ok(d)
 }
@@ -54,7 +55,7 @@ fn metrics_dict<'py>(py: Python<'py>, m: &Metrics) -> PyResult<Bound<'py, PyDict
 fn stationary_dict<'py>(py: Python<'py>, m: &Metrics) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     for (k, v) in m.fields(STAT) {
-        d.set_item(k, v)?;
+        d.set_item(k, (!v.is_nan()).then_some(v))?;
     }
     Ok(d)
 }

@@ -13,3 +13,4 @@ mod response;
 mod roads;
 mod semiactive;
 mod stops;
+mod tyre;
