@@ -153,3 +153,40 @@ def test_stationary_a_w_against_a_frequency_integration(hvrs_layout):
     assert got == pytest.approx(math.sqrt(var), rel=2e-3)
     # And the weighting matters: a_w is not σ z̈_s.
     assert got < 0.99 * hvrs.stationary_rms(preset, l_h=float("inf"), dt=1e-4)["rms_body_acc"]
+
+
+@pytest.mark.parametrize("hvrs_layout", [False, True])
+def test_bump_response_against_solve_ivp(hvrs_layout):
+    """A cosine bump (SPEC §8): the road against its formula, then the response against an
+    independent integration of the same road with scipy; peaks and the settling time from the
+    integrated signal."""
+    preset = "paper-bench" if hvrs_layout else "paper-bench-traditional"
+    road = dict(road__kind="bump", road__height=0.04, road__length=0.5, road__start=5.0)
+    kw = dict(l_h=float("inf"), t_end=4, **road)
+    run = hvrs.simulate(preset, **kw)
+    t, z = hvrs.road_profile(preset, **kw)
+    v = 60 / 3.6
+    xi = v * t - 5.0
+    want = np.where((xi >= 0) & (xi <= 0.5), 0.02 * (1 - np.cos(2 * math.pi * xi / 0.5)), 0.0)
+    np.testing.assert_allclose(z, want, rtol=0, atol=1e-15)
+    dt = t[1] - t[0]
+    slope = np.diff(z) / dt
+    A, B, info = state_space(hvrs_layout, n00=0.0)
+    n = info["n"]
+
+    def rhs(tt, x):
+        k = min(int(tt / dt), len(slope) - 1)
+        return A @ x + B * slope[k] / info["b"]
+
+    sol = scipy.integrate.solve_ivp(rhs, (0, t[-1]), np.zeros(A.shape[0]), t_eval=t, rtol=1e-11, atol=1e-13, max_step=dt)
+    xs = sol.y
+    acc = (A[n] @ xs[:, :-1]) + B[n] * slope / info["b"]
+    sd = xs[0, :-1] - xs[n - 1, :-1]
+    m = run.metrics
+    assert m["peak_body_acc"] == pytest.approx(np.max(np.abs(acc)), rel=1e-6)
+    assert m["peak_suspension_deflection"] == pytest.approx(np.max(np.abs(sd)), rel=1e-6)
+    assert m["rms_body_acc"] == pytest.approx(np.sqrt(np.mean(acc**2)), rel=1e-6)
+    above = np.nonzero(np.abs(acc) > 0.05 * np.max(np.abs(acc)))[0]
+    settle = (above[-1] + 1) * dt - 5.0 / v
+    assert m["settling_time"] == pytest.approx(settle, abs=1.5 * dt)
+    assert m["settling_time"] > 0.2

@@ -37,7 +37,7 @@ pub struct Sums<L> {
     pub wk4: L,
     /// max |a_w|.
     pub wk_peak: L,
-    /// The running mean square of a_w (exponential, τ = 1 s) at the last sample.
+    /// Σ a_w² over the last τ = 1 s of samples (the running window).
     pub wk_run: L,
     /// Its largest value.
     pub wk_run_max: L,
@@ -160,15 +160,51 @@ pub fn accumulate<L: Lane>(
     }
 }
 
-/// Adds one sample of the weighted acceleration a_w (m/s²) to the comfort sums; `alpha` is
-/// the running RMS's weight per step ([`crate::comfort::running_weight`]).
+/// The last τ = 1 s of a_w² samples, for the running RMS behind the MTVV (ISO 2631-1
+/// §6.3.1, linear integration): one slot per step, zero before the run's first sample.
+#[derive(Debug, Clone)]
+pub struct Window<L> {
+    buf: Vec<L>,
+    pos: usize,
+}
+
+impl<L: Lane> Window<L> {
+    /// A window of τ = 1 s at step dt.
+    pub fn new(dt: f64) -> Self {
+        let n = window_samples(dt);
+        Window {
+            buf: vec![L::splat(0.0); n],
+            pos: 0,
+        }
+    }
+
+    /// Puts a new square in; returns the one that leaves.
+    #[inline(always)]
+    pub fn push(&mut self, sq: L) -> L {
+        let old = std::mem::replace(&mut self.buf[self.pos], sq);
+        self.pos += 1;
+        if self.pos == self.buf.len() {
+            self.pos = 0;
+        }
+        old
+    }
+}
+
+/// Samples in the MTVV's window (τ = 1 s) at step dt, at most 10⁷.
+pub fn window_samples(dt: f64) -> usize {
+    ((crate::comfort::MTVV_TAU / dt).round().clamp(1.0, 1e7)) as usize
+}
+
+/// Adds one sample of the weighted acceleration a_w (m/s²) to the comfort sums, its square
+/// entering the running window.
 #[inline(always)]
-pub fn accumulate_wk<L: Lane>(s: &mut Sums<L>, a: L, alpha: L) {
+pub fn accumulate_wk<L: Lane>(s: &mut Sums<L>, a: L, window: &mut Window<L>) {
     let sq = a * a;
     s.wk2 = a.fma(a, s.wk2);
     s.wk4 = sq.fma(sq, s.wk4);
     s.wk_peak = a.max_abs(s.wk_peak);
-    s.wk_run = alpha.fma(s.wk_run - sq, sq);
+    let old = window.push(sq);
+    s.wk_run = (s.wk_run + sq) - old;
     s.wk_run_max = s.wk_run.max_abs(s.wk_run_max);
 }
 
@@ -186,7 +222,7 @@ pub fn comfort_metrics(s: &Sums<f64>, n: u64, dt: f64, on: bool, m: &mut Metrics
     let nf = n.max(1) as f64;
     m.rms_body_acc_wk = (s.wk2 / nf).sqrt();
     m.vdv_wk = (s.wk4 * dt).sqrt().sqrt();
-    m.mtvv_wk = s.wk_run_max.sqrt();
+    m.mtvv_wk = (s.wk_run_max / window_samples(dt) as f64).sqrt();
     m.crest_factor_wk = if m.rms_body_acc_wk > 0.0 {
         s.wk_peak / m.rms_body_acc_wk
     } else {
@@ -320,9 +356,9 @@ impl Accumulator {
         let ctx = self.info.ctx(self.n);
         self.n += 1;
         accumulate(&mut self.sums, before, y, lower, c_s, has_node, &ctx);
-        if let Some(wk) = &self.wk {
+        if let Some(wk) = self.wk.as_deref_mut() {
             let a = wk.weighted(y[3]);
-            accumulate_wk(&mut self.sums, a, wk.alpha);
+            accumulate_wk(&mut self.sums, a, &mut wk.window);
         }
         self.add_mode(before, mode);
         if let Some((share, duty)) = setting {

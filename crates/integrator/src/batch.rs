@@ -4,8 +4,9 @@
 
 use hvrs_model::comfort::NF;
 
+use crate::accumulator::Window;
 use crate::accumulator::{accumulate, accumulate_wk, passive_metrics, RunInfo, SampleCtx, Sums};
-use crate::comfort::{at_rest, running_weight, WkMode, WkStep};
+use crate::comfort::{at_rest, WkMode, WkStep};
 use crate::engine::LinearKernel;
 use crate::kernel::{step, step_rows, Cols, KR};
 use crate::lanes::{Lane, Lanes};
@@ -167,7 +168,7 @@ impl BatchLanes {
             g: self.g,
             xw: self.xw,
             step: self.wk_step,
-            alpha: Lanes::splat(running_weight(dt)),
+            window: Window::new(dt),
             w_prev: 0.0,
         };
         let warm = (warmup as usize).min(w.len());
@@ -204,7 +205,7 @@ struct FilterPass {
     g: [Lanes<LANES>; NF],
     xw: [Lanes<LANES>; NF],
     step: WkStep,
-    alpha: Lanes<LANES>,
+    window: Window<Lanes<LANES>>,
     w_prev: f64,
 }
 
@@ -219,7 +220,7 @@ impl FilterPass {
         from: usize,
         sums: &mut Sums<Lanes<LANES>>,
     ) {
-        let (step, alpha) = (self.step, self.alpha);
+        let step = self.step;
         // 0 − X_w once (the generic step computes it every step: the same bits).
         let nxw = self.xw.map(|v| Lanes::splat(0.0) - v);
         let mut g = self.g;
@@ -232,7 +233,7 @@ impl FilterPass {
                 w_prev = wn;
                 if k >= from {
                     let a = K::output(&step, &g, r);
-                    accumulate_wk(&mut s, a, alpha);
+                    accumulate_wk(&mut s, a, &mut self.window);
                 }
                 K::advance(&step, &mut g);
             }

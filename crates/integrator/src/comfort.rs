@@ -486,8 +486,8 @@ pub struct WkTrack {
     pub xw: [f64; NF],
     /// With semi-active duty levels from the damping family: X in the rank-one form.
     pub level: Option<WkLevel>,
-    /// The running RMS's weight per step.
-    pub alpha: f64,
+    /// The MTVV's running window.
+    pub window: crate::accumulator::Window<f64>,
 }
 
 impl WkTrack {
@@ -509,7 +509,7 @@ impl WkTrack {
             key,
             xw: mode.input_column(),
             level: None,
-            alpha: running_weight(dt),
+            window: crate::accumulator::Window::new(dt),
         }
     }
 
@@ -598,12 +598,6 @@ impl WkTrack {
             self.switch(to, key, z, z, 0.0, 0.0);
         }
     }
-}
-
-/// The smoothing of the running RMS behind the MTVV over one step of dt: ISO 2631-1 §6.3.1's
-/// exponential running RMS with τ = 1 s, m ← α m + (1 − α) a_w², α = e^{−dt/τ}.
-pub fn running_weight(dt: f64) -> f64 {
-    (-dt / MTVV_TAU).exp()
 }
 
 /// Integration time of the running RMS (ISO 2631-1: τ = 1 s for the MTVV), s.

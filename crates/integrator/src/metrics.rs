@@ -173,8 +173,8 @@ metrics! {
     rms_body_acc_wk: f64 ["m/s²"] "weighted acceleration a_w (ISO 2631-1)", TIME | STAT | CHANGED | OPTIONAL;
     /// Vibration dose value (∫ a_w⁴ dt)^¼ (ISO 2631-1).
     vdv_wk: f64 ["m/s^1.75"] "vibration dose value VDV", TIME | OPTIONAL;
-    /// Maximum transient vibration value: the largest 1 s running RMS of a_w (the standard's
-    /// exponential running RMS, τ = 1 s).
+    /// Maximum transient vibration value: the largest running RMS of a_w over τ = 1 s (the
+    /// standard's linear integration, zero before the first sample).
     mtvv_wk: f64 ["m/s²"] "maximum transient vibration value MTVV", TIME | OPTIONAL;
     /// Crest factor max |a_w| / a_w.
     crest_factor_wk: f64 ["–"] "crest factor of a_w", TIME | OPTIONAL;

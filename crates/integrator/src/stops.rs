@@ -12,8 +12,9 @@ use hvrs_model::plant::{Mode, State, VH, VU, ZH, ZR, ZU};
 
 use hvrs_model::comfort::NF;
 
+use crate::accumulator::Window;
 use crate::accumulator::{accumulate, accumulate_wk, Accumulator, SampleCtx, Sums};
-use crate::comfort::{running_weight, WkStep, WkTrack};
+use crate::comfort::{WkStep, WkTrack};
 use crate::engine::Engine;
 use crate::error::SimError;
 use crate::events::{advance_series, event_value, settle, At};
@@ -28,8 +29,8 @@ use crate::wk_lanes::WkLanes;
 pub const LANES: usize = 8;
 
 /// Event rows per lane screened together: the HVRS stop's two, the tyre's two and the bump
-/// stops' two at most; a batch screens only as many as its modes have.
-const ROWS: usize = 6;
+/// stops' four at most; a batch screens only as many as its modes have.
+const ROWS: usize = 8;
 
 crate::simd_dispatch! {
     #[doc = "Runs up to [`LANES`] engines that pass [`Engine::stops_batchable`] and share the damper layout, warm-up and step over the same held inputs `w` from road height `z0`; per engine, its metrics or why it stopped."]
@@ -193,7 +194,7 @@ fn run_batch_impl<K: WkLanes>(
     for l in 0..LANES {
         ctx.neg_fst.0[l] = -engines[l.min(n - 1)].info.f_st;
     }
-    let alpha = Lanes::splat(running_weight(dt));
+    let mut window = Window::<Lanes<LANES>>::new(dt);
     let any_comfort = comfort.iter().any(|&c| c);
     let mut w_prev = 0.0;
     let mut failed: Vec<Option<SimError>> = vec![None; n];
@@ -253,7 +254,7 @@ fn run_batch_impl<K: WkLanes>(
             if any_comfort {
                 // SAFETY: as above.
                 let a = unsafe { K::output(&wk_step, &g, y[3]) };
-                accumulate_wk(&mut sums, a, alpha);
+                accumulate_wk(&mut sums, a, &mut window);
             }
             for l in 0..n {
                 let xl: [f64; 7] = if acc[l].bump.is_some() {

@@ -348,14 +348,14 @@ impl Plant {
     }
 
     /// The most events any one mode has: two for a stroke-limited HVRS, two for a unilateral
-    /// tyre (landing has two guarded rows), two for bump stops.
+    /// tyre (landing has two guarded rows), four for bump stops (two per side).
     pub fn max_events(&self) -> usize {
         let stop = if self.has_node() && self.l_h.is_finite() {
             2
         } else {
             0
         };
-        stop + 2 * self.unilateral as usize + 2 * self.bump_stops.is_some() as usize
+        stop + 2 * self.unilateral as usize + 4 * self.bump_stops.is_some() as usize
     }
 
     /// True when some regime change (an event) can happen in a run.
@@ -646,16 +646,29 @@ impl Plant {
             }
         }
         if let Some(b) = self.bump_stops {
+            // A stop pushes only, like the tyre: on it while its penetration p = ±s_d − L_s and
+            // its force k p + c ṗ are both non-negative.
             let sd = e(ZS) - e(ZU);
+            let vd = e(VS) - e(VU);
             let l = e(ONE) * b.l_s;
             let to = |bump: BumpMode| Mode { bump, ..mode };
+            let pen = |side: f64| sd * side - l;
+            let force = |side: f64| pen(side) * b.k + vd * (side * b.c);
             match mode.bump {
                 BumpMode::Clear => {
-                    out.push(ev(sd - l, to(BumpMode::Upper), false));
-                    out.push(ev(-sd - l, to(BumpMode::Lower), false));
+                    for (side, next) in [(1.0, BumpMode::Upper), (-1.0, BumpMode::Lower)] {
+                        out.push(Event {
+                            guard: Some(force(side)),
+                            ..ev(pen(side), to(next), false)
+                        });
+                        out.push(Event {
+                            guard: Some(pen(side)),
+                            ..ev(force(side), to(next), false)
+                        });
+                    }
                 }
-                BumpMode::Upper => out.push(ev(l - sd, to(BumpMode::Clear), false)),
-                BumpMode::Lower => out.push(ev(sd + l, to(BumpMode::Clear), false)),
+                BumpMode::Upper => out.push(ev(-force(1.0), to(BumpMode::Clear), false)),
+                BumpMode::Lower => out.push(ev(-force(-1.0), to(BumpMode::Clear), false)),
             }
         }
         out

@@ -218,6 +218,25 @@ pub fn workloads(n: usize, t_end: &str) -> Vec<(&'static str, &'static str, Box<
             )),
         ),
         (
+            "HVRS unilateral tyre (lift-off), class E at 100 km/h, exact, batched lanes",
+            "config-steps/s",
+            Box::new(EngineGroups::new(
+                &variants(
+                    "paper-bench",
+                    &[
+                        ("l_h", "inf"),
+                        ("tyre", "unilateral"),
+                        ("class", "E"),
+                        ("speed_kmh", "100"),
+                        ("t_end", t_end),
+                    ],
+                    n / 4,
+                ),
+                hvrs_integrator::stops::LANES,
+                hvrs_integrator::stops::run_batch,
+            )),
+        ),
+        (
             "HVRS skyhook (PWM), exact, interleaved groups",
             "config-steps/s",
             Box::new(EngineGroups::new(

@@ -142,12 +142,17 @@ fn recorded_a_w_follows_the_filter_direct_form_and_its_metrics_their_definitions
     let rms = (a.iter().map(|v| v * v).sum::<f64>() / n).sqrt();
     let vdv = (a.iter().map(|v| v.powi(4)).sum::<f64>() * c.sim.dt).powf(0.25);
     let peak = a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    let alpha = (-c.sim.dt / 1.0f64).exp();
-    let (mut run, mut run_max) = (0.0f64, 0.0f64);
-    for v in &a {
-        run = alpha * run + (1.0 - alpha) * v * v;
-        run_max = run_max.max(run);
-    }
+    // The 1 s running RMS by its definition, window by window.
+    let w = (1.0 / c.sim.dt).round() as usize;
+    let run_max = (0..a.len())
+        .map(|k| {
+            a[k.saturating_sub(w - 1)..=k]
+                .iter()
+                .map(|v| v * v)
+                .sum::<f64>()
+                / w as f64
+        })
+        .fold(0.0f64, f64::max);
     for (name, got, want) in [
         ("a_w", m.rms_body_acc_wk, rms),
         ("VDV", m.vdv_wk, vdv),

@@ -194,6 +194,24 @@ fn bump_stops_limit_the_stroke_and_their_energy_balances() {
         a.residual.abs() <= 1e-9 * a.road_work.abs().max(a.dissipated),
         "{a:?}"
     );
+    // The stop only pushes: wherever a sample is on it, its force k p + c ṗ is not negative.
+    let c = cfg("paper-bench", &stops);
+    let b = c.vehicle.bump_stops.expect("fitted");
+    let mut e = Engine::new(&c).expect("engine");
+    let mut road = road::source(&c.road, c.sim.dt, c.sim.steps).expect("road");
+    let mut on = 0;
+    let mut rec = |s: &hvrs_integrator::Sample| {
+        let side = s.mode.bump_side();
+        if side != 0.0 {
+            on += 1;
+            let pen = side * (s.x[0] - s.x[2]) - b.l_s;
+            let f = b.k * pen + b.c * side * (s.x[3] - s.x[5]);
+            assert!(f >= -1e-9 * b.k * b.l_s, "pulling {f} N at t = {}", s.t);
+        }
+        Ok(())
+    };
+    e.run(road.as_mut(), Some(&mut rec), 1).expect("recorded");
+    assert!(on > 5, "{on} samples on the stops");
     // A stiff stop holds s_d nearer L_s = 0.1 m: the overshoot falls as 1/√k.
     stops.push(("k_bump", "5e7"));
     let stiff = simulate(&cfg("paper-bench", &stops))
