@@ -13,6 +13,7 @@ mod sweep;
 mod timeseries;
 
 mod error;
+mod optimize;
 mod parameters;
 
 use std::io::Write;
@@ -40,6 +41,8 @@ enum Command {
     Sweep(Box<sweep::SweepArgs>),
     /// Join shard outputs of one sweep into the file a single run would give.
     Merge(sweep::MergeArgs),
+    /// Search a design space for the best designs (NSGA-II or CMA-ES) through the sweep engine.
+    Optimize(Box<optimize::OptimizeArgs>),
     /// Frequency responses relative to road velocity (one configuration or a sweep).
     Freq(Box<freq::FreqArgs>),
     /// SVG figures from sweep, frequency-response and run files.
@@ -61,13 +64,14 @@ fn main() {
     let cli = Cli::parse();
     // A sweep stops gracefully on the first signal; every other command removes its temporary
     // files and ends.
-    if !matches!(cli.command, Command::Sweep(_)) {
+    if !matches!(cli.command, Command::Sweep(_) | Command::Optimize(_)) {
         atomic::handle_signals(None);
     }
     let result = match &cli.command {
         Command::Simulate(a) => simulate::run(a),
         Command::Sweep(a) => sweep::run(a),
         Command::Merge(a) => sweep::merge(a),
+        Command::Optimize(a) => optimize::run_cli(a),
         Command::Freq(a) => freq::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Plot(k) => plot::run(k),

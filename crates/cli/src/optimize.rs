@@ -1,0 +1,183 @@
+//! `hvrs optimize`: an optimisation problem (or the embedded default) run generation by
+//! generation through the sweep engine, with a progress line per generation (evaluations,
+//! front size, hypervolume), Ctrl-C that keeps every finished evaluation, `--resume`, and a
+//! summary of the front, the hypervolume per generation and the best per objective.
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+use std::time::Instant;
+
+use hvrs_sweep::optimize::spec::{Problem, DEFAULT_PROBLEM};
+use hvrs_sweep::optimize::{run, side_files, Progress};
+
+use crate::settings::read_toml_file;
+use crate::CliError;
+
+/// Arguments of `hvrs optimize`.
+#[derive(Debug, clap::Args)]
+pub struct OptimizeArgs {
+    /// Problem (TOML: [[variable]], [[objective]], [[constraint]]); without it, the embedded
+    /// default (k_h, c_h, L_h against the default sweep's four objectives, 600 evaluations).
+    pub spec: Option<String>,
+    /// The front (CSV); every evaluation goes to FRONT.evals.csv, the hypervolume per
+    /// generation to FRONT.history.csv.
+    #[arg(long, default_value = "front.csv")]
+    pub out: PathBuf,
+    /// Continue an interrupted run from FRONT.evals.csv (the same bytes as without the break).
+    #[arg(long)]
+    pub resume: bool,
+    /// Worker threads (default: RAYON_NUM_THREADS or all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// No progress output.
+    #[arg(long)]
+    pub quiet: bool,
+    /// Print the embedded default problem and exit.
+    #[arg(long)]
+    pub print_default: bool,
+    /// Also report the front and hypervolume of this sweep table's rows (same objectives,
+    /// constraints and reference point): what a grid of the design space reaches.
+    #[arg(long)]
+    pub compare: Option<PathBuf>,
+}
+
+/// Runs `hvrs optimize`.
+pub fn run_cli(args: &OptimizeArgs) -> Result<(), CliError> {
+    if args.print_default {
+        print!("{DEFAULT_PROBLEM}");
+        return Ok(());
+    }
+    let problem = match &args.spec {
+        Some(path) => {
+            let text = read_toml_file(path)?;
+            Problem::from_toml(&text).map_err(|e| CliError::from(e).context(path))?
+        }
+        None => Problem::default_problem(),
+    };
+    if args.threads == Some(0) {
+        return Err(CliError::input(
+            "--threads = 0 is out of range: must be ≥ 1",
+        ));
+    }
+    let mut reads: Vec<PathBuf> = args.spec.iter().map(PathBuf::from).collect();
+    reads.extend(args.compare.iter().cloned());
+    let (evals, history) = side_files(&args.out);
+    for target in [&args.out, &evals, &history] {
+        hvrs_sweep::sink::check_target(target, &reads)?;
+    }
+    let cancel = Arc::new(AtomicBool::new(false));
+    crate::atomic::handle_signals(Some(Arc::clone(&cancel)));
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.threads.unwrap_or(0))
+        .build()
+        .map_err(|e| CliError::input(format!("cannot start threads: {e}")))?;
+    let start = Instant::now();
+    if !args.quiet {
+        let _ = writeln!(
+            std::io::stderr(),
+            "hvrs optimize '{}': {}, {} variables, {} objectives, {} constraints, {} candidates × {} generations on {} threads -> {}",
+            problem.name,
+            problem.algorithm,
+            problem.variables.len(),
+            problem.objectives.len(),
+            problem.constraints.len(),
+            problem.population,
+            problem.generations + 1,
+            pool.current_num_threads(),
+            args.out.display()
+        );
+    }
+    let quiet = args.quiet;
+    let mut progress = |p: &Progress| {
+        if quiet {
+            return;
+        }
+        let _ = writeln!(
+            std::io::stderr(),
+            "generation {}/{}: {} evaluations, front {}, hypervolume {} ({:.1} s)",
+            p.generation + 1,
+            p.generations,
+            p.evaluations,
+            p.front,
+            p.hypervolume
+                .map_or("–".into(), |v| hvrs_model::fmt::significant(v, 6)),
+            start.elapsed().as_secs_f64()
+        );
+    };
+    let outcome = pool.install(|| run(&problem, &args.out, args.resume, &cancel, &mut progress))?;
+    let mut out = std::io::stdout().lock();
+    let _ = writeln!(
+        out,
+        "{} evaluations in {:.2} s ({} replayed from {}, {} screened out by the stationary RMS)",
+        outcome.evaluations,
+        start.elapsed().as_secs_f64(),
+        outcome.reused,
+        evals.display(),
+        outcome.screened
+    );
+    let names: Vec<String> = problem
+        .objectives
+        .iter()
+        .map(|g| {
+            format!(
+                "{} {}",
+                if g.higher { "max" } else { "min" },
+                g.quantity.column()
+            )
+        })
+        .collect();
+    let hv: Vec<String> = outcome
+        .history
+        .iter()
+        .map(|h| {
+            h.hypervolume
+                .map_or("–".into(), |v| hvrs_model::fmt::significant(v, 4))
+        })
+        .collect();
+    let _ = writeln!(
+        out,
+        "front: {} feasible designs over ({}) -> {}",
+        outcome.front.len(),
+        names.join(", "),
+        args.out.display()
+    );
+    let rp: Vec<String> = outcome
+        .reference_point
+        .iter()
+        .map(|v| hvrs_model::fmt::significant(*v, 5))
+        .collect();
+    let _ = writeln!(
+        out,
+        "hypervolume per generation (reference point {}): {} -> {}",
+        rp.join(", "),
+        hv.join(", "),
+        history.display()
+    );
+    if let Some(table) = &args.compare {
+        let (rows, front, hv) =
+            hvrs_sweep::optimize::table_front(&problem, table, &outcome.reference_point)?;
+        let last = outcome.history.last().and_then(|h| h.hypervolume);
+        let _ = writeln!(
+            out,
+            "{}: {rows} rows, front {front}, hypervolume {} (this run: {} after {} evaluations{})",
+            table.display(),
+            hv.map_or("–".into(), |v| hvrs_model::fmt::significant(v, 6)),
+            last.map_or("–".into(), |v| hvrs_model::fmt::significant(v, 6)),
+            outcome.evaluations,
+            match (hv, last) {
+                (Some(a), Some(b)) if a > 0.0 => format!(", {:.3} × the table's", b / a),
+                _ => String::new(),
+            }
+        );
+    }
+    for (col, v, i) in &outcome.best {
+        let _ = writeln!(
+            out,
+            "best {col:<32} {:>12}  at evaluation #{i}",
+            hvrs_model::fmt::significant(*v, 6)
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,710 @@
+//! An optimisation problem as written (TOML) and validated: the design variables with their
+//! bounds and scale, the objectives, the constraints, the algorithm and its settings. Every
+//! message names the field, the value and what is allowed.
+
+use hvrs_integrator::metrics::{STAT, TIME};
+use hvrs_integrator::{Metric, Metrics, METRICS};
+use hvrs_model::fmt::num;
+use hvrs_model::{Param, RawConfig};
+use serde::{Deserialize, Serialize};
+
+use crate::error::SweepError;
+use crate::rows::Row;
+use crate::spec::{Analysis, AxisValue, Sweep};
+
+/// The optimiser.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Algorithm {
+    /// NSGA-II, for one or more objectives.
+    Nsga2,
+    /// CMA-ES, for one objective.
+    Cmaes,
+}
+
+impl std::fmt::Display for Algorithm {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Algorithm::Nsga2 => "NSGA-II",
+            Algorithm::Cmaes => "CMA-ES",
+        })
+    }
+}
+
+/// What runs before the time domain.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Screen {
+    /// Every candidate runs in the time domain.
+    #[default]
+    None,
+    /// Candidates are ranked with the parents on their exact stationary RMS first; only those
+    /// that would survive run in the time domain.
+    Stationary,
+}
+
+/// A variable's spacing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum VarScale {
+    /// Uniform between the bounds.
+    #[default]
+    Linear,
+    /// Uniform in log10 (both bounds > 0).
+    Log,
+    /// Whole numbers between the bounds.
+    Integer,
+}
+
+/// One `[[variable]]` as written.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RawVariable {
+    /// Parameter (`k_h`, `hvrs.k_h`, `absorber.r_d`, …).
+    pub param: String,
+    /// Lower bound.
+    pub min: Option<f64>,
+    /// Upper bound.
+    pub max: Option<f64>,
+    /// Spacing.
+    pub scale: Option<VarScale>,
+    /// A choice of values instead of bounds.
+    pub values: Option<Vec<toml::Value>>,
+}
+
+/// One `[[objective]]` as written.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RawGoal {
+    /// A metric (`rms_body_acc_wk`), `stat_` for its stationary value.
+    pub metric: String,
+    /// `min` or `max` (default: the metric's own sense).
+    pub sense: Option<String>,
+}
+
+/// One `[[constraint]]` as written: `expr = "rms_suspension_deflection <= 0.012"`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RawConstraint {
+    /// `metric <= value` or `metric >= value`.
+    pub expr: String,
+}
+
+/// A problem as written.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RawProblem {
+    /// Name.
+    pub name: Option<String>,
+    /// Seed of the optimiser.
+    pub seed: Option<u64>,
+    /// nsga2 or cmaes (default: nsga2, cmaes for a single objective).
+    pub algorithm: Option<Algorithm>,
+    /// Candidates per generation.
+    pub population: Option<u64>,
+    /// Generations after the first.
+    pub generations: Option<u64>,
+    /// Stationary screening.
+    pub screen: Option<Screen>,
+    /// The analyses each candidate gets (default: time, or both when screening).
+    pub analysis: Option<Analysis>,
+    /// Hypervolume reference point, one value per objective in its unit (default: from the
+    /// first generation).
+    pub reference_point: Option<Vec<f64>>,
+    /// The configuration every candidate starts from.
+    pub baseline: RawConfig,
+    /// Overrides on the baseline for the relative changes.
+    pub reference: Option<RawConfig>,
+    /// Design variables.
+    #[serde(default, rename = "variable")]
+    pub variables: Vec<RawVariable>,
+    /// Objectives.
+    #[serde(default, rename = "objective")]
+    pub objectives: Vec<RawGoal>,
+    /// Constraints.
+    #[serde(default, rename = "constraint")]
+    pub constraints: Vec<RawConstraint>,
+}
+
+/// A validated design variable.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Variable {
+    /// Column name (as written).
+    pub name: String,
+    /// The parameter.
+    pub param: Param,
+    /// How a position u ∈ [0, 1] maps to a value.
+    pub kind: VarKind,
+}
+
+/// How a variable maps [0, 1] to values.
+#[derive(Debug, Clone, PartialEq)]
+pub enum VarKind {
+    /// lo + u (hi − lo).
+    Linear(f64, f64),
+    /// 10^(log lo + u (log hi − log lo)).
+    Log(f64, f64),
+    /// round(lo − ½ + u (hi − lo + 1)) clamped.
+    Integer(i64, i64),
+    /// The ⌊u k⌋-th of k values.
+    Choice(Vec<AxisValue>),
+}
+
+impl Variable {
+    /// The value at position u ∈ [0, 1].
+    pub fn value(&self, u: f64) -> AxisValue {
+        let u = u.clamp(0.0, 1.0);
+        match &self.kind {
+            VarKind::Linear(lo, hi) => AxisValue::Num(lo + u * (hi - lo)),
+            VarKind::Log(lo, hi) => {
+                let (a, b) = (lo.log10(), hi.log10());
+                AxisValue::Num(10f64.powf(a + u * (b - a)).clamp(*lo, *hi))
+            }
+            VarKind::Integer(lo, hi) => {
+                let span = (hi - lo + 1) as f64;
+                AxisValue::Num(((*lo as f64) + (u * span).floor()).min(*hi as f64))
+            }
+            VarKind::Choice(v) => v[((u * v.len() as f64) as usize).min(v.len() - 1)].clone(),
+        }
+    }
+}
+
+/// A validated objective or constrained quantity: a metric of the time domain or (`stat`)
+/// of the stationary analysis.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Quantity {
+    /// The metric.
+    pub metric: Metric,
+    /// Its stationary value.
+    pub stat: bool,
+}
+
+impl Quantity {
+    /// Its column name.
+    pub fn column(&self) -> String {
+        format!(
+            "{}{}",
+            if self.stat { "stat_" } else { "" },
+            self.metric.def().name
+        )
+    }
+
+    /// Its value in a row (None: not computed, or the row failed).
+    pub fn of(&self, row: &Row) -> Option<f64> {
+        let m: &Metrics = if self.stat {
+            row.stationary.as_ref()?
+        } else {
+            row.time.as_ref()?
+        };
+        Some(m.get(self.metric)).filter(|v| v.is_finite())
+    }
+}
+
+/// A validated objective.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Goal {
+    /// What.
+    pub quantity: Quantity,
+    /// True when higher is better.
+    pub higher: bool,
+}
+
+/// A validated constraint: quantity ≤ bound (`upper`) or ≥ bound.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Constraint {
+    /// What.
+    pub quantity: Quantity,
+    /// True for ≤.
+    pub upper: bool,
+    /// The bound, in the metric's unit.
+    pub bound: f64,
+}
+
+impl Constraint {
+    /// Its violation at a value, relative to the bound's size (0 when satisfied).
+    pub fn violation(&self, v: f64) -> f64 {
+        let scale = self.bound.abs().max(1e-12);
+        let over = if self.upper {
+            v - self.bound
+        } else {
+            self.bound - v
+        };
+        (over / scale).max(0.0)
+    }
+}
+
+/// A validated problem.
+#[derive(Debug, Clone)]
+pub struct Problem {
+    /// Name.
+    pub name: String,
+    /// Seed.
+    pub seed: u64,
+    /// Algorithm.
+    pub algorithm: Algorithm,
+    /// Candidates per generation.
+    pub population: usize,
+    /// Generations after the first.
+    pub generations: usize,
+    /// Screening.
+    pub screen: Screen,
+    /// Analyses.
+    pub analysis: Analysis,
+    /// Hypervolume reference point, if given.
+    pub reference_point: Option<Vec<f64>>,
+    /// Baseline.
+    pub baseline: RawConfig,
+    /// Reference overrides.
+    pub reference: Option<RawConfig>,
+    /// Variables.
+    pub variables: Vec<Variable>,
+    /// Objectives.
+    pub objectives: Vec<Goal>,
+    /// Constraints.
+    pub constraints: Vec<Constraint>,
+    /// Hash of the canonical problem (outputs carry it).
+    pub hash: u64,
+}
+
+/// Most candidates per generation and generations.
+pub const MAX_POPULATION: u64 = 100_000;
+/// Most generations.
+pub const MAX_GENERATIONS: u64 = 100_000;
+
+/// The embedded default problem: the default sweep's design space (k_h, c_h, L_h) and
+/// objectives, 600 evaluations.
+pub const DEFAULT_PROBLEM: &str = r#"
+name = "paper-bench HVRS design (k_h, c_h, L_h)"
+seed = 1
+algorithm = "nsga2"
+population = 60
+generations = 9
+[baseline]
+preset = "paper-bench"
+[reference]
+kind = "traditional"
+[[variable]]
+param = "k_h"
+min = 10000.0
+max = 120000.0
+scale = "log"
+[[variable]]
+param = "c_h"
+min = 50.0
+max = 2000.0
+scale = "log"
+[[variable]]
+param = "l_h"
+min = 0.002
+max = 0.04
+scale = "log"
+[[objective]]
+metric = "rms_body_acc"
+[[objective]]
+metric = "rms_rel_dynamic_load"
+[[objective]]
+metric = "rms_suspension_deflection"
+[[objective]]
+metric = "mean_recoverable_power"
+"#;
+
+impl Problem {
+    /// Parses and validates problem TOML.
+    pub fn from_toml(text: &str) -> Result<Problem, SweepError> {
+        let raw: RawProblem =
+            toml::from_str(text).map_err(|e| hvrs_model::raw::toml_error(text, &e))?;
+        Problem::from_raw(raw)
+    }
+
+    /// The embedded default problem.
+    pub fn default_problem() -> Problem {
+        Problem::from_toml(DEFAULT_PROBLEM).expect("the embedded default problem is valid")
+    }
+
+    /// Validates a raw problem.
+    pub fn from_raw(raw: RawProblem) -> Result<Problem, SweepError> {
+        let canonical = toml::to_string(&raw).unwrap_or_default();
+        let hash = hvrs_model::files::fnv1a(format!("hvrs-optimize-v1\n{canonical}").as_bytes());
+        let screen = raw.screen.unwrap_or_default();
+        let analysis = raw.analysis.unwrap_or(match screen {
+            Screen::Stationary => Analysis::Both,
+            Screen::None => Analysis::Time,
+        });
+        if screen == Screen::Stationary && analysis != Analysis::Both {
+            return Err(SweepError::spec(
+                "analysis",
+                "screen = \"stationary\" needs analysis = \"both\" (the stationary RMS of every candidate, the time domain of the survivors)",
+            ));
+        }
+        if raw.variables.is_empty() {
+            return Err(SweepError::spec(
+                "variable",
+                "no [[variable]]: give at least one",
+            ));
+        }
+        let mut variables: Vec<Variable> = Vec::new();
+        for (i, v) in raw.variables.iter().enumerate() {
+            let var = variable(v, i)?;
+            if let Some(j) = variables.iter().position(|w| w.param == var.param) {
+                return Err(SweepError::spec(
+                    format!("variable[{i}].param"),
+                    format!("{} is already variable[{j}]", v.param),
+                ));
+            }
+            variables.push(var);
+        }
+        if raw.objectives.is_empty() {
+            return Err(SweepError::spec(
+                "objective",
+                "no [[objective]]: give at least one",
+            ));
+        }
+        let mut objectives: Vec<Goal> = Vec::new();
+        for (i, g) in raw.objectives.iter().enumerate() {
+            let field = format!("objective[{i}]");
+            let quantity = quantity(&g.metric, analysis, &format!("{field}.metric"))?;
+            let higher = match g.sense.as_deref() {
+                None => quantity.metric.def().higher_is_better(),
+                Some("max") => true,
+                Some("min") => false,
+                Some(s) => {
+                    return Err(SweepError::spec(
+                        format!("{field}.sense"),
+                        format!("'{s}': write \"min\" or \"max\""),
+                    ))
+                }
+            };
+            if objectives.iter().any(|o| o.quantity == quantity) {
+                return Err(SweepError::spec(
+                    field,
+                    format!("{} is named twice", g.metric),
+                ));
+            }
+            objectives.push(Goal { quantity, higher });
+        }
+        let constraints = raw
+            .constraints
+            .iter()
+            .enumerate()
+            .map(|(i, c)| constraint(&c.expr, analysis, &format!("constraint[{i}].expr")))
+            .collect::<Result<Vec<_>, _>>()?;
+        let algorithm = raw.algorithm.unwrap_or(if objectives.len() == 1 {
+            Algorithm::Cmaes
+        } else {
+            Algorithm::Nsga2
+        });
+        if algorithm == Algorithm::Cmaes && objectives.len() != 1 {
+            return Err(SweepError::spec(
+                "algorithm",
+                format!(
+                    "cmaes optimises one objective; {} are given (use nsga2)",
+                    objectives.len()
+                ),
+            ));
+        }
+        let population = bounded(
+            raw.population.unwrap_or(40),
+            4,
+            MAX_POPULATION,
+            "population",
+        )?;
+        let generations = bounded(
+            raw.generations.unwrap_or(20),
+            0,
+            MAX_GENERATIONS,
+            "generations",
+        )?;
+        if let Some(r) = &raw.reference_point {
+            if r.len() != objectives.len() || r.iter().any(|v| !v.is_finite()) {
+                return Err(SweepError::spec(
+                    "reference_point",
+                    format!(
+                        "{} finite values for {} objectives: give one per objective",
+                        r.len(),
+                        objectives.len()
+                    ),
+                ));
+            }
+        }
+        let problem = Problem {
+            name: raw.name.clone().unwrap_or_else(|| "optimisation".into()),
+            seed: raw.seed.unwrap_or(1),
+            algorithm,
+            population: population as usize + (population as usize % 2),
+            generations: generations as usize,
+            screen,
+            analysis,
+            reference_point: raw.reference_point.clone(),
+            baseline: raw.baseline.clone(),
+            reference: raw.reference.clone(),
+            variables,
+            objectives,
+            constraints,
+            hash,
+        };
+        problem.check_bounds()?;
+        Ok(problem)
+    }
+
+    /// The configurations at every variable's bounds must be valid: a bound outside a
+    /// parameter's range is refused now, naming it, rather than as rows of failures.
+    fn check_bounds(&self) -> Result<(), SweepError> {
+        for (i, v) in self.variables.iter().enumerate() {
+            for (end, u) in [("min", 0.0), ("max", 1.0)] {
+                let value = v.value(u);
+                let pts = Sweep::points(
+                    "bounds",
+                    &self.baseline,
+                    self.reference.as_ref(),
+                    vec![(v.name.clone(), vec![value.clone()])],
+                    Analysis::Time,
+                )?;
+                if let Err(e) = pts.config_at(0) {
+                    let field = if matches!(v.kind, VarKind::Choice(_)) {
+                        format!("variable[{i}].values")
+                    } else {
+                        format!("variable[{i}].{end}")
+                    };
+                    return Err(SweepError::spec(
+                        field,
+                        format!("{} = {value}: {e}", v.name),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The zipped sweep that evaluates `positions` (each in [0, 1]^d) with `analysis`.
+    pub fn sweep_of(
+        &self,
+        positions: &[Vec<f64>],
+        analysis: Analysis,
+    ) -> Result<Sweep, SweepError> {
+        let columns = self
+            .variables
+            .iter()
+            .enumerate()
+            .map(|(k, v)| {
+                (
+                    v.name.clone(),
+                    positions.iter().map(|x| v.value(x[k])).collect(),
+                )
+            })
+            .collect();
+        Sweep::points(
+            &self.name,
+            &self.baseline,
+            self.reference.as_ref(),
+            columns,
+            analysis,
+        )
+    }
+}
+
+fn bounded(v: u64, lo: u64, hi: u64, field: &str) -> Result<u64, SweepError> {
+    if (lo..=hi).contains(&v) {
+        Ok(v)
+    } else {
+        Err(SweepError::spec(
+            field,
+            format!("= {v} is out of range: must be in {lo}..={hi}"),
+        ))
+    }
+}
+
+fn variable(v: &RawVariable, i: usize) -> Result<Variable, SweepError> {
+    let field = |f: &str| format!("variable[{i}].{f}");
+    let param = RawConfig::resolve_key(&v.param)
+        .map_err(|e| SweepError::spec(field("param"), e.to_string()))?;
+    let kind = match (&v.values, v.min, v.max) {
+        (Some(vs), None, None) => {
+            if vs.is_empty() {
+                return Err(SweepError::spec(
+                    field("values"),
+                    "is empty: give at least one value",
+                ));
+            }
+            VarKind::Choice(
+                vs.iter()
+                    .map(|t| match t {
+                        toml::Value::Integer(n) => AxisValue::Num(*n as f64),
+                        toml::Value::Float(x) => AxisValue::Num(*x),
+                        toml::Value::String(s) => AxisValue::Text(s.clone()),
+                        toml::Value::Boolean(b) => AxisValue::Text(b.to_string()),
+                        _ => AxisValue::Text(t.to_string()),
+                    })
+                    .collect(),
+            )
+        }
+        (Some(_), _, _) => {
+            return Err(SweepError::spec(
+                field("values"),
+                "give either values or min and max, not both",
+            ))
+        }
+        (None, Some(lo), Some(hi)) => {
+            if !(lo.is_finite() && hi.is_finite() && hi > lo) {
+                return Err(SweepError::spec(
+                    field("max"),
+                    format!(
+                        "= {}: the bounds must be finite with max > min = {}",
+                        num(hi),
+                        num(lo)
+                    ),
+                ));
+            }
+            match v.scale.unwrap_or_default() {
+                VarScale::Linear => VarKind::Linear(lo, hi),
+                VarScale::Log if lo > 0.0 => VarKind::Log(lo, hi),
+                VarScale::Log => {
+                    return Err(SweepError::spec(
+                        field("min"),
+                        format!("= {}: a log scale needs min > 0", num(lo)),
+                    ))
+                }
+                VarScale::Integer if lo.fract() == 0.0 && hi.fract() == 0.0 && hi.abs() < 1e15 => {
+                    VarKind::Integer(lo as i64, hi as i64)
+                }
+                VarScale::Integer => {
+                    return Err(SweepError::spec(
+                        field("min"),
+                        format!(
+                            "an integer variable needs whole bounds, got {} and {}",
+                            num(lo),
+                            num(hi)
+                        ),
+                    ))
+                }
+            }
+        }
+        _ => {
+            return Err(SweepError::spec(
+                field("min"),
+                "give min and max (with an optional scale), or values",
+            ))
+        }
+    };
+    Ok(Variable {
+        name: v.param.clone(),
+        param,
+        kind,
+    })
+}
+
+/// A metric name (`stat_` for the stationary value) checked against the analyses run.
+fn quantity(name: &str, analysis: Analysis, field: &str) -> Result<Quantity, SweepError> {
+    let (stat, bare) = match name.trim().strip_prefix("stat_") {
+        Some(b) => (true, b),
+        None => (false, name.trim()),
+    };
+    let metric = Metric::lookup(bare).ok_or_else(|| {
+        let known: Vec<&str> = METRICS.iter().map(|d| d.name).collect();
+        SweepError::spec(
+            field,
+            format!("'{name}' is not a metric; one of {}", known.join(", ")),
+        )
+    })?;
+    let d = metric.def();
+    let ok = if stat {
+        d.has(STAT) && matches!(analysis, Analysis::Stationary | Analysis::Both)
+    } else {
+        d.has(TIME) && matches!(analysis, Analysis::Time | Analysis::Both)
+    };
+    if !ok {
+        return Err(SweepError::spec(
+            field,
+            format!(
+                "{name} is not produced by analysis = \"{}\"",
+                match analysis {
+                    Analysis::Time => "time",
+                    Analysis::Stationary => "stationary",
+                    Analysis::Both => "both",
+                }
+            ),
+        ));
+    }
+    Ok(Quantity { metric, stat })
+}
+
+/// `metric <= value` or `metric >= value`.
+fn constraint(expr: &str, analysis: Analysis, field: &str) -> Result<Constraint, SweepError> {
+    let (name, upper, bound) = if let Some((a, b)) = expr.split_once("<=") {
+        (a, true, b)
+    } else if let Some((a, b)) = expr.split_once(">=") {
+        (a, false, b)
+    } else {
+        return Err(SweepError::spec(
+            field,
+            format!("'{expr}': write \"metric <= value\" or \"metric >= value\""),
+        ));
+    };
+    let bound: f64 = bound.trim().parse().map_err(|_| {
+        SweepError::spec(
+            field,
+            format!("'{expr}': '{}' is not a number", bound.trim()),
+        )
+    })?;
+    if !bound.is_finite() {
+        return Err(SweepError::spec(
+            field,
+            format!("'{expr}': the bound must be finite"),
+        ));
+    }
+    Ok(Constraint {
+        quantity: quantity(name, analysis, field)?,
+        upper,
+        bound,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_default_problem_is_valid_and_bad_problems_name_their_field() {
+        let p = Problem::default_problem();
+        assert_eq!(p.variables.len(), 3);
+        assert_eq!(p.objectives.len(), 4);
+        assert_eq!(p.algorithm, Algorithm::Nsga2);
+        let base = "[baseline]\npreset = \"paper-bench\"\n[[variable]]\nparam = \"k_h\"\nmin = 1e4\nmax = 1e5\n[[objective]]\nmetric = \"rms_body_acc\"\n";
+        assert_eq!(
+            Problem::from_toml(base).expect("ok").algorithm,
+            Algorithm::Cmaes
+        );
+        for (bad, words) in [
+            (base.replace("min = 1e4", "min = -1e4"), "variable[0].min"),
+            (base.replace("max = 1e5", "max = 1e3"), "variable[0].max"),
+            (base.replace("rms_body_acc", "bogus"), "objective[0].metric"),
+            (
+                format!("{base}[[constraint]]\nexpr = \"rms_suspension_deflection < 0.01\"\n"),
+                "constraint[0].expr",
+            ),
+            (format!("population = 2\n{base}"), "population"),
+        ] {
+            let e = Problem::from_toml(&bad).expect_err(words).to_string();
+            assert!(e.contains(words), "{e}");
+        }
+        let v = Variable {
+            name: "x".into(),
+            param: Param::KH,
+            kind: VarKind::Integer(1, 3),
+        };
+        let vals: Vec<String> = [0.0, 0.34, 0.67, 1.0]
+            .iter()
+            .map(|&u| v.value(u).to_string())
+            .collect();
+        assert_eq!(vals, ["1", "2", "3", "3"]);
+        let c = Constraint {
+            quantity: Quantity {
+                metric: Metric::impacts,
+                stat: false,
+            },
+            upper: true,
+            bound: 10.0,
+        };
+        assert_eq!(c.violation(5.0), 0.0);
+        assert!((c.violation(15.0) - 0.5).abs() < 1e-15);
+    }
+}
