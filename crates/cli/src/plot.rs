@@ -52,9 +52,10 @@ pub enum PlotKind {
         #[arg(long)]
         out: PathBuf,
     },
-    /// Scatter of two metrics of every ok row, Pareto-front rows highlighted.
+    /// Scatter of two metrics of every ok row, Pareto-front rows highlighted: a sweep table,
+    /// or an `hvrs optimize` front with every evaluation of FRONT.evals.csv behind it.
     Pareto {
-        /// Sweep table (CSV or Parquet).
+        /// Sweep table (CSV or Parquet) or `hvrs optimize` front.
         file: PathBuf,
         /// Metric on x.
         #[arg(long, default_value = "rms_body_acc")]
@@ -66,6 +67,14 @@ pub enum PlotKind {
         /// the sweep's own front file when it is there, else the schema's four).
         #[arg(long, value_delimiter = ',')]
         objectives: Vec<String>,
+        /// Output SVG.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Hypervolume of an `hvrs optimize` front against evaluations, from FRONT.history.csv.
+    Convergence {
+        /// The front written by `hvrs optimize --out` (or its .history.csv).
+        file: PathBuf,
         /// Output SVG.
         #[arg(long)]
         out: PathBuf,
@@ -294,6 +303,7 @@ pub fn run(kind: &PlotKind) -> Result<(), CliError> {
         PlotKind::Freq { file, out, .. }
         | PlotKind::Heatmap { file, out, .. }
         | PlotKind::Pareto { file, out, .. }
+        | PlotKind::Convergence { file, out }
         | PlotKind::Series { file, out, .. } => (file, out),
     };
     check_output(out, std::slice::from_ref(file), &["svg"])?;
@@ -319,6 +329,7 @@ pub fn run(kind: &PlotKind) -> Result<(), CliError> {
             objectives,
             out,
         } => plot_pareto(file, x, y, objectives, out),
+        PlotKind::Convergence { file, out } => plot_convergence(file, out),
         PlotKind::Series { file, columns, out } => plot_series(file, columns, out),
     }
 }
@@ -490,6 +501,9 @@ fn plot_pareto(
     objectives: &[String],
     out: &Path,
 ) -> Result<(), CliError> {
+    if is_optimize_front(file) {
+        return plot_optimize_front(file, x, y, out);
+    }
     let t = Columns::read_sweep(file, &[x, y, "status", "index"])?;
     let (vx, vy) = (t.numeric(x)?, t.numeric(y)?);
     let front_file = hvrs_sweep::summary::pareto_path(file);
@@ -517,8 +531,55 @@ fn plot_pareto(
             fr.push((vx[k], vy[k]));
         }
     }
-    let svg = line_plot(
-        &format!("{} configurations, Pareto front highlighted", all.len()),
+    let title = format!("{} configurations, Pareto front highlighted", all.len());
+    save(out, &scatter(&title, x, y, all, fr, "all ok"), file)
+}
+
+/// Whether a table is the front written by `hvrs optimize` (its first line says so).
+fn is_optimize_front(path: &Path) -> bool {
+    use std::io::{BufRead, Read};
+    let mut first = String::new();
+    let _ = std::fs::File::open(path)
+        .map(|f| std::io::BufReader::new(f.take(4096)).read_line(&mut first));
+    first.starts_with("# hvrs-sweep v1 optimize ") && first.trim_end().ends_with(" front")
+}
+
+/// An optimiser's front over every evaluation it made (FRONT.evals.csv when it is there).
+fn plot_optimize_front(file: &Path, x: &str, y: &str, out: &Path) -> Result<(), CliError> {
+    let ok_points = |t: &Columns| -> Result<Vec<(f64, f64)>, CliError> {
+        let (vx, vy) = (t.numeric(x)?, t.numeric(y)?);
+        let status = t.text("status");
+        Ok((0..vx.len())
+            .filter(|&k| status[k] == "ok")
+            .map(|k| (vx[k], vy[k]))
+            .collect())
+    };
+    let front = ok_points(&Columns::read_sweep(file, &[x, y, "status"])?)?;
+    let (evals_file, _) = hvrs_sweep::optimize::side_files(file);
+    let all = if evals_file.is_file() {
+        ok_points(&Columns::read_sweep(&evals_file, &[x, y, "status"])?)?
+    } else {
+        Vec::new()
+    };
+    let title = format!(
+        "{} evaluations, the optimiser's front of {} designs highlighted",
+        all.len(),
+        front.len()
+    );
+    save(out, &scatter(&title, x, y, all, front, "evaluated"), file)
+}
+
+/// A scatter of all points with the front's points over them.
+fn scatter(
+    title: &str,
+    x: &str,
+    y: &str,
+    all: Vec<(f64, f64)>,
+    front: Vec<(f64, f64)>,
+    all_name: &str,
+) -> String {
+    line_plot(
+        title,
         &Axis {
             label: label(x),
             log: false,
@@ -529,16 +590,54 @@ fn plot_pareto(
         },
         &[
             Series {
-                name: "all ok".into(),
+                name: all_name.into(),
                 points: all,
                 scatter: true,
             },
             Series {
                 name: "Pareto front".into(),
-                points: fr,
+                points: front,
                 scatter: true,
             },
         ],
+        &[],
+    )
+}
+
+/// The hypervolume of an optimiser's front after each generation, against evaluations.
+fn plot_convergence(file: &Path, out: &Path) -> Result<(), CliError> {
+    let history = if file.to_string_lossy().ends_with(".history.csv") {
+        file.to_path_buf()
+    } else {
+        hvrs_sweep::optimize::side_files(file).1
+    };
+    if !history.is_file() {
+        return Err(CliError::input(format!(
+            "{} is not there: give the front written by hvrs optimize --out (its history is read beside it)",
+            history.display()
+        )));
+    }
+    let t = Columns::read(&history, &["evaluations", "hypervolume"])?;
+    let points: Vec<(f64, f64)> = t
+        .numeric("evaluations")?
+        .into_iter()
+        .zip(t.numeric("hypervolume")?)
+        .collect();
+    let svg = line_plot(
+        &format!("hypervolume after each of {} generations", points.len()),
+        &Axis {
+            label: "evaluations".into(),
+            log: false,
+        },
+        &Axis {
+            label: "hypervolume of the front".into(),
+            log: false,
+        },
+        &[Series {
+            name: "front".into(),
+            points,
+            scatter: false,
+        }],
         &[],
     );
     save(out, &svg, file)

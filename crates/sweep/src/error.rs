@@ -11,7 +11,7 @@ use hvrs_model::ModelError;
 #[derive(Debug, Clone, thiserror::Error)]
 pub enum SweepError {
     /// A sweep-spec field out of range or malformed.
-    #[error("{field}: {message}")]
+    #[error("{field}{}{message}", if message.starts_with("= ") { " " } else { ": " })]
     Spec {
         /// Dotted field, e.g. `axis[2].count`.
         field: String,

@@ -352,7 +352,7 @@ fn bad_specs_are_refused_naming_the_field() {
     let cases = [
         ("[[axis]]\nparam = \"k_x\"\nvalues = [1.0]\n", "unknown parameter 'k_x'"),
         ("[[axis]]\nparam = \"k_h\"\nvalues = []\n", "axis[0].values: is empty"),
-        ("[[axis]]\nparam = \"k_h\"\nstart = 1.0\nstop = 2.0\ncount = 0\n", "axis[0].count: = 0"),
+        ("[[axis]]\nparam = \"k_h\"\nstart = 1.0\nstop = 2.0\ncount = 0\n", "axis[0].count = 0"),
         ("[[axis]]\nparam = \"k_h\"\nstart = 2.0\nstop = 1.0\nstep = 0.5\n", "the range would be empty"),
         ("[[axis]]\nparam = \"k_h\"\nstart = -1000.0\nstop = 1000.0\ncount = 3\n", "hvrs.k_h = -1000"),
         ("[[axis]]\nparam = \"k_h\"\nstart = 0.0\nstop = 1000.0\ncount = 3\nscale = \"log\"\n", "needs start, stop > 0"),

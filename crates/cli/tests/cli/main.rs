@@ -4,6 +4,7 @@
 
 mod common;
 mod guarantees;
+mod optimize;
 mod reliability;
 mod reproduce;
 mod simulate;

@@ -147,7 +147,7 @@ const TABLE: &[(&str, &str)] = &[
         "sweep {D}/huge.toml --out {D}/o.csv",
         "1000000000 configurations",
     ),
-    ("sweep {D}/zero_count.toml --out {D}/o.csv", "count: = 0"),
+    ("sweep {D}/zero_count.toml --out {D}/o.csv", "count = 0"),
     (
         "sweep {D}/bad_axis.toml --out {D}/o.csv",
         "unknown parameter 'k_q'",

@@ -274,6 +274,8 @@ pub const MAX_GENERATIONS: u64 = 100_000;
 /// The embedded default problem: the default sweep's design space (k_h, c_h, L_h) and
 /// objectives, 600 evaluations.
 pub const DEFAULT_PROBLEM: &str = r#"
+# The default sweep's design space and objectives, searched by NSGA-II: 60 candidates in the
+# first generation and in each of 9 more, 600 evaluations in all.
 name = "paper-bench HVRS design (k_h, c_h, L_h)"
 seed = 1
 algorithm = "nsga2"
@@ -548,8 +550,9 @@ fn variable(v: &RawVariable, i: usize) -> Result<Variable, SweepError> {
                 return Err(SweepError::spec(
                     field("max"),
                     format!(
-                        "= {}: the bounds must be finite with max > min = {}",
+                        "= {} for {}: the bounds must be finite with max > min = {}",
                         num(hi),
+                        v.param,
                         num(lo)
                     ),
                 ));
@@ -560,7 +563,7 @@ fn variable(v: &RawVariable, i: usize) -> Result<Variable, SweepError> {
                 VarScale::Log => {
                     return Err(SweepError::spec(
                         field("min"),
-                        format!("= {}: a log scale needs min > 0", num(lo)),
+                        format!("= {} for {}: a log scale needs min > 0", num(lo), v.param),
                     ))
                 }
                 VarScale::Integer if lo.fract() == 0.0 && hi.fract() == 0.0 && hi.abs() < 1e15 => {

@@ -1,0 +1,282 @@
+//! `hvrs optimize` as a user drives it: the same front whatever the thread count, a killed
+//! run resumed to the same bytes, no evaluation file overwritten, bad problems named by field.
+
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+use crate::common::{bin, hvrs, listing, tmpdir};
+
+/// A small problem: three variables, two objectives and a constraint, 2 s runs,
+/// 16 candidates × 6 generations.
+const SMALL: &str = r#"
+name = "small"
+seed = 7
+population = 16
+generations = 5
+[baseline]
+preset = "paper-bench"
+sim.t_end = 2.0
+[[variable]]
+param = "k_h"
+min = 10000.0
+max = 120000.0
+scale = "log"
+[[variable]]
+param = "c_h"
+min = 50.0
+max = 2000.0
+scale = "log"
+[[variable]]
+param = "l_h"
+values = [0.005, 0.01, 0.02]
+[[objective]]
+metric = "rms_body_acc"
+[[objective]]
+metric = "mean_recoverable_power"
+sense = "max"
+[[constraint]]
+expr = "rms_suspension_deflection <= 0.02"
+"#;
+
+fn s(p: &Path) -> &str {
+    p.to_str().expect("utf-8 path")
+}
+
+fn read(p: &Path) -> Vec<u8> {
+    std::fs::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+/// Runs the small problem into `dir/name.csv` with `threads`, returning the three files.
+fn optimise(dir: &Path, name: &str, threads: &str, extra: &[&str]) -> [Vec<u8>; 3] {
+    let spec = dir.join("small.toml");
+    std::fs::write(&spec, SMALL).expect("spec");
+    let out = dir.join(format!("{name}.csv"));
+    let mut args = vec![
+        "optimize",
+        s(&spec),
+        "--out",
+        s(&out),
+        "--threads",
+        threads,
+        "--quiet",
+    ];
+    args.extend_from_slice(extra);
+    let o = hvrs(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    [
+        read(&out),
+        read(&dir.join(format!("{name}.evals.csv"))),
+        read(&dir.join(format!("{name}.history.csv"))),
+    ]
+}
+
+#[test]
+fn the_front_is_the_same_bytes_on_one_and_two_threads_and_satisfies_its_constraint() {
+    let d = tmpdir("opt-threads");
+    let one = optimise(&d, "one", "1", &[]);
+    let two = optimise(&d, "two", "2", &[]);
+    assert!(one == two, "files differ between 1 and 2 threads");
+    let front = String::from_utf8_lossy(&one[0]).into_owned();
+    let evals = String::from_utf8_lossy(&one[1]).into_owned();
+    // 16 × 6 evaluations, each a row (after the comment and header lines).
+    let rows = evals.lines().filter(|l| !l.starts_with('#')).count() - 1;
+    assert_eq!(rows, 96, "{evals}");
+    let mut lines = front.lines().filter(|l| !l.starts_with('#'));
+    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+    let col = |name: &str| {
+        header
+            .iter()
+            .position(|h| *h == name)
+            .unwrap_or_else(|| panic!("no {name} in {header:?}"))
+    };
+    let (sd, lh) = (col("rms_suspension_deflection"), col("l_h"));
+    let mut n = 0;
+    for l in lines {
+        let f: Vec<&str> = l.split(',').collect();
+        let v: f64 = f[sd].parse().expect("number");
+        assert!(v <= 0.02, "infeasible design on the front: {l}");
+        let l_h: f64 = f[lh].parse().expect("number");
+        assert!(
+            [0.005, 0.01, 0.02].contains(&l_h),
+            "l_h {l_h} not a listed value"
+        );
+        n += 1;
+    }
+    assert!(n >= 3, "front of {n} designs");
+    let history = String::from_utf8_lossy(&one[2]).into_owned();
+    let hv: Vec<f64> = history
+        .lines()
+        .skip(1)
+        .filter_map(|l| l.split(',').nth(2).and_then(|v| v.parse().ok()))
+        .collect();
+    assert_eq!(hv.len(), 6, "{history}");
+    assert!(
+        hv.windows(2).all(|w| w[1] >= w[0]),
+        "hypervolume fell: {hv:?}"
+    );
+}
+
+#[test]
+fn the_front_and_its_convergence_are_plotted() {
+    let d = tmpdir("opt-plot");
+    optimise(&d, "p", "2", &[]);
+    let front = d.join("p.csv");
+    for (kind, svg) in [("pareto", "pareto.svg"), ("convergence", "conv.svg")] {
+        let out = d.join(svg);
+        let o = hvrs(&["plot", kind, s(&front), "--out", s(&out)]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let text = std::fs::read_to_string(&out).expect("svg");
+        assert!(text.contains("<svg"), "{kind}: {text}");
+    }
+    let pareto = std::fs::read_to_string(d.join("pareto.svg")).expect("svg");
+    assert!(pareto.contains("96 evaluations"), "{pareto}");
+    let conv = std::fs::read_to_string(d.join("conv.svg")).expect("svg");
+    assert!(conv.contains("each of 6 generations"), "{conv}");
+    // A sweep table is not an optimiser's history.
+    std::fs::remove_file(d.join("p.history.csv")).expect("rm");
+    let o = hvrs(&[
+        "plot",
+        "convergence",
+        s(&front),
+        "--out",
+        s(&d.join("c2.svg")),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("history"));
+}
+
+#[test]
+fn a_killed_or_truncated_run_resumes_to_the_same_bytes() {
+    let d = tmpdir("opt-resume");
+    let whole = optimise(&d, "whole", "2", &[]);
+    // Truncated evaluations (cut inside a row), then --resume.
+    let evals = d.join("cut.evals.csv");
+    let cut = &whole[1][..whole[1].len() * 3 / 5];
+    std::fs::write(&evals, cut).expect("write");
+    let resumed = optimise(&d, "cut", "1", &["--resume"]);
+    assert!(
+        resumed == whole,
+        "resumed files differ from the uninterrupted ones"
+    );
+    // Killed while it runs (once some generations are on disk), then resumed.
+    let spec = d.join("small.toml");
+    let long = SMALL
+        .replace("generations = 5", "generations = 60")
+        .replace("sim.t_end = 2.0", "sim.t_end = 10.0");
+    std::fs::write(&spec, &long).expect("spec");
+    let full = d.join("full.csv");
+    let o = hvrs(&["optimize", s(&spec), "--out", s(&full), "--quiet"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let killed = d.join("killed.csv");
+    let killed_evals = d.join("killed.evals.csv");
+    let mut child = Command::new(bin())
+        .args(["optimize", s(&spec), "--out", s(&killed), "--quiet"])
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("spawn");
+    let rows = |p: &Path| {
+        std::fs::read_to_string(p)
+            .map(|t| t.lines().count())
+            .unwrap_or(0)
+    };
+    let waited = std::time::Instant::now();
+    while rows(&killed_evals) < 40 && waited.elapsed() < Duration::from_secs(60) {
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+    assert!(!killed.exists(), "the run finished before it was killed");
+    let o = hvrs(&[
+        "optimize",
+        s(&spec),
+        "--out",
+        s(&killed),
+        "--quiet",
+        "--resume",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for ext in ["csv", "evals.csv", "history.csv"] {
+        let a = read(&d.join(format!("full.{ext}")));
+        let b = read(&d.join(format!("killed.{ext}")));
+        assert!(a == b, "killed.{ext} differs after --resume");
+    }
+}
+
+#[test]
+fn existing_evaluations_are_never_overwritten_and_a_changed_problem_is_refused() {
+    let d = tmpdir("opt-refuse");
+    let first = optimise(&d, "f", "2", &[]);
+    let spec = d.join("small.toml");
+    let o = hvrs(&[
+        "optimize",
+        s(&spec),
+        "--out",
+        s(&d.join("f.csv")),
+        "--quiet",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("--resume"), "{err}");
+    assert_eq!(
+        read(&d.join("f.evals.csv")),
+        first[1],
+        "evaluations changed"
+    );
+    // The same file resumed under another problem: refused, nothing changed.
+    std::fs::write(&spec, SMALL.replace("seed = 7", "seed = 8")).expect("spec");
+    let o = hvrs(&[
+        "optimize",
+        s(&spec),
+        "--out",
+        s(&d.join("f.csv")),
+        "--quiet",
+        "--resume",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert_eq!(
+        read(&d.join("f.evals.csv")),
+        first[1],
+        "evaluations changed"
+    );
+    // The problem itself as --out: refused before anything runs.
+    let o = hvrs(&["optimize", s(&spec), "--out", s(&spec)]);
+    assert_eq!(o.status.code(), Some(2));
+    let before = listing(&d);
+    assert!(before.iter().all(|n| !n.contains(".tmp")), "{before:?}");
+}
+
+#[test]
+fn bad_problems_name_the_field_the_value_and_the_range() {
+    let d = tmpdir("opt-bad");
+    let cases: [(&str, &str, &str); 7] = [
+        ("population = 16", "population = 2", "population"),
+        ("min = 50.0", "min = -50.0", "c_h"),
+        (
+            "scale = \"log\"\n[[variable]]\nparam = \"c_h\"",
+            "scale = \"cubic\"\n[[variable]]\nparam = \"c_h\"",
+            "cubic",
+        ),
+        (
+            "metric = \"rms_body_acc\"",
+            "metric = \"rms_body_ac\"",
+            "rms_body_ac",
+        ),
+        ("sense = \"max\"", "sense = \"most\"", "sense"),
+        ("<= 0.02", "<= zero", "constraint"),
+        ("param = \"l_h\"", "param = \"k_h\"", "k_h"),
+    ];
+    for (i, (from, to, field)) in cases.iter().enumerate() {
+        assert!(SMALL.contains(from), "case {i}: {from}");
+        let spec = d.join(format!("bad{i}.toml"));
+        std::fs::write(&spec, SMALL.replacen(from, to, 1)).expect("spec");
+        let out = d.join(format!("bad{i}.csv"));
+        let o = hvrs(&["optimize", s(&spec), "--out", s(&out), "--quiet"]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "case {i}: {err}");
+        // One line of message (a TOML syntax error adds the source line under it).
+        let first = err.lines().next().unwrap_or_default();
+        assert!(first.contains(field), "case {i} should name {field}: {err}");
+        assert!(!out.exists(), "case {i} wrote {}", out.display());
+    }
+}
