@@ -17,6 +17,7 @@ use numpy::{IntoPyArray, PyReadonlyArray1};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
+mod design;
 mod errors;
 
 /// A whole number argument ≥ `min`, from a Python int of any size (a negative or huge value is
@@ -312,7 +313,6 @@ fn sweep<'py>(
         }
         None => None,
     };
-    let threads = threads.map(|t| whole("threads", t, 1, 4096)).transpose()?;
     let window = whole("window", window, 1, u64::MAX as i128)?;
     let range = hvrs_sweep::driver::shard_range(s.count, shard);
     hvrs_model::limits::check_buffer(
@@ -324,26 +324,41 @@ fn sweep<'py>(
         "run it with `hvrs sweep` into a file, or take a shard=(i, n) at a time",
     )
     .map_err(|e| errors::argument(e.to_string()))?;
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads.unwrap_or(0) as usize)
-        .build()
-        .map_err(|e| errors::InternalError::new_err(format!("cannot start threads: {e}")))?;
-    let cols = columns(&s);
-    let lay = layout(&s);
-    let mut data: Vec<Vec<Cell>> =
-        vec![Vec::with_capacity((range.end - range.start) as usize); cols.len()];
+    let pool = pool(threads)?;
     // The shared road and the reference are computed once for the whole sweep.
     let prepared = py
         .detach(|| pool.install(|| Prepared::new(&s)))
         .map_err(|e| errors::sweep(&e))?;
+    table(py, &pool, &s, &prepared, range, window, 64, &mut |_| ())
+}
+
+/// The rows `range` of a prepared sweep as {"columns", "data": {column: ndarray | list},
+/// "reference"}, computed a window of rows at a time with the GIL released, checking for
+/// Ctrl-C between windows; `each` sees every row as it comes.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn table<'py>(
+    py: Python<'py>,
+    pool: &rayon::ThreadPool,
+    s: &Sweep,
+    prepared: &Prepared,
+    range: std::ops::Range<u64>,
+    window: u64,
+    chunk: u64,
+    each: &mut dyn FnMut(&hvrs_sweep::rows::Row),
+) -> PyResult<Bound<'py, PyDict>> {
+    let cols = columns(s);
+    let lay = layout(s);
+    let mut data: Vec<Vec<Cell>> =
+        vec![Vec::with_capacity((range.end - range.start) as usize); cols.len()];
     let mut start = range.start;
     while start < range.end {
         let end = (start + window).min(range.end);
-        let rows = py.detach(|| pool.install(|| prepared.rows(start..end, 64)));
+        let rows = py.detach(|| pool.install(|| prepared.rows(start..end, chunk)));
         for row in &rows {
+            each(row);
             for (c, cell) in data
                 .iter_mut()
-                .zip(cells(&s, &lay, row, &prepared.reference))
+                .zip(cells(s, &lay, row, &prepared.reference))
             {
                 c.push(cell);
             }
@@ -387,6 +402,15 @@ fn sweep<'py>(
     Ok(out)
 }
 
+/// A thread pool of `threads` (None: RAYON_NUM_THREADS or all cores).
+pub(crate) fn pool(threads: Option<i128>) -> PyResult<rayon::ThreadPool> {
+    let threads = threads.map(|t| whole("threads", t, 1, 4096)).transpose()?;
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.unwrap_or(0) as usize)
+        .build()
+        .map_err(|e| errors::InternalError::new_err(format!("cannot start threads: {e}")))
+}
+
 /// The instruction set the engine's run-time dispatch uses on this CPU.
 #[pyfunction]
 fn instruction_set() -> &'static str {
@@ -406,6 +430,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sweep_info, m)?)?;
     m.add_function(wrap_pyfunction!(sweep, m)?)?;
     m.add_function(wrap_pyfunction!(instruction_set, m)?)?;
+    design::register(m)?;
     m.add("DEFAULT_SWEEP", hvrs_sweep::spec::DEFAULT_SWEEP)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     errors::register(m)?;

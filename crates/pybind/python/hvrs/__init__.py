@@ -47,10 +47,16 @@ __all__ = [
     "sweep",
     "sweep_info",
     "DEFAULT_SWEEP",
+    "evaluate",
+    "optimize",
+    "Optimization",
+    "DEFAULT_PROBLEM",
     "instruction_set",
 ]
 
 DEFAULT_SWEEP: str = _core.DEFAULT_SWEEP
+#: The embedded default optimisation problem of ``hvrs optimize`` (TOML).
+DEFAULT_PROBLEM: str = _core.DEFAULT_PROBLEM
 
 
 def _text(v: Any) -> str:
@@ -215,10 +221,13 @@ def sweep(
     returns the same rows, bit for bit, as ``hvrs sweep`` writes: a DataFrame, or a dict of
     numpy arrays with ``as_pandas=False``. ``threads`` defaults to RAYON_NUM_THREADS or all cores.
     Ctrl-C raises KeyboardInterrupt within about a second."""
-    if spec is not None and not ("\n" in spec or "=" in spec):
-        with open(spec, encoding="utf-8") as fh:
-            spec = fh.read()
+    spec = _spec_text(spec)
     out = _core.sweep(spec, shard=shard, threads=threads)
+    return _frame(out, as_pandas)
+
+
+def _frame(out: Dict[str, Any], as_pandas: bool) -> Any:
+    """A table from the engine ({"columns", "data", "reference"}) as a DataFrame or a dict."""
     data = {c: (np.asarray(v) if isinstance(v, list) else v) for c, v in out["data"].items()}
     if "index" in data:
         data["index"] = data["index"].astype(np.int64)
@@ -229,3 +238,164 @@ def sweep(
     df = pd.DataFrame({c: data[c] for c in out["columns"]})
     df.attrs["reference"] = out["reference"]
     return df
+
+
+def _spec_text(spec: Optional[str]) -> Optional[str]:
+    """TOML text as given, or the text of a .toml file named by a path."""
+    if spec is not None and not ("\n" in spec or "=" in spec):
+        with open(spec, encoding="utf-8") as fh:
+            return fh.read()
+    return spec
+
+
+def _column(name: str, values: Any) -> Any:
+    a = np.asarray(values)
+    if a.ndim != 1:
+        raise ArgumentError(f"points['{name}']: expected a 1-D column of values, got shape {a.shape}")
+    if a.dtype.kind in "iuf":
+        return np.ascontiguousarray(a, dtype=np.float64)
+    return [_text(v.item() if hasattr(v, "item") else v) for v in a]
+
+
+def evaluate(
+    base: ConfigLike = None,
+    points: Any = None,
+    *,
+    analysis: str = "time",
+    reference: ConfigLike = None,
+    threads: Optional[int] = None,
+    as_pandas: bool = True,
+) -> Any:
+    """Evaluates design points through the batched engine (SIMD lanes, all threads, GIL
+    released) and returns one row per point, in order, exactly as a zipped sweep of them:
+    the parameter columns, ``status`` and every metric (SI units).
+
+    ``base`` is the configuration the points change (a preset, TOML, a dict or a Config);
+    ``points`` a DataFrame or a dict of equal-length arrays, one per parameter, e.g.
+    ``{"k_h": [2e4, 4e4], "c_h": [300, 600]}``. A point outside a parameter's range is a row
+    whose status says why, not an exception. ``analysis`` is ``"time"``, ``"stationary"``
+    (exact stationary RMS, microseconds each) or ``"both"``; ``reference`` the configuration
+    the relative changes are against (default: ``base``).
+
+    >>> rows = hvrs.evaluate("paper-bench", {"k_h": [2e4, 4e4], "t_end": [2.0, 2.0]})
+    >>> list(rows["status"])
+    ['ok', 'ok']
+    """
+    if points is None:
+        raise ArgumentError("points: give a DataFrame or a dict of arrays, one per parameter")
+    names = [str(c) for c in points.keys()]
+    columns = [_column(n, points[c]) for n, c in zip(names, points.keys())]
+    cfg = _config(base, {})
+    ref = None if reference is None else _args(_config(reference, {}))
+    out = _core.evaluate(names, columns, *_args(cfg), reference=ref, analysis_name=analysis, threads=threads)
+    return _frame(out, as_pandas)
+
+
+@dataclass
+class Optimization:
+    """What ``hvrs.optimize`` found: the front, every evaluation, the hypervolume per
+    generation, the best value of each objective and the files written."""
+
+    front: Any
+    evaluations: Any
+    history: Any
+    reference_point: List[float]
+    best: Dict[str, Tuple[float, int]]
+    files: List[str]
+    reused: int = 0
+
+
+def _read_table(path: str) -> Any:
+    import pandas as pd
+
+    with open(path, encoding="utf-8") as fh:
+        skip = 0
+        for line in fh:
+            if not line.startswith("#"):
+                break
+            skip += 1
+    return pd.read_csv(path, skiprows=skip, keep_default_na=False, na_values=[""])
+
+
+def optimize(
+    spec: Optional[str] = None,
+    *,
+    out: Optional[str] = None,
+    resume: bool = False,
+    threads: Optional[int] = None,
+    progress: Any = False,
+) -> Optimization:
+    """Runs ``hvrs optimize`` on a problem (TOML text or a path; None: the embedded default,
+    :data:`DEFAULT_PROBLEM`) and returns the front, every evaluation and the hypervolume per
+    generation as DataFrames, the same bytes as the CLI writes for the same seed on any
+    thread count. With ``out`` the files stay (``out``, ``.evals.csv``, ``.history.csv``) and
+    ``resume=True`` continues an interrupted run; without it they go to a temporary folder.
+    ``progress`` is True (a tqdm bar when tqdm is installed, else a line per generation) or a
+    callable ``f(generation, generations, evaluations, front_size, hypervolume)``.
+
+    >>> result = hvrs.optimize()          # 600 evaluations of the default problem, ~1 s
+    >>> result.front[["k_h", "c_h", "l_h", "rms_body_acc"]].head()
+    """
+    import os
+    import tempfile
+
+    text = _spec_text(spec)
+    callback = _progress(progress, "hvrs optimize")
+    with tempfile.TemporaryDirectory(prefix="hvrs-optimize-") as tmp:
+        path = out if out is not None else os.path.join(tmp, "front.csv")
+        try:
+            r = _core.optimize(path, spec=text, resume=resume, threads=threads, progress=callback)
+        finally:
+            close = getattr(callback, "close", None)
+            if close is not None:
+                close()
+        files = [str(f) for f in r["files"]]
+        front, evals, history = (_read_table(f) for f in files)
+    return Optimization(
+        front=front,
+        evaluations=evals,
+        history=history,
+        reference_point=list(r["reference_point"]),
+        best={c: (v, i) for c, v, i in r["best"]},
+        files=files if out is not None else [],
+        reused=r["reused"],
+    )
+
+
+class _Bar:
+    """Progress per generation: a tqdm bar (terminal or Jupyter) when tqdm is there."""
+
+    def __init__(self, what: str) -> None:
+        self.what = what
+        self.bar: Any = None
+
+    def __call__(self, generation: int, generations: int, evaluations: int, front: int, hv: Optional[float]) -> None:
+        if self.bar is None:
+            try:
+                from tqdm.auto import tqdm
+
+                self.bar = tqdm(total=generations, desc=self.what, unit="gen")
+            except ImportError:
+                self.bar = False
+        text = f"{evaluations} evaluations, front {front}, hypervolume {hv:.6g}" if hv is not None else f"{evaluations} evaluations, front {front}"
+        if self.bar:
+            self.bar.set_postfix_str(text, refresh=False)
+            self.bar.update(1)
+        else:
+            import sys
+
+            print(f"{self.what}: generation {generation + 1}/{generations}: {text}", file=sys.stderr)
+
+    def close(self) -> None:
+        if self.bar:
+            self.bar.close()
+
+
+def _progress(progress: Any, what: str) -> Any:
+    if progress is True:
+        return _Bar(what)
+    if progress is False or progress is None:
+        return None
+    if callable(progress):
+        return progress
+    raise ArgumentError(f"progress = {progress!r}: give True, False or a callable")
