@@ -3,7 +3,7 @@
 //! front size, hypervolume), Ctrl-C that keeps every finished evaluation, `--resume`, and a
 //! summary of the front, the hypervolume per generation and the best per objective.
 
-use std::io::Write;
+use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
@@ -90,21 +90,41 @@ pub fn run_cli(args: &OptimizeArgs) -> Result<(), CliError> {
         );
     }
     let quiet = args.quiet;
+    let tty = std::io::stderr().is_terminal();
     let mut progress = |p: &Progress| {
         if quiet {
             return;
         }
-        let _ = writeln!(
-            std::io::stderr(),
-            "generation {}/{}: {} evaluations, front {}, hypervolume {} ({:.1} s)",
-            p.generation + 1,
-            p.generations,
-            p.evaluations,
-            p.front,
-            p.hypervolume
-                .map_or("–".into(), |v| hvrs_model::fmt::significant(v, 6)),
-            start.elapsed().as_secs_f64()
-        );
+        let el = start.elapsed().as_secs_f64();
+        let done = p.generation + 1;
+        let eta = el / done as f64 * (p.generations - done) as f64;
+        let hv = p
+            .hypervolume
+            .map_or("–".into(), |v| hvrs_model::fmt::significant(v, 6));
+        let mut err = std::io::stderr().lock();
+        if tty {
+            // A bar redrawn in place: generations done, evaluations, front, hypervolume.
+            let width = 30;
+            let fill = done * width / p.generations.max(1);
+            let _ = write!(
+                err,
+                "\r[{}{}] generation {done}/{}  {} evaluations  front {}  hypervolume {hv}  ETA {eta:.0} s ",
+                "#".repeat(fill),
+                " ".repeat(width - fill),
+                p.generations,
+                p.evaluations,
+                p.front,
+            );
+            if done == p.generations {
+                let _ = writeln!(err);
+            }
+        } else {
+            let _ = writeln!(
+                err,
+                "generation {done}/{}: {} evaluations, front {}, hypervolume {hv} ({el:.1} s)",
+                p.generations, p.evaluations, p.front,
+            );
+        }
     };
     let outcome = pool.install(|| run(&problem, &args.out, args.resume, &cancel, &mut progress))?;
     let mut out = std::io::stdout().lock();

@@ -64,7 +64,7 @@ fn evaluate<'py>(
     overrides: Vec<(String, String)>,
     reference: Option<Described>,
     analysis_name: &str,
-    threads: Option<i128>,
+    threads: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     if names.len() != columns.len() {
         return Err(errors::argument(format!(
@@ -102,6 +102,7 @@ fn evaluate<'py>(
         window,
         chunk,
         &mut |_| (),
+        &mut |_| Ok(()),
     )
 }
 
@@ -173,7 +174,7 @@ fn problem_evaluate<'py>(
     py: Python<'py>,
     x: PyReadonlyArray2<'py, f64>,
     spec: Option<&str>,
-    threads: Option<i128>,
+    threads: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let p = problem(spec)?;
     let positions = positions(&p, &x)?;
@@ -220,6 +221,7 @@ fn problem_evaluate<'py>(
                 });
             }
         },
+        &mut |_| Ok(()),
     )?;
     let n = positions.len();
     let to_array = |v: Vec<f64>, cols: usize| {
@@ -296,7 +298,7 @@ fn optimize<'py>(
     out: PathBuf,
     spec: Option<&str>,
     resume: bool,
-    threads: Option<i128>,
+    threads: Option<Bound<'py, PyAny>>,
     progress: Option<Py<PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let p = problem(spec)?;

@@ -22,7 +22,31 @@ mod errors;
 
 /// A whole number argument ≥ `min`, from a Python int of any size (a negative or huge value is
 /// an `ArgumentError` naming the argument, never an `OverflowError`).
-fn whole(name: &str, v: i128, min: i128, max: i128) -> PyResult<u64> {
+fn whole(name: &str, v: &Bound<'_, PyAny>, min: i128, max: i128) -> PyResult<u64> {
+    let v: i128 = match v.extract::<i128>() {
+        Ok(v) => v,
+        Err(_) if v.is_instance_of::<pyo3::types::PyInt>() => {
+            let text = v.str().map(|s| s.to_string()).unwrap_or_default();
+            let shown = if text.len() > 24 {
+                format!("{}…({} digits)", &text[..12], text.len())
+            } else {
+                text
+            };
+            return Err(errors::argument(format!(
+                "{name} = {shown} is out of range: must be in {min}..={max}"
+            )));
+        }
+        Err(_) => {
+            let kind = v
+                .get_type()
+                .name()
+                .map(|n| n.to_string())
+                .unwrap_or_default();
+            return Err(errors::argument(format!(
+                "{name}: expected a whole number in {min}..={max}, got {kind}"
+            )));
+        }
+    };
     if v < min || v > max {
         return Err(errors::argument(format!(
             "{name} = {v} is out of range: must be in {min}..={max}"
@@ -101,7 +125,7 @@ fn describe(
 
 /// Runs one configuration; returns metrics, optional energy audit and the time series (numpy).
 #[pyfunction]
-#[pyo3(signature = (preset=None, toml=None, overrides=Vec::new(), road=None, record=true, decimate=1))]
+#[pyo3(signature = (preset=None, toml=None, overrides=Vec::new(), road=None, record=true, decimate=None))]
 fn simulate<'py>(
     py: Python<'py>,
     preset: Option<&str>,
@@ -109,9 +133,9 @@ fn simulate<'py>(
     overrides: Vec<(String, String)>,
     road: Option<PyReadonlyArray1<'py, f64>>,
     record: bool,
-    decimate: i128,
+    decimate: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let decimate = whole("decimate", decimate, 1, u64::MAX as i128)?;
+    let decimate = decimate.map_or(Ok(1), |d| whole("decimate", &d, 1, u64::MAX as i128))?;
     let (_, cfg) = config(preset, toml, overrides)?;
     let steps = cfg.sim.steps;
     if record {
@@ -291,20 +315,21 @@ fn load_sweep(spec: Option<&str>) -> PyResult<Sweep> {
 
 /// Runs a sweep (or shard i of n) in memory: {"columns", "data": {column: ndarray | list}, "reference"}.
 #[pyfunction]
-#[pyo3(signature = (spec=None, shard=None, threads=None, window=1024))]
+#[pyo3(signature = (spec=None, shard=None, threads=None, window=None, progress=None))]
 fn sweep<'py>(
     py: Python<'py>,
     spec: Option<&str>,
-    shard: Option<(i128, i128)>,
-    threads: Option<i128>,
-    window: i128,
+    shard: Option<(Bound<'py, PyAny>, Bound<'py, PyAny>)>,
+    threads: Option<Bound<'py, PyAny>>,
+    window: Option<Bound<'py, PyAny>>,
+    progress: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let s = load_sweep(spec)?;
     let shard = match shard {
         Some((i, n)) => {
             let (i, n) = (
-                whole("shard[0]", i, 0, u64::MAX as i128)?,
-                whole("shard[1]", n, 1, u64::MAX as i128)?,
+                whole("shard[0]", &i, 0, u64::MAX as i128)?,
+                whole("shard[1]", &n, 1, u64::MAX as i128)?,
             );
             Some(
                 hvrs_sweep::driver::check_shard(i, n)
@@ -313,7 +338,7 @@ fn sweep<'py>(
         }
         None => None,
     };
-    let window = whole("window", window, 1, u64::MAX as i128)?;
+    let window = window.map_or(Ok(1024), |w| whole("window", &w, 1, u64::MAX as i128))?;
     let range = hvrs_sweep::driver::shard_range(s.count, shard);
     hvrs_model::limits::check_buffer(
         "spec",
@@ -329,7 +354,22 @@ fn sweep<'py>(
     let prepared = py
         .detach(|| pool.install(|| Prepared::new(&s)))
         .map_err(|e| errors::sweep(&e))?;
-    table(py, &pool, &s, &prepared, range, window, 64, &mut |_| ())
+    let (first, total) = (range.start, range.end - range.start);
+    // `progress(done, total)` after each window (a tqdm bar from hvrs.sweep).
+    table(
+        py,
+        &pool,
+        &s,
+        &prepared,
+        range,
+        window,
+        64,
+        &mut |_| (),
+        &mut |n| match &progress {
+            Some(cb) => cb.call1((n - first, total)).map(|_| ()),
+            None => Ok(()),
+        },
+    )
 }
 
 /// The rows `range` of a prepared sweep as {"columns", "data": {column: ndarray | list},
@@ -345,6 +385,7 @@ pub(crate) fn table<'py>(
     window: u64,
     chunk: u64,
     each: &mut dyn FnMut(&hvrs_sweep::rows::Row),
+    window_done: &mut dyn FnMut(u64) -> PyResult<()>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let cols = columns(s);
     let lay = layout(s);
@@ -366,6 +407,7 @@ pub(crate) fn table<'py>(
         start = end;
         // Ctrl-C reaches Python only here: windows keep this to about half a second.
         py.check_signals()?;
+        window_done(end)?;
     }
     let out = PyDict::new(py);
     let d = PyDict::new(py);
@@ -390,6 +432,25 @@ pub(crate) fn table<'py>(
     }
     out.set_item("columns", cols)?;
     out.set_item("data", d)?;
+    let units = PyDict::new(py);
+    for (name, c) in columns(s).iter().zip(&lay) {
+        units.set_item(name, c.unit(s))?;
+    }
+    out.set_item("units", units)?;
+    // The axes (name, values as written) and how they combine: a grid's rows are in C
+    // order (the last axis fastest), so xarray can reshape them.
+    let axes = PyList::empty(py);
+    for a in &s.axes {
+        let vals: Vec<String> = a.values.iter().map(ToString::to_string).collect();
+        axes.append((a.name.clone(), vals))?;
+    }
+    out.set_item("axes", axes)?;
+    out.set_item(
+        "grid",
+        matches!(s.combine, hvrs_sweep::spec::Combine::Grid)
+            && range.start == 0
+            && range.end == s.count,
+    )?;
     let r = &prepared.reference;
     let rd = PyDict::new(py);
     if let Some(t) = &r.time {
@@ -403,8 +464,8 @@ pub(crate) fn table<'py>(
 }
 
 /// A thread pool of `threads` (None: RAYON_NUM_THREADS or all cores).
-pub(crate) fn pool(threads: Option<i128>) -> PyResult<rayon::ThreadPool> {
-    let threads = threads.map(|t| whole("threads", t, 1, 4096)).transpose()?;
+pub(crate) fn pool(threads: Option<Bound<'_, PyAny>>) -> PyResult<rayon::ThreadPool> {
+    let threads = threads.map(|t| whole("threads", &t, 1, 4096)).transpose()?;
     rayon::ThreadPoolBuilder::new()
         .num_threads(threads.unwrap_or(0) as usize)
         .build()

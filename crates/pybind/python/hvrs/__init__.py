@@ -3,7 +3,14 @@ structure (HVRS), simulated and swept by a Rust engine.
 
 Configurations use the CLI's names: a preset (``"paper-bench"``), TOML text, a dict of
 parameters (``{"k_h": 40000, "road.class": "D"}``) or a :class:`Config`; keyword arguments are
-further overrides. Bad input raises ``ValueError`` with the CLI's one-line message.
+further overrides. Bad input raises :class:`HvrsError` (a ``ValueError``; subclasses say
+what was wrong) with the CLI's one-line message naming the field, the value and the range; a
+bug in the engine raises :class:`InternalError`.
+
+>>> import hvrs
+>>> hvrs.simulate("paper-bench", t_end=2.0).metrics["rms_body_acc"]     # m/s²
+>>> hvrs.sweep().nsmallest(5, "rms_body_acc")                           # the default sweep
+>>> hvrs.optimize().front                                               # its best designs
 """
 
 from __future__ import annotations
@@ -47,6 +54,7 @@ __all__ = [
     "sweep",
     "sweep_info",
     "DEFAULT_SWEEP",
+    "to_xarray",
     "evaluate",
     "optimize",
     "Optimization",
@@ -116,17 +124,31 @@ def _args(cfg: Config) -> Tuple[Optional[str], Optional[str], List[Tuple[str, st
 
 
 def presets() -> Dict[str, str]:
-    """Built-in parameter sets and what they are."""
+    """Built-in parameter sets and what they are, by name.
+
+    >>> sorted(hvrs.presets())[:2]
+    ['paper-bench', 'paper-bench-skyhook']
+    """
     return dict(_core.presets())
 
 
 def parameters() -> List[str]:
-    """Every parameter name accepted as an override or sweep axis (``section.name``)."""
+    """Every parameter name accepted as an override or sweep axis (``section.name``); units
+    and ranges are in ``hvrs parameters`` (CLI).
+
+    >>> "k_h" in hvrs.parameters() and "road.class" in hvrs.parameters()
+    True
+    """
     return [f"{s}.{n}" if s else n for s, n in _core.parameters()]
 
 
 def instruction_set() -> str:
-    """The SIMD instruction set the engine picked on this CPU."""
+    """The SIMD instruction set the engine picked on this CPU (results are the same bits on
+    every one).
+
+    >>> hvrs.instruction_set() in ("avx512", "avx2", "generic")
+    True
+    """
     return _core.instruction_set()
 
 
@@ -160,8 +182,17 @@ def simulate(
     energy_audit: bool = False,
     **params: Any,
 ) -> Run:
-    """Runs one configuration; ``road`` is a dict of road parameters or an array of heights
-    z_r(t_n) (m) on the run's grid, n = 0..steps."""
+    """Runs one configuration and returns its metrics (SI units: m/s² for accelerations, m for
+    deflections, W for power) and time series (numpy arrays, ``t`` in s).
+
+    ``road`` is a dict of road parameters (``{"class": "D"}``) or an array of heights z_r(t_n)
+    in m on the run's grid, n = 0..steps; ``t_end`` and ``dt`` are in s; ``decimate`` keeps
+    every n-th sample of the series; ``energy_audit`` adds the energy balance (J).
+
+    >>> run = hvrs.simulate("paper-bench", t_end=2.0, k_h=40000)
+    >>> round(run.metrics["rms_body_acc"], 2)      # σ z̈_s, m/s²
+    >>> run.to_pandas()[["z_s", "a_s"]].head()
+    """
     extra: Dict[str, Any] = dict(params)
     for k, v in (("t_end", t_end), ("dt", dt), ("seed", seed), ("method", method)):
         if v is not None:
@@ -181,8 +212,12 @@ def simulate(
 
 
 def stationary_rms(config: ConfigLike = None, **params: Any) -> Dict[str, float]:
-    """Exact stationary RMS of the linear (free, passive) system under the filtered road, with
-    the noise held per step as in the simulation (so feedthrough terms are finite)."""
+    """Exact stationary RMS (SI units) of the linear (free, passive) system under the filtered
+    road, with the noise held per step as in the simulation (so feedthrough terms are finite):
+    what an infinitely long run at that dt gives, in microseconds.
+
+    >>> hvrs.stationary_rms("paper-bench")["rms_body_acc"]          # m/s²
+    """
     return _core.stationary(*_args(_config(config, params)))
 
 
@@ -194,18 +229,33 @@ def freq_response(
     l_s: float = 0.1,
     **params: Any,
 ) -> Dict[str, np.ndarray]:
-    """|H| relative to road velocity for each channel at ``freqs`` (Hz; default 0.1–100 Hz log)."""
+    """|H| of each channel per unit road velocity (body_acc in (m/s²)/(m/s), deflections in
+    m/(m/s), forces in N/(m/s)) at ``freqs`` in Hz (default 0.1–100 Hz, log-spaced), with the
+    ISO 2631-1 weighted ``body_acc_wk``.
+
+    >>> h = hvrs.freq_response("paper-bench", [1.0, 10.0])
+    >>> sorted(h)[:3]
+    """
     f = np.geomspace(0.1, 100.0, 400) if freqs is None else np.asarray(list(freqs), dtype=float)
     return _core.freq_response(list(map(float, f)), *_args(_config(config, params)), stroke_limited=stroke_limited, l_s=l_s)
 
 
 def road_profile(config: ConfigLike = None, **params: Any) -> Tuple[np.ndarray, np.ndarray]:
-    """(t, z_r): the road heights the configuration's run sees, on its time grid."""
+    """(t, z_r): the road heights in m the configuration's run sees, on its time grid (s).
+
+    >>> t, z = hvrs.road_profile("paper-bench", t_end=1.0)
+    >>> len(t) == len(z)
+    True
+    """
     return _core.road_heights(*_args(_config(config, params)))
 
 
 def sweep_info(spec: Optional[str] = None) -> Dict[str, Any]:
-    """Size, spec hash and columns of a sweep spec (TOML text; None: the embedded default)."""
+    """Size, spec hash and columns of a sweep spec (TOML text; None: the embedded default).
+
+    >>> hvrs.sweep_info()["configs"]
+    1728
+    """
     n, h, cols = _core.sweep_info(spec)
     return {"configs": n, "hash": h, "columns": cols}
 
@@ -216,18 +266,36 @@ def sweep(
     shard: Optional[Tuple[int, int]] = None,
     threads: Optional[int] = None,
     as_pandas: bool = True,
+    as_xarray: bool = False,
+    progress: Any = False,
 ) -> Any:
     """Runs a sweep spec (TOML text or a path to a .toml file; None: the embedded default) and
-    returns the same rows, bit for bit, as ``hvrs sweep`` writes: a DataFrame, or a dict of
-    numpy arrays with ``as_pandas=False``. ``threads`` defaults to RAYON_NUM_THREADS or all cores.
-    Ctrl-C raises KeyboardInterrupt within about a second."""
+    returns the same rows, bit for bit, as ``hvrs sweep`` writes: a DataFrame of SI values
+    (m/s² for accelerations, m for deflections, W for power; every column's unit in
+    ``df.attrs["units"]``), a dict of numpy arrays with ``as_pandas=False``, or an
+    xarray Dataset with ``as_xarray=True`` (see :func:`to_xarray`). ``threads`` defaults to
+    RAYON_NUM_THREADS or all cores; ``progress=True`` shows a tqdm bar (terminal or Jupyter),
+    or give a callable ``f(done, total)``. Ctrl-C raises KeyboardInterrupt within about a
+    second.
+
+    >>> df = hvrs.sweep()                          # 1728 configurations, about a second
+    >>> df.nsmallest(3, "rms_body_acc")[["k_h", "c_h", "l_h", "rms_body_acc"]]
+    >>> ds = hvrs.sweep(as_xarray=True)            # dims k_h × c_h × l_h
+    """
     spec = _spec_text(spec)
-    out = _core.sweep(spec, shard=shard, threads=threads)
+    callback = _progress(progress, "hvrs sweep", "config")
+    try:
+        out = _core.sweep(spec, shard=shard, threads=threads, progress=callback)
+    finally:
+        _close(callback)
+    if as_xarray:
+        return to_xarray(_frame(out, True))
     return _frame(out, as_pandas)
 
 
 def _frame(out: Dict[str, Any], as_pandas: bool) -> Any:
-    """A table from the engine ({"columns", "data", "reference"}) as a DataFrame or a dict."""
+    """A table from the engine ({"columns", "data", "reference", "units", "axes", "grid"})
+    as a DataFrame or a dict of arrays."""
     data = {c: (np.asarray(v) if isinstance(v, list) else v) for c, v in out["data"].items()}
     if "index" in data:
         data["index"] = data["index"].astype(np.int64)
@@ -237,7 +305,52 @@ def _frame(out: Dict[str, Any], as_pandas: bool) -> Any:
 
     df = pd.DataFrame({c: data[c] for c in out["columns"]})
     df.attrs["reference"] = out["reference"]
+    df.attrs["units"] = dict(out.get("units", {}))
+    df.attrs["axes"] = [(n, list(v)) for n, v in out.get("axes", [])]
+    df.attrs["grid"] = bool(out.get("grid", False))
     return df
+
+
+def to_xarray(df: Any) -> Any:
+    """A sweep's DataFrame as an xarray Dataset: a grid sweep has one dimension per axis in the
+    spec's order (``k_h × c_h × l_h``) with the axis values as coordinates; a zipped, sampled or
+    sharded sweep (or :func:`evaluate`'s rows) has one ``config`` dimension with the axes as
+    coordinates along it. Every metric is a variable with its unit in ``attrs["units"]``.
+    Needs xarray (``pip install xarray``); also ``df.pipe(hvrs.to_xarray)``.
+
+    >>> ds = hvrs.sweep().pipe(hvrs.to_xarray)
+    >>> ds["rms_body_acc"].sel(l_h=0.01).idxmin("k_h")
+    """
+    try:
+        import xarray as xr
+    except ImportError as e:
+        raise ImportError("hvrs.to_xarray needs xarray: pip install xarray") from e
+    units: Dict[str, str] = df.attrs.get("units", {})
+    axes: List[Tuple[str, List[str]]] = df.attrs.get("axes", [])
+    names = [n for n, _ in axes]
+
+    def coord(name: str, values: List[str]) -> Any:
+        col = df[name]
+        if col.dtype.kind in "iuf":
+            return np.asarray([float(v) for v in values])
+        return np.asarray(values, dtype=object)
+
+    def attrs(c: str) -> Dict[str, str]:
+        return {"units": units[c]} if units.get(c) else {}
+
+    variables = [c for c in df.columns if c not in names and c != "index"]
+    shape = tuple(len(v) for _, v in axes)
+    if df.attrs.get("grid") and axes and int(np.prod(shape)) == len(df):
+        coords = {n: (n, coord(n, v), attrs(n)) for n, v in axes}
+        data = {c: (names, df[c].to_numpy().reshape(shape), attrs(c)) for c in variables}
+        data["index"] = (names, df["index"].to_numpy().reshape(shape), {})
+    else:
+        coords = {n: ("config", df[n].to_numpy(), attrs(n)) for n in names}
+        coords["config"] = ("config", df["index"].to_numpy(), {})
+        data = {c: ("config", df[c].to_numpy(), attrs(c)) for c in variables}
+    ds = xr.Dataset(data_vars=data, coords=coords)
+    ds.attrs["reference"] = str(df.attrs.get("reference", {}))
+    return ds
 
 
 def _spec_text(spec: Optional[str]) -> Optional[str]:
@@ -268,7 +381,8 @@ def evaluate(
 ) -> Any:
     """Evaluates design points through the batched engine (SIMD lanes, all threads, GIL
     released) and returns one row per point, in order, exactly as a zipped sweep of them:
-    the parameter columns, ``status`` and every metric (SI units).
+    the parameter columns, ``status`` and every metric in SI units (m/s² for accelerations,
+    m for deflections, W for power; ``df.attrs["units"]`` has each column's).
 
     ``base`` is the configuration the points change (a preset, TOML, a dict or a Config);
     ``points`` a DataFrame or a dict of equal-length arrays, one per parameter, e.g.
@@ -340,15 +454,20 @@ def optimize(
     import tempfile
 
     text = _spec_text(spec)
-    callback = _progress(progress, "hvrs optimize")
+    user = _progress(progress, "hvrs optimize", "generation")
+    callback = user
+    if isinstance(user, _Bar):
+
+        def callback(generation: int, generations: int, evaluations: int, front: int, hv: Optional[float]) -> None:
+            text = f"{evaluations} evaluations, front {front}" + (f", hypervolume {hv:.6g}" if hv is not None else "")
+            user(generation + 1, generations, text)
+
     with tempfile.TemporaryDirectory(prefix="hvrs-optimize-") as tmp:
         path = out if out is not None else os.path.join(tmp, "front.csv")
         try:
             r = _core.optimize(path, spec=text, resume=resume, threads=threads, progress=callback)
         finally:
-            close = getattr(callback, "close", None)
-            if close is not None:
-                close()
+            _close(user)
         files = [str(f) for f in r["files"]]
         front, evals, history = (_read_table(f) for f in files)
     return Optimization(
@@ -363,39 +482,56 @@ def optimize(
 
 
 class _Bar:
-    """Progress per generation: a tqdm bar (terminal or Jupyter) when tqdm is there."""
+    """Progress: a tqdm bar (terminal or Jupyter) when tqdm is installed, else a line on
+    stderr at most every 5 s. Called as ``bar(done, total, text)``."""
 
-    def __init__(self, what: str) -> None:
-        self.what = what
+    def __init__(self, what: str, unit: str) -> None:
+        self.what, self.unit = what, unit
         self.bar: Any = None
+        self.shown = 0.0
 
-    def __call__(self, generation: int, generations: int, evaluations: int, front: int, hv: Optional[float]) -> None:
+    def __call__(self, done: int, total: int, text: str = "") -> None:
+        import time
+
         if self.bar is None:
             try:
                 from tqdm.auto import tqdm
 
-                self.bar = tqdm(total=generations, desc=self.what, unit="gen")
+                self.bar = tqdm(total=total, desc=self.what, unit=self.unit)
             except ImportError:
                 self.bar = False
-        text = f"{evaluations} evaluations, front {front}, hypervolume {hv:.6g}" if hv is not None else f"{evaluations} evaluations, front {front}"
         if self.bar:
-            self.bar.set_postfix_str(text, refresh=False)
-            self.bar.update(1)
-        else:
+            if text:
+                self.bar.set_postfix_str(text, refresh=False)
+            self.bar.update(done - self.bar.n)
+        elif done == total or time.monotonic() - self.shown >= 5.0:
             import sys
 
-            print(f"{self.what}: generation {generation + 1}/{generations}: {text}", file=sys.stderr)
+            self.shown = time.monotonic()
+            print(f"{self.what}: {done}/{total} {self.unit}s {text}".rstrip(), file=sys.stderr)
 
     def close(self) -> None:
         if self.bar:
             self.bar.close()
 
 
-def _progress(progress: Any, what: str) -> Any:
+def _progress(progress: Any, what: str, unit: str) -> Any:
+    """The callback for ``progress``: True (a bar), False/None (nothing) or a callable."""
     if progress is True:
-        return _Bar(what)
+        return _Bar(what, unit)
     if progress is False or progress is None:
         return None
     if callable(progress):
         return progress
     raise ArgumentError(f"progress = {progress!r}: give True, False or a callable")
+
+
+def _close(callback: Any) -> None:
+    close = getattr(callback, "close", None)
+    if close is not None:
+        close()
+
+
+def __dir__() -> List[str]:
+    """Only the public surface (``__all__``) and the submodules."""
+    return sorted(__all__ + ["distributed", "pymoo"])

@@ -5,6 +5,33 @@ import numpy.typing as npt
 
 DEFAULT_SWEEP: str
 __version__: str
+__all__ = [
+    "ArgumentError",
+    "ConfigError",
+    "DEFAULT_PROBLEM",
+    "DEFAULT_SWEEP",
+    "FileError",
+    "HvrsError",
+    "InternalError",
+    "RunError",
+    "SpecError",
+    "__version__",
+    "describe",
+    "evaluate",
+    "freq_response",
+    "instruction_set",
+    "optimize",
+    "parameters",
+    "presets",
+    "problem_decode",
+    "problem_evaluate",
+    "problem_info",
+    "road_heights",
+    "simulate",
+    "stationary",
+    "sweep",
+    "sweep_info",
+]
 
 class HvrsError(ValueError): ...
 class ArgumentError(HvrsError): ...
@@ -23,7 +50,7 @@ def simulate(
     overrides: List[Tuple[str, str]] = ...,
     road: Optional[npt.NDArray[np.float64]] = None,
     record: bool = True,
-    decimate: int = 1,
+    decimate: Optional[int] = None,
 ) -> Dict[str, Any]: ...
 def stationary(preset: Optional[str] = None, toml: Optional[str] = None, overrides: List[Tuple[str, str]] = ...) -> Dict[str, float]: ...
 def freq_response(
@@ -38,7 +65,13 @@ def road_heights(
     preset: Optional[str] = None, toml: Optional[str] = None, overrides: List[Tuple[str, str]] = ...
 ) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
 def sweep_info(spec: Optional[str] = None) -> Tuple[int, str, List[str]]: ...
-def sweep(spec: Optional[str] = None, shard: Optional[Tuple[int, int]] = None, threads: Optional[int] = None, window: int = 1024) -> Dict[str, Any]: ...
+def sweep(
+    spec: Optional[str] = None,
+    shard: Optional[Tuple[int, int]] = None,
+    threads: Optional[int] = None,
+    window: Optional[int] = None,
+    progress: Optional[Any] = None,
+) -> Dict[str, Any]: ...
 def instruction_set() -> str: ...
 DEFAULT_PROBLEM: str
 def evaluate(
