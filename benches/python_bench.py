@@ -28,6 +28,50 @@ def py_rate() -> float:
     return n / (time.perf_counter() - t)
 
 
+def threads_ratio(rounds: int) -> None:
+    """hvrs.sweep on 2 threads against 1, alternated, same process."""
+    ratios = []
+    for _ in range(rounds):
+        t = time.perf_counter()
+        hvrs.sweep(threads=1)
+        one = time.perf_counter() - t
+        t = time.perf_counter()
+        hvrs.sweep(threads=2)
+        two = time.perf_counter() - t
+        ratios.append(one / two)
+    print(f"hvrs.sweep default, 2 threads vs 1: {min(ratios):.2f}–{max(ratios):.2f}× over {rounds} rounds")
+
+
+def dask_ratio(rounds: int) -> None:
+    """The default sweep on a LocalCluster of one single-threaded worker against two."""
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:
+        print("dask: distributed is not installed")
+        return
+    import hvrs.distributed
+
+    times = {1: [], 2: []}
+    clusters = {}
+    for n in (1, 2):
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None)
+        clusters[n] = (cluster, Client(cluster))
+        hvrs.distributed.sweep(None, clusters[n][1], shards=8)  # warm the workers
+    for _ in range(rounds):
+        for n in (1, 2):
+            t = time.perf_counter()
+            hvrs.distributed.sweep(None, clusters[n][1], shards=8)
+            times[n].append(time.perf_counter() - t)
+    for cluster, client in clusters.values():
+        client.close()
+        cluster.close()
+    ratios = [a / b for a, b in zip(times[1], times[2])]
+    print(
+        f"dask LocalCluster, default sweep in 8 shards: 1 worker {min(times[1]):.2f}–{max(times[1]):.2f} s, "
+        f"2 workers {min(times[2]):.2f}–{max(times[2]):.2f} s, ratio {min(ratios):.2f}–{max(ratios):.2f}× over {rounds} rounds"
+    )
+
+
 def main() -> None:
     reps = 5
     cli = max(cli_rate() for _ in range(reps))
@@ -44,6 +88,8 @@ def main() -> None:
         print(
             f"simulate 20 s (record={record}): Rust {r.rust_seconds * 1e3:.3f} ms, Python overhead median {over[len(over) // 2] * 1e3:.3f} ms, max {over[-1] * 1e3:.3f} ms"
         )
+    threads_ratio(3)
+    dask_ratio(3)
     sys.stdout.flush()
 
 

@@ -23,3 +23,16 @@ def test_distributed_sweep_equals_the_local_one(client):
     remote = hvrs.distributed.sweep(SMALL, client, shards=5)
     pd.testing.assert_frame_equal(local, remote)
     assert remote.attrs["reference"] == local.attrs["reference"]
+
+
+def test_workers_run_on_the_threads_dask_gave_them(client):
+    futures = [client.submit(hvrs.distributed._worker_threads, pure=False) for _ in range(4)]
+    assert client.gather(futures) == [1, 1, 1, 1]
+    assert hvrs.distributed._worker_threads() is None
+
+
+def test_a_distributed_grid_is_the_same_dataset(client):
+    pytest.importorskip("xarray")
+    local = hvrs.sweep(SMALL, as_xarray=True)
+    remote = hvrs.to_xarray(hvrs.distributed.sweep(SMALL, client, shards=3))
+    assert remote.equals(local) and dict(remote.sizes) == dict(local.sizes)

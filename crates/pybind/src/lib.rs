@@ -447,9 +447,7 @@ pub(crate) fn table<'py>(
     out.set_item("axes", axes)?;
     out.set_item(
         "grid",
-        matches!(s.combine, hvrs_sweep::spec::Combine::Grid)
-            && range.start == 0
-            && range.end == s.count,
+        matches!(s.combine, hvrs_sweep::spec::Combine::Grid),
     )?;
     let r = &prepared.reference;
     let rd = PyDict::new(py);

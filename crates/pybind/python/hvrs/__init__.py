@@ -340,7 +340,8 @@ def to_xarray(df: Any) -> Any:
 
     variables = [c for c in df.columns if c not in names and c != "index"]
     shape = tuple(len(v) for _, v in axes)
-    if df.attrs.get("grid") and axes and int(np.prod(shape)) == len(df):
+    whole = axes and int(np.prod(shape)) == len(df) and np.array_equal(df["index"].to_numpy(), np.arange(len(df)))
+    if df.attrs.get("grid") and whole:
         coords = {n: (n, coord(n, v), attrs(n)) for n, v in axes}
         data = {c: (names, df[c].to_numpy().reshape(shape), attrs(c)) for c in variables}
         data["index"] = (names, df["index"].to_numpy().reshape(shape), {})
