@@ -199,27 +199,8 @@ fn problem_evaluate<'py>(
         window,
         chunk,
         &mut |row| {
-            let value = |q: &hvrs_sweep::optimize::spec::Quantity| {
-                if row.status.is_ok() {
-                    q.of(row)
-                } else {
-                    None
-                }
-            };
-            for goal in &p.objectives {
-                f.push(match value(&goal.quantity) {
-                    Some(v) if goal.higher => -v,
-                    Some(v) => v,
-                    None => f64::INFINITY,
-                });
-            }
-            for k in &p.constraints {
-                g.push(match value(&k.quantity) {
-                    Some(v) if k.upper => v - k.bound,
-                    Some(v) => k.bound - v,
-                    None => f64::INFINITY,
-                });
-            }
+            f.extend(p.minimised(row));
+            g.extend(p.margins(row));
         },
         &mut |_| Ok(()),
     )?;

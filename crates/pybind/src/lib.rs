@@ -445,10 +445,7 @@ pub(crate) fn table<'py>(
         axes.append((a.name.clone(), vals))?;
     }
     out.set_item("axes", axes)?;
-    out.set_item(
-        "grid",
-        matches!(s.combine, hvrs_sweep::spec::Combine::Grid),
-    )?;
+    out.set_item("grid", matches!(s.combine, hvrs_sweep::spec::Combine::Grid))?;
     let r = &prepared.reference;
     let rd = PyDict::new(py);
     if let Some(t) = &r.time {

@@ -296,26 +296,14 @@ fn stationary_view(p: &Problem) -> Problem {
 /// The optimiser's view of a row: objectives made minimised, violations summed; a failed row
 /// or a missing value is infeasible without limit.
 fn point_of_row(problem: &Problem, row: &crate::rows::Row, x: &[f64]) -> Point {
-    let values = |q: &spec::Quantity| if row.status.is_ok() { q.of(row) } else { None };
-    let f: Vec<f64> = problem
-        .objectives
-        .iter()
-        .map(|g| match values(&g.quantity) {
-            Some(v) if g.higher => -v,
-            Some(v) => v,
-            None => f64::INFINITY,
-        })
-        .collect();
+    let f = problem.minimised(row);
     let mut violation = if f.iter().all(|v| v.is_finite()) {
         0.0
     } else {
         f64::INFINITY
     };
-    for c in &problem.constraints {
-        violation += match values(&c.quantity) {
-            Some(v) => c.violation(v),
-            None => f64::INFINITY,
-        };
+    for (c, m) in problem.constraints.iter().zip(problem.margins(row)) {
+        violation += c.relative(m);
     }
     Point {
         x: x.to_vec(),

@@ -221,15 +221,23 @@ pub struct Constraint {
 }
 
 impl Constraint {
-    /// Its violation at a value, relative to the bound's size (0 when satisfied).
-    pub fn violation(&self, v: f64) -> f64 {
-        let scale = self.bound.abs().max(1e-12);
-        let over = if self.upper {
+    /// Its signed margin at a value, ≤ 0 when satisfied: v − bound for ≤, bound − v for ≥.
+    pub fn margin(&self, v: f64) -> f64 {
+        if self.upper {
             v - self.bound
         } else {
             self.bound - v
-        };
-        (over / scale).max(0.0)
+        }
+    }
+
+    /// A margin as a violation relative to the bound's size (0 when satisfied).
+    pub fn relative(&self, margin: f64) -> f64 {
+        (margin / self.bound.abs().max(1e-12)).max(0.0)
+    }
+
+    /// Its violation at a value, relative to the bound's size (0 when satisfied).
+    pub fn violation(&self, v: f64) -> f64 {
+        self.relative(self.margin(v))
     }
 }
 
@@ -475,6 +483,40 @@ impl Problem {
             }
         }
         Ok(())
+    }
+
+    /// A row's objectives as minimised values (a maximised one negated); +∞ where the row
+    /// failed or the value is missing.
+    pub fn minimised(&self, row: &Row) -> Vec<f64> {
+        self.objectives
+            .iter()
+            .map(|g| match self.value(&g.quantity, row) {
+                Some(v) if g.higher => -v,
+                Some(v) => v,
+                None => f64::INFINITY,
+            })
+            .collect()
+    }
+
+    /// A row's constraints as signed margins, ≤ 0 when satisfied (value − bound for ≤,
+    /// bound − value for ≥); +∞ where the row failed or the value is missing.
+    pub fn margins(&self, row: &Row) -> Vec<f64> {
+        self.constraints
+            .iter()
+            .map(|c| {
+                self.value(&c.quantity, row)
+                    .map_or(f64::INFINITY, |v| c.margin(v))
+            })
+            .collect()
+    }
+
+    /// A quantity of an ok row (None for a failed row or a value not computed).
+    fn value(&self, q: &Quantity, row: &Row) -> Option<f64> {
+        if row.status.is_ok() {
+            q.of(row)
+        } else {
+            None
+        }
     }
 
     /// The zipped sweep that evaluates `positions` (each in [0, 1]^d) with `analysis`.
