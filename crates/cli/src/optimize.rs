@@ -75,23 +75,36 @@ pub fn run_cli(args: &OptimizeArgs) -> Result<(), CliError> {
         .map_err(|e| CliError::input(format!("cannot start threads: {e}")))?;
     let start = Instant::now();
     if !args.quiet {
-        let _ = writeln!(
-            std::io::stderr(),
-            "hvrs optimize '{}': {}, {} variables, {} objectives, {} constraints, {} candidates × {} generations on {} threads -> {}",
-            problem.name,
-            problem.algorithm,
-            problem.variables.len(),
-            problem.objectives.len(),
-            problem.constraints.len(),
-            problem.population,
-            problem.generations + 1,
-            pool.current_num_threads(),
-            args.out.display()
-        );
+        banner(&problem, pool.current_num_threads(), args);
     }
-    let quiet = args.quiet;
+    let mut progress = progress_printer(args.quiet, start);
+    let outcome = pool.install(|| run(&problem, &args.out, args.resume, &cancel, &mut progress))?;
+    summary(&problem, &outcome, args, start, &evals, &history)?;
+    Ok(())
+}
+
+/// The first line: the problem, its size and where it goes.
+fn banner(problem: &Problem, threads: usize, args: &OptimizeArgs) {
+    let _ = writeln!(
+        std::io::stderr(),
+        "hvrs optimize '{}': {}, {} variables, {} objectives, {} constraints, {} candidates × {} generations on {} threads -> {}",
+        problem.name,
+        problem.algorithm,
+        problem.variables.len(),
+        problem.objectives.len(),
+        problem.constraints.len(),
+        problem.population,
+        problem.generations + 1,
+        threads,
+        args.out.display()
+    );
+}
+
+/// Progress after each generation: a bar redrawn in place on a terminal (generations done,
+/// evaluations, front, hypervolume, ETA), a line per generation otherwise.
+fn progress_printer(quiet: bool, start: Instant) -> impl FnMut(&Progress) {
     let tty = std::io::stderr().is_terminal();
-    let mut progress = |p: &Progress| {
+    move |p: &Progress| {
         if quiet {
             return;
         }
@@ -103,7 +116,6 @@ pub fn run_cli(args: &OptimizeArgs) -> Result<(), CliError> {
             .map_or("–".into(), |v| hvrs_model::fmt::significant(v, 6));
         let mut err = std::io::stderr().lock();
         if tty {
-            // A bar redrawn in place: generations done, evaluations, front, hypervolume.
             let width = 30;
             let fill = done * width / p.generations.max(1);
             let _ = write!(
@@ -125,8 +137,19 @@ pub fn run_cli(args: &OptimizeArgs) -> Result<(), CliError> {
                 p.generations, p.evaluations, p.front,
             );
         }
-    };
-    let outcome = pool.install(|| run(&problem, &args.out, args.resume, &cancel, &mut progress))?;
+    }
+}
+
+/// The summary on stdout: evaluations, the front, the hypervolume per generation, the
+/// comparison with a sweep table, the best of each objective.
+fn summary(
+    problem: &Problem,
+    outcome: &hvrs_sweep::optimize::Outcome,
+    args: &OptimizeArgs,
+    start: Instant,
+    evals: &std::path::Path,
+    history: &std::path::Path,
+) -> Result<(), CliError> {
     let mut out = std::io::stdout().lock();
     let _ = writeln!(
         out,
@@ -177,7 +200,7 @@ pub fn run_cli(args: &OptimizeArgs) -> Result<(), CliError> {
     );
     if let Some(table) = &args.compare {
         let (rows, front, hv) =
-            hvrs_sweep::optimize::table_front(&problem, table, &outcome.reference_point)?;
+            hvrs_sweep::optimize::table_front(problem, table, &outcome.reference_point)?;
         let last = outcome.history.last().and_then(|h| h.hypervolume);
         let _ = writeln!(
             out,

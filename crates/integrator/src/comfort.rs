@@ -487,7 +487,7 @@ pub struct WkTrack {
     /// With semi-active duty levels from the damping family: X in the rank-one form.
     pub level: Option<WkLevel>,
     /// The MTVV's running window.
-    pub window: crate::accumulator::Window<f64>,
+    pub window: crate::window::Window<f64>,
 }
 
 impl WkTrack {
@@ -509,7 +509,7 @@ impl WkTrack {
             key,
             xw: mode.input_column(),
             level: None,
-            window: crate::accumulator::Window::new(dt),
+            window: crate::window::Window::new(dt),
         }
     }
 
@@ -600,8 +600,7 @@ impl WkTrack {
     }
 }
 
-/// Integration time of the running RMS (ISO 2631-1: τ = 1 s for the MTVV), s.
-pub const MTVV_TAU: f64 = 1.0;
+pub use crate::window::MTVV_TAU;
 
 #[cfg(test)]
 mod tests {

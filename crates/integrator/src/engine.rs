@@ -206,27 +206,6 @@ impl Engine {
         Ok(())
     }
 
-    /// Runs the configuration over a road source, calling `recorder` every `decimate` steps.
-    /// The loop is compiled for the best instruction set of this CPU (same bits on all).
-    pub fn run(
-        &mut self,
-        road: &mut dyn RoadSource,
-        recorder: Option<Recorder<'_>>,
-        decimate: u64,
-    ) -> Result<RunReport, SimError> {
-        // Semi-active without stops: the dedicated loop (the same bits as the general one).
-        if recorder.is_none() && self.pwm_groupable() {
-            let (metrics, x) = crate::semiactive::run_one(self, road)?;
-            return Ok(RunReport {
-                metrics,
-                audit: None,
-                final_state: State::from(x),
-                mode_switches: 0,
-            });
-        }
-        run_dispatched(self, road, recorder, decimate)
-    }
-
     #[inline(always)]
     fn run_impl(
         &mut self,
@@ -261,15 +240,7 @@ impl Engine {
         let mut xa: [f64; 7] = x.into();
         let mut cur = self.modes.current(mode, slot);
         if self.modes.comfort() {
-            let mut wk = WkTrack::new(dt, sim.method, &cur.wk, (mode, slot), &xa);
-            if family && self.modes.family_ready() {
-                if let (Some(fam), Some(start)) =
-                    (self.modes.wk_damping.as_ref(), self.modes.passive_level())
-                {
-                    wk.on_levels(fam, &start, &xa);
-                }
-            }
-            acc.wk = Some(Box::new(wk));
+            acc.wk = Some(Box::new(self.start_wk(&cur, family, &xa)));
         }
         for n in 0..sim.steps {
             let t = n as f64 * dt;
@@ -311,11 +282,7 @@ impl Engine {
             };
             if let Some(wk) = acc.wk.as_deref_mut() {
                 if wk.key != (mode, slot) {
-                    let z = z_of(&State::from(xa), w);
-                    match (level, self.modes.wk_damping.as_ref()) {
-                        (Some(l), Some(fam)) => wk.relevel_family(fam, l.wk, (mode, slot), &z),
-                        _ => wk.relevel(&cur.wk, (mode, slot), &z),
-                    }
+                    self.relevel_wk(wk, level.map(|l| l.wk), &cur, (mode, slot), &xa, w);
                 }
             }
             let before = xa;
@@ -354,7 +321,53 @@ impl Engine {
         }
         self.put_levels(levels);
         self.check_comfort()?;
-        let x = State::from(xa);
+        let end = (State::from(xa), mode, slot);
+        Ok(self.report(acc, audit, stored0, end, switches))
+    }
+
+    /// The W_k filter's track at the run's start (on the family's levels for a semi-active
+    /// run that uses them).
+    fn start_wk(&mut self, cur: &crate::modes::Current, family: bool, xa: &[f64; 7]) -> WkTrack {
+        let sim = self.cfg.sim;
+        let mut wk = WkTrack::new(sim.dt, sim.method, &cur.wk, (cur.mode, cur.slot), xa);
+        if family && self.modes.family_ready() {
+            if let (Some(fam), Some(start)) =
+                (self.modes.wk_damping.as_ref(), self.modes.passive_level())
+            {
+                wk.on_levels(fam, &start, xa);
+            }
+        }
+        wk
+    }
+
+    /// The W_k filter rebased on the system it now follows: a family level's rank-one X, or
+    /// the mode's own.
+    fn relevel_wk(
+        &self,
+        wk: &mut WkTrack,
+        level: Option<&crate::comfort::WkLevel>,
+        cur: &crate::modes::Current,
+        key: (Mode, usize),
+        xa: &[f64; 7],
+        w: f64,
+    ) {
+        let z = z_of(&State::from(*xa), w);
+        match (level, self.modes.wk_damping.as_ref()) {
+            (Some(l), Some(fam)) => wk.relevel_family(fam, l, key, &z),
+            _ => wk.relevel(&cur.wk, key, &z),
+        }
+    }
+
+    /// The run's report: its metrics, the closed energy balance, the final state.
+    fn report(
+        &mut self,
+        mut acc: Accumulator,
+        mut audit: Option<EnergyAudit>,
+        stored0: f64,
+        (x, mode, slot): (State, Mode, usize),
+        switches: u64,
+    ) -> RunReport {
+        let sim = self.cfg.sim;
         if let Some(a) = audit.as_mut() {
             a.stored_change = self.modes.stored(&x, mode, slot) - stored0;
             a.impact_loss = acc.impact_energy;
@@ -362,15 +375,13 @@ impl Engine {
             a.residual =
                 a.road_work - a.stored_change - a.dissipated - a.impact_loss - a.contact_loss;
         }
-        Ok(RunReport {
-            metrics: {
-                acc.end(sim.steps as f64 * dt);
-                acc.finish()
-            },
+        acc.end(sim.steps as f64 * sim.dt);
+        RunReport {
+            metrics: acc.finish(),
             audit,
             final_state: x,
             mode_switches: switches,
-        })
+        }
     }
 }
 
@@ -453,7 +464,7 @@ impl Engine {
 }
 
 crate::simd_dispatch! {
-    fn run_dispatched(engine: &mut Engine, road: &mut dyn RoadSource, recorder: Option<Recorder<'_>>, decimate: u64) -> Result<RunReport, SimError> => Engine::run_impl
+    pub(crate) fn run_dispatched(engine: &mut Engine, road: &mut dyn RoadSource, recorder: Option<Recorder<'_>>, decimate: u64) -> Result<RunReport, SimError> => Engine::run_impl
 }
 
 /// Convenience: one run of a validated configuration on its own road.

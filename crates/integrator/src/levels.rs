@@ -49,7 +49,11 @@ pub(crate) struct LevelTable {
 const MISSING: u32 = u32::MAX;
 
 /// Chunk stores kept per thread for reuse (a group's worth and then some).
-const SPARES: usize = 2 * crate::semiactive::GROUP;
+/// Semi-active runs interleaved in one loop (see [`crate::semiactive`]): enough to cover the
+/// step chain's latency with independent work.
+pub const GROUP: usize = 3;
+
+const SPARES: usize = 2 * GROUP;
 
 thread_local! {
     static SPARE: std::cell::RefCell<Vec<Vec<LevelChunk>>> = const { std::cell::RefCell::new(Vec::new()) };

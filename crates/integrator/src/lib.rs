@@ -14,6 +14,7 @@
 pub mod accumulator;
 pub mod batch;
 pub mod comfort;
+mod covariance;
 pub mod damping;
 pub mod dyno;
 mod engine;
@@ -28,6 +29,7 @@ pub mod lyapunov;
 pub mod metrics;
 mod modes;
 pub mod propagator;
+mod run;
 mod sample;
 pub mod semiactive;
 pub mod spectrum;
@@ -35,6 +37,7 @@ pub mod stability;
 mod step;
 pub mod stops;
 pub mod weighted;
+pub mod window;
 pub mod wk_lanes;
 
 pub use engine::{simulate, Engine, LinearKernel, Recorder, RunReport, SliceRoad};

@@ -9,15 +9,14 @@
 
 use hvrs_model::config::{Config, Kind, RoadSpec};
 use hvrs_model::plant::{Mode, Plant, Row9, NX, VH, W, ZH, ZS, ZU};
-use nalgebra::{DMatrix, DVector, SMatrix, SVector};
+use nalgebra::{DMatrix, DVector, SVector};
 
 use crate::error::SimError;
 use crate::lanes::Lanes;
 use crate::metrics::Metrics;
 use crate::propagator::expm1;
 
-/// 7×7 covariance.
-pub type Cov = SMatrix<f64, NX, NX>;
+pub use crate::covariance::Cov;
 
 /// Discrete stationary covariance of `x+ = Φ x + γ w`, Var w = var_w, by the doubling
 /// algorithm (P ← P + A P Aᵀ, A ← A²); None if it does not converge (unstable system).
@@ -170,8 +169,7 @@ fn solve_covariance(
 /// scales (a stiff k_h), which the error estimate then judges.
 pub const PIVOT_RATIO: f64 = 1e-12;
 
-/// Largest estimated relative error of a reported stationary σ.
-pub const SIGMA_ERROR: f64 = 1e-6;
+pub use crate::covariance::SIGMA_ERROR;
 
 /// The residual of a Lyapunov solution, entry by entry relative to the scale of the states it
 /// couples: max |R_ij| / (σ_i σ_j) with R = P − Φ P Φᵀ − Q (what the solve's rounding left).

@@ -17,8 +17,7 @@ use crate::levels::LevelTable;
 use crate::metrics::Metrics;
 use crate::step::{check_due, diverged, shared_input, ControlClock};
 
-/// Runs interleaved in one loop: enough to cover the chain's latency with independent work.
-pub const GROUP: usize = 3;
+pub use crate::levels::GROUP;
 
 /// One run's loop state.
 struct Run {

@@ -142,12 +142,6 @@ fn run_batch_impl<K: WkLanes>(
     let lower = engines[0].plant().damper_lower_end();
     let has_node = engines[0].plant().has_node();
     let zero = Lanes::<LANES>::splat(0.0);
-    let mut k = LaneKernels {
-        cols: [[zero; KR]; 9],
-        rows: [[zero; 9]; ROWS],
-        c_s: zero,
-        nxw: [zero; NF],
-    };
     // Rows screened: the most events any mode of the batch has.
     let used = engines
         .iter()
@@ -155,45 +149,15 @@ fn run_batch_impl<K: WkLanes>(
         .max()
         .unwrap_or(0)
         .min(ROWS);
-    // Unused lanes repeat the last engine's kernel and are never settled; results dropped.
-    let mut cur: Vec<Current> = (0..LANES)
-        .map(|l| engines[l.min(n - 1)].modes.current(Mode::Free, 0))
-        .collect();
-    let comfort: Vec<bool> = (0..LANES)
-        .map(|l| engines[l.min(n - 1)].modes.comfort())
-        .collect();
-    for l in 0..LANES {
-        load_lane(&mut k, l, &cur[l], comfort[l]);
-    }
+    let (mut k, mut cur, comfort) = free_kernels(engines);
     let mut mode = [Mode::Free; LANES];
-    let mut x0 = [0.0; 7];
-    x0[ZR] = z0;
-    let mut acc: Vec<Accumulator> = engines
-        .iter_mut()
-        .zip(&comfort)
-        .map(|(e, &on)| {
-            let mut a = e.passive_accumulator();
-            if on {
-                let passive = e.modes.current(Mode::Free, 0).wk;
-                let wk = WkTrack::new(dt, sim.method, &passive, (Mode::Free, 0), &x0);
-                a.wk = Some(Box::new(wk));
-            }
-            a
-        })
-        .collect();
+    let mut acc = lane_accumulators(engines, &comfort, z0, (dt, sim.method));
     let mut g = [zero; NF];
     for (l, a) in acc.iter().enumerate() {
         wk_in(&mut g, &mut k.nxw, l, a);
     }
     let wk_step = WkStep::new(&crate::comfort::filter(), dt, sim.method);
-    let mut ctx = SampleCtx {
-        k: zero,
-        neg_fst: zero,
-        settle: engines[0].info.settle.is_some(),
-    };
-    for l in 0..LANES {
-        ctx.neg_fst.0[l] = -engines[l.min(n - 1)].info.f_st;
-    }
+    let mut ctx = sample_ctx(engines);
     let mut window = Window::<Lanes<LANES>>::new(dt);
     let any_comfort = comfort.iter().any(|&c| c);
     let mut w_prev = 0.0;
@@ -213,30 +177,21 @@ fn run_batch_impl<K: WkLanes>(
             w_prev = wn;
         }
         let start = screen(&k.rows[..used], &x, wl, false);
-        for l in 0..n {
-            if !start[l] || failed[l].is_some() {
-                continue;
-            }
-            let mut xs = lane_state(&x, l);
-            let at = At {
-                slot: 0,
-                w: wn,
-                t,
-                tau: 0.0,
-            };
-            wk_out(&g, l, &mut acc[l]);
-            match settle(
-                &mut engines[l].modes,
-                &mut xs,
-                &mut mode[l],
-                at,
-                &mut acc[l],
-            ) {
-                Ok(_) => set_lane(&mut x, l, &xs),
-                Err(e) => failed[l] = Some(e),
-            }
-            wk_in(&mut g, &mut k.nxw, l, &acc[l]);
-        }
+        let at = At {
+            slot: 0,
+            w: wn,
+            t,
+            tau: 0.0,
+        };
+        let mut lanes = LaneRuns {
+            engines: &mut *engines,
+            acc: &mut acc,
+            mode: &mut mode,
+            failed: &mut failed,
+            g: &mut g,
+            nxw: &mut k.nxw,
+        };
+        lanes.settle_at_start(&start, &mut x, at);
         // As a single run: the screen above used the rows of the mode the lane was in, and a
         // mode entered since (here or in the last step's event) takes over now.
         for l in 0..n {
@@ -266,27 +221,15 @@ fn run_batch_impl<K: WkLanes>(
             }
         }
         let end = screen(&k.rows[..used], &x, wl, true);
-        for l in 0..n {
-            if failed[l].is_some() {
-                continue;
-            }
-            if !end[l] {
-                // `Engine::snap` on the lane: a locked node stays exactly on its stop.
-                if mode[l].locked() {
-                    x[VH].0[l] = x[VU].0[l];
-                    x[ZH].0[l] = x[ZU].0[l] + mode[l].side() * l_h[l];
-                }
-                continue;
-            }
-            let mut xs = lane_state(&before, l);
-            let m = &mut engines[l].modes;
-            wk_out(&g, l, &mut acc[l]);
-            match advance_series(m, &mut xs, &mut mode[l], 0, wn, t, dt, &mut acc[l]) {
-                Ok(_) => set_lane(&mut x, l, &xs),
-                Err(e) => failed[l] = Some(e),
-            }
-            wk_in(&mut g, &mut k.nxw, l, &acc[l]);
-        }
+        let mut lanes = LaneRuns {
+            engines: &mut *engines,
+            acc: &mut acc,
+            mode: &mut mode,
+            failed: &mut failed,
+            g: &mut g,
+            nxw: &mut k.nxw,
+        };
+        lanes.advance_through_events(&end, &mut x, &before, (wn, t, dt), &l_h);
         if any_comfort {
             // SAFETY: as above.
             unsafe { K::advance(&wk_step, &mut g) };
@@ -300,7 +243,170 @@ fn run_batch_impl<K: WkLanes>(
             }
         }
     }
-    (0..n)
+    finish(
+        engines,
+        &mut acc,
+        &mut failed,
+        &sums,
+        counted,
+        sim.steps as f64 * dt,
+    )
+}
+
+/// Every lane's free-mode kernel; unused lanes repeat the last engine's (never settled, their
+/// results dropped). Also each lane's current mode and whether it takes the comfort metrics.
+fn free_kernels(engines: &mut [Engine]) -> (LaneKernels, Vec<Current>, Vec<bool>) {
+    let n = engines.len();
+    let zero = Lanes::<LANES>::splat(0.0);
+    let mut k = LaneKernels {
+        cols: [[zero; KR]; 9],
+        rows: [[zero; 9]; ROWS],
+        c_s: zero,
+        nxw: [zero; NF],
+    };
+    let cur: Vec<Current> = (0..LANES)
+        .map(|l| engines[l.min(n - 1)].modes.current(Mode::Free, 0))
+        .collect();
+    let comfort: Vec<bool> = (0..LANES)
+        .map(|l| engines[l.min(n - 1)].modes.comfort())
+        .collect();
+    for l in 0..LANES {
+        load_lane(&mut k, l, &cur[l], comfort[l]);
+    }
+    (k, cur, comfort)
+}
+
+/// Each engine's accumulator, with its W_k track from rest at road height `z0` (m), at the
+/// batch's step `dt` (s) and method.
+fn lane_accumulators(
+    engines: &mut [Engine],
+    comfort: &[bool],
+    z0: f64,
+    (dt, method): (f64, hvrs_model::config::Method),
+) -> Vec<Accumulator> {
+    let mut x0 = [0.0; 7];
+    x0[ZR] = z0;
+    engines
+        .iter_mut()
+        .zip(comfort)
+        .map(|(e, &on)| {
+            let mut a = e.passive_accumulator();
+            if on {
+                let passive = e.modes.current(Mode::Free, 0).wk;
+                let wk = WkTrack::new(dt, method, &passive, (Mode::Free, 0), &x0);
+                a.wk = Some(Box::new(wk));
+            }
+            a
+        })
+        .collect()
+}
+
+/// What the lanes' samples need: each lane's static tyre force, and whether settling is
+/// timed.
+fn sample_ctx(engines: &[Engine]) -> SampleCtx<Lanes<LANES>> {
+    let n = engines.len();
+    let zero = Lanes::<LANES>::splat(0.0);
+    let mut ctx = SampleCtx {
+        k: zero,
+        neg_fst: zero,
+        settle: engines[0].info.settle.is_some(),
+    };
+    for l in 0..LANES {
+        ctx.neg_fst.0[l] = -engines[l.min(n - 1)].info.f_st;
+    }
+    ctx
+}
+
+/// The lanes' runs while the batch handles their events one lane at a time.
+struct LaneRuns<'a> {
+    engines: &'a mut [Engine],
+    acc: &'a mut [Accumulator],
+    mode: &'a mut [Mode; LANES],
+    failed: &'a mut [Option<SimError>],
+    g: &'a mut [Lanes<LANES>; NF],
+    nxw: &'a mut [Lanes<LANES>; NF],
+}
+
+impl LaneRuns<'_> {
+    /// Lanes whose screen fired at the step's start are settled by their own engine (a
+    /// contact that must release, a stop already reached), as a single run does.
+    #[inline(always)]
+    fn settle_at_start(&mut self, start: &[bool; LANES], x: &mut [Lanes<LANES>; 7], at: At) {
+        for l in 0..self.engines.len() {
+            if !start[l] || self.failed[l].is_some() {
+                continue;
+            }
+            let mut xs = lane_state(x, l);
+            wk_out(self.g, l, &mut self.acc[l]);
+            match settle(
+                &mut self.engines[l].modes,
+                &mut xs,
+                &mut self.mode[l],
+                at,
+                &mut self.acc[l],
+            ) {
+                Ok(_) => set_lane(x, l, &xs),
+                Err(e) => self.failed[l] = Some(e),
+            }
+            wk_in(self.g, self.nxw, l, &self.acc[l]);
+        }
+    }
+
+    /// Lanes whose screen fired at the step's end are stepped again from `before` through
+    /// the event by their own engine; the others are snapped (a locked node stays exactly on
+    /// its stop). `(w, t, dt)`: the held input, the step's start and length.
+    #[inline(always)]
+    fn advance_through_events(
+        &mut self,
+        end: &[bool; LANES],
+        x: &mut [Lanes<LANES>; 7],
+        before: &[Lanes<LANES>; 7],
+        (wn, t, dt): (f64, f64, f64),
+        l_h: &[f64],
+    ) {
+        for l in 0..self.engines.len() {
+            if self.failed[l].is_some() {
+                continue;
+            }
+            if !end[l] {
+                // `Engine::snap` on the lane: a locked node stays exactly on its stop.
+                if self.mode[l].locked() {
+                    x[VH].0[l] = x[VU].0[l];
+                    x[ZH].0[l] = x[ZU].0[l] + self.mode[l].side() * l_h[l];
+                }
+                continue;
+            }
+            let mut xs = lane_state(before, l);
+            let m = &mut self.engines[l].modes;
+            wk_out(self.g, l, &mut self.acc[l]);
+            match advance_series(
+                m,
+                &mut xs,
+                &mut self.mode[l],
+                0,
+                wn,
+                t,
+                dt,
+                &mut self.acc[l],
+            ) {
+                Ok(_) => set_lane(x, l, &xs),
+                Err(e) => self.failed[l] = Some(e),
+            }
+            wk_in(self.g, self.nxw, l, &self.acc[l]);
+        }
+    }
+}
+
+/// Each engine's metrics from its lane of the sums (or why it stopped).
+fn finish(
+    engines: &mut [Engine],
+    acc: &mut [Accumulator],
+    failed: &mut [Option<SimError>],
+    sums: &Sums<Lanes<LANES>>,
+    counted: u64,
+    t_end: f64,
+) -> Vec<Result<Metrics, SimError>> {
+    (0..engines.len())
         .map(|l| {
             if let Some(e) = failed[l].take() {
                 return Err(e);
@@ -309,7 +415,7 @@ fn run_batch_impl<K: WkLanes>(
             let a = &mut acc[l];
             a.n = counted;
             a.sums = sums.lane(l);
-            a.end(sim.steps as f64 * dt);
+            a.end(t_end);
             Ok(a.finish())
         })
         .collect()

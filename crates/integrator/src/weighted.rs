@@ -14,14 +14,14 @@ use hvrs_model::plant::{Mat9, NX, W};
 use nalgebra::{Complex, SMatrix, SVector};
 
 use crate::comfort::WkMode;
+use crate::covariance::Cov;
 use crate::error::SimError;
-use crate::lyapunov::Cov;
 
 type C = Complex<f64>;
 type CRow = SVector<C, NX>;
 
 /// Largest estimated relative error of a reported stationary a_w (as for the other σ).
-const SIGMA_ERROR: f64 = crate::lyapunov::SIGMA_ERROR;
+const SIGMA_ERROR: f64 = crate::covariance::SIGMA_ERROR;
 
 /// σ of a_w, m/s², from the vehicle's stationary covariance `p` (7×7), its step `e` = Φ − I
 /// over z (9×9), the noise variance var_w of the held input, the mode's X and dt.

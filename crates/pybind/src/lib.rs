@@ -392,9 +392,16 @@ pub(crate) fn table<'py>(
     let mut data: Vec<Vec<Cell>> =
         vec![Vec::with_capacity((range.end - range.start) as usize); cols.len()];
     let mut start = range.start;
+    // Windows are sized to take about a quarter second each (at most `window` rows), so that
+    // Ctrl-C is seen within a second however slow the configurations or busy the machine.
+    let mut size = window.min(chunk.max(8));
     while start < range.end {
-        let end = (start + window).min(range.end);
+        let end = (start + size).min(range.end);
+        let began = std::time::Instant::now();
         let rows = py.detach(|| pool.install(|| prepared.rows(start..end, chunk)));
+        let took = began.elapsed().as_secs_f64().max(1e-6);
+        let next = ((end - start) as f64 * 0.25 / took).clamp(8.0, 1e12) as u64;
+        size = next.min(window).min(size.saturating_mul(4)).max(1);
         for row in &rows {
             each(row);
             for (c, cell) in data

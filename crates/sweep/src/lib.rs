@@ -8,6 +8,7 @@
 //! [`merge`], [`summary`] and [`pareto`], [`freqsum`], [`bench`].
 #![warn(missing_docs)]
 
+pub mod analysis;
 pub mod bench;
 pub mod columns;
 pub mod driver;

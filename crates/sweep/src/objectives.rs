@@ -6,8 +6,8 @@
 use hvrs_integrator::metrics::{STAT, TIME};
 use hvrs_integrator::{Metric, METRICS};
 
+use crate::analysis::Analysis;
 use crate::error::SweepError;
-use crate::spec::Analysis;
 
 /// Most objectives a spec may name.
 pub const MAX_OBJECTIVES: usize = 8;

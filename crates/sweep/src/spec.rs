@@ -28,18 +28,7 @@ pub enum Combine {
     Zip,
 }
 
-/// What each configuration gets.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "kebab-case")]
-pub enum Analysis {
-    /// Time-domain run (every configuration kind).
-    #[default]
-    Time,
-    /// Exact stationary RMS of the linear (free, passive) system: microseconds each.
-    Stationary,
-    /// Both.
-    Both,
-}
+pub use crate::analysis::Analysis;
 
 /// Axis spacing.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -476,38 +465,15 @@ fn listed_values(
         .collect::<Result<Vec<_>, _>>()
 }
 
-/// The values of a range or a random design: ends exact, inner points by the (log) spacing or
-/// point i = start + i·step, or seeded draws.
-fn range_values(
+/// The number of points of a range axis: its count, or how many steps lead from start to stop.
+fn range_count(
     a: &RawAxis,
-    i: usize,
-    seed: u64,
+    scale: Scale,
+    start: f64,
+    stop: f64,
     field: &dyn Fn(&str) -> String,
-) -> Result<Vec<AxisValue>, SweepError> {
-    let start = a
-        .start
-        .ok_or_else(|| SweepError::spec(field("start"), "is missing (or give values)"))?;
-    let stop = a
-        .stop
-        .ok_or_else(|| SweepError::spec(field("stop"), "is missing"))?;
-    if !start.is_finite() || !stop.is_finite() {
-        return Err(SweepError::spec(
-            field("start"),
-            format!("range {}..{} must be finite", num(start), num(stop)),
-        ));
-    }
-    let scale = a.scale.unwrap_or_default();
-    if scale == Scale::Log && (start <= 0.0 || stop <= 0.0) {
-        return Err(SweepError::spec(
-            field("scale"),
-            format!(
-                "log range {}..{} needs start, stop > 0",
-                num(start),
-                num(stop)
-            ),
-        ));
-    }
-    let count = match (a.count, a.step) {
+) -> Result<u64, SweepError> {
+    Ok(match (a.count, a.step) {
         (Some(_), Some(_)) => {
             return Err(SweepError::spec(
                 field("step"),
@@ -548,7 +514,41 @@ fn range_values(
                 "is missing: give count or step",
             ))
         }
-    };
+    })
+}
+
+/// The values of a range or a random design: ends exact, inner points by the (log) spacing or
+/// point i = start + i·step, or seeded draws.
+fn range_values(
+    a: &RawAxis,
+    i: usize,
+    seed: u64,
+    field: &dyn Fn(&str) -> String,
+) -> Result<Vec<AxisValue>, SweepError> {
+    let start = a
+        .start
+        .ok_or_else(|| SweepError::spec(field("start"), "is missing (or give values)"))?;
+    let stop = a
+        .stop
+        .ok_or_else(|| SweepError::spec(field("stop"), "is missing"))?;
+    if !start.is_finite() || !stop.is_finite() {
+        return Err(SweepError::spec(
+            field("start"),
+            format!("range {}..{} must be finite", num(start), num(stop)),
+        ));
+    }
+    let scale = a.scale.unwrap_or_default();
+    if scale == Scale::Log && (start <= 0.0 || stop <= 0.0) {
+        return Err(SweepError::spec(
+            field("scale"),
+            format!(
+                "log range {}..{} needs start, stop > 0",
+                num(start),
+                num(stop)
+            ),
+        ));
+    }
+    let count = range_count(a, scale, start, stop, field)?;
     if count > MAX_AXIS_VALUES {
         return Err(SweepError::spec(
             field("count"),

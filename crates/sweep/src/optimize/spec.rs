@@ -346,52 +346,8 @@ impl Problem {
                 "screen = \"stationary\" needs analysis = \"both\" (the stationary RMS of every candidate, the time domain of the survivors)",
             ));
         }
-        if raw.variables.is_empty() {
-            return Err(SweepError::spec(
-                "variable",
-                "no [[variable]]: give at least one",
-            ));
-        }
-        let mut variables: Vec<Variable> = Vec::new();
-        for (i, v) in raw.variables.iter().enumerate() {
-            let var = variable(v, i)?;
-            if let Some(j) = variables.iter().position(|w| w.param == var.param) {
-                return Err(SweepError::spec(
-                    format!("variable[{i}].param"),
-                    format!("{} is already variable[{j}]", v.param),
-                ));
-            }
-            variables.push(var);
-        }
-        if raw.objectives.is_empty() {
-            return Err(SweepError::spec(
-                "objective",
-                "no [[objective]]: give at least one",
-            ));
-        }
-        let mut objectives: Vec<Goal> = Vec::new();
-        for (i, g) in raw.objectives.iter().enumerate() {
-            let field = format!("objective[{i}]");
-            let quantity = quantity(&g.metric, analysis, &format!("{field}.metric"))?;
-            let higher = match g.sense.as_deref() {
-                None => quantity.metric.def().higher_is_better(),
-                Some("max") => true,
-                Some("min") => false,
-                Some(s) => {
-                    return Err(SweepError::spec(
-                        format!("{field}.sense"),
-                        format!("'{s}': write \"min\" or \"max\""),
-                    ))
-                }
-            };
-            if objectives.iter().any(|o| o.quantity == quantity) {
-                return Err(SweepError::spec(
-                    field,
-                    format!("{} is named twice", g.metric),
-                ));
-            }
-            objectives.push(Goal { quantity, higher });
-        }
+        let variables = variables(&raw.variables)?;
+        let objectives = objectives(&raw.objectives, analysis)?;
         let constraints = raw
             .constraints
             .iter()
@@ -544,6 +500,63 @@ impl Problem {
             analysis,
         )
     }
+}
+
+/// The validated variables, each parameter at most once.
+fn variables(raw: &[RawVariable]) -> Result<Vec<Variable>, SweepError> {
+    if raw.is_empty() {
+        return Err(SweepError::spec(
+            "variable",
+            "no [[variable]]: give at least one",
+        ));
+    }
+    let mut variables: Vec<Variable> = Vec::new();
+    for (i, v) in raw.iter().enumerate() {
+        let var = variable(v, i)?;
+        if let Some(j) = variables.iter().position(|w| w.param == var.param) {
+            return Err(SweepError::spec(
+                format!("variable[{i}].param"),
+                format!("{} is already variable[{j}]", v.param),
+            ));
+        }
+        variables.push(var);
+    }
+    Ok(variables)
+}
+
+/// The validated objectives (sense defaulting to the metric's better direction), each
+/// quantity at most once.
+fn objectives(raw: &[RawGoal], analysis: Analysis) -> Result<Vec<Goal>, SweepError> {
+    if raw.is_empty() {
+        return Err(SweepError::spec(
+            "objective",
+            "no [[objective]]: give at least one",
+        ));
+    }
+    let mut objectives: Vec<Goal> = Vec::new();
+    for (i, g) in raw.iter().enumerate() {
+        let field = format!("objective[{i}]");
+        let quantity = quantity(&g.metric, analysis, &format!("{field}.metric"))?;
+        let higher = match g.sense.as_deref() {
+            None => quantity.metric.def().higher_is_better(),
+            Some("max") => true,
+            Some("min") => false,
+            Some(s) => {
+                return Err(SweepError::spec(
+                    format!("{field}.sense"),
+                    format!("'{s}': write \"min\" or \"max\""),
+                ))
+            }
+        };
+        if objectives.iter().any(|o| o.quantity == quantity) {
+            return Err(SweepError::spec(
+                field,
+                format!("{} is named twice", g.metric),
+            ));
+        }
+        objectives.push(Goal { quantity, higher });
+    }
+    Ok(objectives)
 }
 
 fn bounded(v: u64, lo: u64, hi: u64, field: &str) -> Result<u64, SweepError> {

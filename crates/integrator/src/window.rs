@@ -1,0 +1,42 @@
+//! The running window behind the MTVV (ISO 2631-1 §6.3.1): the last τ = 1 s of a_w² samples,
+//! for single runs (f64) and SIMD lanes alike.
+
+use crate::lanes::Lane;
+
+/// Integration time of the running RMS (ISO 2631-1: τ = 1 s for the MTVV), s.
+pub const MTVV_TAU: f64 = 1.0;
+
+/// The last τ = 1 s of a_w² samples, for the running RMS behind the MTVV (ISO 2631-1
+/// §6.3.1, linear integration): one slot per step, zero before the run's first sample.
+#[derive(Debug, Clone)]
+pub struct Window<L> {
+    buf: Vec<L>,
+    pos: usize,
+}
+
+impl<L: Lane> Window<L> {
+    /// A window of τ = 1 s at step dt.
+    pub fn new(dt: f64) -> Self {
+        let n = window_samples(dt);
+        Window {
+            buf: vec![L::splat(0.0); n],
+            pos: 0,
+        }
+    }
+
+    /// Puts a new square in; returns the one that leaves.
+    #[inline(always)]
+    pub fn push(&mut self, sq: L) -> L {
+        let old = std::mem::replace(&mut self.buf[self.pos], sq);
+        self.pos += 1;
+        if self.pos == self.buf.len() {
+            self.pos = 0;
+        }
+        old
+    }
+}
+
+/// Samples in the MTVV's window (τ = 1 s) at step dt, at most 10⁷.
+pub fn window_samples(dt: f64) -> usize {
+    ((MTVV_TAU / dt).round().clamp(1.0, 1e7)) as usize
+}
