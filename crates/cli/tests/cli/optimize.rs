@@ -247,6 +247,70 @@ fn existing_evaluations_are_never_overwritten_and_a_changed_problem_is_refused()
 }
 
 #[test]
+fn a_stationary_screen_runs_fewer_time_domain_runs_and_resumes_to_the_same_bytes() {
+    let d = tmpdir("opt-screen");
+    let screened = SMALL
+        .replace(
+            "population = 16",
+            "population = 16\nscreen = \"stationary\"",
+        )
+        .replace("values = [0.005, 0.01, 0.02]", "values = [\"inf\"]");
+    let spec = d.join("small.toml");
+    std::fs::write(&spec, &screened).expect("spec");
+    let out = d.join("s.csv");
+    let o = hvrs(&["optimize", s(&spec), "--out", s(&out)]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout).into_owned();
+    let line = text
+        .lines()
+        .find(|l| l.contains("screened out"))
+        .expect("summary");
+    let count = |what: &str| -> usize {
+        let i = line.find(what).expect(what);
+        line[..i]
+            .split_whitespace()
+            .last()
+            .and_then(|v| v.trim_start_matches('(').parse().ok())
+            .unwrap_or_else(|| panic!("{line}"))
+    };
+    let (runs, skipped) = (count("evaluations in"), count("screened out"));
+    assert!(skipped > 0, "nothing screened: {line}");
+    assert_eq!(runs + skipped, 96, "{line}");
+    let evals = read(&d.join("s.evals.csv"));
+    let rows = String::from_utf8_lossy(&evals)
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .count()
+        - 1;
+    assert_eq!(rows, runs, "every time-domain run is a row");
+    // Cut and resumed: the same files (the screen is recomputed, not stored).
+    std::fs::write(d.join("s.evals.csv"), &evals[..evals.len() / 2]).expect("cut");
+    let o = hvrs(&[
+        "optimize",
+        s(&spec),
+        "--out",
+        s(&out),
+        "--resume",
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        read(&d.join("s.evals.csv")) == evals,
+        "resumed evaluations differ"
+    );
+    // An objective without a stationary value cannot be screened by.
+    let bad = screened.replace("metric = \"rms_body_acc\"", "metric = \"vdv_wk\"");
+    std::fs::write(&spec, bad).expect("spec");
+    let o = hvrs(&["optimize", s(&spec), "--out", s(&d.join("b.csv"))]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("objective[0].metric") && err.contains("vdv_wk"),
+        "{err}"
+    );
+}
+
+#[test]
 fn bad_problems_name_the_field_the_value_and_the_range() {
     let d = tmpdir("opt-bad");
     let cases: [(&str, &str, &str); 7] = [

@@ -354,6 +354,9 @@ impl Problem {
             .enumerate()
             .map(|(i, c)| constraint(&c.expr, analysis, &format!("constraint[{i}].expr")))
             .collect::<Result<Vec<_>, _>>()?;
+        if screen == Screen::Stationary {
+            screenable(&objectives, &constraints)?;
+        }
         let algorithm = raw.algorithm.unwrap_or(if objectives.len() == 1 {
             Algorithm::Cmaes
         } else {
@@ -557,6 +560,36 @@ fn objectives(raw: &[RawGoal], analysis: Analysis) -> Result<Vec<Goal>, SweepErr
         objectives.push(Goal { quantity, higher });
     }
     Ok(objectives)
+}
+
+/// With screen = "stationary" every objective and constraint is ranked by its stationary
+/// value first: each must have one.
+fn screenable(objectives: &[Goal], constraints: &[Constraint]) -> Result<(), SweepError> {
+    let goals = objectives
+        .iter()
+        .enumerate()
+        .map(|(i, g)| (format!("objective[{i}].metric"), g.quantity));
+    let limits = constraints
+        .iter()
+        .enumerate()
+        .map(|(i, c)| (format!("constraint[{i}].expr"), c.quantity));
+    for (field, q) in goals.chain(limits) {
+        if !q.metric.def().has(STAT) {
+            let what = if field.starts_with("objective") {
+                "objective"
+            } else {
+                "constraint"
+            };
+            return Err(SweepError::spec(
+                field,
+                format!(
+                    "{} has no stationary value, so screen = \"stationary\" cannot rank by it: drop the screen or this {what}",
+                    q.column(),
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 fn bounded(v: u64, lo: u64, hi: u64, field: &str) -> Result<u64, SweepError> {
