@@ -183,15 +183,15 @@ fn run_batch_impl<K: WkLanes>(
             t,
             tau: 0.0,
         };
-        let mut lanes = LaneRuns {
+        LaneRuns {
             engines: &mut *engines,
             acc: &mut acc,
             mode: &mut mode,
             failed: &mut failed,
             g: &mut g,
             nxw: &mut k.nxw,
-        };
-        lanes.settle_at_start(&start, &mut x, at);
+        }
+        .settle_at_start(&start, &mut x, at);
         // As a single run: the screen above used the rows of the mode the lane was in, and a
         // mode entered since (here or in the last step's event) takes over now.
         for l in 0..n {
@@ -211,36 +211,24 @@ fn run_batch_impl<K: WkLanes>(
                 let a = unsafe { K::output(&wk_step, &g, y[3]) };
                 accumulate_wk(&mut sums, a, &mut window);
             }
-            for l in 0..n {
-                let xl: [f64; 7] = if acc[l].bump.is_some() {
-                    std::array::from_fn(|i| before[i].0[l])
-                } else {
-                    [0.0; 7]
-                };
-                acc[l].add_mode(&xl, mode[l]);
-            }
+            add_modes(&mut acc, &before, &mode);
         }
         let end = screen(&k.rows[..used], &x, wl, true);
-        let mut lanes = LaneRuns {
+        LaneRuns {
             engines: &mut *engines,
             acc: &mut acc,
             mode: &mut mode,
             failed: &mut failed,
             g: &mut g,
             nxw: &mut k.nxw,
-        };
-        lanes.advance_through_events(&end, &mut x, &before, (wn, t, dt), &l_h);
+        }
+        .advance_through_events(&end, &mut x, &before, (wn, t, dt), &l_h);
         if any_comfort {
             // SAFETY: as above.
             unsafe { K::advance(&wk_step, &mut g) };
         }
         if check_due(n_step, sim.steps) {
-            for l in 0..n {
-                let xl: [f64; 7] = std::array::from_fn(|i| x[i].0[l]);
-                if failed[l].is_none() && diverged(&xl) {
-                    failed[l] = Some(SimError::Diverged { t: t + dt });
-                }
-            }
+            check_divergence(&x, &mut failed, t + dt);
         }
     }
     finish(
@@ -315,6 +303,30 @@ fn sample_ctx(engines: &[Engine]) -> SampleCtx<Lanes<LANES>> {
         ctx.neg_fst.0[l] = -engines[l.min(n - 1)].info.f_st;
     }
     ctx
+}
+
+/// Lanes whose state has left every physical bound stop with `Diverged` at time `t` (s).
+fn check_divergence(x: &[Lanes<LANES>; 7], failed: &mut [Option<SimError>], t: f64) {
+    for (l, f) in failed.iter_mut().enumerate() {
+        let xl: [f64; 7] = std::array::from_fn(|i| x[i].0[l]);
+        if f.is_none() && diverged(&xl) {
+            *f = Some(SimError::Diverged { t });
+        }
+    }
+}
+
+/// Each lane's mode at the sample (the time at a stop, in contact, on a bump stop), with its
+/// state where a bump stop needs it.
+#[inline(always)]
+fn add_modes(acc: &mut [Accumulator], before: &[Lanes<LANES>; 7], mode: &[Mode; LANES]) {
+    for (l, a) in acc.iter_mut().enumerate() {
+        let xl: [f64; 7] = if a.bump.is_some() {
+            std::array::from_fn(|i| before[i].0[l])
+        } else {
+            [0.0; 7]
+        };
+        a.add_mode(&xl, mode[l]);
+    }
 }
 
 /// The lanes' runs while the batch handles their events one lane at a time.
