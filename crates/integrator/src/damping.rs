@@ -207,11 +207,6 @@ impl DampingFamily {
         self.len
     }
 
-    /// True for a family of kernels without entries (never built).
-    pub fn is_empty(&self) -> bool {
-        self.len == 0
-    }
-
     /// [`DampingFamily::eval`] at eight dampings at once, one per SIMD lane, into `out` (lane
     /// l's kernel at `out[l * len..]`; the same bits per lane as `eval`: the same operations in
     /// the same order, none fused).
@@ -249,17 +244,20 @@ impl DampingFamily {
     }
 
     /// Degree used (number of Chebyshev terms of the entries that need the most).
+    #[cfg(test)]
     pub fn degree(&self) -> usize {
         self.degree
     }
 
     /// Kernel entries evaluated (the others are zero for every c).
+    #[cfg(test)]
     pub fn entries(&self) -> usize {
         self.blocks.iter().map(|b| b.entries.len()).sum()
     }
 
     /// Chebyshev terms per evaluation, summed over entries (padding included): the work of one
     /// evaluation against `degree() × 90` unpacked.
+    #[cfg(test)]
     pub fn terms(&self) -> usize {
         self.blocks.iter().map(|b| b.coef.len() * PER_BLOCK).sum()
     }

@@ -86,12 +86,6 @@ impl Segment {
         self.x0 + acc * tau
     }
 
-    /// Coefficients of an output r·z(τ) (r over z = (x, w, 1)) as a polynomial in τ.
-    pub fn output_poly(&self, row: &Row9, w: f64) -> Vec<f64> {
-        let p = self.event_poly(row, w);
-        p.c[..p.n].to_vec()
-    }
-
     /// Coefficients c_0..c_K of the event function r·z(τ) (r over z = (x, w, 1)).
     pub fn event_poly(&self, row: &Row9, w: f64) -> Poly {
         let r: State = row.fixed_rows::<NX>(0).into_owned();
@@ -113,6 +107,7 @@ pub struct Poly {
 
 impl Poly {
     /// From coefficients c_0, c_1, ... (at most MAX_TERMS + 1).
+    #[cfg(test)]
     pub fn from_coefficients(c: &[f64]) -> Poly {
         let mut p = Poly {
             c: [0.0; MAX_TERMS + 1],

@@ -3,27 +3,29 @@
 //! case); RK4 is available and refused beyond its stability limit. Stroke-limit events are
 //! located inside the step; an optional audit accounts every joule exactly.
 //!
-//! Layout, by job: [`kernel`] (the step) over [`lanes`]; `modes` (the kernels of each mode and
-//! duty slot, built lazily) with [`propagator`], [`flow`] and [`damping`]; `events` (stop
+//! Layout, by job: [`kernel`] (the step) over `lanes`; `modes` (the kernels of each mode and
+//! duty slot, built lazily) with [`propagator`], `flow` and `damping`; `events` (stop
 //! events located inside a step); `step` (what every loop does around the step); the loops:
 //! [`Engine::run`] (any configuration), [`batch`] (passive, SIMD lanes), [`stops`]
 //! (stroke-limited lanes), [`semiactive`] (interleaved PWM runs); results in [`metrics`] and
-//! [`accumulator`]; analyses [`lyapunov`], [`freq`], [`spectrum`], [`dyno`], [`stability`].
+//! `accumulator`; analyses [`lyapunov`] (with `weighted` for a_w), [`freq`], [`spectrum`],
+//! [`dyno`], [`stability`]. The public surface is what the sweep engine, the CLI, Python and
+//! the benchmarks use; the rest is private.
 #![warn(missing_docs)]
 
-pub mod accumulator;
+mod accumulator;
 pub mod batch;
 pub mod comfort;
 mod covariance;
-pub mod damping;
+mod damping;
 pub mod dyno;
 mod engine;
-pub mod error;
+mod error;
 mod events;
-pub mod flow;
+mod flow;
 pub mod freq;
 pub mod kernel;
-pub mod lanes;
+mod lanes;
 mod levels;
 pub mod lyapunov;
 pub mod metrics;
@@ -36,9 +38,9 @@ pub mod spectrum;
 pub mod stability;
 mod step;
 pub mod stops;
-pub mod weighted;
-pub mod window;
-pub mod wk_lanes;
+mod weighted;
+mod window;
+mod wk_lanes;
 
 pub use engine::{simulate, Engine, LinearKernel, Recorder, RunReport, SliceRoad};
 pub use error::{RecordError, SimError};
