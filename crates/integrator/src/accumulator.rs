@@ -337,6 +337,12 @@ impl Accumulator {
     pub(crate) fn add_mode(&mut self, x: &[f64; 7], mode: Mode) {
         self.at_stop += mode.at_stop() as u64;
         self.airborne += mode.airborne() as u64;
+        self.add_bump(x, mode);
+    }
+
+    /// A sample's bump-stop force (state `x`) when `mode` is on a bump stop.
+    #[inline(always)]
+    pub(crate) fn add_bump(&mut self, x: &[f64; 7], mode: Mode) {
         if let (Some(b), true) = (self.bump, mode.bump_side() != 0.0) {
             let side = mode.bump_side();
             let force = b.k * (side * (x[0] - x[2]) - b.l_s) + b.c * side * (x[3] - x[5]);

@@ -33,6 +33,7 @@ mod modes;
 pub mod propagator;
 mod run;
 mod sample;
+mod screen_lanes;
 pub mod semiactive;
 pub mod spectrum;
 pub mod stability;

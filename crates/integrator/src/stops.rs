@@ -17,11 +17,12 @@ use crate::accumulator::{accumulate, accumulate_wk, Accumulator, SampleCtx, Sums
 use crate::comfort::{WkStep, WkTrack};
 use crate::engine::Engine;
 use crate::error::SimError;
-use crate::events::{advance_series, event_value, settle, At};
+use crate::events::{advance_series, settle, At};
 use crate::kernel::{step, Cols, KR};
 use crate::lanes::{Lane, Lanes};
 use crate::metrics::Metrics;
 use crate::modes::Current;
+use crate::screen_lanes::ScreenLanes;
 use crate::step::{check_due, diverged, shared_input};
 use crate::wk_lanes::WkLanes;
 
@@ -94,23 +95,42 @@ fn wk_in(g: &mut [Lanes<LANES>; NF], nxw: &mut [Lanes<LANES>; NF], l: usize, acc
     }
 }
 
-/// The event screen of every lane, as a single run screens its events: per lane, whether
-/// some event function is ≥ 0 (`strict`: > 0).
+/// The event screen of every lane, as a single run screens its events: bit l set when some
+/// event function of lane l is ≥ 0 (`strict`: > 0). A row a lane's mode lacks is −1
+/// everywhere, so rounding `used` up changes nothing; fixed row counts keep the rows in
+/// registers.
+///
+/// # Safety
+/// As [`ScreenLanes::fires`].
 #[inline(always)]
-fn screen(
-    rows: &[[Lanes<LANES>; 9]],
+unsafe fn screen<K: ScreenLanes>(
+    rows: &[[Lanes<LANES>; 9]; ROWS],
+    used: usize,
     x: &[Lanes<LANES>; 7],
-    w: Lanes<LANES>,
+    w: f64,
     strict: bool,
-) -> [bool; LANES] {
-    let mut hit = [false; LANES];
-    for row in rows {
-        let g = event_value(row, x, w);
-        for l in 0..LANES {
-            hit[l] |= if strict { g.0[l] > 0.0 } else { g.0[l] >= 0.0 };
+) -> u8 {
+    // SAFETY: per the caller.
+    unsafe {
+        match used {
+            0 => 0,
+            1 => K::fires::<1>(rows, x, w, strict),
+            2 => K::fires::<2>(rows, x, w, strict),
+            3 | 4 => K::fires::<4>(rows, x, w, strict),
+            _ => K::fires::<ROWS>(rows, x, w, strict),
         }
     }
-    hit
+}
+
+/// The lanes set in `mask`, lowest first.
+fn lanes_of(mut mask: u8) -> impl Iterator<Item = usize> {
+    std::iter::from_fn(move || {
+        (mask != 0).then(|| {
+            let l = mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            l
+        })
+    })
 }
 
 fn lane_state(x: &[Lanes<LANES>; 7], l: usize) -> State {
@@ -124,7 +144,7 @@ fn set_lane(x: &mut [Lanes<LANES>; 7], l: usize, v: &State) {
 }
 
 #[inline(always)]
-fn run_batch_impl<K: WkLanes>(
+fn run_batch_impl<K: WkLanes + ScreenLanes>(
     engines: &mut [Engine],
     w: &[f64],
     z0: f64,
@@ -166,6 +186,11 @@ fn run_batch_impl<K: WkLanes>(
     x[ZR] = Lanes::splat(z0);
     let mut sums = Sums::<Lanes<LANES>>::zero();
     let l_h: Vec<f64> = engines.iter().map(|e| e.plant().l_h).collect();
+    let mut flags = LaneModes::new(&mode, &l_h, &acc);
+    // Lanes still running (bit l: lane l), and lanes whose mode may have changed since
+    // their kernel was loaded.
+    let mut live: u8 = ((1u16 << n) - 1) as u8;
+    let mut dirty = 0u8;
     let mut counted = 0u64;
     for n_step in 0..sim.steps {
         let t = n_step as f64 * dt;
@@ -176,30 +201,36 @@ fn run_batch_impl<K: WkLanes>(
             unsafe { K::enter(&mut g, &k.nxw, wn - w_prev) };
             w_prev = wn;
         }
-        let start = screen(&k.rows[..used], &x, wl, false);
-        let at = At {
-            slot: 0,
-            w: wn,
-            t,
-            tau: 0.0,
-        };
-        LaneRuns {
-            engines: &mut *engines,
-            acc: &mut acc,
-            mode: &mut mode,
-            failed: &mut failed,
-            g: &mut g,
-            nxw: &mut k.nxw,
+        // SAFETY: as above.
+        let start = unsafe { screen::<K>(&k.rows, used, &x, wn, false) } & live;
+        if start != 0 {
+            let at = At {
+                slot: 0,
+                w: wn,
+                t,
+                tau: 0.0,
+            };
+            LaneRuns::new(
+                engines,
+                &mut acc,
+                &mut mode,
+                &mut failed,
+                &mut g,
+                &mut k.nxw,
+            )
+            .settle_at_start(start, &mut x, at, &mut live);
+            flags.refresh(start, &mode, &l_h, &acc);
+            dirty |= start;
         }
-        .settle_at_start(&start, &mut x, at);
         // As a single run: the screen above used the rows of the mode the lane was in, and a
         // mode entered since (here or in the last step's event) takes over now.
-        for l in 0..n {
+        for l in lanes_of(dirty) {
             if mode[l] != cur[l].mode {
                 cur[l] = engines[l].modes.current(mode[l], 0);
                 load_lane(&mut k, l, &cur[l], comfort[l]);
             }
         }
+        dirty = 0;
         let before = x;
         let y = step(&k.cols, &mut x, wl);
         if n_step >= sim.warmup_steps {
@@ -211,26 +242,36 @@ fn run_batch_impl<K: WkLanes>(
                 let a = unsafe { K::output(&wk_step, &g, y[3]) };
                 accumulate_wk(&mut sums, a, &mut window);
             }
-            add_modes(&mut acc, &before, &mode);
+            flags.count(&before, &mode, &mut acc);
         }
-        let end = screen(&k.rows[..used], &x, wl, true);
-        LaneRuns {
-            engines: &mut *engines,
-            acc: &mut acc,
-            mode: &mut mode,
-            failed: &mut failed,
-            g: &mut g,
-            nxw: &mut k.nxw,
+        // SAFETY: as above.
+        let end = unsafe { screen::<K>(&k.rows, used, &x, wn, true) } & live;
+        // `Engine::snap` on every lane: a locked node stays exactly on its stop (a lane whose
+        // screen fired is stepped again below, from `before`).
+        flags.snap(&mut x);
+        if end != 0 {
+            LaneRuns::new(
+                engines,
+                &mut acc,
+                &mut mode,
+                &mut failed,
+                &mut g,
+                &mut k.nxw,
+            )
+            .advance_through_events(end, &mut x, &before, (wn, t, dt), &mut live);
+            flags.refresh(end, &mode, &l_h, &acc);
+            dirty = end;
         }
-        .advance_through_events(&end, &mut x, &before, (wn, t, dt), &l_h);
         if any_comfort {
             // SAFETY: as above.
             unsafe { K::advance(&wk_step, &mut g) };
         }
         if check_due(n_step, sim.steps) {
             check_divergence(&x, &mut failed, t + dt);
+            live &= alive(&failed);
         }
     }
+    flags.add_counts(&mut acc);
     finish(
         engines,
         &mut acc,
@@ -315,17 +356,95 @@ fn check_divergence(x: &[Lanes<LANES>; 7], failed: &mut [Option<SimError>], t: f
     }
 }
 
-/// Each lane's mode at the sample (the time at a stop, in contact, on a bump stop), with its
-/// state where a bump stop needs it.
-#[inline(always)]
-fn add_modes(acc: &mut [Accumulator], before: &[Lanes<LANES>; 7], mode: &[Mode; LANES]) {
-    for (l, a) in acc.iter_mut().enumerate() {
-        let xl: [f64; 7] = if a.bump.is_some() {
-            std::array::from_fn(|i| before[i].0[l])
-        } else {
-            [0.0; 7]
+/// Bit l set for every lane l that has not failed.
+fn alive(failed: &[Option<SimError>]) -> u8 {
+    failed
+        .iter()
+        .enumerate()
+        .fold(0, |m, (l, f)| m | ((f.is_none() as u8) << l))
+}
+
+/// What every step needs of each lane's mode, as vectors: whether its node is locked and
+/// where (for the snap), its counts at the stop and airborne, and whether it is on a bump
+/// stop with bump metrics. Refreshed for the lanes whose events were handled.
+struct LaneModes {
+    /// 1 where the lane's node is locked on its stop, else 0.
+    lock: Lanes<LANES>,
+    /// Stop side × L_h per lane, m (ZH − ZU of a locked node).
+    offset: Lanes<LANES>,
+    /// Bit l: some lane is locked.
+    locked: u8,
+    /// 1 where the lane is at its stop / airborne, per sample.
+    at_stop: [u64; LANES],
+    airborne: [u64; LANES],
+    /// Samples so far at the stop / airborne.
+    at_stop_n: [u64; LANES],
+    airborne_n: [u64; LANES],
+    /// Bit l: lane l is on a bump stop and reports its force.
+    bump: u8,
+}
+
+impl LaneModes {
+    fn new(mode: &[Mode; LANES], l_h: &[f64], acc: &[Accumulator]) -> LaneModes {
+        let zero = Lanes::splat(0.0);
+        let mut f = LaneModes {
+            lock: zero,
+            offset: zero,
+            locked: 0,
+            at_stop: [0; LANES],
+            airborne: [0; LANES],
+            at_stop_n: [0; LANES],
+            airborne_n: [0; LANES],
+            bump: 0,
         };
-        a.add_mode(&xl, mode[l]);
+        f.refresh(((1u16 << acc.len()) - 1) as u8, mode, l_h, acc);
+        f
+    }
+
+    /// The lanes in `mask` take their current modes.
+    fn refresh(&mut self, mask: u8, mode: &[Mode; LANES], l_h: &[f64], acc: &[Accumulator]) {
+        for l in lanes_of(mask) {
+            let (m, bit) = (mode[l], 1u8 << l);
+            let locked = m.locked();
+            self.lock.0[l] = if locked { 1.0 } else { 0.0 };
+            self.offset.0[l] = m.side() * l_h[l];
+            self.locked = (self.locked & !bit) | ((locked as u8) << l);
+            self.at_stop[l] = m.at_stop() as u64;
+            self.airborne[l] = m.airborne() as u64;
+            let bump = acc[l].bump.is_some() && m.bump_side() != 0.0;
+            self.bump = (self.bump & !bit) | ((bump as u8) << l);
+        }
+    }
+
+    /// One sample of each lane's mode (the state `before` for the bump-stop force).
+    #[inline(always)]
+    fn count(&mut self, before: &[Lanes<LANES>; 7], mode: &[Mode; LANES], acc: &mut [Accumulator]) {
+        for l in 0..LANES {
+            self.at_stop_n[l] += self.at_stop[l];
+            self.airborne_n[l] += self.airborne[l];
+        }
+        for l in lanes_of(self.bump) {
+            let xl: [f64; 7] = std::array::from_fn(|i| before[i].0[l]);
+            acc[l].add_bump(&xl, mode[l]);
+        }
+    }
+
+    /// A locked node stays exactly on its stop: v_h = v_u, z_h = z_u + side·L_h.
+    #[inline(always)]
+    fn snap(&self, x: &mut [Lanes<LANES>; 7]) {
+        if self.locked != 0 {
+            let half = Lanes::splat(0.5);
+            x[VH] = self.lock.select_gt(half, x[VU], x[VH]);
+            x[ZH] = self.lock.select_gt(half, x[ZU] + self.offset, x[ZH]);
+        }
+    }
+
+    /// The counts into each lane's accumulator.
+    fn add_counts(&self, acc: &mut [Accumulator]) {
+        for (l, a) in acc.iter_mut().enumerate() {
+            a.at_stop += self.at_stop_n[l];
+            a.airborne += self.airborne_n[l];
+        }
     }
 }
 
@@ -339,15 +458,31 @@ struct LaneRuns<'a> {
     nxw: &'a mut [Lanes<LANES>; NF],
 }
 
-impl LaneRuns<'_> {
-    /// Lanes whose screen fired at the step's start are settled by their own engine (a
-    /// contact that must release, a stop already reached), as a single run does.
-    #[inline(always)]
-    fn settle_at_start(&mut self, start: &[bool; LANES], x: &mut [Lanes<LANES>; 7], at: At) {
-        for l in 0..self.engines.len() {
-            if !start[l] || self.failed[l].is_some() {
-                continue;
-            }
+impl<'a> LaneRuns<'a> {
+    fn new(
+        engines: &'a mut [Engine],
+        acc: &'a mut [Accumulator],
+        mode: &'a mut [Mode; LANES],
+        failed: &'a mut [Option<SimError>],
+        g: &'a mut [Lanes<LANES>; NF],
+        nxw: &'a mut [Lanes<LANES>; NF],
+    ) -> LaneRuns<'a> {
+        LaneRuns {
+            engines,
+            acc,
+            mode,
+            failed,
+            g,
+            nxw,
+        }
+    }
+
+    /// Lanes whose screen fired at the step's start (bits of `start`) are settled by their
+    /// own engine (a contact that must release, a stop already reached), as a single run
+    /// does; a lane that fails leaves `live`.
+    #[inline(never)]
+    fn settle_at_start(&mut self, start: u8, x: &mut [Lanes<LANES>; 7], at: At, live: &mut u8) {
+        for l in lanes_of(start) {
             let mut xs = lane_state(x, l);
             wk_out(self.g, l, &mut self.acc[l]);
             match settle(
@@ -358,36 +493,28 @@ impl LaneRuns<'_> {
                 &mut self.acc[l],
             ) {
                 Ok(_) => set_lane(x, l, &xs),
-                Err(e) => self.failed[l] = Some(e),
+                Err(e) => {
+                    self.failed[l] = Some(e);
+                    *live &= !(1 << l);
+                }
             }
             wk_in(self.g, self.nxw, l, &self.acc[l]);
         }
     }
 
-    /// Lanes whose screen fired at the step's end are stepped again from `before` through
-    /// the event by their own engine; the others are snapped (a locked node stays exactly on
-    /// its stop). `(w, t, dt)`: the held input, the step's start and length.
-    #[inline(always)]
+    /// Lanes whose screen fired at the step's end (bits of `end`) are stepped again from
+    /// `before` through the event by their own engine. `(w, t, dt)`: the held input, the
+    /// step's start and length.
+    #[inline(never)]
     fn advance_through_events(
         &mut self,
-        end: &[bool; LANES],
+        end: u8,
         x: &mut [Lanes<LANES>; 7],
         before: &[Lanes<LANES>; 7],
         (wn, t, dt): (f64, f64, f64),
-        l_h: &[f64],
+        live: &mut u8,
     ) {
-        for l in 0..self.engines.len() {
-            if self.failed[l].is_some() {
-                continue;
-            }
-            if !end[l] {
-                // `Engine::snap` on the lane: a locked node stays exactly on its stop.
-                if self.mode[l].locked() {
-                    x[VH].0[l] = x[VU].0[l];
-                    x[ZH].0[l] = x[ZU].0[l] + self.mode[l].side() * l_h[l];
-                }
-                continue;
-            }
+        for l in lanes_of(end) {
             let mut xs = lane_state(before, l);
             let m = &mut self.engines[l].modes;
             wk_out(self.g, l, &mut self.acc[l]);
@@ -402,7 +529,10 @@ impl LaneRuns<'_> {
                 &mut self.acc[l],
             ) {
                 Ok(_) => set_lane(x, l, &xs),
-                Err(e) => self.failed[l] = Some(e),
+                Err(e) => {
+                    self.failed[l] = Some(e);
+                    *live &= !(1 << l);
+                }
             }
             wk_in(self.g, self.nxw, l, &self.acc[l]);
         }
