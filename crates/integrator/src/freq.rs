@@ -86,32 +86,82 @@ fn c(v: f64) -> Complex<f64> {
     Complex::new(v, 0.0)
 }
 
-/// Responses of the free (unlimited, passive) linear system of a configuration.
-pub fn response(cfg: &Config, freq: &[f64]) -> Response {
-    let plant = Plant::new(cfg);
-    let c_s = cfg.absorber.c_s();
-    let form = plant.matrix_form(Mode::Free, c_s);
-    let g_j = cfg.vehicle.static_wheel_load();
-    let (k_u, c_u, m_r) = (cfg.vehicle.k_u, cfg.vehicle.c_u, cfg.absorber.m_r);
-    let hvrs = cfg.kind == Kind::Hvrs;
-    let alpha = if hvrs { cfg.hvrs.inertance_split } else { 0.0 };
-    let lower = plant.damper_lower_end();
-    let mut mag = vec![Vec::with_capacity(freq.len()); CHANNELS.len()];
-    for &f in freq {
+/// The free (unlimited, passive) linear system of a configuration in the frequency domain:
+/// what every response channel is computed from.
+#[derive(Debug, Clone, PartialEq)]
+struct FreeSystem {
+    form: hvrs_model::plant::MatrixForm,
+    /// Static wheel load G_j, N.
+    g_j: f64,
+    /// Tyre stiffness (N/m) and damping (N·s/m).
+    k_u: f64,
+    c_u: f64,
+    /// Inertance, kg.
+    m_r: f64,
+    hvrs: bool,
+    /// Share of the inertance acting between wheel and body (HVRS only).
+    alpha: f64,
+    /// The damper's lower end (index into the amplitudes).
+    lower: usize,
+}
+
+impl FreeSystem {
+    fn new(cfg: &Config) -> FreeSystem {
+        let plant = Plant::new(cfg);
+        let hvrs = cfg.kind == Kind::Hvrs;
+        FreeSystem {
+            form: plant.matrix_form(Mode::Free, cfg.absorber.c_s()),
+            g_j: cfg.vehicle.static_wheel_load(),
+            k_u: cfg.vehicle.k_u,
+            c_u: cfg.vehicle.c_u,
+            m_r: cfg.absorber.m_r,
+            hvrs,
+            alpha: if hvrs { cfg.hvrs.inertance_split } else { 0.0 },
+            lower: plant.damper_lower_end(),
+        }
+    }
+
+    /// jω and the amplitudes (x_s, x_h or x_u, x_u) per unit road displacement at `f` Hz;
+    /// a singular system (no response defined) gives NaN, never a silent zero.
+    fn amplitudes(&self, f: f64) -> (Complex<f64>, Vector3<Complex<f64>>, Complex<f64>) {
+        let form = &self.form;
         let w = 2.0 * PI * f;
         let jw = Complex::new(0.0, w);
         let a: Matrix3<Complex<f64>> =
             form.m.map(c) * (jw * jw) + form.c.map(c) * jw + form.k.map(c);
         let rhs: Vector3<Complex<f64>> = form.k_road.map(c) + form.c_road.map(c) * jw;
-        // A singular system (no response defined) shows as NaN, never as a silent zero.
         let x = a
             .lu()
             .solve(&rhs)
             .unwrap_or_else(|| Vector3::repeat(Complex::new(f64::NAN, f64::NAN)));
+        let xh = if self.hvrs { x[1] } else { x[2] };
+        (jw, x, xh)
+    }
+
+    /// |z̈_s/ż_r| (1/s), and |s_h/ż_r| (s) of the HVRS (zero without one) at `f` Hz, as
+    /// [`response`] computes them.
+    fn body_acc_and_stroke(&self, f: f64) -> (f64, f64, f64) {
+        let (jw, x, xh) = self.amplitudes(f);
+        let (xs, xu) = (x[0], x[2]);
+        let per_v = |v: Complex<f64>| v / jw;
+        let acc = per_v(jw * jw * xs);
+        let stroke = if self.hvrs { per_v(xh - xu) } else { c(0.0) };
+        (acc.norm(), per_v(xs - xu).norm(), stroke.norm())
+    }
+}
+
+/// Responses of the free (unlimited, passive) linear system of a configuration.
+pub fn response(cfg: &Config, freq: &[f64]) -> Response {
+    let sys = FreeSystem::new(cfg);
+    let (g_j, k_u, c_u, m_r, alpha, hvrs) =
+        (sys.g_j, sys.k_u, sys.c_u, sys.m_r, sys.alpha, sys.hvrs);
+    let mut mag = vec![Vec::with_capacity(freq.len()); CHANNELS.len()];
+    for &f in freq {
+        let (jw, x, xh) = sys.amplitudes(f);
         // Per unit road velocity: divide displacements by jω.
         let per_v = |v: Complex<f64>| v / jw;
-        let (xs, xh, xu) = (x[0], if hvrs { x[1] } else { x[2] }, x[2]);
-        let xl = x[lower];
+        let (xs, xu) = (x[0], x[2]);
+        let xl = x[sys.lower];
         let acc = per_v(jw * jw * xs);
         let vals = [
             acc,
@@ -131,6 +181,51 @@ pub fn response(cfg: &Config, freq: &[f64]) -> Response {
         freq: freq.to_vec(),
         mag,
     }
+}
+
+/// The stroke-limited |z̈_s/ż_r| (1/s) alone, with the bits of [`stroke_limited`]'s
+/// `body_acc` channel, for sweep rows: only the three channels it needs are computed, and
+/// the traditional layout's (the same for every HVRS design of one vehicle) is kept per
+/// thread for the next row.
+pub fn stroke_limited_body_acc(cfg: &Config, freq: &[f64], l_s: f64) -> Vec<f64> {
+    let free = FreeSystem::new(cfg);
+    let point: Vec<(f64, f64, f64)> = freq.iter().map(|&f| free.body_acc_and_stroke(f)).collect();
+    if cfg.kind != Kind::Hvrs || cfg.hvrs.l_h.is_infinite() {
+        return point.iter().map(|p| p.0).collect();
+    }
+    let mut trad_cfg = cfg.clone();
+    trad_cfg.kind = Kind::Traditional;
+    let trad = FreeSystem::new(&trad_cfg);
+    TRADITIONAL.with_borrow_mut(|last| {
+        let fresh = last
+            .as_ref()
+            .is_none_or(|(sys, f, _, _)| *sys != trad || f.as_slice() != freq);
+        if fresh {
+            let t: Vec<(f64, f64, f64)> = freq.iter().map(|&f| trad.body_acc_and_stroke(f)).collect();
+            let m_peak = t.iter().map(|p| p.1).fold(0.0, f64::max);
+            *last = Some((trad, freq.to_vec(), t.iter().map(|p| p.0).collect(), m_peak));
+        }
+        let Some((_, _, t_acc, m_peak)) = last.as_ref() else {
+            return Vec::new();
+        };
+        let m_h = m_peak * cfg.hvrs.l_h / l_s;
+        point
+            .iter()
+            .zip(t_acc)
+            .map(|(&(h, _, s), t)| {
+                let p = if s <= m_h { 1.0 } else { m_h / s };
+                h * p + t * (1.0 - p)
+            })
+            .collect()
+    })
+}
+
+/// One traditional system per thread with its body acceleration response and peak deflection
+/// response on a grid: the sweep's rows of one vehicle all share it.
+type TraditionalCache = Option<(FreeSystem, Vec<f64>, Vec<f64>, f64)>;
+
+thread_local! {
+    static TRADITIONAL: std::cell::RefCell<TraditionalCache> = const { std::cell::RefCell::new(None) };
 }
 
 /// Stroke-limited HVRS responses (Eqs. 17–24) with suspension stroke `l_s` (m): the HVRS works

@@ -3,7 +3,7 @@
 //! reference configuration's curve — for an HVRS with a stroke limit, of the P(H)-weighted
 //! response (Eqs. 17–24) with a suspension stroke L_s = 0.1 m (the paper's u_h = 0.1 at 10 mm).
 
-use hvrs_integrator::freq::{crossings, log_grid, peaks, stroke_limited};
+use hvrs_integrator::freq::{crossings, log_grid, peaks, stroke_limited_body_acc};
 use hvrs_model::config::Config;
 
 /// One value of the summary: column name, unit, meaning.
@@ -62,10 +62,7 @@ pub fn grid() -> Vec<f64> {
 
 /// |z̈_s/ż_r| (1/s) of a configuration on [`grid`].
 pub fn body_acc(cfg: &Config, f: &[f64]) -> Vec<f64> {
-    let (r, _) = stroke_limited(cfg, f, SUSPENSION_STROKE);
-    r.channel("body_acc")
-        .map(<[f64]>::to_vec)
-        .unwrap_or_default()
+    stroke_limited_body_acc(cfg, f, SUSPENSION_STROKE)
 }
 
 /// The summary of one response against the reference's.
