@@ -8,6 +8,7 @@
 use hvrs_model::plant::{Mat9, Row9, State, NX};
 use nalgebra::SMatrix;
 
+use crate::lanes::{Lane, Lanes};
 use crate::propagator::{Top, Z};
 
 /// Most terms tried for the series.
@@ -19,23 +20,50 @@ pub const TOLERANCE: f64 = 1e-13;
 /// Sample points per segment used to bracket the first crossing.
 const SAMPLES: usize = 8;
 
+/// Columns padded to eight rows (the state's seven and a zero), so that a matrix-vector
+/// product is a few whole-register operations.
+type Padded = [Lanes<8>; 9];
+
 /// The series of one mode over steps up to `dt`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Flow {
-    /// State block of Ā (7×7): u_k = a u_{k−1} / k for k ≥ 2 (the input rows of Ā are zero).
-    a: SMatrix<f64, NX, NX>,
-    /// Top rows of Ā (7×9): u_1 = Ā_top z₀.
-    top: Top,
+    /// Columns of the state block of Ā (7×7, padded): u_k = a u_{k−1} / k for k ≥ 2 (the
+    /// input rows of Ā are zero).
+    a: Padded,
+    /// Columns of the top rows of Ā (7×9, padded): u_1 = Ā_top z₀.
+    top: Padded,
     /// Terms used.
     pub terms: usize,
 }
 
-/// The Taylor vectors of one segment, from its start z₀.
+/// The Taylor vectors of one segment, from its start z₀, stored per state (`u[i][k]`: state
+/// i of u_{k+1}) so that an event function's coefficients are whole-register sums.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Segment {
-    x0: State,
-    u: [State; MAX_TERMS],
+    x0: [f64; NX],
+    u: [[f64; MAX_TERMS]; NX],
     n: usize,
+}
+
+/// `m z` over the first `cols` columns as nalgebra's matrix-vector product computes it: the
+/// first column's products, then each further column's product added, row by row.
+#[inline(always)]
+fn product(m: &Padded, z: &[f64; 9], cols: usize) -> Lanes<8> {
+    let mut y = m[0] * Lanes::splat(z[0]);
+    for j in 1..cols {
+        y = m[j] * Lanes::splat(z[j]) + y;
+    }
+    y
+}
+
+fn padded<const C: usize>(m: &SMatrix<f64, NX, C>) -> Padded {
+    let mut p = [Lanes([0.0; 8]); 9];
+    for j in 0..C {
+        for i in 0..NX {
+            p[j].0[i] = m[(i, j)];
+        }
+    }
+    p
 }
 
 impl Flow {
@@ -55,7 +83,11 @@ impl Flow {
                 (sum.column(j) - e_dt.column(j)).amax() <= TOLERANCE * scale
             });
             if close {
-                return Some(Flow { a, top, terms: k });
+                return Some(Flow {
+                    a: padded(&a),
+                    top: padded(&top),
+                    terms: k,
+                });
             }
         }
         None
@@ -63,38 +95,60 @@ impl Flow {
 
     /// Taylor vectors u_1..u_K from the augmented start z₀.
     pub fn segment(&self, z0: &Z) -> Segment {
-        let mut u = [State::zeros(); MAX_TERMS];
-        u[0] = self.top * z0;
-        for k in 1..self.terms {
-            u[k] = self.a * u[k - 1] * (1.0 / (k + 1) as f64);
-        }
-        Segment {
-            x0: z0.fixed_rows::<NX>(0).into_owned(),
-            u,
+        let z: [f64; 9] = std::array::from_fn(|i| z0[i]);
+        let mut seg = Segment {
+            x0: std::array::from_fn(|i| z[i]),
+            u: [[0.0; MAX_TERMS]; NX],
             n: self.terms,
+        };
+        let mut u = product(&self.top, &z, 9);
+        for k in 0..self.terms {
+            if k > 0 {
+                let prev: [f64; 9] = std::array::from_fn(|i| if i < 8 { u.0[i] } else { 0.0 });
+                u = product(&self.a, &prev, NX) * Lanes::splat(1.0 / (k + 1) as f64);
+            }
+            for i in 0..NX {
+                seg.u[i][k] = u.0[i];
+            }
         }
+        seg
     }
 }
 
 impl Segment {
     /// The state at τ into the segment (Horner).
     pub fn state(&self, tau: f64) -> State {
-        let mut acc = self.u[self.n - 1];
-        for k in (0..self.n - 1).rev() {
-            acc = self.u[k] + acc * tau;
-        }
-        self.x0 + acc * tau
+        State::from_fn(|i, _| {
+            let u = &self.u[i];
+            let mut acc = u[self.n - 1];
+            for k in (0..self.n - 1).rev() {
+                acc = u[k] + acc * tau;
+            }
+            self.x0[i] + acc * tau
+        })
     }
 
-    /// Coefficients c_0..c_K of the event function r·z(τ) (r over z = (x, w, 1)).
+    /// Coefficients c_0..c_K of the event function r·z(τ) (r over z = (x, w, 1)), each a
+    /// sum from zero over the states in order (nalgebra's dot product of seven).
     pub fn event_poly(&self, row: &Row9, w: f64) -> Poly {
-        let r: State = row.fixed_rows::<NX>(0).into_owned();
-        let mut c = [0.0; MAX_TERMS + 1];
-        c[0] = r.dot(&self.x0) + row[NX] * w + row[NX + 1];
-        for k in 0..self.n {
-            c[k + 1] = r.dot(&self.u[k]);
+        let mut p = Poly {
+            c: [0.0; MAX_TERMS + 1],
+            n: self.n + 1,
+        };
+        let mut c0 = 0.0;
+        for i in 0..NX {
+            c0 += row[i] * self.x0[i];
         }
-        Poly { c, n: self.n + 1 }
+        p.c[0] = c0 + row[NX] * w + row[NX + 1];
+        let mut c = [0.0; MAX_TERMS];
+        for i in 0..NX {
+            let r = row[i];
+            for k in 0..MAX_TERMS {
+                c[k] += r * self.u[i][k];
+            }
+        }
+        p.c[1..=self.n].copy_from_slice(&c[..self.n]);
+        p
     }
 }
 
@@ -122,6 +176,15 @@ impl Poly {
         let mut v = self.c[self.n - 1];
         for k in (0..self.n - 1).rev() {
             v = v * tau + self.c[k];
+        }
+        v
+    }
+
+    /// Values at eight τ at once, each as [`Poly::value`] computes it.
+    fn values(&self, tau: Lanes<SAMPLES>) -> Lanes<SAMPLES> {
+        let mut v = Lanes::splat(self.c[self.n - 1]);
+        for k in (0..self.n - 1).rev() {
+            v = v * tau + Lanes::splat(self.c[k]);
         }
         v
     }
@@ -156,9 +219,13 @@ impl Poly {
         let mut a = start;
         let mut ga = self.value(start);
         let mut bracket = None;
-        for i in 1..=SAMPLES {
-            let b = start + (h - start) * i as f64 / SAMPLES as f64;
-            let gb = self.value(b);
+        // The samples side by side (each lane the scalar Horner's operations).
+        let b = Lanes(std::array::from_fn(|i| {
+            start + (h - start) * (i + 1) as f64 / SAMPLES as f64
+        }));
+        let gb = self.values(b);
+        for i in 0..SAMPLES {
+            let (b, gb) = (b.0[i], gb.0[i]);
             if ga <= 0.0 && gb > 0.0 {
                 bracket = Some((a, b, ga, gb));
                 break;

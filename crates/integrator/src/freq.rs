@@ -201,7 +201,8 @@ pub fn stroke_limited_body_acc(cfg: &Config, freq: &[f64], l_s: f64) -> Vec<f64>
             .as_ref()
             .is_none_or(|(sys, f, _, _)| *sys != trad || f.as_slice() != freq);
         if fresh {
-            let t: Vec<(f64, f64, f64)> = freq.iter().map(|&f| trad.body_acc_and_stroke(f)).collect();
+            let t: Vec<(f64, f64, f64)> =
+                freq.iter().map(|&f| trad.body_acc_and_stroke(f)).collect();
             let m_peak = t.iter().map(|p| p.1).fold(0.0, f64::max);
             *last = Some((trad, freq.to_vec(), t.iter().map(|p| p.0).collect(), m_peak));
         }
