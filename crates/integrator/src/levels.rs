@@ -80,14 +80,9 @@ impl Drop for LevelTable {
 impl LevelTable {
     /// An empty table over `slots` duty slots.
     pub(crate) fn new(slots: usize) -> Self {
-        let chunks = SPARE
-            .try_with(|s| s.try_borrow_mut().ok().and_then(|mut s| s.pop()))
-            .ok()
-            .flatten()
-            .unwrap_or_default();
         LevelTable {
             index: vec![MISSING; slots.div_ceil(CHUNK)],
-            chunks,
+            chunks: Vec::new(),
         }
     }
 
@@ -114,6 +109,19 @@ impl LevelTable {
         build: impl FnOnce(usize, &mut LevelChunk) -> bool,
     ) -> bool {
         let ci = slot / CHUNK;
+        // The chunks' store comes from the spares when the run first needs it (a sweep builds
+        // many engines before it runs them, a group at a time).
+        if self.chunks.capacity() == 0 {
+            if let Some(spare) = SPARE
+                .try_with(|s| s.try_borrow_mut().ok().and_then(|mut s| s.pop()))
+                .ok()
+                .flatten()
+            {
+                self.chunks = spare;
+            } else {
+                self.chunks.reserve_exact(self.index.len().max(ci + 1));
+            }
+        }
         if ci >= self.index.len() {
             self.index.resize(ci + 1, MISSING);
         }

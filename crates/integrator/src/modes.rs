@@ -93,7 +93,7 @@ impl ModeCache {
             absorber: cfg.absorber,
             sim: cfg.sim,
             slots,
-            cache: (0..slots * Mode::COUNT).map(|_| None).collect(),
+            cache: (0..Mode::COUNT).map(|_| None).collect(),
             family: None,
             series: vec![None; slots],
             levels: LevelTable::new(slots),
@@ -157,14 +157,20 @@ impl ModeCache {
         }
     }
 
+    /// Where a (mode, slot) entry lives: slot-major, so that a run that only ever uses slot 0
+    /// (a semi-active run on the damping family's levels) holds one slot's entries, not a
+    /// thousand.
     fn index(&self, mode: Mode, slot: usize) -> usize {
-        mode.index() * self.slots + slot
+        slot * Mode::COUNT + mode.index()
     }
 
     /// The entry of a mode at a duty slot, built on first use (full step only; the bisection
     /// levels come with [`ModeCache::with_table`]).
     pub(crate) fn entry(&mut self, mode: Mode, slot: usize) -> &ModeEntry {
         let idx = self.index(mode, slot);
+        if idx >= self.cache.len() {
+            self.cache.resize_with(idx + 1, || None);
+        }
         if self.cache[idx].is_none() {
             let e = self.build(mode, slot);
             self.cache[idx] = Some(Box::new(e));
