@@ -211,7 +211,11 @@ impl WkMode {
             let rhs: SVector<Complex<f64>, 7> =
                 SVector::from_fn(|r, _| Complex::new(body_acc[r], 0.0));
             let yx = m.lu().solve(&rhs)?;
-            let size = |v: &SVector<Complex<f64>, 7>| v.iter().fold(0.0f64, |a, c| a.max(c.norm()));
+            // Largest |Re| or |Im| (within √2 of the modulus, without a hypot per entry).
+            let size = |v: &SVector<Complex<f64>, 7>| {
+                v.iter()
+                    .fold(0.0f64, |a, c| a.max(c.re.abs()).max(c.im.abs()))
+            };
             let (resid, scale) = (size(&(m * yx - rhs)), size(&rhs).max(1e-300));
             if resid.is_nan() || resid > 1e-9 * scale {
                 return None;
