@@ -72,7 +72,7 @@ fn run_batch_impl<K: WkLanes>(
         settle: kernels[0].info.settle.is_some(),
         xw: [Lanes::splat(0.0); NF],
         g: [Lanes::splat(0.0); NF],
-        wk_step: WkStep::new(&crate::comfort::filter(), dt, kernels[0].method),
+        wk_step: WkStep::standard(dt, kernels[0].method),
         lower: kernels[0].lower,
         has_node: kernels[0].has_node,
     };

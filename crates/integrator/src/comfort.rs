@@ -132,6 +132,26 @@ impl WkStep {
 }
 
 impl WkStep {
+    /// [`WkStep::new`] of the standard's filter ([`filter`]) at dt (s) and method, kept per
+    /// thread for the next call: every run and batch of a sweep steps the same filter, and
+    /// building it is a 17-state matrix exponential.
+    pub fn standard(dt: f64, method: Method) -> WkStep {
+        thread_local! {
+            static LAST: std::cell::Cell<Option<(u64, Method, WkStep)>> = const { std::cell::Cell::new(None) };
+        }
+        let key = dt.to_bits();
+        LAST.with(|last| match last.get() {
+            Some((k, m, step)) if k == key && m == method => step,
+            _ => {
+                let step = WkStep::new(&filter(), dt, method);
+                last.set(Some((key, method, step)));
+                step
+            }
+        })
+    }
+}
+
+impl WkStep {
     /// C g, the filter's own share of a_w (the rest is r·z, a kernel row).
     #[inline(always)]
     pub fn output<L: Lane>(&self, f: &[L; NF]) -> L {
@@ -507,7 +527,7 @@ impl WkTrack {
         WkTrack {
             g: at_rest(mode, x0),
             w_prev: 0.0,
-            step: WkStep::new(&filter, dt, method),
+            step: WkStep::standard(dt, method),
             filter,
             mode: *mode,
             key,

@@ -21,7 +21,7 @@ use crate::events::{advance_series, settle, At};
 use crate::kernel::{step, Cols, KR};
 use crate::lanes::{Lane, Lanes};
 use crate::metrics::Metrics;
-use crate::modes::Current;
+use crate::modes::ModeEntry;
 use crate::screen_lanes::ScreenLanes;
 use crate::step::{check_due, diverged, shared_input};
 use crate::wk_lanes::WkLanes;
@@ -47,9 +47,9 @@ struct LaneKernels {
     nxw: [Lanes<LANES>; NF],
 }
 
-/// Lane `l` of the batch takes the kernel and event rows of `cur`.
+/// Lane `l` of the batch takes the kernel and event rows of a mode's entry.
 #[inline(always)]
-fn load_lane(k: &mut LaneKernels, l: usize, cur: &Current, comfort: bool) {
+fn load_lane(k: &mut LaneKernels, l: usize, cur: &ModeEntry, comfort: bool) {
     let (cols, rows) = (&mut k.cols, &mut k.rows);
     for j in 0..9 {
         for r in 0..KR {
@@ -66,15 +66,15 @@ fn load_lane(k: &mut LaneKernels, l: usize, cur: &Current, comfort: bool) {
     }
     for e in 0..ROWS {
         // A missing row never fires: g = −1 whatever the state.
-        let row = cur.events.get(e).map_or([0.0; 9], |r| r.0);
+        let row = cur.event_rows.get(e).map_or([0.0; 9], |r| r.0);
         for i in 0..9 {
             rows[e][i].0[l] = row[i];
         }
-        if e >= cur.events.len() {
+        if e >= cur.event_rows.len() {
             rows[e][8].0[l] = -1.0;
         }
     }
-    k.c_s.0[l] = cur.c_s;
+    k.c_s.0[l] = cur.sys.c_s;
 }
 
 /// Lane l's W_k state into its run's filter, before the run's event code moves it.
@@ -176,7 +176,7 @@ fn run_batch_impl<K: WkLanes + ScreenLanes>(
     for (l, a) in acc.iter().enumerate() {
         wk_in(&mut g, &mut k.nxw, l, a);
     }
-    let wk_step = WkStep::new(&crate::comfort::filter(), dt, sim.method);
+    let wk_step = WkStep::standard(dt, sim.method);
     let mut ctx = sample_ctx(engines);
     let mut window = Window::<Lanes<LANES>>::new(dt);
     let any_comfort = comfort.iter().any(|&c| c);
@@ -225,9 +225,9 @@ fn run_batch_impl<K: WkLanes + ScreenLanes>(
         // As a single run: the screen above used the rows of the mode the lane was in, and a
         // mode entered since (here or in the last step's event) takes over now.
         for l in lanes_of(dirty) {
-            if mode[l] != cur[l].mode {
-                cur[l] = engines[l].modes.current(mode[l], 0);
-                load_lane(&mut k, l, &cur[l], comfort[l]);
+            if mode[l] != cur[l] {
+                cur[l] = mode[l];
+                load_lane(&mut k, l, engines[l].modes.entry(mode[l], 0), comfort[l]);
             }
         }
         dirty = 0;
@@ -284,7 +284,7 @@ fn run_batch_impl<K: WkLanes + ScreenLanes>(
 
 /// Every lane's free-mode kernel; unused lanes repeat the last engine's (never settled, their
 /// results dropped). Also each lane's current mode and whether it takes the comfort metrics.
-fn free_kernels(engines: &mut [Engine]) -> (LaneKernels, Vec<Current>, Vec<bool>) {
+fn free_kernels(engines: &mut [Engine]) -> (LaneKernels, [Mode; LANES], Vec<bool>) {
     let n = engines.len();
     let zero = Lanes::<LANES>::splat(0.0);
     let mut k = LaneKernels {
@@ -293,16 +293,14 @@ fn free_kernels(engines: &mut [Engine]) -> (LaneKernels, Vec<Current>, Vec<bool>
         c_s: zero,
         nxw: [zero; NF],
     };
-    let cur: Vec<Current> = (0..LANES)
-        .map(|l| engines[l.min(n - 1)].modes.current(Mode::Free, 0))
-        .collect();
     let comfort: Vec<bool> = (0..LANES)
         .map(|l| engines[l.min(n - 1)].modes.comfort())
         .collect();
     for l in 0..LANES {
-        load_lane(&mut k, l, &cur[l], comfort[l]);
+        let e = engines[l.min(n - 1)].modes.entry(Mode::Free, 0);
+        load_lane(&mut k, l, e, comfort[l]);
     }
-    (k, cur, comfort)
+    (k, [Mode::Free; LANES], comfort)
 }
 
 /// Each engine's accumulator, with its W_k track from rest at road height `z0` (m), at the
