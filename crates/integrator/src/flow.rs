@@ -143,8 +143,8 @@ impl Segment {
         let mut c = [0.0; MAX_TERMS];
         for i in 0..NX {
             let r = row[i];
-            for k in 0..MAX_TERMS {
-                c[k] += r * self.u[i][k];
+            for (ck, uk) in c.iter_mut().zip(&self.u[i]) {
+                *ck += r * uk;
             }
         }
         p.c[1..=self.n].copy_from_slice(&c[..self.n]);
