@@ -170,26 +170,27 @@ fn run_batch_impl<K: WkLanes + ScreenLanes>(
         .unwrap_or(0)
         .min(ROWS);
     let (mut k, mut cur, comfort) = free_kernels(engines);
-    let mut mode = [Mode::Free; LANES];
-    let mut acc = lane_accumulators(engines, &comfort, z0, (dt, sim.method));
-    let mut g = [zero; NF];
-    for (l, a) in acc.iter().enumerate() {
-        wk_in(&mut g, &mut k.nxw, l, a);
+    let mut runs = LaneRuns {
+        acc: lane_accumulators(engines, &comfort, z0, (dt, sim.method)),
+        mode: [Mode::Free; LANES],
+        failed: vec![None; n],
+        g: [zero; NF],
+        live: ((1u16 << n) - 1) as u8,
+    };
+    for (l, a) in runs.acc.iter().enumerate() {
+        wk_in(&mut runs.g, &mut k.nxw, l, a);
     }
     let wk_step = WkStep::standard(dt, sim.method);
     let mut ctx = sample_ctx(engines);
     let mut window = Window::<Lanes<LANES>>::new(dt);
     let any_comfort = comfort.iter().any(|&c| c);
     let mut w_prev = 0.0;
-    let mut failed: Vec<Option<SimError>> = vec![None; n];
     let mut x = [zero; 7];
     x[ZR] = Lanes::splat(z0);
     let mut sums = Sums::<Lanes<LANES>>::zero();
     let l_h: Vec<f64> = engines.iter().map(|e| e.plant().l_h).collect();
-    let mut flags = LaneModes::new(&mode, &l_h, &acc);
-    // Lanes still running (bit l: lane l), and lanes whose mode may have changed since
-    // their kernel was loaded.
-    let mut live: u8 = ((1u16 << n) - 1) as u8;
+    let mut flags = LaneModes::new(&runs.mode, &l_h, &runs.acc);
+    // Lanes whose mode may have changed since their kernel was loaded.
     let mut dirty = 0u8;
     let mut counted = 0u64;
     for n_step in 0..sim.steps {
@@ -198,11 +199,11 @@ fn run_batch_impl<K: WkLanes + ScreenLanes>(
         let wl = Lanes::splat(wn);
         if any_comfort {
             // SAFETY: K is the variant this copy of the loop is compiled for (`run_batch`).
-            unsafe { K::enter(&mut g, &k.nxw, wn - w_prev) };
+            unsafe { K::enter(&mut runs.g, &k.nxw, wn - w_prev) };
             w_prev = wn;
         }
         // SAFETY: as above.
-        let start = unsafe { screen::<K>(&k.rows, used, &x, wn, false) } & live;
+        let start = unsafe { screen::<K>(&k.rows, used, &x, wn, false) } & runs.live;
         if start != 0 {
             let at = At {
                 slot: 0,
@@ -210,24 +211,17 @@ fn run_batch_impl<K: WkLanes + ScreenLanes>(
                 t,
                 tau: 0.0,
             };
-            LaneRuns::new(
-                engines,
-                &mut acc,
-                &mut mode,
-                &mut failed,
-                &mut g,
-                &mut k.nxw,
-            )
-            .settle_at_start(start, &mut x, at, &mut live);
-            flags.refresh(start, &mode, &l_h, &acc);
+            runs.settle_at_start(engines, &mut k.nxw, start, &mut x, at);
+            flags.refresh(start, &runs.mode, &l_h, &runs.acc);
             dirty |= start;
         }
         // As a single run: the screen above used the rows of the mode the lane was in, and a
         // mode entered since (here or in the last step's event) takes over now.
         for l in lanes_of(dirty) {
-            if mode[l] != cur[l] {
-                cur[l] = mode[l];
-                load_lane(&mut k, l, engines[l].modes.entry(mode[l], 0), comfort[l]);
+            let m = runs.mode[l];
+            if m != cur[l] {
+                cur[l] = m;
+                load_lane(&mut k, l, engines[l].modes.entry(m, 0), comfort[l]);
             }
         }
         dirty = 0;
@@ -239,43 +233,35 @@ fn run_batch_impl<K: WkLanes + ScreenLanes>(
             accumulate(&mut sums, &before, &y, lower, k.c_s, has_node, &ctx);
             if any_comfort {
                 // SAFETY: as above.
-                let a = unsafe { K::output(&wk_step, &g, y[3]) };
+                let a = unsafe { K::output(&wk_step, &runs.g, y[3]) };
                 accumulate_wk(&mut sums, a, &mut window);
             }
-            flags.count(&before, &mode, &mut acc);
+            flags.count(&before, &runs.mode, &mut runs.acc);
         }
         // SAFETY: as above.
-        let end = unsafe { screen::<K>(&k.rows, used, &x, wn, true) } & live;
+        let end = unsafe { screen::<K>(&k.rows, used, &x, wn, true) } & runs.live;
         // `Engine::snap` on every lane: a locked node stays exactly on its stop (a lane whose
         // screen fired is stepped again below, from `before`).
         flags.snap(&mut x);
         if end != 0 {
-            LaneRuns::new(
-                engines,
-                &mut acc,
-                &mut mode,
-                &mut failed,
-                &mut g,
-                &mut k.nxw,
-            )
-            .advance_through_events(end, &mut x, &before, (wn, t, dt), &mut live);
-            flags.refresh(end, &mode, &l_h, &acc);
+            runs.advance_through_events(engines, &mut k.nxw, end, &mut x, &before, (wn, t, dt));
+            flags.refresh(end, &runs.mode, &l_h, &runs.acc);
             dirty = end;
         }
         if any_comfort {
             // SAFETY: as above.
-            unsafe { K::advance(&wk_step, &mut g) };
+            unsafe { K::advance(&wk_step, &mut runs.g) };
         }
         if check_due(n_step, sim.steps) {
-            check_divergence(&x, &mut failed, t + dt);
-            live &= alive(&failed);
+            check_divergence(&x, &mut runs.failed, t + dt);
+            runs.live &= alive(&runs.failed);
         }
     }
-    flags.add_counts(&mut acc);
+    flags.add_counts(&mut runs.acc);
     finish(
         engines,
-        &mut acc,
-        &mut failed,
+        &mut runs.acc,
+        &mut runs.failed,
         &sums,
         counted,
         sim.steps as f64 * dt,
@@ -446,57 +432,42 @@ impl LaneModes {
     }
 }
 
-/// The lanes' runs while the batch handles their events one lane at a time.
-struct LaneRuns<'a> {
-    engines: &'a mut [Engine],
-    acc: &'a mut [Accumulator],
-    mode: &'a mut [Mode; LANES],
-    failed: &'a mut [Option<SimError>],
-    g: &'a mut [Lanes<LANES>; NF],
-    nxw: &'a mut [Lanes<LANES>; NF],
+/// What the batch keeps of each lane's own run: its accumulator, mode and failure, the W_k
+/// filter states (one register per state), and which lanes still run (bit l: lane l). Events
+/// are handed from here to each lane's engine one lane at a time.
+struct LaneRuns {
+    acc: Vec<Accumulator>,
+    mode: [Mode; LANES],
+    failed: Vec<Option<SimError>>,
+    g: [Lanes<LANES>; NF],
+    live: u8,
 }
 
-impl<'a> LaneRuns<'a> {
-    fn new(
-        engines: &'a mut [Engine],
-        acc: &'a mut [Accumulator],
-        mode: &'a mut [Mode; LANES],
-        failed: &'a mut [Option<SimError>],
-        g: &'a mut [Lanes<LANES>; NF],
-        nxw: &'a mut [Lanes<LANES>; NF],
-    ) -> LaneRuns<'a> {
-        LaneRuns {
-            engines,
-            acc,
-            mode,
-            failed,
-            g,
-            nxw,
-        }
-    }
-
+impl LaneRuns {
     /// Lanes whose screen fired at the step's start (bits of `start`) are settled by their
     /// own engine (a contact that must release, a stop already reached), as a single run
-    /// does; a lane that fails leaves `live`.
+    /// does; `nxw` is the lanes' W_k input column (0 − X_w).
     #[inline(never)]
-    fn settle_at_start(&mut self, start: u8, x: &mut [Lanes<LANES>; 7], at: At, live: &mut u8) {
+    fn settle_at_start(
+        &mut self,
+        engines: &mut [Engine],
+        nxw: &mut [Lanes<LANES>; NF],
+        start: u8,
+        x: &mut [Lanes<LANES>; 7],
+        at: At,
+    ) {
         for l in lanes_of(start) {
             let mut xs = lane_state(x, l);
-            wk_out(self.g, l, &mut self.acc[l]);
-            match settle(
-                &mut self.engines[l].modes,
+            wk_out(&self.g, l, &mut self.acc[l]);
+            let done = settle(
+                &mut engines[l].modes,
                 &mut xs,
                 &mut self.mode[l],
                 at,
                 &mut self.acc[l],
-            ) {
-                Ok(_) => set_lane(x, l, &xs),
-                Err(e) => {
-                    self.failed[l] = Some(e);
-                    *live &= !(1 << l);
-                }
-            }
-            wk_in(self.g, self.nxw, l, &self.acc[l]);
+            );
+            self.lane_done(l, done.map(|_| ()), x, &xs);
+            wk_in(&mut self.g, nxw, l, &self.acc[l]);
         }
     }
 
@@ -506,17 +477,18 @@ impl<'a> LaneRuns<'a> {
     #[inline(never)]
     fn advance_through_events(
         &mut self,
+        engines: &mut [Engine],
+        nxw: &mut [Lanes<LANES>; NF],
         end: u8,
         x: &mut [Lanes<LANES>; 7],
         before: &[Lanes<LANES>; 7],
         (wn, t, dt): (f64, f64, f64),
-        live: &mut u8,
     ) {
         for l in lanes_of(end) {
             let mut xs = lane_state(before, l);
-            let m = &mut self.engines[l].modes;
-            wk_out(self.g, l, &mut self.acc[l]);
-            match advance_series(
+            wk_out(&self.g, l, &mut self.acc[l]);
+            let m = &mut engines[l].modes;
+            let done = advance_series(
                 m,
                 &mut xs,
                 &mut self.mode[l],
@@ -525,14 +497,26 @@ impl<'a> LaneRuns<'a> {
                 t,
                 dt,
                 &mut self.acc[l],
-            ) {
-                Ok(_) => set_lane(x, l, &xs),
-                Err(e) => {
-                    self.failed[l] = Some(e);
-                    *live &= !(1 << l);
-                }
+            );
+            self.lane_done(l, done.map(|_| ()), x, &xs);
+            wk_in(&mut self.g, nxw, l, &self.acc[l]);
+        }
+    }
+
+    /// Lane l's engine handled its event: its new state into the batch, or it stops.
+    fn lane_done(
+        &mut self,
+        l: usize,
+        done: Result<(), SimError>,
+        x: &mut [Lanes<LANES>; 7],
+        xs: &State,
+    ) {
+        match done {
+            Ok(()) => set_lane(x, l, xs),
+            Err(e) => {
+                self.failed[l] = Some(e);
+                self.live &= !(1 << l);
             }
-            wk_in(self.g, self.nxw, l, &self.acc[l]);
         }
     }
 }
