@@ -162,13 +162,7 @@ fn run_batch_impl<K: WkLanes + ScreenLanes>(
     let lower = engines[0].plant().damper_lower_end();
     let has_node = engines[0].plant().has_node();
     let zero = Lanes::<LANES>::splat(0.0);
-    // Rows screened: the most events any mode of the batch has.
-    let used = engines
-        .iter()
-        .map(|e| e.plant().max_events())
-        .max()
-        .unwrap_or(0)
-        .min(ROWS);
+    let used = rows_used(engines);
     let (mut k, mut cur, comfort) = free_kernels(engines);
     let mut runs = LaneRuns {
         acc: lane_accumulators(engines, &comfort, z0, (dt, sim.method)),
@@ -266,6 +260,16 @@ fn run_batch_impl<K: WkLanes + ScreenLanes>(
         counted,
         sim.steps as f64 * dt,
     )
+}
+
+/// Event rows the batch screens: the most events any mode of its engines has.
+fn rows_used(engines: &[Engine]) -> usize {
+    engines
+        .iter()
+        .map(|e| e.plant().max_events())
+        .max()
+        .unwrap_or(0)
+        .min(ROWS)
 }
 
 /// Every lane's free-mode kernel; unused lanes repeat the last engine's (never settled, their
