@@ -94,3 +94,43 @@ fn stroke_limited_response_weights_between_hvrs_and_traditional() {
     );
     assert!(!crossings(&f, &acc(&free), &acc(&t)).is_empty());
 }
+
+#[test]
+fn the_sweep_rows_body_acceleration_is_the_stroke_limited_channel_bit_for_bit() {
+    use hvrs_integrator::freq::{log_grid, stroke_limited, stroke_limited_body_acc};
+    let f = log_grid(0.2, 40.0, 400);
+    let channel = |c: &hvrs_model::Config| {
+        let (r, _) = stroke_limited(c, &f, 0.1);
+        r.channel("body_acc").expect("ch").to_vec()
+    };
+    // Rows of one vehicle share the traditional response kept per thread; a new vehicle, a
+    // new grid, the traditional layout itself and an unlimited HVRS must not reuse it.
+    let cases = [
+        cfg("paper-bench", &[]),
+        cfg("paper-bench", &[("k_h", "30000"), ("l_h", "0.004")]),
+        cfg("paper-bench", &[("m_s", "450")]),
+        cfg("paper-bench", &[("k_s", "30000"), ("c_h", "500")]),
+        cfg("paper-bench", &[("l_h", "inf")]),
+        cfg("paper-bench-traditional", &[]),
+        cfg("paper-bench", &[]),
+    ];
+    for c in &cases {
+        let got = stroke_limited_body_acc(c, &f, 0.1);
+        let want = channel(c);
+        assert!(
+            got.iter()
+                .zip(&want)
+                .all(|(a, b)| a.to_bits() == b.to_bits())
+                && got.len() == want.len(),
+            "{c:?}"
+        );
+    }
+    // Another grid after the cache was filled on this one.
+    let g = log_grid(0.5, 20.0, 50);
+    let c = &cases[2];
+    let (r, _) = stroke_limited(c, &g, 0.1);
+    assert_eq!(
+        stroke_limited_body_acc(c, &g, 0.1),
+        r.channel("body_acc").expect("ch")
+    );
+}
