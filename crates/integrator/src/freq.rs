@@ -213,12 +213,25 @@ pub fn stroke_limited_body_acc(cfg: &Config, freq: &[f64], l_s: f64) -> Vec<f64>
         point
             .iter()
             .zip(t_acc)
-            .map(|(&(h, _, s), t)| {
-                let p = if s <= m_h { 1.0 } else { m_h / s };
-                h * p + t * (1.0 - p)
-            })
+            .map(|(&(h, _, s), &t)| weighted(h, t, p_h(s, m_h)))
             .collect()
     })
+}
+
+/// P(H), the probability that the HVRS works (SPEC §5, Eqs. 17–24): min(1, M_h/S_h), for
+/// its stroke response S_h and the limit M_h.
+fn p_h(s_h: f64, m_h: f64) -> f64 {
+    if s_h <= m_h {
+        1.0
+    } else {
+        m_h / s_h
+    }
+}
+
+/// A channel of the stroke-limited response (Eq. 24): the HVRS's while it works (P), the
+/// traditional layout's otherwise.
+fn weighted(hvrs: f64, traditional: f64, p: f64) -> f64 {
+    hvrs * p + traditional * (1.0 - p)
 }
 
 /// One traditional system per thread with its body acceleration response and peak deflection
@@ -248,10 +261,7 @@ pub fn stroke_limited(cfg: &Config, freq: &[f64], l_s: f64) -> (Response, Vec<f6
     let m_h = m_peak * cfg.hvrs.l_h / l_s;
     let s_h = &free.mag[at("hvrs_deflection")];
     let first_hvrs = at("hvrs_velocity");
-    let p: Vec<f64> = s_h
-        .iter()
-        .map(|&s| if s <= m_h { 1.0 } else { m_h / s })
-        .collect();
+    let p: Vec<f64> = s_h.iter().map(|&s| p_h(s, m_h)).collect();
     let mag = free
         .mag
         .iter()
@@ -266,7 +276,7 @@ pub fn stroke_limited(cfg: &Config, freq: &[f64], l_s: f64) -> (Response, Vec<f6
                     if ch >= first_hvrs {
                         h * p
                     } else {
-                        h * p + t * (1.0 - p)
+                        weighted(*h, *t, *p)
                     }
                 })
                 .collect()

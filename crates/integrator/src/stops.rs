@@ -169,7 +169,7 @@ fn run_batch_impl<K: WkLanes + ScreenLanes>(
         mode: [Mode::Free; LANES],
         failed: vec![None; n],
         g: [zero; NF],
-        live: ((1u16 << n) - 1) as u8,
+        live: first_lanes(n),
     };
     for (l, a) in runs.acc.iter().enumerate() {
         wk_in(&mut runs.g, &mut k.nxw, l, a);
@@ -344,6 +344,11 @@ fn check_divergence(x: &[Lanes<LANES>; 7], failed: &mut [Option<SimError>], t: f
     }
 }
 
+/// Bits 0..n set: the batch's first n lanes (n ≤ [`LANES`]).
+fn first_lanes(n: usize) -> u8 {
+    ((1u16 << n.min(LANES)) - 1) as u8
+}
+
 /// Bit l set for every lane l that has not failed.
 fn alive(failed: &[Option<SimError>]) -> u8 {
     failed
@@ -360,7 +365,7 @@ struct LaneModes {
     lock: Lanes<LANES>,
     /// Stop side × L_h per lane, m (ZH − ZU of a locked node).
     offset: Lanes<LANES>,
-    /// Bit l: some lane is locked.
+    /// Bit l: lane l's node is locked.
     locked: u8,
     /// 1 where the lane is at its stop / airborne, per sample.
     at_stop: [u64; LANES],
@@ -385,7 +390,7 @@ impl LaneModes {
             airborne_n: [0; LANES],
             bump: 0,
         };
-        f.refresh(((1u16 << acc.len()) - 1) as u8, mode, l_h, acc);
+        f.refresh(first_lanes(acc.len()), mode, l_h, acc);
         f
     }
 
