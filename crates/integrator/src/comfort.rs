@@ -15,6 +15,7 @@ use hvrs_model::config::Method;
 use hvrs_model::plant::{Mat9, Mode, Row9, W};
 use nalgebra::{Complex, SMatrix, SVector};
 
+use crate::complex_lu::{CLanes, ComplexLu};
 use crate::lanes::Lane;
 
 /// Size of the augmented system: z = (x, w, 1) and the filter states.
@@ -215,29 +216,41 @@ impl WkMode {
     /// rows of w and 1 in Ā are zero, so ŷ_x (A − p I) = c_x is a 7×7 solve and ŷ_w, ŷ_1
     /// follow. None when a filter pole is (to rounding) an eigenvalue of the mode.
     pub fn new(abar: &Mat9, body_acc: &Row9, filter: &WkFilter) -> Option<WkMode> {
+        const B: usize = NF / 2;
+        let pole = |k: usize| Complex::new(filter.a[2 * k][2 * k], filter.a[2 * k + 1][2 * k]);
+        let poles = CLanes::<B>::from_fn(pole);
+        // (A − p I)ᵀ ŷ_xᵀ = c_xᵀ, one block per lane.
+        let entry = |r: usize, j: usize| {
+            let v = CLanes::splat(Complex::new(abar[(j, r)], 0.0));
+            if r == j {
+                v.sub(poles)
+            } else {
+                v
+            }
+        };
+        let lu = ComplexLu::<7, B>::new(entry);
+        let rhs: [CLanes<B>; 7] =
+            std::array::from_fn(|r| CLanes::splat(Complex::new(body_acc[r], 0.0)));
+        let sol = lu.solve(&rhs);
+        // The residual m ŷ − c, summed over the columns in order as nalgebra's product does.
+        let resid: [CLanes<B>; 7] = std::array::from_fn(|r| {
+            let mut v = entry(r, 0).mul(sol[0]);
+            for j in 1..7 {
+                v = entry(r, j).mul(sol[j]).add(v);
+            }
+            v.sub(rhs[r])
+        });
+        // Largest |Re| or |Im| (within √2 of the modulus, without a hypot per entry).
+        let scale = (0..7)
+            .fold(0.0f64, |a, r| a.max(body_acc[r].abs()))
+            .max(1e-300);
         let mut x = [[0.0; 9]; NF];
-        for k in 0..NF / 2 {
-            let i = 2 * k;
-            let p = Complex::new(filter.a[i][i], filter.a[i + 1][i]);
-            // (A − p I)ᵀ ŷ_xᵀ = c_xᵀ.
-            let m: SMatrix<Complex<f64>, 7, 7> = SMatrix::from_fn(|r, j| {
-                let v = Complex::new(abar[(j, r)], 0.0);
-                if r == j {
-                    v - p
-                } else {
-                    v
-                }
-            });
-            let rhs: SVector<Complex<f64>, 7> =
-                SVector::from_fn(|r, _| Complex::new(body_acc[r], 0.0));
-            let yx = m.lu().solve(&rhs)?;
-            // Largest |Re| or |Im| (within √2 of the modulus, without a hypot per entry).
-            let size = |v: &SVector<Complex<f64>, 7>| {
-                v.iter()
-                    .fold(0.0f64, |a, c| a.max(c.re.abs()).max(c.im.abs()))
-            };
-            let (resid, scale) = (size(&(m * yx - rhs)), size(&rhs).max(1e-300));
-            if resid.is_nan() || resid > 1e-9 * scale {
+        for k in 0..B {
+            let yx = lu.lane_of(&sol, k)?;
+            let size = resid
+                .iter()
+                .fold(0.0f64, |a, c| a.max(c.re[k].abs()).max(c.im[k].abs()));
+            if size.is_nan() || size > 1e-9 * scale {
                 return None;
             }
             // Columns w and 1: ŷ_x·Ā[:7, j] − p ŷ_j = c_j.
@@ -246,15 +259,15 @@ impl WkMode {
                 for r in 0..7 {
                     v += yx[r] * abar[(r, j)];
                 }
-                (v - body_acc[j]) / p
+                (v - body_acc[j]) / pole(k)
             };
             let y: [Complex<f64>; 9] = std::array::from_fn(|j| if j < 7 { yx[j] } else { tail(j) });
             if y.iter().any(|v| !v.re.is_finite() || !v.im.is_finite()) {
                 return None;
             }
             for j in 0..9 {
-                x[i][j] = y[j].re;
-                x[i + 1][j] = y[j].im;
+                x[2 * k][j] = y[j].re;
+                x[2 * k + 1][j] = y[j].im;
             }
         }
         Some(WkMode { x })
@@ -342,20 +355,23 @@ impl WkDamping {
             s: [Complex::new(0.0, 0.0); NF / 2],
             beta: [Complex::new(0.0, 0.0); NF / 2],
         };
+        // (Ā₀ − p I)ᵀ, one block per lane, for both right-hand sides.
+        let poles = CLanes::<{ NF / 2 }>::from_fn(|k| {
+            Complex::new(filter.a[2 * k][2 * k], filter.a[2 * k + 1][2 * k])
+        });
+        let lu = ComplexLu::<9, { NF / 2 }>::new(|r, j| {
+            let v = CLanes::splat(Complex::new(abar0[(j, r)], 0.0));
+            if r == j {
+                v.sub(poles)
+            } else {
+                v
+            }
+        });
+        let lanes = |v: &SVector<Complex<f64>, 9>| std::array::from_fn(|r| CLanes::splat(v[r]));
+        let (y0s, qs) = (lu.solve(&lanes(&acc0c)), lu.solve(&lanes(&dc)));
         for k in 0..NF / 2 {
-            let i = 2 * k;
-            let p = Complex::new(filter.a[i][i], filter.a[i + 1][i]);
-            let m: SMatrix<Complex<f64>, 9, 9> = SMatrix::from_fn(|r, j| {
-                let v = Complex::new(abar0[(j, r)], 0.0);
-                if r == j {
-                    v - p
-                } else {
-                    v
-                }
-            });
-            let lu = m.lu();
-            let y0 = lu.solve(&acc0c)?;
-            let q = lu.solve(&dc)?;
+            let y0 = SVector::from(lu.lane_of(&y0s, k)?);
+            let q = SVector::from(lu.lane_of(&qs, k)?);
             out.s[k] = y0.dot(&bc);
             out.beta[k] = q.dot(&bc);
             out.y0[k] = y0;

@@ -7,8 +7,13 @@ use std::f64::consts::PI;
 
 use hvrs_model::config::{Config, Kind};
 use hvrs_model::plant::{Mode, Plant};
-use nalgebra::{Complex, Matrix3, Vector3};
+use nalgebra::Complex;
 use serde::Serialize;
+
+use crate::complex_lu::{CLanes, ComplexLu};
+
+/// Frequencies solved side by side by [`FreeSystem`]'s amplitudes.
+const FREQ_LANES: usize = 8;
 
 /// Response channels, in output order, with units of |H| (per m/s of road velocity).
 pub const CHANNELS: [(&str, &str); 8] = [
@@ -121,32 +126,60 @@ impl FreeSystem {
         }
     }
 
-    /// jω and the amplitudes (x_s, x_h or x_u, x_u) per unit road displacement at `f` Hz;
-    /// a singular system (no response defined) gives NaN, never a silent zero.
-    fn amplitudes(&self, f: f64) -> (Complex<f64>, Vector3<Complex<f64>>, Complex<f64>) {
+    /// jω and the amplitudes (x_s, x_h or x_u, x_u) per unit road displacement at each
+    /// frequency of `freq` (Hz), [`FREQ_LANES`] frequencies solved side by side; a singular
+    /// system (no response defined) gives NaN, never a silent zero.
+    fn amplitudes(&self, freq: &[f64]) -> Vec<(Complex<f64>, [Complex<f64>; 3])> {
+        type L = CLanes<FREQ_LANES>;
         let form = &self.form;
-        let w = 2.0 * PI * f;
-        let jw = Complex::new(0.0, w);
-        let a: Matrix3<Complex<f64>> =
-            form.m.map(c) * (jw * jw) + form.c.map(c) * jw + form.k.map(c);
-        let rhs: Vector3<Complex<f64>> = form.k_road.map(c) + form.c_road.map(c) * jw;
-        let x = a
-            .lu()
-            .solve(&rhs)
-            .unwrap_or_else(|| Vector3::repeat(Complex::new(f64::NAN, f64::NAN)));
-        let xh = if self.hvrs { x[1] } else { x[2] };
-        (jw, x, xh)
+        let mut out = Vec::with_capacity(freq.len());
+        for chunk in freq.chunks(FREQ_LANES) {
+            // The last chunk's spare lanes repeat its last frequency.
+            let jw = L::from_fn(|l| Complex::new(0.0, 2.0 * PI * chunk[l.min(chunk.len() - 1)]));
+            let jw2 = jw.mul(jw);
+            let entry = |m: f64, c_: f64, k: f64| {
+                L::splat(c(m))
+                    .mul(jw2)
+                    .add(L::splat(c(c_)).mul(jw))
+                    .add(L::splat(c(k)))
+            };
+            let lu = ComplexLu::<3, FREQ_LANES>::new(|r, j| {
+                entry(form.m[(r, j)], form.c[(r, j)], form.k[(r, j)])
+            });
+            let rhs: [L; 3] = std::array::from_fn(|r| {
+                L::splat(c(form.k_road[r])).add(L::splat(c(form.c_road[r])).mul(jw))
+            });
+            let x = lu.solve(&rhs);
+            for l in 0..chunk.len() {
+                let nan = Complex::new(f64::NAN, f64::NAN);
+                out.push((jw.lane(l), lu.lane_of(&x, l).unwrap_or([nan; 3])));
+            }
+        }
+        out
     }
 
-    /// |z̈_s/ż_r| (1/s), and |s_h/ż_r| (s) of the HVRS (zero without one) at `f` Hz, as
-    /// [`response`] computes them.
-    fn body_acc_and_stroke(&self, f: f64) -> (f64, f64, f64) {
-        let (jw, x, xh) = self.amplitudes(f);
-        let (xs, xu) = (x[0], x[2]);
-        let per_v = |v: Complex<f64>| v / jw;
-        let acc = per_v(jw * jw * xs);
-        let stroke = if self.hvrs { per_v(xh - xu) } else { c(0.0) };
-        (acc.norm(), per_v(xs - xu).norm(), stroke.norm())
+    /// x_h of the amplitudes: the HVRS node, or the wheel without one.
+    fn node(&self, x: &[Complex<f64>; 3]) -> Complex<f64> {
+        if self.hvrs {
+            x[1]
+        } else {
+            x[2]
+        }
+    }
+
+    /// |z̈_s/ż_r| (1/s), |(z_s − z_u)/ż_r| (s) and |s_h/ż_r| (s) of the HVRS (zero without
+    /// one) at each frequency of `freq` (Hz), as [`response`] computes them.
+    fn body_acc_and_stroke(&self, freq: &[f64]) -> Vec<(f64, f64, f64)> {
+        self.amplitudes(freq)
+            .iter()
+            .map(|(jw, x)| {
+                let (xs, xu, xh) = (x[0], x[2], self.node(x));
+                let per_v = |v: Complex<f64>| v / jw;
+                let acc = per_v(jw * jw * xs);
+                let stroke = if self.hvrs { per_v(xh - xu) } else { c(0.0) };
+                (acc.norm(), per_v(xs - xu).norm(), stroke.norm())
+            })
+            .collect()
     }
 }
 
@@ -156,8 +189,8 @@ pub fn response(cfg: &Config, freq: &[f64]) -> Response {
     let (g_j, k_u, c_u, m_r, alpha, hvrs) =
         (sys.g_j, sys.k_u, sys.c_u, sys.m_r, sys.alpha, sys.hvrs);
     let mut mag = vec![Vec::with_capacity(freq.len()); CHANNELS.len()];
-    for &f in freq {
-        let (jw, x, xh) = sys.amplitudes(f);
+    for (jw, x) in sys.amplitudes(freq) {
+        let xh = sys.node(&x);
         // Per unit road velocity: divide displacements by jω.
         let per_v = |v: Complex<f64>| v / jw;
         let (xs, xu) = (x[0], x[2]);
@@ -189,7 +222,7 @@ pub fn response(cfg: &Config, freq: &[f64]) -> Response {
 /// thread for the next row.
 pub fn stroke_limited_body_acc(cfg: &Config, freq: &[f64], l_s: f64) -> Vec<f64> {
     let free = FreeSystem::new(cfg);
-    let point: Vec<(f64, f64, f64)> = freq.iter().map(|&f| free.body_acc_and_stroke(f)).collect();
+    let point = free.body_acc_and_stroke(freq);
     if cfg.kind != Kind::Hvrs || cfg.hvrs.l_h.is_infinite() {
         return point.iter().map(|p| p.0).collect();
     }
@@ -201,8 +234,7 @@ pub fn stroke_limited_body_acc(cfg: &Config, freq: &[f64], l_s: f64) -> Vec<f64>
             .as_ref()
             .is_none_or(|(sys, f, _, _)| *sys != trad || f.as_slice() != freq);
         if fresh {
-            let t: Vec<(f64, f64, f64)> =
-                freq.iter().map(|&f| trad.body_acc_and_stroke(f)).collect();
+            let t = trad.body_acc_and_stroke(freq);
             let m_peak = t.iter().map(|p| p.1).fold(0.0, f64::max);
             *last = Some((trad, freq.to_vec(), t.iter().map(|p| p.0).collect(), m_peak));
         }

@@ -8,7 +8,7 @@
 //! events located inside a step); `step` (what every loop does around the step); the loops:
 //! [`Engine::run`] (any configuration), [`batch`] (passive, SIMD lanes), [`stops`]
 //! (stroke-limited lanes, with `screen_lanes`, their event screen per instruction set), [`semiactive`] (interleaved PWM runs); results in [`metrics`] and
-//! `accumulator`; analyses [`lyapunov`] (with `weighted` for a_w), [`freq`], [`spectrum`],
+//! `accumulator`; analyses [`lyapunov`] (with `weighted` for a_w, and `complex_lu` for the small complex solves), [`freq`], [`spectrum`],
 //! [`dyno`], [`stability`]. The public surface is what the sweep engine, the CLI, Python and
 //! the benchmarks use; the rest is private.
 #![warn(missing_docs)]
@@ -16,6 +16,7 @@
 mod accumulator;
 pub mod batch;
 pub mod comfort;
+mod complex_lu;
 mod covariance;
 mod damping;
 pub mod dyno;

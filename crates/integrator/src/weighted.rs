@@ -14,6 +14,7 @@ use hvrs_model::plant::{Mat9, NX, W};
 use nalgebra::{Complex, SMatrix, SVector};
 
 use crate::comfort::WkMode;
+use crate::complex_lu::{CLanes, ComplexLu};
 use crate::covariance::Cov;
 use crate::error::SimError;
 
@@ -63,13 +64,26 @@ pub fn stationary_weighted(
     let phic: SMatrix<C, NX, NX> = phi.map(|v| C::new(v, 0.0));
     let pc: SMatrix<C, NX, NX> = p.map(|v| C::new(v, 0.0));
     let gc: CRow = gamma.map(|v| C::new(v, 0.0));
+    // One block per lane.
+    let mul = CLanes::<{ NF / 2 }>::from_fn(|k| mu[k]);
+    let lu = ComplexLu::<NX, { NF / 2 }>::new(|i, j| {
+        let one = CLanes::splat(C::new(if i == j { 1.0 } else { 0.0 }, 0.0));
+        one.sub(CLanes::splat(phic[(i, j)]).mul(mul))
+    });
+    // P h_l once per block (P is real: P h̄ = conj(P h)).
+    let ph: [CRow; NF / 2] = std::array::from_fn(|l| pc * hx[l]);
+    let r: [CRow; NF / 2] = std::array::from_fn(|k| phic * ph[k] + gc * (hw[k] * var_w));
+    let rhs: [CLanes<{ NF / 2 }>; NX] = std::array::from_fn(|j| CLanes::from_fn(|k| r[k][j]));
+    let sol = lu.solve(&rhs);
     let mut u = [CRow::zeros(); NF / 2];
     for k in 0..blocks {
-        let r: CRow = phic * (pc * hx[k]) + gc * (hw[k] * var_w);
-        let m = SMatrix::<C, NX, NX>::identity() - phic * mu[k];
-        u[k] = m.lu().solve(&r).ok_or_else(|| SimError::IllConditioned {
-            reason: "the weighted acceleration's stationary cross-covariance is singular".into(),
-        })?;
+        u[k] = CRow::from(
+            lu.lane_of(&sol, k)
+                .ok_or_else(|| SimError::IllConditioned {
+                    reason: "the weighted acceleration's stationary cross-covariance is singular"
+                        .into(),
+                })?,
+        );
     }
     // E[ζ_k ζ_l] and E[ζ_k ζ̄_l]; a_w = Σ Re(ĉ_k ζ_k), so σ² = ½ Σ Re(ĉ_k ĉ_l S + ĉ_k ĉ̄_l T).
     let dot = |a: &CRow, b: &CRow| {
@@ -77,8 +91,6 @@ pub fn stationary_weighted(
             .zip(b.iter())
             .fold(C::new(0.0, 0.0), |s, (x, y)| s + x * y)
     };
-    // P h_l once per block (P is real: P h̄ = conj(P h)).
-    let ph: [CRow; NF / 2] = std::array::from_fn(|l| pc * hx[l]);
     let (mut var, mut amp) = (0.0f64, 0.0f64);
     for k in 0..blocks {
         for l in 0..blocks {
