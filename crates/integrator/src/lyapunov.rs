@@ -43,22 +43,75 @@ const WIDTH: usize = 32;
 /// One row of the augmented system as whole 8-wide registers.
 type Row = [Lanes<8>; WIDTH / 8];
 
+/// The packed symmetric unknowns: column c is P_{k l} with (k, l) = (K[c], L[c]), k ≤ l, in
+/// the order of the rows (i, j ≥ i).
+const PACKED: ([usize; NSYM], [usize; NSYM]) = {
+    let (mut k, mut l) = ([0; NSYM], [0; NSYM]);
+    let (mut i, mut c) = (0, 0);
+    while i < NX {
+        let mut j = i;
+        while j < NX {
+            (k[c], l[c]) = (i, j);
+            c += 1;
+            j += 1;
+        }
+        i += 1;
+    }
+    (k, l)
+};
+
 crate::simd_dispatch! {
-    fn solve_dispatched(m: &mut [[f64; WIDTH]; NSYM]) -> Option<([f64; NSYM], f64)> => solve_augmented
+    fn solve_dispatched(phi: &Cov, gamma: &SVector<f64, NX>, var_w: f64, on: &[bool; NX]) -> Option<([f64; NSYM], f64)> => solve_augmented
 }
 
-/// Gaussian elimination with partial pivoting of the augmented system (right-hand side in
-/// column NSYM). Each row update runs over the whole padded width in 8-wide registers; entries
-/// left of the pivot are never read again. Plain multiply and subtract (no FMA): the same bits
-/// on every instruction set.
+/// Assembles the augmented system [I − (Φ ⊗ Φ) on the symmetric unknowns | γ γᵀ var_w] and
+/// solves it by Gaussian elimination with partial pivoting; also returns the ratio of the
+/// smallest to the largest pivot.
+///
+/// Row (i, j) has, in column (k, l), δ − Φ_ik Φ_jl − Φ_il Φ_jk (k < l) or δ − Φ_ik Φ_jk
+/// (k = l), summed over the active states in that order: each of the 28 rows is four
+/// register-wide multiply-subtracts of Φ's rows laid out over the packed columns. Each row
+/// update of the elimination runs over the padded width from the pivot's register on, in
+/// 8-wide registers. Plain multiply and subtract (no FMA): the same bits on every instruction
+/// set.
 #[inline(always)]
 #[allow(clippy::needless_range_loop)]
-fn solve_augmented(a: &mut [[f64; WIDTH]; NSYM]) -> Option<([f64; NSYM], f64)> {
-    let mut m = [[Lanes([0.0; 8]); WIDTH / 8]; NSYM];
-    for (row, src) in m.iter_mut().zip(a.iter()) {
-        for (q, lane) in row.iter_mut().enumerate() {
-            lane.0.copy_from_slice(&src[q * 8..q * 8 + 8]);
+fn solve_augmented(
+    phi: &Cov,
+    gamma: &SVector<f64, NX>,
+    var_w: f64,
+    on: &[bool; NX],
+) -> Option<([f64; NSYM], f64)> {
+    const R: usize = WIDTH / 8;
+    let (kk, ll) = PACKED;
+    // Φ's rows over the packed columns (zero where a state is inactive): first[r][c] = Φ_{r,K[c]},
+    // second[r][c] = Φ_{r,L[c]}, and `off` the same with the diagonal columns zero (their
+    // second term is absent).
+    let zero = [Lanes([0.0; 8]); R];
+    let (mut first, mut second, mut off) = ([zero; NX], [zero; NX], [zero; NX]);
+    for r in 0..NX {
+        for c in 0..NSYM {
+            let (k, l) = (kk[c], ll[c]);
+            if on[k] && on[l] {
+                first[r][c / 8].0[c % 8] = phi[(r, k)];
+                second[r][c / 8].0[c % 8] = phi[(r, l)];
+                if k != l {
+                    off[r][c / 8].0[c % 8] = phi[(r, l)];
+                }
+            }
         }
+    }
+    let mut m = [zero; NSYM];
+    for (row, (&i, &j)) in m.iter_mut().zip(kk.iter().zip(ll.iter())) {
+        let r = PACKED_ROW[i][j];
+        row[r / 8].0[r % 8] = 1.0;
+        if !(on[i] && on[j]) {
+            continue;
+        }
+        for q in 0..R {
+            row[q] = row[q] - first[i][q] * second[j][q] - off[i][q] * first[j][q];
+        }
+        row[NSYM / 8].0[NSYM % 8] = gamma[i] * gamma[j] * var_w;
     }
     let at = |row: &Row, c: usize| row[c / 8].0[c % 8];
     let (mut small, mut large) = (f64::INFINITY, 0.0f64);
@@ -83,7 +136,7 @@ fn solve_augmented(a: &mut [[f64; WIDTH]; NSYM]) -> Option<([f64; NSYM], f64)> {
             let f = at(row, c) * inv;
             if f != 0.0 {
                 let fl = Lanes([f; 8]);
-                for q in 0..WIDTH / 8 {
+                for q in c / 8..R {
                     row[q] = row[q] - fl * pivot_row[q];
                 }
             }
@@ -100,6 +153,19 @@ fn solve_augmented(a: &mut [[f64; WIDTH]; NSYM]) -> Option<([f64; NSYM], f64)> {
     Some((x, small / large))
 }
 
+/// Column of the packed unknown P_ij (either order).
+const PACKED_ROW: [[usize; NX]; NX] = {
+    let mut pos = [[0; NX]; NX];
+    let mut c = 0;
+    while c < NSYM {
+        let (k, l) = (PACKED.0[c], PACKED.1[c]);
+        pos[k][l] = c;
+        pos[l][k] = c;
+        c += 1;
+    }
+    pos
+};
+
 /// Discrete stationary covariance by a direct solve of `P − Φ P Φᵀ = γ γᵀ var_w` for the 28
 /// symmetric unknowns (fixed size, on the stack); states outside `active` are held at zero.
 pub fn discrete_covariance_direct(
@@ -113,54 +179,18 @@ pub fn discrete_covariance_direct(
 
 /// [`discrete_covariance_direct`] with the ratio of the smallest to the largest pivot of the
 /// elimination (a measure of how well the solution is determined).
-#[allow(clippy::needless_range_loop)]
 fn solve_covariance(
     phi: &Cov,
     gamma: &SVector<f64, NX>,
     var_w: f64,
     active: &[usize],
 ) -> Option<(Cov, f64)> {
-    let mut pos = [[0usize; NX]; NX];
-    let mut r = 0;
-    for i in 0..NX {
-        for j in i..NX {
-            pos[i][j] = r;
-            pos[j][i] = r;
-            r += 1;
-        }
-    }
     let mut on = [false; NX];
     for &i in active {
         on[i] = true;
     }
-    // Augmented system [A | b], one row per unknown P_ij (i ≤ j), padded to WIDTH columns.
-    let mut m = [[0.0f64; WIDTH]; NSYM];
-    for i in 0..NX {
-        for j in i..NX {
-            let row = &mut m[pos[i][j]];
-            row[pos[i][j]] += 1.0;
-            if !(on[i] && on[j]) {
-                continue;
-            }
-            // (Φ P Φᵀ)_ij = Σ_kl Φ_ik Φ_jl P_kl over the active states.
-            for &k in active {
-                let fik = phi[(i, k)];
-                if fik != 0.0 {
-                    for &l in active {
-                        row[pos[k][l]] -= fik * phi[(j, l)];
-                    }
-                }
-            }
-            row[NSYM] = gamma[i] * gamma[j] * var_w;
-        }
-    }
-    let (x, ratio) = solve_dispatched(&mut m)?;
-    let mut p = Cov::zeros();
-    for i in 0..NX {
-        for j in 0..NX {
-            p[(i, j)] = x[pos[i][j]];
-        }
-    }
+    let (x, ratio) = solve_dispatched(phi, gamma, var_w, &on)?;
+    let p = Cov::from_fn(|i, j| x[PACKED_ROW[i][j]]);
     p.iter().all(|v| v.is_finite()).then_some((p, ratio))
 }
 

@@ -63,7 +63,45 @@ const TERMS: usize = 12;
 /// statistics need. The input rows of Ā are zero, so with X = τĀ = [[A, B], [0, 0]] every power
 /// is X^k = A^{k−1} [A, B]: E = P(A) [A, B] with P(A) = Σ_{k=1}^{12} A^{k−1}/k!, five 7×7
 /// products in powers of A³, and each doubling E ← 2E + E_A E is one 7×7 by 7×9 product.
+///
+/// Compiled per instruction set: the 7-row products run a column at a time in 8-wide
+/// registers ([`mul7`]), with nalgebra's order of terms, so the bits are nalgebra's.
 pub fn expm1(abar: &Mat9, dt: f64) -> Mat9 {
+    expm1_dispatched(abar, dt)
+}
+
+crate::simd_dispatch! {
+    fn expm1_dispatched(abar: &Mat9, dt: f64) -> Mat9 => expm1_impl
+}
+
+/// A 7-row product A B (A 7×7), a column of the result at a time over A's columns padded to
+/// 8-wide registers, each entry summed over k in order from a plain product (no FMA), as
+/// nalgebra's product sums it: the same bits.
+#[inline(always)]
+fn mul7<const C: usize>(a: &SMatrix<f64, NX, NX>, b: &SMatrix<f64, NX, C>) -> SMatrix<f64, NX, C> {
+    let src = a.as_slice();
+    let cols: [[f64; 8]; NX] = std::array::from_fn(|k| {
+        let mut c = [0.0; 8];
+        c[..NX].copy_from_slice(&src[k * NX..(k + 1) * NX]);
+        c
+    });
+    let mut out = SMatrix::<f64, NX, C>::zeros();
+    for j in 0..C {
+        let b0 = b[(0, j)];
+        let mut acc = cols[0].map(|v| v * b0);
+        for k in 1..NX {
+            let bk = b[(k, j)];
+            for (s, v) in acc.iter_mut().zip(cols[k].iter()) {
+                *s = v * bk + *s;
+            }
+        }
+        out.column_mut(j).copy_from_slice(&acc[..NX]);
+    }
+    out
+}
+
+#[inline(always)]
+fn expm1_impl(abar: &Mat9, dt: f64) -> Mat9 {
     type M7 = SMatrix<f64, NX, NX>;
     type T = SMatrix<f64, NX, 9>;
     let norm = abar.abs().row_sum().amax() * dt;
@@ -75,8 +113,8 @@ pub fn expm1(abar: &Mat9, dt: f64) -> Mat9 {
     let tau = dt / 2f64.powi(s);
     let top: T = abar.fixed_view::<NX, 9>(0, 0) * tau;
     let a: M7 = top.fixed_view::<NX, NX>(0, 0).into_owned();
-    let a2 = a * a;
-    let a3 = a2 * a;
+    let a2 = mul7(&a, &a);
+    let a3 = mul7(&a2, &a);
     let id = M7::identity();
     // c_i = 1/(i+1)!, i = 0..TERMS−1, in blocks of three: P = Σ_q (A³)^q (c_3q + c_3q+1 A + c_3q+2 A²).
     let mut c = [0.0; TERMS];
@@ -88,12 +126,12 @@ pub fn expm1(abar: &Mat9, dt: f64) -> Mat9 {
     let block = |q: usize| id * c[3 * q] + a * c[3 * q + 1] + a2 * c[3 * q + 2];
     let mut p = block(TERMS / 3 - 1);
     for q in (0..TERMS / 3 - 1).rev() {
-        p = p * a3 + block(q);
+        p = mul7(&p, &a3) + block(q);
     }
-    let mut e: T = p * top;
+    let mut e: T = mul7(&p, &top);
     for _ in 0..s {
         let ea: M7 = e.fixed_view::<NX, NX>(0, 0).into_owned();
-        e = e * 2.0 + ea * e;
+        e = e * 2.0 + mul7(&ea, &e);
     }
     let mut out = Mat9::zeros();
     out.fixed_view_mut::<NX, 9>(0, 0).copy_from(&e);
