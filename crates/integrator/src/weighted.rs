@@ -11,7 +11,7 @@
 
 use hvrs_model::comfort::{WkFilter, NF};
 use hvrs_model::plant::{Mat9, NX, W};
-use nalgebra::{Complex, SMatrix, SVector};
+use nalgebra::{Complex, SVector};
 
 use crate::comfort::WkMode;
 use crate::complex_lu::{CLanes, ComplexLu};
@@ -61,49 +61,68 @@ pub fn stationary_weighted(
         out[k] = C::new(filter.c[i], -filter.c[i + 1]);
     }
     // U_k = E[ζ_k xᵀ]: U_k = μ_k U_k Φᵀ + h_k P Φᵀ + h_w γᵀ var_w, i.e. (I − μ_k Φ) U_kᵀ = R_kᵀ.
-    let phic: SMatrix<C, NX, NX> = phi.map(|v| C::new(v, 0.0));
-    let pc: SMatrix<C, NX, NX> = p.map(|v| C::new(v, 0.0));
-    let gc: CRow = gamma.map(|v| C::new(v, 0.0));
-    // One block per lane.
-    let mul = CLanes::<{ NF / 2 }>::from_fn(|k| mu[k]);
+    // One block per lane throughout; every product and dot product sums its terms in the
+    // order nalgebra's complex ones do (the same bits, in registers).
+    type B = CLanes<{ NF / 2 }>;
+    let real = |v: f64| B::splat(C::new(v, 0.0));
+    // A real matrix times the lanes' vectors, column by column as nalgebra sums it.
+    let mat_vec = |m: &Cov, v: &[B; NX]| -> [B; NX] {
+        std::array::from_fn(|i| {
+            let mut acc = real(m[(i, 0)]).mul(v[0]);
+            for j in 1..NX {
+                acc = real(m[(i, j)]).mul(v[j]).add(acc);
+            }
+            acc
+        })
+    };
+    let conj = |v: &[B; NX]| -> [B; NX] {
+        std::array::from_fn(|j| B {
+            re: v[j].re,
+            im: v[j].im.map(|x| -x),
+        })
+    };
+    let mul = B::from_fn(|k| mu[k]);
     let lu = ComplexLu::<NX, { NF / 2 }>::new(|i, j| {
-        let one = CLanes::splat(C::new(if i == j { 1.0 } else { 0.0 }, 0.0));
-        one.sub(CLanes::splat(phic[(i, j)]).mul(mul))
+        let one = real(if i == j { 1.0 } else { 0.0 });
+        one.sub(real(phi[(i, j)]).mul(mul))
     });
-    // P h_l once per block (P is real: P h̄ = conj(P h)).
-    let ph: [CRow; NF / 2] = std::array::from_fn(|l| pc * hx[l]);
-    let r: [CRow; NF / 2] = std::array::from_fn(|k| phic * ph[k] + gc * (hw[k] * var_w));
-    let rhs: [CLanes<{ NF / 2 }>; NX] = std::array::from_fn(|j| CLanes::from_fn(|k| r[k][j]));
-    let sol = lu.solve(&rhs);
-    let mut u = [CRow::zeros(); NF / 2];
+    let h: [B; NX] = std::array::from_fn(|j| B::from_fn(|k| hx[k][j]));
+    // P h_l (P is real: P h̄ = conj(P h)), and R_k = Φ P h_k + γ h_w var_w.
+    let ph = mat_vec(p, &h);
+    let drive = B::from_fn(|k| hw[k] * var_w);
+    let phi_ph = mat_vec(&phi, &ph);
+    let rhs: [B; NX] = std::array::from_fn(|i| phi_ph[i].add(real(gamma[i]).mul(drive)));
+    let u = lu.solve(&rhs);
     for k in 0..blocks {
-        u[k] = CRow::from(
-            lu.lane_of(&sol, k)
-                .ok_or_else(|| SimError::IllConditioned {
-                    reason: "the weighted acceleration's stationary cross-covariance is singular"
-                        .into(),
-                })?,
-        );
+        if lu.lane_of(&u, k).is_none() {
+            return Err(SimError::IllConditioned {
+                reason: "the weighted acceleration's stationary cross-covariance is singular"
+                    .into(),
+            });
+        }
     }
     // E[ζ_k ζ_l] and E[ζ_k ζ̄_l]; a_w = Σ Re(ĉ_k ζ_k), so σ² = ½ Σ Re(ĉ_k ĉ_l S + ĉ_k ĉ̄_l T).
-    let dot = |a: &CRow, b: &CRow| {
-        a.iter()
-            .zip(b.iter())
-            .fold(C::new(0.0, 0.0), |s, (x, y)| s + x * y)
+    // Dot products of block k's vector with every block l's at once (lanes over l).
+    let dots = |a: &dyn Fn(usize) -> C, b: &[B; NX]| {
+        let mut acc = B::splat(C::new(0.0, 0.0));
+        for j in 0..NX {
+            acc = acc.add(B::splat(a(j)).mul(b[j]));
+        }
+        acc
     };
+    let (hc, uc, phc) = (conj(&h), conj(&u), conj(&ph));
     let (mut var, mut amp) = (0.0f64, 0.0f64);
     for k in 0..blocks {
+        let uk = |j: usize| u[j].lane(k);
+        let hk = |j: usize| hx[k][j];
+        let (d1, d2, d3) = (dots(&uk, &h), dots(&hk, &u), dots(&hk, &ph));
+        let (d4, d5, d6) = (dots(&uk, &hc), dots(&hk, &uc), dots(&hk, &phc));
         for l in 0..blocks {
-            let s = (mu[k] * dot(&u[k], &hx[l])
-                + mu[l] * dot(&hx[k], &u[l])
-                + dot(&hx[k], &ph[l])
-                + hw[k] * hw[l] * var_w)
+            let s = (mu[k] * d1.lane(l) + mu[l] * d2.lane(l) + d3.lane(l) + hw[k] * hw[l] * var_w)
                 / (C::new(1.0, 0.0) - mu[k] * mu[l]);
-            let (hlc, ulc) = (hx[l].map(|v| v.conj()), u[l].map(|v| v.conj()));
-            let phc = ph[l].map(|v| v.conj());
-            let t = (mu[k] * dot(&u[k], &hlc)
-                + mu[l].conj() * dot(&hx[k], &ulc)
-                + dot(&hx[k], &phc)
+            let t = (mu[k] * d4.lane(l)
+                + mu[l].conj() * d5.lane(l)
+                + d6.lane(l)
                 + hw[k] * hw[l].conj() * var_w)
                 / (C::new(1.0, 0.0) - mu[k] * mu[l].conj());
             let term = 0.5 * (out[k] * out[l] * s + out[k] * out[l].conj() * t).re;
