@@ -92,7 +92,7 @@ fn mul7<const C: usize>(a: &SMatrix<f64, NX, NX>, b: &SMatrix<f64, NX, C>) -> SM
         for k in 1..NX {
             let bk = b[(k, j)];
             for (s, v) in acc.iter_mut().zip(cols[k].iter()) {
-                *s = v * bk + *s;
+                *s += v * bk;
             }
         }
         out.column_mut(j).copy_from_slice(&acc[..NX]);
