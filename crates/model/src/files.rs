@@ -1,10 +1,10 @@
 //! Reading the files a configuration names, within bounds, and telling whether two paths are
 //! one file: no reader buffers more than its limit (`/dev/zero` is refused, not swallowed), and
-//! no command writes over a file it reads.
+//! no command writes over a file it reads. Also the scratch folders tests work in.
 
 use std::fs::File;
 use std::io::Read;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use crate::error::ModelError;
 
@@ -77,17 +77,53 @@ pub fn same_file(a: &Path, b: &Path) -> bool {
     }
 }
 
+/// A scratch folder, `<temp>/hvrs-<name>-<process id>`, created empty and removed when
+/// dropped (kept when the thread is panicking, to look at after a failed test): where the
+/// tests write, so that a test run leaves nothing behind.
+#[derive(Debug)]
+pub struct ScratchDir(PathBuf);
+
+impl ScratchDir {
+    /// Creates the folder empty (a leftover of an earlier process with the same id goes).
+    pub fn new(name: &str) -> std::io::Result<ScratchDir> {
+        let d = std::env::temp_dir().join(format!("hvrs-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d)?;
+        Ok(ScratchDir(d))
+    }
+}
+
+impl std::ops::Deref for ScratchDir {
+    type Target = PathBuf;
+    fn deref(&self) -> &PathBuf {
+        &self.0
+    }
+}
+
+impl AsRef<Path> for ScratchDir {
+    fn as_ref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for ScratchDir {
+    fn drop(&mut self) {
+        if !std::thread::panicking() {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
     fn links_and_spellings_of_one_file_are_the_same_file() {
-        let d = std::env::temp_dir().join(format!("hvrs-files-{}", std::process::id()));
+        let d = ScratchDir::new("files").expect("dir");
         std::fs::create_dir_all(d.join("sub")).expect("dir");
         let a = d.join("a.csv");
         std::fs::write(&a, "0,0\n1,0\n").expect("write");
-        let _ = std::fs::remove_file(d.join("link.csv"));
         #[cfg(unix)]
         std::os::unix::fs::symlink(&a, d.join("link.csv")).expect("symlink");
         assert!(same_file(&a, &d.join("sub/../a.csv")));

@@ -1,7 +1,6 @@
 //! Sweep guarantees: same bits whatever the threads, chunking, batching or shards; resume and
 //! merge give the file one run gives; bad specs refused; failing configurations become rows.
 
-use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use hvrs_integrator::simulate;
@@ -35,11 +34,8 @@ param = "l_h"
 values = ["inf", 0.01, 0.004]
 "#;
 
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("hvrs-sweep-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("tmp");
-    d
+fn tmp(name: &str) -> hvrs_model::files::ScratchDir {
+    hvrs_model::files::ScratchDir::new(&format!("sweep-{name}")).expect("tmp")
 }
 
 fn pool(n: usize) -> rayon::ThreadPool {

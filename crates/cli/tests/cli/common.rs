@@ -1,7 +1,7 @@
 //! Helpers shared by the CLI test modules.
 #![allow(dead_code)]
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 
 /// The `hvrs` binary under test.
@@ -15,11 +15,8 @@ pub fn hvrs(args: &[&str]) -> Output {
 }
 
 /// A fresh empty folder for one test (unique per test binary process).
-pub fn tmpdir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("hvrs-test-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("tmp");
-    d
+pub fn tmpdir(name: &str) -> hvrs_model::files::ScratchDir {
+    hvrs_model::files::ScratchDir::new(&format!("test-{name}")).expect("tmp")
 }
 
 /// The sorted names in a folder (to prove nothing was left behind).

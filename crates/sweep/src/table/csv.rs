@@ -209,8 +209,7 @@ mod tests {
             String::from_utf8_lossy(&line),
             "0,ok,\"refused: dt, \"\"big\"\"\",,\"a\nb\",1e-300\n"
         );
-        let d = std::env::temp_dir().join(format!("hvrs-csv-{}", std::process::id()));
-        std::fs::create_dir_all(&d).expect("dir");
+        let d = hvrs_model::files::ScratchDir::new("csv").expect("dir");
         let p = d.join("t.csv");
         let mut text = b"# hvrs-sweep v1 spec=0 configs=2\nindex,a,b,c,d,e\n".to_vec();
         text.extend_from_slice(&line);

@@ -398,11 +398,8 @@ pub fn csv_to_parquet(csv: &Path, out: &Path) -> Result<(), SweepError> {
 mod tests {
     use super::*;
 
-    fn tmp(name: &str) -> PathBuf {
-        let d = std::env::temp_dir().join(format!("hvrs-table-{name}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&d);
-        std::fs::create_dir_all(&d).expect("tmp");
-        d
+    fn tmp(name: &str) -> hvrs_model::files::ScratchDir {
+        hvrs_model::files::ScratchDir::new(&format!("table-{name}")).expect("tmp")
     }
 
     fn lines(path: &Path) -> Vec<String> {
