@@ -127,35 +127,10 @@ impl FreeSystem {
     }
 
     /// jω and the amplitudes (x_s, x_h or x_u, x_u) per unit road displacement at each
-    /// frequency of `freq` (Hz), [`FREQ_LANES`] frequencies solved side by side; a singular
-    /// system (no response defined) gives NaN, never a silent zero.
+    /// frequency of `freq` (Hz); a singular system (no response defined) gives NaN, never a
+    /// silent zero.
     fn amplitudes(&self, freq: &[f64]) -> Vec<(Complex<f64>, [Complex<f64>; 3])> {
-        type L = CLanes<FREQ_LANES>;
-        let form = &self.form;
-        let mut out = Vec::with_capacity(freq.len());
-        for chunk in freq.chunks(FREQ_LANES) {
-            // The last chunk's spare lanes repeat its last frequency.
-            let jw = L::from_fn(|l| Complex::new(0.0, 2.0 * PI * chunk[l.min(chunk.len() - 1)]));
-            let jw2 = jw.mul(jw);
-            let entry = |m: f64, c_: f64, k: f64| {
-                L::splat(c(m))
-                    .mul(jw2)
-                    .add(L::splat(c(c_)).mul(jw))
-                    .add(L::splat(c(k)))
-            };
-            let lu = ComplexLu::<3, FREQ_LANES>::new(|r, j| {
-                entry(form.m[(r, j)], form.c[(r, j)], form.k[(r, j)])
-            });
-            let rhs: [L; 3] = std::array::from_fn(|r| {
-                L::splat(c(form.k_road[r])).add(L::splat(c(form.c_road[r])).mul(jw))
-            });
-            let x = lu.solve(&rhs);
-            for l in 0..chunk.len() {
-                let nan = Complex::new(f64::NAN, f64::NAN);
-                out.push((jw.lane(l), lu.lane_of(&x, l).unwrap_or([nan; 3])));
-            }
-        }
-        out
+        amplitudes_dispatched(&self.form, freq)
     }
 
     /// x_h of the amplitudes: the HVRS node, or the wheel without one.
@@ -167,20 +142,76 @@ impl FreeSystem {
         }
     }
 
-    /// |z̈_s/ż_r| (1/s), |(z_s − z_u)/ż_r| (s) and |s_h/ż_r| (s) of the HVRS (zero without
-    /// one) at each frequency of `freq` (Hz), as [`response`] computes them.
-    fn body_acc_and_stroke(&self, freq: &[f64]) -> Vec<(f64, f64, f64)> {
+    /// |z̈_s/ż_r| (1/s) at each frequency of `freq` (Hz), with |(z_s − z_u)/ż_r| (s) and
+    /// |s_h/ż_r| (s) of the HVRS (zero without one) where `wanted` asks for them (NaN
+    /// otherwise: each costs a division and a hypot per frequency), as [`response`] computes
+    /// them.
+    fn body_acc_and(&self, freq: &[f64], wanted: Wanted) -> Vec<(f64, f64, f64)> {
         self.amplitudes(freq)
             .iter()
             .map(|(jw, x)| {
                 let (xs, xu, xh) = (x[0], x[2], self.node(x));
                 let per_v = |v: Complex<f64>| v / jw;
-                let acc = per_v(jw * jw * xs);
-                let stroke = if self.hvrs { per_v(xh - xu) } else { c(0.0) };
-                (acc.norm(), per_v(xs - xu).norm(), stroke.norm())
+                let acc = per_v(jw * jw * xs).norm();
+                let deflection = if wanted.deflection {
+                    per_v(xs - xu).norm()
+                } else {
+                    f64::NAN
+                };
+                let stroke = match (wanted.stroke, self.hvrs) {
+                    (false, _) => f64::NAN,
+                    (true, true) => per_v(xh - xu).norm(),
+                    (true, false) => 0.0,
+                };
+                (acc, deflection, stroke)
             })
             .collect()
     }
+}
+
+/// The channels beside |z̈_s/ż_r| that [`FreeSystem::body_acc_and`] computes.
+#[derive(Debug, Clone, Copy)]
+struct Wanted {
+    deflection: bool,
+    stroke: bool,
+}
+
+crate::simd_dispatch! {
+    fn amplitudes_dispatched(form: &hvrs_model::plant::MatrixForm, freq: &[f64]) -> Vec<(Complex<f64>, [Complex<f64>; 3])> => amplitudes_lanes
+}
+
+/// [`FreeSystem::amplitudes`] with [`FREQ_LANES`] frequencies solved side by side, compiled
+/// per instruction set (each lane has nalgebra's bits, so every instruction set gives them).
+#[inline(always)]
+fn amplitudes_lanes(
+    form: &hvrs_model::plant::MatrixForm,
+    freq: &[f64],
+) -> Vec<(Complex<f64>, [Complex<f64>; 3])> {
+    type L = CLanes<FREQ_LANES>;
+    let mut out = Vec::with_capacity(freq.len());
+    for chunk in freq.chunks(FREQ_LANES) {
+        // The last chunk's spare lanes repeat its last frequency.
+        let jw = L::from_fn(|l| Complex::new(0.0, 2.0 * PI * chunk[l.min(chunk.len() - 1)]));
+        let jw2 = jw.mul(jw);
+        let entry = |m: f64, c_: f64, k: f64| {
+            L::splat(c(m))
+                .mul(jw2)
+                .add(L::splat(c(c_)).mul(jw))
+                .add(L::splat(c(k)))
+        };
+        let lu = ComplexLu::<3, FREQ_LANES>::new(|r, j| {
+            entry(form.m[(r, j)], form.c[(r, j)], form.k[(r, j)])
+        });
+        let rhs: [L; 3] = std::array::from_fn(|r| {
+            L::splat(c(form.k_road[r])).add(L::splat(c(form.c_road[r])).mul(jw))
+        });
+        let x = lu.solve(&rhs);
+        for l in 0..chunk.len() {
+            let nan = Complex::new(f64::NAN, f64::NAN);
+            out.push((jw.lane(l), lu.lane_of(&x, l).unwrap_or([nan; 3])));
+        }
+    }
+    out
 }
 
 /// Responses of the free (unlimited, passive) linear system of a configuration.
@@ -222,8 +253,15 @@ pub fn response(cfg: &Config, freq: &[f64]) -> Response {
 /// thread for the next row.
 pub fn stroke_limited_body_acc(cfg: &Config, freq: &[f64], l_s: f64) -> Vec<f64> {
     let free = FreeSystem::new(cfg);
-    let point = free.body_acc_and_stroke(freq);
-    if cfg.kind != Kind::Hvrs || cfg.hvrs.l_h.is_infinite() {
+    let limited = cfg.kind == Kind::Hvrs && cfg.hvrs.l_h.is_finite();
+    let point = free.body_acc_and(
+        freq,
+        Wanted {
+            deflection: false,
+            stroke: limited,
+        },
+    );
+    if !limited {
         return point.iter().map(|p| p.0).collect();
     }
     let mut trad_cfg = cfg.clone();
@@ -234,7 +272,13 @@ pub fn stroke_limited_body_acc(cfg: &Config, freq: &[f64], l_s: f64) -> Vec<f64>
             .as_ref()
             .is_none_or(|(sys, f, _, _)| *sys != trad || f.as_slice() != freq);
         if fresh {
-            let t = trad.body_acc_and_stroke(freq);
+            let t = trad.body_acc_and(
+                freq,
+                Wanted {
+                    deflection: true,
+                    stroke: false,
+                },
+            );
             let m_peak = t.iter().map(|p| p.1).fold(0.0, f64::max);
             *last = Some((trad, freq.to_vec(), t.iter().map(|p| p.0).collect(), m_peak));
         }
