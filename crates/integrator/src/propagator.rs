@@ -65,7 +65,7 @@ const TERMS: usize = 12;
 /// products in powers of A³, and each doubling E ← 2E + E_A E is one 7×7 by 7×9 product.
 ///
 /// Compiled per instruction set: the 7-row products run a column at a time in 8-wide
-/// registers ([`mul7`]), with nalgebra's order of terms, so the bits are nalgebra's.
+/// registers, with nalgebra's order of terms, so the bits are nalgebra's.
 pub fn expm1(abar: &Mat9, dt: f64) -> Mat9 {
     expm1_dispatched(abar, dt)
 }
