@@ -217,8 +217,7 @@ impl WkMode {
     /// follow. None when a filter pole is (to rounding) an eigenvalue of the mode.
     pub fn new(abar: &Mat9, body_acc: &Row9, filter: &WkFilter) -> Option<WkMode> {
         const B: usize = NF / 2;
-        let pole = |k: usize| Complex::new(filter.a[2 * k][2 * k], filter.a[2 * k + 1][2 * k]);
-        let poles = CLanes::<B>::from_fn(pole);
+        let poles = CLanes::<B>::from_fn(|k| filter.pole(k));
         // (A − p I)ᵀ ŷ_xᵀ = c_xᵀ, one block per lane.
         let entry = |r: usize, j: usize| {
             let v = CLanes::splat(Complex::new(abar[(j, r)], 0.0));
@@ -259,7 +258,7 @@ impl WkMode {
                 for r in 0..7 {
                     v += yx[r] * abar[(r, j)];
                 }
-                (v - body_acc[j]) / pole(k)
+                (v - body_acc[j]) / filter.pole(k)
             };
             let y: [Complex<f64>; 9] = std::array::from_fn(|j| if j < 7 { yx[j] } else { tail(j) });
             if y.iter().any(|v| !v.re.is_finite() || !v.im.is_finite()) {
@@ -356,9 +355,7 @@ impl WkDamping {
             beta: [Complex::new(0.0, 0.0); NF / 2],
         };
         // (Ā₀ − p I)ᵀ, one block per lane, for both right-hand sides.
-        let poles = CLanes::<{ NF / 2 }>::from_fn(|k| {
-            Complex::new(filter.a[2 * k][2 * k], filter.a[2 * k + 1][2 * k])
-        });
+        let poles = CLanes::<{ NF / 2 }>::from_fn(|k| filter.pole(k));
         let lu = ComplexLu::<9, { NF / 2 }>::new(|r, j| {
             let v = CLanes::splat(Complex::new(abar0[(j, r)], 0.0));
             if r == j {
@@ -482,7 +479,7 @@ pub fn rebase(
     }
     for k in 0..NF / 2 {
         let i = 2 * k;
-        let p = Complex::new(filter.a[i][i], filter.a[i + 1][i]);
+        let p = filter.pole(k);
         let d = Complex::new(
             a[i] - b[i] + filter.b[i] * dv_s,
             a[i + 1] - b[i + 1] + filter.b[i + 1] * dv_s,

@@ -45,8 +45,7 @@ pub fn stationary_weighted(
     let zstep = Mat9::identity() + e;
     for k in 0..blocks {
         let i = 2 * k;
-        let pole = C::new(filter.a[i][i], filter.a[i + 1][i]);
-        mu[k] = (pole * dt).exp();
+        mu[k] = (filter.pole(k) * dt).exp();
         // ŷ_k = X_{2k} + i X_{2k+1}; h_k = ŷ_k (I + E) − μ_k ŷ_k.
         let y: SVector<C, 9> = SVector::from_fn(|j, _| C::new(wk.x[i][j], wk.x[i + 1][j]));
         let h: SVector<C, 9> = SVector::from_fn(|j, _| {

@@ -136,14 +136,19 @@ impl WkFilter {
         f
     }
 
+    /// The pole p = σ + iω (1/s) of block k: its modal coordinate ζ = f_{2k} + i f_{2k+1}
+    /// obeys ζ̇ = p ζ + u.
+    pub fn pole(&self, k: usize) -> Complex<f64> {
+        Complex::new(self.a[2 * k][2 * k], self.a[2 * k + 1][2 * k])
+    }
+
     /// C (sI − A)⁻¹ B at s (what the realisation transfers; equals [`wk`]).
     pub fn transfer(&self, s: Complex<f64>) -> Complex<f64> {
         let mut h = Complex::new(0.0, 0.0);
         for k in 0..NF / 2 {
             let i = 2 * k;
-            let (sigma, omega) = (self.a[i][i], self.a[i + 1][i]);
             // Block: ζ' = p ζ + u with ζ = x1 + i x2, y = 2 Re(R ζ) = c1 x1 + c2 x2.
-            let p = Complex::new(sigma, omega);
+            let p = self.pole(k);
             let r = Complex::new(0.5 * self.c[i], -0.5 * self.c[i + 1]);
             h += r / (s - p) + r.conj() / (s - p.conj());
         }
