@@ -102,18 +102,18 @@ pub fn stationary_weighted(
     }
     // E[ζ_k ζ_l] and E[ζ_k ζ̄_l]; a_w = Σ Re(ĉ_k ζ_k), so σ² = ½ Σ Re(ĉ_k ĉ_l S + ĉ_k ĉ̄_l T).
     // Dot products of block k's vector with every block l's at once (lanes over l).
-    let dots = |a: &dyn Fn(usize) -> C, b: &[B; NX]| {
+    let dots = |a: &[C; NX], b: &[B; NX]| {
         let mut acc = B::splat(C::new(0.0, 0.0));
         for j in 0..NX {
-            acc = acc.add(B::splat(a(j)).mul(b[j]));
+            acc = acc.add(B::splat(a[j]).mul(b[j]));
         }
         acc
     };
     let (hc, uc, phc) = (conj(&h), conj(&u), conj(&ph));
     let (mut var, mut amp) = (0.0f64, 0.0f64);
     for k in 0..blocks {
-        let uk = |j: usize| u[j].lane(k);
-        let hk = |j: usize| hx[k][j];
+        let uk: [C; NX] = std::array::from_fn(|j| u[j].lane(k));
+        let hk: [C; NX] = std::array::from_fn(|j| hx[k][j]);
         let (d1, d2, d3) = (dots(&uk, &h), dots(&hk, &u), dots(&hk, &ph));
         let (d4, d5, d6) = (dots(&uk, &hc), dots(&hk, &uc), dots(&hk, &phc));
         for l in 0..blocks {
