@@ -12,7 +12,7 @@
 
 use hvrs_model::comfort::{WkFilter, NF};
 use hvrs_model::config::Method;
-use hvrs_model::plant::{Mat9, Mode, Row9, W};
+use hvrs_model::plant::{Mat9, Mode, Row9, W, ZR};
 use nalgebra::{Complex, SMatrix, SVector};
 
 use crate::complex_lu::{CLanes, ComplexLu};
@@ -213,10 +213,13 @@ impl WkMode {
 
     /// X of a mode from its Ā and z̈_s row, block by block in the filter's complex modal
     /// coordinate ζ = f₁ + i f₂ (ζ̇ = p ζ + u): ŷ (Ā − p I) = c, X rows = (Re ŷ, Im ŷ). The
-    /// rows of w and 1 in Ā are zero, so ŷ_x (A − p I) = c_x is a 7×7 solve and ŷ_w, ŷ_1
-    /// follow. None when a filter pole is (to rounding) an eigenvalue of the mode.
+    /// rows of w and 1 in Ā are zero, so ŷ_x (A − p I) = c_x is a 7×7 system; the road row of A
+    /// is zero off its diagonal (the road does not feel the vehicle), so its vehicle part is a
+    /// 6×6 solve and ŷ_r, ŷ_w, ŷ_1 follow. None when a filter pole is (to rounding) an
+    /// eigenvalue of the mode; the residual of the whole 7×7 system checks the result.
     pub fn new(abar: &Mat9, body_acc: &Row9, filter: &WkFilter) -> Option<WkMode> {
         const B: usize = NF / 2;
+        const V: usize = ZR;
         let poles = CLanes::<B>::from_fn(|k| filter.pole(k));
         // (A − p I)ᵀ ŷ_xᵀ = c_xᵀ, one block per lane.
         let entry = |r: usize, j: usize| {
@@ -227,11 +230,19 @@ impl WkMode {
                 v
             }
         };
-        let lu = ComplexLu::<7, B>::new(entry);
         let rhs: [CLanes<B>; 7] =
             std::array::from_fn(|r| CLanes::splat(Complex::new(body_acc[r], 0.0)));
-        let sol = lu.solve(&rhs);
-        // The residual m ŷ − c, summed over the columns in order as nalgebra's product does.
+        // The vehicle's rows do not involve ŷ_r (A's road row is zero there); the road's row
+        // then gives ŷ_r.
+        let lu = ComplexLu::<V, B>::new(entry);
+        let vehicle = lu.solve(&std::array::from_fn(|r| rhs[r]));
+        let mut road = rhs[ZR];
+        for (j, y) in vehicle.iter().enumerate() {
+            road = road.sub(entry(ZR, j).mul(*y));
+        }
+        let road = road.div(entry(ZR, ZR));
+        let sol: [CLanes<B>; 7] = std::array::from_fn(|r| if r < V { vehicle[r] } else { road });
+        // The residual m ŷ − c of the whole system, summed over the columns in order.
         let resid: [CLanes<B>; 7] = std::array::from_fn(|r| {
             let mut v = entry(r, 0).mul(sol[0]);
             for j in 1..7 {
@@ -245,7 +256,8 @@ impl WkMode {
             .max(1e-300);
         let mut x = [[0.0; 9]; NF];
         for k in 0..B {
-            let yx = lu.lane_of(&sol, k)?;
+            lu.lane_of(&vehicle, k)?;
+            let yx: [Complex<f64>; 7] = std::array::from_fn(|r| sol[r].lane(k));
             let size = resid
                 .iter()
                 .fold(0.0f64, |a, c| a.max(c.re[k].abs()).max(c.im[k].abs()));

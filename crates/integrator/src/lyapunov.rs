@@ -8,7 +8,7 @@
 //! without feedthrough (deflections, velocities).
 
 use hvrs_model::config::{Config, Kind, RoadSpec};
-use hvrs_model::plant::{Mode, Plant, Row9, NX, VH, W, ZH, ZS, ZU};
+use hvrs_model::plant::{Mode, Plant, Row9, NX, VH, W, ZH, ZR, ZS, ZU};
 use nalgebra::{DMatrix, DVector, SVector};
 
 use crate::error::SimError;
@@ -34,23 +34,28 @@ pub fn discrete_covariance(phi: &Cov, gamma: &SVector<f64, NX>, var_w: f64) -> O
     None
 }
 
-/// Number of symmetric unknowns of a 7×7 covariance.
-const NSYM: usize = NX * (NX + 1) / 2;
+/// The vehicle's states: all but the road state z_r, the last, which nothing of the vehicle
+/// drives (the road row of Φ is zero off its diagonal).
+const NV: usize = ZR;
 
-/// Columns of the augmented system, padded from NSYM + 1 = 29 to whole SIMD registers.
-const WIDTH: usize = 32;
+/// Number of symmetric unknowns of the vehicle block P_vv (6×6).
+const NSYM: usize = NV * (NV + 1) / 2;
+
+/// Columns of the vehicle block's augmented system, padded from NSYM + 1 = 22 to whole SIMD
+/// registers.
+const WIDTH: usize = 24;
 
 /// One row of the augmented system as whole 8-wide registers.
 type Row = [Lanes<8>; WIDTH / 8];
 
-/// The packed symmetric unknowns: column c is P_{k l} with (k, l) = (K[c], L[c]), k ≤ l, in
-/// the order of the rows (i, j ≥ i).
+/// The packed symmetric unknowns of P_vv: column c is P_{k l} with (k, l) = (K[c], L[c]),
+/// k ≤ l, in the order of the rows (i, j ≥ i).
 const PACKED: ([usize; NSYM], [usize; NSYM]) = {
     let (mut k, mut l) = ([0; NSYM], [0; NSYM]);
     let (mut i, mut c) = (0, 0);
-    while i < NX {
+    while i < NV {
         let mut j = i;
-        while j < NX {
+        while j < NV {
             (k[c], l[c]) = (i, j);
             c += 1;
             j += 1;
@@ -60,44 +65,74 @@ const PACKED: ([usize; NSYM], [usize; NSYM]) = {
     (k, l)
 };
 
+/// Column of the packed unknown P_ij of the vehicle block (either order).
+const PACKED_ROW: [[usize; NV]; NV] = {
+    let mut pos = [[0; NV]; NV];
+    let mut c = 0;
+    while c < NSYM {
+        let (k, l) = (PACKED.0[c], PACKED.1[c]);
+        pos[k][l] = c;
+        pos[l][k] = c;
+        c += 1;
+    }
+    pos
+};
+
+/// The vehicle block of Φ, zero in the rows and columns of inactive states.
+type Block = [[f64; NV]; NV];
+
 crate::simd_dispatch! {
-    fn solve_dispatched(phi: &Cov, gamma: &SVector<f64, NX>, var_w: f64, on: &[bool; NX]) -> Option<([f64; NSYM], f64)> => solve_augmented
+    fn solve_vehicle_dispatched(a: &Block, q: &Block, on: &[bool; NX]) -> Option<([f64; NSYM], Pivots)> => solve_vehicle
 }
 
-/// Assembles the augmented system [I − (Φ ⊗ Φ) on the symmetric unknowns | γ γᵀ var_w] and
-/// solves it by Gaussian elimination with partial pivoting; also returns the ratio of the
-/// smallest to the largest pivot.
+/// The smallest and largest pivot magnitudes of an elimination.
+#[derive(Debug, Clone, Copy)]
+struct Pivots {
+    small: f64,
+    large: f64,
+}
+
+impl Pivots {
+    const NONE: Pivots = Pivots {
+        small: f64::INFINITY,
+        large: 0.0,
+    };
+
+    /// Records one pivot; false when it is zero or NaN (the system is singular).
+    fn take(&mut self, p: f64) -> bool {
+        if p == 0.0 || p.is_nan() {
+            return false;
+        }
+        self.small = self.small.min(p.abs());
+        self.large = self.large.max(p.abs());
+        true
+    }
+}
+
+/// Solves `P − A P Aᵀ = Q` for the 21 symmetric unknowns of the vehicle block by Gaussian
+/// elimination with partial pivoting on the augmented system [I − (A ⊗ A) | Q].
 ///
-/// Row (i, j) has, in column (k, l), δ − Φ_ik Φ_jl − Φ_il Φ_jk (k < l) or δ − Φ_ik Φ_jk
-/// (k = l), summed over the active states in that order: each of the 28 rows is four
-/// register-wide multiply-subtracts of Φ's rows laid out over the packed columns. Each row
-/// update of the elimination runs over the padded width from the pivot's register on, in
-/// 8-wide registers. Plain multiply and subtract (no FMA): the same bits on every instruction
-/// set.
+/// Row (i, j) has, in column (k, l), δ − A_ik A_jl − A_il A_jk (k < l) or δ − A_ik A_jk
+/// (k = l): each of the 21 rows is three register-wide multiply-subtracts of A's rows laid out
+/// over the packed columns. Each row update of the elimination runs over the padded width from
+/// the pivot's register on, in 8-wide registers. Plain multiply and subtract (no FMA): the
+/// same bits on every instruction set.
 #[inline(always)]
 #[allow(clippy::needless_range_loop)]
-fn solve_augmented(
-    phi: &Cov,
-    gamma: &SVector<f64, NX>,
-    var_w: f64,
-    on: &[bool; NX],
-) -> Option<([f64; NSYM], f64)> {
+fn solve_vehicle(a: &Block, q: &Block, on: &[bool; NX]) -> Option<([f64; NSYM], Pivots)> {
     const R: usize = WIDTH / 8;
     let (kk, ll) = PACKED;
-    // Φ's rows over the packed columns (zero where a state is inactive): first[r][c] = Φ_{r,K[c]},
-    // second[r][c] = Φ_{r,L[c]}, and `off` the same with the diagonal columns zero (their
-    // second term is absent).
+    // A's rows over the packed columns: first[r][c] = A_{r,K[c]}, second[r][c] = A_{r,L[c]},
+    // and `off` the same with the diagonal columns zero (their second term is absent).
     let zero = [Lanes([0.0; 8]); R];
-    let (mut first, mut second, mut off) = ([zero; NX], [zero; NX], [zero; NX]);
-    for r in 0..NX {
+    let (mut first, mut second, mut off) = ([zero; NV], [zero; NV], [zero; NV]);
+    for r in 0..NV {
         for c in 0..NSYM {
             let (k, l) = (kk[c], ll[c]);
-            if on[k] && on[l] {
-                first[r][c / 8].0[c % 8] = phi[(r, k)];
-                second[r][c / 8].0[c % 8] = phi[(r, l)];
-                if k != l {
-                    off[r][c / 8].0[c % 8] = phi[(r, l)];
-                }
+            first[r][c / 8].0[c % 8] = a[r][k];
+            second[r][c / 8].0[c % 8] = a[r][l];
+            if k != l {
+                off[r][c / 8].0[c % 8] = a[r][l];
             }
         }
     }
@@ -108,13 +143,13 @@ fn solve_augmented(
         if !(on[i] && on[j]) {
             continue;
         }
-        for q in 0..R {
-            row[q] = row[q] - first[i][q] * second[j][q] - off[i][q] * first[j][q];
+        for s in 0..R {
+            row[s] = row[s] - first[i][s] * second[j][s] - off[i][s] * first[j][s];
         }
-        row[NSYM / 8].0[NSYM % 8] = gamma[i] * gamma[j] * var_w;
+        row[NSYM / 8].0[NSYM % 8] = q[i][j];
     }
     let at = |row: &Row, c: usize| row[c / 8].0[c % 8];
-    let (mut small, mut large) = (f64::INFINITY, 0.0f64);
+    let mut pivots = Pivots::NONE;
     for c in 0..NSYM {
         let mut piv = c;
         for r in c + 1..NSYM {
@@ -123,11 +158,9 @@ fn solve_augmented(
             }
         }
         let p = at(&m[piv], c);
-        if p == 0.0 || p.is_nan() {
+        if !pivots.take(p) {
             return None;
         }
-        small = small.min(p.abs());
-        large = large.max(p.abs());
         m.swap(c, piv);
         let (top, rest) = m.split_at_mut(c + 1);
         let pivot_row = &top[c];
@@ -136,8 +169,8 @@ fn solve_augmented(
             let f = at(row, c) * inv;
             if f != 0.0 {
                 let fl = Lanes([f; 8]);
-                for q in c / 8..R {
-                    row[q] = row[q] - fl * pivot_row[q];
+                for s in c / 8..R {
+                    row[s] = row[s] - fl * pivot_row[s];
                 }
             }
         }
@@ -150,24 +183,44 @@ fn solve_augmented(
         }
         x[c] = v / at(&m[c], c);
     }
-    Some((x, small / large))
+    Some((x, pivots))
 }
 
-/// Column of the packed unknown P_ij (either order).
-const PACKED_ROW: [[usize; NX]; NX] = {
-    let mut pos = [[0; NX]; NX];
-    let mut c = 0;
-    while c < NSYM {
-        let (k, l) = (PACKED.0[c], PACKED.1[c]);
-        pos[k][l] = c;
-        pos[l][k] = c;
-        c += 1;
+/// Solves the 6×6 system `M y = r` by Gaussian elimination with partial pivoting.
+#[allow(clippy::needless_range_loop)]
+fn solve_small(mut m: Block, mut r: [f64; NV], pivots: &mut Pivots) -> Option<[f64; NV]> {
+    for c in 0..NV {
+        let piv = (c..NV).fold(c, |b, i| if m[i][c].abs() > m[b][c].abs() { i } else { b });
+        if !pivots.take(m[piv][c]) {
+            return None;
+        }
+        m.swap(c, piv);
+        r.swap(c, piv);
+        let inv = 1.0 / m[c][c];
+        for i in c + 1..NV {
+            let f = m[i][c] * inv;
+            if f != 0.0 {
+                for j in c..NV {
+                    m[i][j] -= f * m[c][j];
+                }
+                r[i] -= f * r[c];
+            }
+        }
     }
-    pos
-};
+    let mut y = [0.0; NV];
+    for c in (0..NV).rev() {
+        let mut v = r[c];
+        for k in c + 1..NV {
+            v -= m[c][k] * y[k];
+        }
+        y[c] = v / m[c][c];
+    }
+    Some(y)
+}
 
-/// Discrete stationary covariance by a direct solve of `P − Φ P Φᵀ = γ γᵀ var_w` for the 28
-/// symmetric unknowns (fixed size, on the stack); states outside `active` are held at zero.
+/// Discrete stationary covariance by a direct solve of `P − Φ P Φᵀ = γ γᵀ var_w` (fixed
+/// size, on the stack); states outside `active` are held at zero. None when the system is
+/// singular or Φ's road row is not the road's own (the road must not feel the vehicle).
 pub fn discrete_covariance_direct(
     phi: &Cov,
     gamma: &SVector<f64, NX>,
@@ -178,7 +231,14 @@ pub fn discrete_covariance_direct(
 }
 
 /// [`discrete_covariance_direct`] with the ratio of the smallest to the largest pivot of the
-/// elimination (a measure of how well the solution is determined).
+/// eliminations (a measure of how well the solution is determined).
+///
+/// The road state z_r is driven by w alone, so Φ is block-triangular, Φ = [[A, b], [0, ρ]]
+/// with A the vehicle block, and the equation splits into three solved in turn:
+/// p_rr (1 − ρ²) = γ_r² var_w; (I − ρ A) p_vr = ρ b p_rr + γ_v γ_r var_w; and
+/// P_vv − A P_vv Aᵀ = γ_v γ_vᵀ var_w + m bᵀ + b mᵀ + p_rr b bᵀ with m = A p_vr
+/// (21 unknowns instead of the full equation's 28, about 0.4 of its elimination).
+#[allow(clippy::needless_range_loop)]
 fn solve_covariance(
     phi: &Cov,
     gamma: &SVector<f64, NX>,
@@ -189,9 +249,45 @@ fn solve_covariance(
     for &i in active {
         on[i] = true;
     }
-    let (x, ratio) = solve_dispatched(phi, gamma, var_w, &on)?;
-    let p = Cov::from_fn(|i, j| x[PACKED_ROW[i][j]]);
-    p.iter().all(|v| v.is_finite()).then_some((p, ratio))
+    if !on[ZR] || (0..NV).any(|j| phi[(ZR, j)] != 0.0) {
+        return None;
+    }
+    let live = |i: usize| if on[i] { 1.0 } else { 0.0 };
+    let a: Block =
+        std::array::from_fn(|i| std::array::from_fn(|j| phi[(i, j)] * live(i) * live(j)));
+    let b: [f64; NV] = std::array::from_fn(|i| phi[(i, ZR)] * live(i));
+    let g: [f64; NV] = std::array::from_fn(|i| gamma[i] * live(i));
+    let rho = phi[(ZR, ZR)];
+    let mut pivots = Pivots::NONE;
+    let d_rr = 1.0 - rho * rho;
+    if !pivots.take(d_rr) {
+        return None;
+    }
+    let p_rr = gamma[ZR] * gamma[ZR] * var_w / d_rr;
+    // (I − ρ A) p_vr = ρ b p_rr + γ_v γ_r var_w.
+    let m_vr: Block = std::array::from_fn(|i| {
+        std::array::from_fn(|j| if i == j { 1.0 } else { 0.0 } - rho * a[i][j])
+    });
+    let r_vr: [f64; NV] = std::array::from_fn(|i| rho * b[i] * p_rr + g[i] * gamma[ZR] * var_w);
+    let p_vr = solve_small(m_vr, r_vr, &mut pivots)?;
+    let m: [f64; NV] = std::array::from_fn(|i| (0..NV).map(|j| a[i][j] * p_vr[j]).sum());
+    let q: Block = std::array::from_fn(|i| {
+        std::array::from_fn(|j| {
+            g[i] * g[j] * var_w + (m[i] * b[j] + b[i] * m[j]) + p_rr * b[i] * b[j]
+        })
+    });
+    let (x, vehicle) = solve_vehicle_dispatched(&a, &q, &on)?;
+    pivots.take(vehicle.small);
+    pivots.take(vehicle.large);
+    let p = Cov::from_fn(|i, j| match (i == ZR, j == ZR) {
+        (true, true) => p_rr,
+        (true, false) => p_vr[j],
+        (false, true) => p_vr[i],
+        (false, false) => x[PACKED_ROW[i][j]],
+    });
+    p.iter()
+        .all(|v| v.is_finite())
+        .then_some((p, pivots.small / pivots.large))
 }
 
 /// Pivot ratio of the elimination below which the system's modes are examined: a nearly

@@ -74,15 +74,20 @@ crate::simd_dispatch! {
     fn expm1_dispatched(abar: &Mat9, dt: f64) -> Mat9 => expm1_impl
 }
 
-/// A 7-row product A B (A 7×7), a column of the result at a time over A's columns padded to
+/// A 7-row product A B (A 7×7, given by its column-major entries: a 7×7 matrix's slice or the
+/// first 49 of a 7×9 one's), a column of the result at a time over A's columns padded to
 /// 8-wide registers, each entry summed over k in order from a plain product (no FMA), as
-/// nalgebra's product sums it: the same bits.
+/// nalgebra's product sums it, each entry then passed through `finish(i, j, ·)`: with
+/// `v + X_ij` the same bits as nalgebra's `X + A * B` (IEEE addition commutes).
 #[inline(always)]
-fn mul7<const C: usize>(a: &SMatrix<f64, NX, NX>, b: &SMatrix<f64, NX, C>) -> SMatrix<f64, NX, C> {
-    let src = a.as_slice();
+fn mul7_plus<const C: usize>(
+    a: &[f64],
+    b: &SMatrix<f64, NX, C>,
+    finish: impl Fn(usize, usize, f64) -> f64,
+) -> SMatrix<f64, NX, C> {
     let cols: [[f64; 8]; NX] = std::array::from_fn(|k| {
         let mut c = [0.0; 8];
-        c[..NX].copy_from_slice(&src[k * NX..(k + 1) * NX]);
+        c[..NX].copy_from_slice(&a[k * NX..(k + 1) * NX]);
         c
     });
     let mut out = SMatrix::<f64, NX, C>::zeros();
@@ -95,24 +100,36 @@ fn mul7<const C: usize>(a: &SMatrix<f64, NX, NX>, b: &SMatrix<f64, NX, C>) -> SM
                 *s += v * bk;
             }
         }
-        out.column_mut(j).copy_from_slice(&acc[..NX]);
+        for (i, v) in out.column_mut(j).iter_mut().enumerate() {
+            *v = finish(i, j, acc[i]);
+        }
     }
     out
+}
+
+/// A B for a 7×7 A, as [`mul7_plus`] computes it.
+#[inline(always)]
+fn mul7<const C: usize>(a: &SMatrix<f64, NX, NX>, b: &SMatrix<f64, NX, C>) -> SMatrix<f64, NX, C> {
+    mul7_plus(a.as_slice(), b, |_, _, v| v)
 }
 
 #[inline(always)]
 fn expm1_impl(abar: &Mat9, dt: f64) -> Mat9 {
     type M7 = SMatrix<f64, NX, NX>;
     type T = SMatrix<f64, NX, 9>;
-    let norm = abar.abs().row_sum().amax() * dt;
+    // ‖Ā‖₁, the largest column sum of |Ā|, each summed down the column in order.
+    let norm = (0..9)
+        .map(|j| (0..9).fold(0.0, |sum: f64, i| sum + abar[(i, j)].abs()))
+        .fold(0.0, f64::max)
+        * dt;
     let s = if norm > THETA {
         (norm / THETA).log2().ceil() as i32
     } else {
         0
     };
     let tau = dt / 2f64.powi(s);
-    let top: T = abar.fixed_view::<NX, 9>(0, 0) * tau;
-    let a: M7 = top.fixed_view::<NX, NX>(0, 0).into_owned();
+    let top = T::from_fn(|i, j| abar[(i, j)] * tau);
+    let a = M7::from_column_slice(&top.as_slice()[..NX * NX]);
     let a2 = mul7(&a, &a);
     let a3 = mul7(&a2, &a);
     let id = M7::identity();
@@ -126,16 +143,15 @@ fn expm1_impl(abar: &Mat9, dt: f64) -> Mat9 {
     let block = |q: usize| id * c[3 * q] + a * c[3 * q + 1] + a2 * c[3 * q + 2];
     let mut p = block(TERMS / 3 - 1);
     for q in (0..TERMS / 3 - 1).rev() {
-        p = mul7(&p, &a3) + block(q);
+        let b = block(q);
+        p = mul7_plus(p.as_slice(), &a3, |i, j, v| v + b[(i, j)]);
     }
     let mut e: T = mul7(&p, &top);
     for _ in 0..s {
-        let ea: M7 = e.fixed_view::<NX, NX>(0, 0).into_owned();
-        e = e * 2.0 + mul7(&ea, &e);
+        // E ← 2E + E_A E (E_A: E's first seven columns, contiguous in its column-major data).
+        e = mul7_plus(&e.as_slice()[..NX * NX], &e, |i, j, v| v + e[(i, j)] * 2.0);
     }
-    let mut out = Mat9::zeros();
-    out.fixed_view_mut::<NX, 9>(0, 0).copy_from(&e);
-    out
+    Mat9::from_fn(|i, j| if i < NX { e[(i, j)] } else { 0.0 })
 }
 
 /// Van Loan integrals `W_j = ∫₀^{dt/2^j} Φ(s)ᵀ Q Φ(s) ds` of a quadratic form Q, for all levels,

@@ -10,7 +10,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use hvrs_model::comfort::{WkFilter, NF};
-use hvrs_model::plant::{Mat9, NX, W};
+use hvrs_model::plant::{Mat9, NX, W, ZR};
 use nalgebra::{Complex, SVector};
 
 use crate::comfort::WkMode;
@@ -20,6 +20,9 @@ use crate::error::SimError;
 
 type C = Complex<f64>;
 type CRow = SVector<C, NX>;
+
+/// The vehicle's states: all but the road state z_r, the last.
+const V: usize = ZR;
 
 /// Largest estimated relative error of a reported stationary a_w (as for the other σ).
 const SIGMA_ERROR: f64 = crate::covariance::SIGMA_ERROR;
@@ -81,7 +84,15 @@ pub fn stationary_weighted(
         })
     };
     let mul = B::from_fn(|k| mu[k]);
-    let lu = ComplexLu::<NX, { NF / 2 }>::new(|i, j| {
+    // Φ's road row is zero off its diagonal (the road does not feel the vehicle), so the road
+    // entry of U_kᵀ is R_r / (1 − μ_k ρ) and the vehicle's six follow from a 6×6 solve.
+    if (0..V).any(|j| phi[(ZR, j)] != 0.0) {
+        return Err(SimError::IllConditioned {
+            reason: "the road state is driven by the vehicle: no stationary weighted acceleration"
+                .into(),
+        });
+    }
+    let lu = ComplexLu::<V, { NF / 2 }>::new(|i, j| {
         let one = real(if i == j { 1.0 } else { 0.0 });
         one.sub(real(phi[(i, j)]).mul(mul))
     });
@@ -91,9 +102,14 @@ pub fn stationary_weighted(
     let drive = B::from_fn(|k| hw[k] * var_w);
     let phi_ph = mat_vec(&phi, &ph);
     let rhs: [B; NX] = std::array::from_fn(|i| phi_ph[i].add(real(gamma[i]).mul(drive)));
-    let u = lu.solve(&rhs);
+    let road = rhs[ZR].div(real(1.0).sub(real(phi[(ZR, ZR)]).mul(mul)));
+    let vehicle = lu.solve(&std::array::from_fn(|i| {
+        rhs[i].add(real(phi[(i, ZR)]).mul(mul).mul(road))
+    }));
+    let u: [B; NX] = std::array::from_fn(|i| if i < V { vehicle[i] } else { road });
     for k in 0..blocks {
-        if lu.lane_of(&u, k).is_none() {
+        let finite = road.re[k].is_finite() && road.im[k].is_finite();
+        if lu.lane_of(&vehicle, k).is_none() || !finite {
             return Err(SimError::IllConditioned {
                 reason: "the weighted acceleration's stationary cross-covariance is singular"
                     .into(),

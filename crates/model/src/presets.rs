@@ -2,6 +2,8 @@
 //! no file. A preset is data: the bench values of the parameter table, then its own settings.
 //! Also the one place a configuration is composed from its sources (preset, file, overrides).
 
+use std::borrow::Cow;
+
 use crate::error::ModelError;
 use crate::params::{Bench, TABLE};
 use crate::raw::{RawConfig, Value};
@@ -91,14 +93,17 @@ pub fn preset(name: &str) -> Result<RawConfig, ModelError> {
 }
 
 /// The configuration with its preset applied underneath (a file that says
-/// `preset = "paper-bench"` and overrides one field); unchanged when it names none.
-pub fn resolve(raw: &RawConfig) -> Result<RawConfig, ModelError> {
-    let mut out = match &raw.preset {
-        Some(name) => raw.clone().over(&preset(name)?),
-        None => raw.clone(),
-    };
-    out.preset = None;
-    Ok(out)
+/// `preset = "paper-bench"` and overrides one field); borrowed unchanged when it names none
+/// (a sweep's configurations are resolved already: no copy per configuration).
+pub fn resolve(raw: &RawConfig) -> Result<Cow<'_, RawConfig>, ModelError> {
+    Ok(match &raw.preset {
+        Some(name) => {
+            let mut out = raw.clone().over(&preset(name)?);
+            out.preset = None;
+            Cow::Owned(out)
+        }
+        None => Cow::Borrowed(raw),
+    })
 }
 
 /// The configuration a user describes: a preset (default `paper-bench` when neither preset nor
@@ -115,7 +120,7 @@ pub fn compose(
             if let Some(p) = preset_name {
                 r.preset = Some(p.to_string());
             }
-            resolve(&r)?
+            resolve(&r)?.into_owned()
         }
         None => preset(preset_name.unwrap_or("paper-bench"))?,
     };

@@ -26,7 +26,7 @@ impl Sweep {
         columns: Vec<(String, Vec<AxisValue>)>,
         analysis: Analysis,
     ) -> Result<Sweep, SweepError> {
-        let base = presets::resolve(baseline)?;
+        let base = presets::resolve(baseline)?.into_owned();
         Config::from_raw(&base).map_err(|e| SweepError::spec("baseline", e.to_string()))?;
         let reference = match reference {
             Some(r) => {

@@ -212,7 +212,7 @@ impl Sweep {
         })
         .unwrap_or_default();
         let hash = fnv1a(format!("hvrs-sweep-v1\n{canonical}").as_bytes());
-        let baseline = presets::resolve(&raw.baseline)?;
+        let baseline = presets::resolve(&raw.baseline)?.into_owned();
         Config::from_raw(&baseline).map_err(|e| SweepError::spec("baseline", e.to_string()))?;
         let reference = match &raw.reference {
             Some(r) => {

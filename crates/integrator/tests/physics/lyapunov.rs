@@ -103,6 +103,75 @@ fn direct_and_doubling_lyapunov_solutions_agree() {
     }
 }
 
+/// The block solve (road, road–vehicle, vehicle) against the plain Kronecker solve of all 49
+/// entries of `P − Φ P Φᵀ = γ γᵀ var_w` (nalgebra's dense LU), over dt and k_h, with the
+/// residual of each: a dropped coupling term between the blocks would show at 1e-3 or more.
+#[test]
+fn block_lyapunov_solve_equals_the_full_kronecker_solve() {
+    use hvrs_integrator::lyapunov::discrete_covariance_direct;
+    use hvrs_integrator::propagator::expm1;
+    use nalgebra::{DMatrix, DVector};
+    for preset in ["paper-bench-traditional", "paper-bench"] {
+        for (dt, k_h) in [("0.001", "30000"), ("0.0005", "100000"), ("0.002", "5000")] {
+            let c = cfg(preset, &[("l_h", "inf"), ("dt", dt), ("k_h", k_h)]);
+            let p = Plant::new(&c);
+            let sys = p.mode_system(Mode::Free, c.absorber.c_s());
+            let e = expm1(&sys.abar, c.sim.dt);
+            let active: Vec<usize> = (0..7)
+                .filter(|&i| p.has_node() || (i != 1 && i != 4))
+                .collect();
+            let n = active.len();
+            let phi = DMatrix::from_fn(n, n, |i, j| {
+                e[(active[i], active[j])] + if i == j { 1.0 } else { 0.0 }
+            });
+            let gamma = DVector::from_fn(n, |i, _| e[(active[i], 7)]);
+            let var_w = 1.0 / c.sim.dt;
+            let kron = DMatrix::identity(n * n, n * n) - phi.kronecker(&phi);
+            let q = &gamma * gamma.transpose() * var_w;
+            let full = kron
+                .lu()
+                .solve(&DVector::from_column_slice(q.as_slice()))
+                .expect("full solve");
+            let phi7 = nalgebra::SMatrix::<f64, 7, 7>::identity() + e.fixed_view::<7, 7>(0, 0);
+            let gamma7: nalgebra::SVector<f64, 7> = e.fixed_view::<7, 1>(0, 7).into_owned();
+            let block = discrete_covariance_direct(&phi7, &gamma7, var_w, &active).expect("block");
+            let mut worst: f64 = 0.0;
+            for (jj, &j) in active.iter().enumerate() {
+                for (ii, &i) in active.iter().enumerate() {
+                    let scale = (full[ii * n + ii] * full[jj * n + jj]).sqrt();
+                    worst = worst.max((block[(i, j)] - full[jj * n + ii]).abs() / scale);
+                }
+            }
+            assert!(worst < 1e-9, "{preset} dt={dt} k_h={k_h}: {worst:e}");
+            let resid =
+                block - phi7 * block * phi7.transpose() - gamma7 * gamma7.transpose() * var_w;
+            assert!(
+                resid.amax() < 1e-12 * block.amax(),
+                "{preset}: residual {:e}",
+                resid.amax()
+            );
+        }
+    }
+}
+
+/// The block solve relies on the road not feeling the vehicle: a Φ whose road row is coupled
+/// to the vehicle is refused, not solved wrongly.
+#[test]
+fn lyapunov_solve_refuses_a_road_row_coupled_to_the_vehicle() {
+    use hvrs_integrator::lyapunov::discrete_covariance_direct;
+    use hvrs_integrator::propagator::expm1;
+    let c = cfg("paper-bench", &[("l_h", "inf")]);
+    let p = Plant::new(&c);
+    let sys = p.mode_system(Mode::Free, c.absorber.c_s());
+    let e = expm1(&sys.abar, 1e-3);
+    let mut phi = nalgebra::SMatrix::<f64, 7, 7>::identity() + e.fixed_view::<7, 7>(0, 0);
+    let gamma: nalgebra::SVector<f64, 7> = e.fixed_view::<7, 1>(0, 7).into_owned();
+    let all: Vec<usize> = (0..7).collect();
+    assert!(discrete_covariance_direct(&phi, &gamma, 1000.0, &all).is_some());
+    phi[(6, 0)] = 1e-6;
+    assert!(discrete_covariance_direct(&phi, &gamma, 1000.0, &all).is_none());
+}
+
 #[test]
 fn hvrs_lowers_body_acceleration_and_tyre_load_as_the_paper_reports() {
     let t = stationary_rms(&cfg("paper-bench-traditional", &[])).expect("t");
