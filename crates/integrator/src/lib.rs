@@ -40,7 +40,7 @@ pub mod spectrum;
 pub mod stability;
 mod step;
 pub mod stops;
-mod weighted;
+pub mod weighted;
 mod window;
 mod wk_lanes;
 

@@ -61,7 +61,7 @@ fn bench() -> RawConfig {
             Bench::Unset => continue,
             Bench::Real(v) => Value::Real(v),
             Bench::Whole(v) => Value::Whole(v),
-            Bench::Word(w) => Value::Text(w.to_string()),
+            Bench::Word(w) => Value::Text(Cow::Borrowed(w)),
             Bench::Flag(b) => Value::Flag(b),
         };
         raw.set(d.id, v);

@@ -2,6 +2,7 @@
 //! from a preset and override only what differs. Read from and written to TOML through the
 //! parameter table ([`crate::params::TABLE`]); validated once into [`crate::Config`].
 
+use std::borrow::Cow;
 use std::fmt;
 
 use serde::de::{self, DeserializeSeed, MapAccess, Visitor};
@@ -18,8 +19,9 @@ pub enum Value {
     Real(f64),
     /// A whole number.
     Whole(u64),
-    /// A word of the parameter's list, or a file path.
-    Text(String),
+    /// A word of the parameter's list (borrowed from it: copying a configuration allocates
+    /// nothing for its words), or a file path.
+    Text(Cow<'static, str>),
     /// true or false.
     Flag(bool),
 }
@@ -51,14 +53,15 @@ const ALWAYS_WRITTEN: [Section; 6] = [
 pub struct RawConfig {
     /// Start from this built-in preset, then apply the given values.
     pub preset: Option<String>,
-    values: Vec<Option<Value>>,
+    /// One slot per parameter of [`TABLE`], in its order (fixed size: a copy is one block).
+    values: [Option<Value>; Param::COUNT],
 }
 
 impl Default for RawConfig {
     fn default() -> Self {
         RawConfig {
             preset: None,
-            values: vec![None; Param::COUNT],
+            values: [const { None }; Param::COUNT],
         }
     }
 }
@@ -215,15 +218,14 @@ pub fn parse_text(d: &ParamDef, text: &str) -> Result<Value, ModelError> {
                 .map_err(|_| bad(&format!("a whole number in {min}..={max}")))?,
         ),
         Kind::Seed => Value::Whole(text.parse().map_err(|_| bad("a whole number ≥ 0"))?),
-        Kind::Word(words) => Value::Text(
+        Kind::Word(words) => Value::Text(Cow::Borrowed(
             words
                 .iter()
                 .find(|w| w.eq_ignore_ascii_case(text))
-                .ok_or_else(|| bad(&format!("one of {}", words.join(", "))))?
-                .to_string(),
-        ),
+                .ok_or_else(|| bad(&format!("one of {}", words.join(", "))))?,
+        )),
         Kind::Flag => Value::Flag(text.parse().map_err(|_| bad("true or false"))?),
-        Kind::Path | Kind::Text(_) => Value::Text(text.to_string()),
+        Kind::Path | Kind::Text(_) => Value::Text(Cow::Owned(text.to_string())),
     })
 }
 

@@ -376,7 +376,7 @@ fn input_files(
     let mut paths: Vec<String> = Vec::new();
     for raw in [baseline, reference] {
         if let Some(Value::Text(p)) = raw.get(Param::File) {
-            paths.push(p.clone());
+            paths.push(p.to_string());
         }
     }
     for a in axes.iter().filter(|a| a.param == Param::File) {
