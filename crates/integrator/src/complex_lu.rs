@@ -59,6 +59,27 @@ impl<const L: usize> CLanes<L> {
         r
     }
 
+    /// self times a real s (two products per lane).
+    #[inline(always)]
+    pub fn scale(self, s: f64) -> Self {
+        let mut r = self;
+        for l in 0..L {
+            r.re[l] = self.re[l] * s;
+            r.im[l] = self.im[l] * s;
+        }
+        r
+    }
+
+    /// The complex conjugates.
+    #[inline(always)]
+    pub fn conj(self) -> Self {
+        let mut r = self;
+        for l in 0..L {
+            r.im[l] = -self.im[l];
+        }
+        r
+    }
+
     /// self − o.
     #[inline(always)]
     pub fn sub(self, o: Self) -> Self {
@@ -105,11 +126,17 @@ impl<const L: usize> CLanes<L> {
         r
     }
 
-    /// Exchanges lane l with the same lane of `other`.
+    /// Exchanges the lanes marked in `lanes` with the same lanes of `other` (blends).
     #[inline(always)]
-    fn swap_lane(&mut self, other: &mut Self, l: usize) {
-        std::mem::swap(&mut self.re[l], &mut other.re[l]);
-        std::mem::swap(&mut self.im[l], &mut other.im[l]);
+    fn exchange(&mut self, other: &mut Self, lanes: &[bool; L]) {
+        let (a, b) = (*self, *other);
+        for l in 0..L {
+            let m = lanes[l];
+            self.re[l] = if m { b.re[l] } else { a.re[l] };
+            self.im[l] = if m { b.im[l] } else { a.im[l] };
+            other.re[l] = if m { a.re[l] } else { b.re[l] };
+            other.im[l] = if m { a.im[l] } else { b.im[l] };
+        }
     }
 }
 
@@ -144,10 +171,15 @@ impl<const N: usize, const L: usize> ComplexLu<N, L> {
             }
             for l in 0..L {
                 swaps[i][l] = piv[l] as u8;
-                if piv[l] != i {
-                    let (top, rest) = a.split_at_mut(piv[l]);
+            }
+            // Each lane exchanges row i with its own pivot row, as whole-register blends (no
+            // lane-by-lane stores for the next loads to wait on).
+            for r in i + 1..N {
+                let lanes: [bool; L] = std::array::from_fn(|l| piv[l] == r);
+                if lanes.contains(&true) {
+                    let (top, rest) = a.split_at_mut(r);
                     for (x, y) in top[i].iter_mut().zip(rest[0].iter_mut()) {
-                        x.swap_lane(y, l);
+                        x.exchange(y, &lanes);
                     }
                 }
             }
@@ -181,11 +213,11 @@ impl<const N: usize, const L: usize> ComplexLu<N, L> {
     pub fn solve(&self, b: &[CLanes<L>; N]) -> [CLanes<L>; N] {
         let mut x = *b;
         for i in 0..N {
-            for l in 0..L {
-                let p = self.swaps[i][l] as usize;
-                if p != i {
-                    let (top, rest) = x.split_at_mut(p);
-                    top[i].swap_lane(&mut rest[0], l);
+            for r in i + 1..N {
+                let lanes: [bool; L] = std::array::from_fn(|l| self.swaps[i][l] as usize == r);
+                if lanes.contains(&true) {
+                    let (top, rest) = x.split_at_mut(r);
+                    top[i].exchange(&mut rest[0], &lanes);
                 }
             }
         }

@@ -175,13 +175,15 @@ fn solve_vehicle(a: &Block, q: &Block, on: &[bool; NX]) -> Option<([f64; NSYM], 
             }
         }
     }
-    let mut x = [0.0f64; NSYM];
+    // Back substitution by columns: each unknown, once known, is taken out of the rows above
+    // (independent updates; the dependent chain is one division and one update per unknown).
+    let mut x: [f64; NSYM] = std::array::from_fn(|r| at(&m[r], NSYM));
     for c in (0..NSYM).rev() {
-        let mut v = at(&m[c], NSYM);
-        for k in c + 1..NSYM {
-            v -= at(&m[c], k) * x[k];
+        let xc = x[c] / at(&m[c], c);
+        x[c] = xc;
+        for r in 0..c {
+            x[r] -= at(&m[r], c) * xc;
         }
-        x[c] = v / at(&m[c], c);
     }
     Some((x, pivots))
 }
@@ -301,10 +303,11 @@ pub use crate::covariance::SIGMA_ERROR;
 /// couples: max |R_ij| / (σ_i σ_j) with R = P − Φ P Φᵀ − Q (what the solve's rounding left).
 fn scaled_residual(phi: &Cov, q: &Cov, p: &Cov, active: &[usize]) -> f64 {
     let r = p - phi * p * phi.transpose() - q;
+    let sigma: [f64; NX] = std::array::from_fn(|i| p[(i, i)].max(0.0).sqrt());
     let mut worst: f64 = 0.0;
     for &i in active {
         for &j in active {
-            let d = (p[(i, i)].max(0.0) * p[(j, j)].max(0.0)).sqrt();
+            let d = sigma[i] * sigma[j];
             let e = if d > 0.0 {
                 r[(i, j)].abs() / d
             } else {
@@ -322,12 +325,18 @@ fn scaled_residual(phi: &Cov, q: &Cov, p: &Cov, active: &[usize]) -> f64 {
 
 /// The estimated relative error of an output's σ: the residual times the cancellation in
 /// cᵀ P c + d² var_w (how much larger the sum of its terms' sizes is than the sum).
-fn sigma_error(p: &Cov, row: &Row9, var_w: f64, active: &[usize], residual: f64) -> f64 {
+fn sigma_error(
+    p: &Cov,
+    row: &Row9,
+    sigma: f64,
+    var_w: f64,
+    active: &[usize],
+    residual: f64,
+) -> f64 {
     let mut amp = row[W].abs() * var_w.sqrt();
     for &i in active {
         amp += row[i].abs() * p[(i, i)].max(0.0).sqrt();
     }
-    let sigma = output_rms(p, row, var_w);
     if amp == 0.0 {
         return 0.0;
     }
@@ -340,17 +349,18 @@ fn sigma_error(p: &Cov, row: &Row9, var_w: f64, active: &[usize], residual: f64)
 /// Checks a stationary solution before it is reported: a nearly singular solve sends the
 /// system's modes to be examined (an undamped or growing mode: no stationary statistics
 /// exist); the covariance must be positive semi-definite; and every reported σ must be known
-/// to [`SIGMA_ERROR`] (the solve's residual times the cancellation in the output).
+/// to [`SIGMA_ERROR`] (the solve's residual times the cancellation in the output). Returns
+/// the covariance and the outputs' σ.
 #[allow(clippy::too_many_arguments)]
-fn validate(
+fn validate<const N: usize>(
     phi: &Cov,
     q: &Cov,
     solved: Option<(Cov, f64)>,
     active: &[usize],
     abar: &hvrs_model::plant::Mat9,
-    outputs: &[(&str, &Row9)],
+    outputs: &[(&str, &Row9); N],
     var_w: f64,
-) -> Result<Cov, SimError> {
+) -> Result<(Cov, [f64; N]), SimError> {
     let singular = solved
         .as_ref()
         .is_none_or(|(_, ratio)| *ratio < PIVOT_RATIO);
@@ -370,8 +380,9 @@ fn validate(
         });
     }
     let residual = scaled_residual(phi, q, &p, active);
-    for (name, row) in outputs {
-        let e = sigma_error(&p, row, var_w, active, residual);
+    let sigmas = outputs.map(|(_, row)| output_rms(&p, row, var_w));
+    for ((name, row), &sigma) in outputs.iter().zip(&sigmas) {
+        let e = sigma_error(&p, row, sigma, var_w, active, residual);
         if e.is_nan() || e > SIGMA_ERROR {
             return Err(SimError::IllConditioned {
                 reason: format!(
@@ -381,7 +392,7 @@ fn validate(
             });
         }
     }
-    Ok(p)
+    Ok((p, sigmas))
 }
 
 /// True when the active block of P is positive semi-definite (Cholesky with a tolerance for
@@ -488,9 +499,12 @@ pub fn stationary_rms(cfg: &Config) -> Result<Metrics, SimError> {
     let phi = Cov::identity() + e0.fixed_view::<NX, NX>(0, 0);
     let gamma: SVector<f64, NX> = e0.fixed_view::<NX, 1>(0, W).into_owned();
     let var_w = q / dt;
-    let active: Vec<usize> = (0..NX)
-        .filter(|&i| plant.has_node() || (i != ZH && i != VH))
-        .collect();
+    let (mut states, mut count) = ([0; NX], 0);
+    for i in (0..NX).filter(|&i| plant.has_node() || (i != ZH && i != VH)) {
+        states[count] = i;
+        count += 1;
+    }
+    let active = &states[..count];
     let mut sd = Row9::zeros();
     sd[ZS] = 1.0;
     sd[ZU] = -1.0;
@@ -508,9 +522,9 @@ pub fn stationary_rms(cfg: &Config) -> Result<Metrics, SimError> {
         ("the damper velocity", &sys.damper_velocity),
         ("s_h", &s),
     ];
-    let solved = solve_covariance(&phi, &gamma, var_w, &active);
-    let p = validate(&phi, &q, solved, &active, &sys.abar, &outputs, var_w)?;
-    let vd = output_rms(&p, &sys.damper_velocity, var_w);
+    let solved = solve_covariance(&phi, &gamma, var_w, active);
+    let (p, sigma) = validate(&phi, &q, solved, active, &sys.abar, &outputs, var_w)?;
+    let [body_acc, tyre_load, deflection, inertial_force, vd, hvrs_deflection] = sigma;
     let power = c_s * vd * vd;
     let share =
         hvrs_model::config::Absorber::recoverable_share(cfg.absorber.r_d(), cfg.absorber.r_m);
@@ -527,13 +541,12 @@ pub fn stationary_rms(cfg: &Config) -> Result<Metrics, SimError> {
     };
     Ok(Metrics {
         rms_body_acc_wk: a_w,
-        rms_body_acc: output_rms(&p, &sys.body_acc, var_w),
-        rms_rel_dynamic_load: output_rms(&p, &sys.tyre_load, var_w)
-            / cfg.vehicle.static_wheel_load(),
-        rms_suspension_deflection: output_rms(&p, &sd, var_w),
-        rms_inertial_force: output_rms(&p, &sys.inertial_force, var_w),
+        rms_body_acc: body_acc,
+        rms_rel_dynamic_load: tyre_load / cfg.vehicle.static_wheel_load(),
+        rms_suspension_deflection: deflection,
+        rms_inertial_force: inertial_force,
         rms_damper_velocity: vd,
-        rms_hvrs_deflection: output_rms(&p, &s, var_w),
+        rms_hvrs_deflection: hvrs_deflection,
         mean_power: power,
         mean_recoverable_power: power * share,
         ..Metrics::default()
