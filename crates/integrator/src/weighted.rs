@@ -29,27 +29,16 @@ const BLOCKS: usize = NF / 2;
 /// Largest estimated relative error of a reported stationary a_w (as for the other σ).
 const SIGMA_ERROR: f64 = crate::covariance::SIGMA_ERROR;
 
-/// σ of a_w, m/s², from the vehicle's stationary covariance `p` (7×7), its step `e` = Φ − I
-/// over z (9×9), the noise variance var_w of the held input, the mode's X and dt.
-pub fn stationary_weighted(
-    p: &Cov,
-    e: &Mat9,
-    var_w: f64,
-    wk: &WkMode,
-    filter: &WkFilter,
-    dt: f64,
-) -> Result<f64, SimError> {
-    weighted_dispatched(p, e, var_w, wk, filter, dt)
-}
-
 crate::simd_dispatch! {
-    fn weighted_dispatched(p: &Cov, e: &Mat9, var_w: f64, wk: &WkMode, filter: &WkFilter, dt: f64) -> Result<f64, SimError> => weighted_impl
+    /// σ of a_w, m/s², from the vehicle's stationary covariance `p` (7×7), its step `e` = Φ − I
+    /// over z (9×9), the noise variance var_w of the held input, the mode's X and dt. Compiled
+    /// per instruction set (plain multiply and add, no FMA: the same bits on every one).
+    pub fn stationary_weighted(p: &Cov, e: &Mat9, var_w: f64, wk: &WkMode, filter: &WkFilter, dt: f64) -> Result<f64, SimError> => weighted
 }
 
-/// [`stationary_weighted`], compiled per instruction set (plain multiply and add, no FMA:
-/// the same bits on every one).
+/// The body of [`stationary_weighted`].
 #[inline(always)]
-fn weighted_impl(
+fn weighted(
     p: &Cov,
     e: &Mat9,
     var_w: f64,
@@ -135,7 +124,6 @@ fn weighted_impl(
         }
         acc
     };
-    let (mu_c, hw_c, out_c) = (mu.conj(), hw.conj(), out.conj());
     let (mut var, mut amp) = (0.0f64, 0.0f64);
     for k in 0..BLOCKS {
         let uk: [C; NX] = std::array::from_fn(|j| u[j].lane(k));
@@ -145,19 +133,17 @@ fn weighted_impl(
             B::splat(hw.lane(k)),
             B::splat(out.lane(k)),
         );
-        let s = mu_k
-            .mul(dots(&uk, &h, false))
-            .add(mu.mul(dots(&hk, &u, false)))
-            .add(dots(&hk, &ph, false))
-            .add(hw_k.mul(hw).scale(var_w))
-            .div(one.sub(mu_k.mul(mu)));
-        let t = mu_k
-            .mul(dots(&uk, &h, true))
-            .add(mu_c.mul(dots(&hk, &u, true)))
-            .add(dots(&hk, &ph, true))
-            .add(hw_k.mul(hw_c).scale(var_w))
-            .div(one.sub(mu_k.mul(mu_c)));
-        let terms = out_k.mul(out).mul(s).add(out_k.mul(out_c).mul(t));
+        // E[ζ_k ζ_l] (S), and E[ζ_k ζ̄_l] (T): the same sum with block l conjugated.
+        let moment = |conj: bool| {
+            let l = |v: B| if conj { v.conj() } else { v };
+            mu_k.mul(dots(&uk, &h, conj))
+                .add(l(mu).mul(dots(&hk, &u, conj)))
+                .add(dots(&hk, &ph, conj))
+                .add(hw_k.mul(l(hw)).scale(var_w))
+                .div(one.sub(mu_k.mul(l(mu))))
+        };
+        let (s, t) = (moment(false), moment(true));
+        let terms = out_k.mul(out).mul(s).add(out_k.mul(out.conj()).mul(t));
         for l in 0..BLOCKS {
             let term = 0.5 * terms.re[l];
             var += term;
