@@ -160,11 +160,16 @@ const CHUNK_SECONDS: f64 = 0.25;
 
 /// A message from a worker to the writing thread.
 enum Msg {
-    /// A finished row: its index and its encoded line.
-    Row(u64, Vec<u8>),
+    /// Finished rows of a chunk: index and encoded line.
+    Rows(Vec<(u64, Vec<u8>)>),
     /// A chunk is done (Err: it panicked, a bug), with its rows and the seconds it took.
     Done(Result<(), String>, u64, f64),
 }
+
+/// How long a worker holds finished rows before sending them on: one message per batch of
+/// rows instead of one per row (a fast row costs a few µs, a message and a wake-up about as
+/// much), and still on their way to the file within a fraction of a second.
+const ROWS_HELD: Duration = Duration::from_millis(50);
 
 /// Runs the sweep into `out` on `pool`, calling `progress(done, total)` as rows are written
 /// (the caller throttles what it prints). `cancel` (Ctrl-C) stops it with every finished row on disk.
@@ -289,9 +294,7 @@ fn stream(
                 break;
             }
             match rx.recv_timeout(Duration::from_millis(50)) {
-                Ok(Msg::Row(i, line)) => {
-                    ready.insert(i, line);
-                }
+                Ok(Msg::Rows(rows)) => ready.extend(rows),
                 Ok(Msg::Done(r, rows, secs)) => {
                     in_flight -= 1;
                     if rows > 0 {
@@ -335,8 +338,9 @@ fn stream(
     result
 }
 
-/// One chunk on a worker: rows encoded as they finish and sent to the writing thread; a panic
-/// (a bug) is caught and reported instead of tearing the process down.
+/// One chunk on a worker: rows encoded as they finish and sent to the writing thread in
+/// batches ([`ROWS_HELD`]); a panic (a bug) is caught and reported, after the rows finished
+/// before it, instead of tearing the process down.
 fn run_chunk(
     prepared: &Prepared<'_>,
     columns: &[Column],
@@ -346,6 +350,8 @@ fn run_chunk(
 ) {
     let sweep = prepared.sweep;
     let t0 = Instant::now();
+    let mut rows = Vec::new();
+    let mut held_since = Instant::now();
     let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         compute_rows_into(
             sweep,
@@ -359,7 +365,11 @@ fn run_chunk(
                         .iter()
                         .map(|c| c.text()),
                 );
-                let _ = tx.send(Msg::Row(row.index, enc.finish()));
+                rows.push((row.index, enc.finish()));
+                if held_since.elapsed() >= ROWS_HELD {
+                    let _ = tx.send(Msg::Rows(std::mem::take(&mut rows)));
+                    held_since = Instant::now();
+                }
             },
         )
     }));
@@ -374,6 +384,9 @@ fn run_chunk(
             range.start, range.end
         )
     });
+    if !rows.is_empty() {
+        let _ = tx.send(Msg::Rows(rows));
+    }
     let _ = tx.send(Msg::Done(
         r,
         range.end - range.start,

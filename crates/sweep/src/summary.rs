@@ -5,6 +5,7 @@
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::rc::Rc;
 
 use crate::error::SweepError;
 use crate::objectives::Objective;
@@ -30,6 +31,9 @@ pub struct Summary {
     pub source: PathBuf,
 }
 
+/// The best row so far for one objective: its index, value and (shared) fields.
+type Best = (u64, f64, Rc<Vec<String>>);
+
 /// Summarises a complete sweep output over `objectives`.
 pub fn summarise(path: &Path, objectives: &[Objective]) -> Result<Summary, SweepError> {
     let reader = TableReader::open(path)?;
@@ -51,13 +55,15 @@ pub fn summarise(path: &Path, objectives: &[Objective]) -> Result<Summary, Sweep
     let k_obj = objectives.len();
     let mut ok = 0;
     let mut failed: Vec<(String, u64)> = Vec::new();
-    let mut best: Vec<Option<(u64, f64, Vec<String>)>> = vec![None; k_obj];
+    // The best rows' fields are shared, not copied, while the best moves (it moves on nearly
+    // every row of a monotonic sweep).
+    let mut best: Vec<Option<Best>> = vec![None; k_obj];
     // Only indices and objectives are kept, flat: memory stays small for millions of rows.
     let mut indices: Vec<u64> = Vec::new();
     let mut keys: Vec<f64> = Vec::new();
     let magic = reader.magic.clone();
     for rec in reader {
-        let f = rec?.fields;
+        let f = Rc::new(rec?.fields);
         let status = f.get(status_pos).map(String::as_str).unwrap_or_default();
         match Status::parse(status) {
             Some(Status::Ok) => {}
@@ -89,7 +95,7 @@ pub fn summarise(path: &Path, objectives: &[Objective]) -> Result<Summary, Sweep
                 let bk = if objectives[k].1 { -b.1 } else { b.1 };
                 key[k] < bk
             }) {
-                best[k] = Some((idx, vals[k], f.clone()));
+                best[k] = Some((idx, vals[k], Rc::clone(&f)));
             }
         }
         indices.push(idx);
@@ -110,7 +116,9 @@ pub fn summarise(path: &Path, objectives: &[Objective]) -> Result<Summary, Sweep
         best: objectives
             .iter()
             .zip(best)
-            .filter_map(|((n, _), b)| b.map(|(i, v, l)| (format!("{prefix}{n}"), i, v, l)))
+            .filter_map(|((n, _), b)| {
+                b.map(|(i, v, l)| (format!("{prefix}{n}"), i, v, Rc::unwrap_or_clone(l)))
+            })
             .collect(),
         front,
         head: (magic, cols),
