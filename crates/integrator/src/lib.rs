@@ -40,7 +40,7 @@ pub mod spectrum;
 pub mod stability;
 mod step;
 pub mod stops;
-pub mod weighted;
+mod weighted;
 mod window;
 mod wk_lanes;
 
