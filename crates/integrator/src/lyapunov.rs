@@ -9,7 +9,7 @@
 
 use hvrs_model::config::{Config, Kind, RoadSpec};
 use hvrs_model::plant::{Mode, Plant, Row9, NX, VH, W, ZH, ZR, ZS, ZU};
-use nalgebra::{DMatrix, DVector, SVector};
+use nalgebra::{DMatrix, DVector, SMatrix, SVector};
 
 use crate::error::SimError;
 use crate::lanes::Lanes;
@@ -188,38 +188,6 @@ fn solve_vehicle(a: &Block, q: &Block, on: &[bool; NX]) -> Option<([f64; NSYM], 
     Some((x, pivots))
 }
 
-/// Solves the 6×6 system `M y = r` by Gaussian elimination with partial pivoting.
-#[allow(clippy::needless_range_loop)]
-fn solve_small(mut m: Block, mut r: [f64; NV], pivots: &mut Pivots) -> Option<[f64; NV]> {
-    for c in 0..NV {
-        let piv = (c..NV).fold(c, |b, i| if m[i][c].abs() > m[b][c].abs() { i } else { b });
-        if !pivots.take(m[piv][c]) {
-            return None;
-        }
-        m.swap(c, piv);
-        r.swap(c, piv);
-        let inv = 1.0 / m[c][c];
-        for i in c + 1..NV {
-            let f = m[i][c] * inv;
-            if f != 0.0 {
-                for j in c..NV {
-                    m[i][j] -= f * m[c][j];
-                }
-                r[i] -= f * r[c];
-            }
-        }
-    }
-    let mut y = [0.0; NV];
-    for c in (0..NV).rev() {
-        let mut v = r[c];
-        for k in c + 1..NV {
-            v -= m[c][k] * y[k];
-        }
-        y[c] = v / m[c][c];
-    }
-    Some(y)
-}
-
 /// Discrete stationary covariance by a direct solve of `P − Φ P Φᵀ = γ γᵀ var_w` (fixed
 /// size, on the stack); states outside `active` are held at zero. None when the system is
 /// singular or Φ's road row is not the road's own (the road must not feel the vehicle).
@@ -266,12 +234,18 @@ fn solve_covariance(
         return None;
     }
     let p_rr = gamma[ZR] * gamma[ZR] * var_w / d_rr;
-    // (I − ρ A) p_vr = ρ b p_rr + γ_v γ_r var_w.
-    let m_vr: Block = std::array::from_fn(|i| {
-        std::array::from_fn(|j| if i == j { 1.0 } else { 0.0 } - rho * a[i][j])
-    });
-    let r_vr: [f64; NV] = std::array::from_fn(|i| rho * b[i] * p_rr + g[i] * gamma[ZR] * var_w);
-    let p_vr = solve_small(m_vr, r_vr, &mut pivots)?;
+    // (I − ρ A) p_vr = ρ b p_rr + γ_v γ_r var_w, by nalgebra's LU (its pivots are U's diagonal).
+    let m_vr = (SMatrix::<f64, NV, NV>::identity()
+        - SMatrix::<f64, NV, NV>::from_fn(|i, j| rho * a[i][j]))
+    .lu();
+    let r_vr = SVector::<f64, NV>::from_fn(|i, _| rho * b[i] * p_rr + g[i] * gamma[ZR] * var_w);
+    let p_vr = m_vr.solve(&r_vr)?;
+    let u = m_vr.u();
+    for i in 0..NV {
+        if !pivots.take(u[(i, i)]) {
+            return None;
+        }
+    }
     let m: [f64; NV] = std::array::from_fn(|i| (0..NV).map(|j| a[i][j] * p_vr[j]).sum());
     let q: Block = std::array::from_fn(|i| {
         std::array::from_fn(|j| {
