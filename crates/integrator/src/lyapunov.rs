@@ -107,6 +107,12 @@ impl Pivots {
         self.large = self.large.max(p.abs());
         true
     }
+
+    /// Takes in another elimination's pivots.
+    fn merge(&mut self, other: Pivots) {
+        self.small = self.small.min(other.small);
+        self.large = self.large.max(other.large);
+    }
 }
 
 /// Solves `P − A P Aᵀ = Q` for the 21 symmetric unknowns of the vehicle block by Gaussian
@@ -208,7 +214,6 @@ pub fn discrete_covariance_direct(
 /// p_rr (1 − ρ²) = γ_r² var_w; (I − ρ A) p_vr = ρ b p_rr + γ_v γ_r var_w; and
 /// P_vv − A P_vv Aᵀ = γ_v γ_vᵀ var_w + m bᵀ + b mᵀ + p_rr b bᵀ with m = A p_vr
 /// (21 unknowns instead of the full equation's 28, about 0.4 of its elimination).
-#[allow(clippy::needless_range_loop)]
 fn solve_covariance(
     phi: &Cov,
     gamma: &SVector<f64, NX>,
@@ -219,7 +224,7 @@ fn solve_covariance(
     for &i in active {
         on[i] = true;
     }
-    if !on[ZR] || (0..NV).any(|j| phi[(ZR, j)] != 0.0) {
+    if !on[ZR] || crate::covariance::road_feels_vehicle(phi) {
         return None;
     }
     let live = |i: usize| if on[i] { 1.0 } else { 0.0 };
@@ -253,8 +258,7 @@ fn solve_covariance(
         })
     });
     let (x, vehicle) = solve_vehicle_dispatched(&a, &q, &on)?;
-    pivots.take(vehicle.small);
-    pivots.take(vehicle.large);
+    pivots.merge(vehicle);
     let p = Cov::from_fn(|i, j| match (i == ZR, j == ZR) {
         (true, true) => p_rr,
         (true, false) => p_vr[j],

@@ -52,7 +52,7 @@ fn weighted(
     let gamma: SVector<f64, NX> = e.fixed_view::<NX, 1>(0, W).into_owned();
     // Φ's road row is zero off its diagonal (the road does not feel the vehicle), so the road
     // entry of U_kᵀ below is R_r / (1 − μ_k ρ) and the vehicle's six follow from a 6×6 solve.
-    if (0..V).any(|j| phi[(ZR, j)] != 0.0) {
+    if crate::covariance::road_feels_vehicle(&phi) {
         return Err(SimError::IllConditioned {
             reason: "the road state is driven by the vehicle: no stationary weighted acceleration"
                 .into(),
