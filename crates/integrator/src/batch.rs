@@ -8,7 +8,7 @@ use crate::accumulator::Window;
 use crate::accumulator::{accumulate, accumulate_wk, passive_metrics, RunInfo, SampleCtx, Sums};
 use crate::comfort::{at_rest, WkMode, WkStep};
 use crate::engine::LinearKernel;
-use crate::kernel::{step, step_rows, Cols, KR};
+use crate::kernel::{step_blocked, Cols, PaddedStep, KR};
 use crate::lanes::{Lane, Lanes};
 use crate::metrics::Metrics;
 use crate::step::diverged;
@@ -53,7 +53,7 @@ crate::simd_dispatch! {
 }
 
 #[inline(always)]
-fn run_batch_impl<K: WkLanes>(
+fn run_batch_impl<K: WkLanes + PaddedStep>(
     kernels: &[LinearKernel],
     w: &[f64],
     z0: f64,
@@ -146,7 +146,7 @@ impl BatchLanes {
     /// Every step over the inputs, the comfort sums taken when `WK`: the sums and the final
     /// state. Each lane does what a single run does, in the same order.
     #[inline(always)]
-    fn run<K: WkLanes, const WK: bool>(
+    fn run<K: WkLanes + PaddedStep, const WK: bool>(
         &self,
         w: &[f64],
         z0: f64,
@@ -176,15 +176,16 @@ impl BatchLanes {
         for (b, block) in w.chunks(BLOCK).enumerate() {
             let first = b * BLOCK;
             for (k, &wn) in block.iter().enumerate() {
+                let wl = Lanes::splat(wn);
                 if first + k < warm {
-                    step_rows::<_, { KR - 1 }>(&cols, &mut x, Lanes::splat(wn));
+                    step_blocked::<_, { KR - 1 }>(&cols, &mut x, wl, K::ROWS_TOGETHER);
                     continue;
                 }
                 let before = x;
                 let y = if WK {
-                    step(&cols, &mut x, Lanes::splat(wn))
+                    step_blocked::<_, KR>(&cols, &mut x, wl, K::ROWS_TOGETHER)
                 } else {
-                    step_rows::<_, { KR - 1 }>(&cols, &mut x, Lanes::splat(wn))
+                    step_blocked::<_, { KR - 1 }>(&cols, &mut x, wl, K::ROWS_TOGETHER)
                 };
                 ctx.k = Lanes::splat((first + k - warm) as f64);
                 accumulate(&mut sums, &before, &y, lower, c_s, has_node, &ctx);

@@ -32,13 +32,32 @@ pub fn step<L: Lane>(cols: &Cols<L>, x: &mut [L; 7], w: L) -> Outputs<L> {
 /// a batch without the comfort metrics does not pay for the row.
 #[inline(always)]
 pub fn step_rows<L: Lane, const R: usize>(cols: &Cols<L>, x: &mut [L; 7], w: L) -> Outputs<L> {
+    step_blocked::<L, R>(cols, x, w, KR)
+}
+
+/// [`step_rows`] taking `block` rows at a time: each row is the same chain over the columns in
+/// the same order, so the bits do not depend on `block`; the block only decides how many
+/// accumulators are live at once (see [`PaddedStep::ROWS_TOGETHER`]). `block` must be a
+/// constant where this is inlined, so that the loops unroll.
+#[inline(always)]
+pub fn step_blocked<L: Lane, const R: usize>(
+    cols: &Cols<L>,
+    x: &mut [L; 7],
+    w: L,
+    block: usize,
+) -> Outputs<L> {
     let z = [x[0], x[1], x[2], x[3], x[4], x[5], x[6], w];
     let mut acc = [L::splat(0.0); KR];
-    acc[..R].copy_from_slice(&cols[8][..R]);
-    for j in 0..8 {
-        for r in 0..R {
-            acc[r] = cols[j][r].fma(z[j], acc[r]);
+    let mut first = 0;
+    while first < R {
+        let end = (first + block.max(1)).min(R);
+        acc[first..end].copy_from_slice(&cols[8][first..end]);
+        for j in 0..8 {
+            for r in first..end {
+                acc[r] = cols[j][r].fma(z[j], acc[r]);
+            }
         }
+        first = end;
     }
     for r in 0..7 {
         x[r] = x[r] + acc[r];
@@ -95,12 +114,16 @@ pub trait PaddedStep {
     unsafe fn step(cols: &Cols<f64>, xe: &mut [f64; 8], w: f64) -> [f64; 3];
     /// True when this CPU can run the variant.
     fn available() -> bool;
+    /// Kernel rows a batch step ([`step_blocked`] over `Lanes<8>`) takes together on this
+    /// instruction set: as many as keep their accumulators and z in registers.
+    const ROWS_TOGETHER: usize;
 }
 
 /// Any CPU: [`step_padded`] as written.
 pub struct PortableStep;
 
 impl PaddedStep for PortableStep {
+    const ROWS_TOGETHER: usize = KR;
     #[inline(always)]
     unsafe fn step(cols: &Cols<f64>, xe: &mut [f64; 8], w: f64) -> [f64; 3] {
         step_padded(cols, xe, w)
@@ -117,6 +140,8 @@ pub struct Avx512Step;
 
 #[cfg(target_arch = "x86_64")]
 impl PaddedStep for Avx512Step {
+    // 32 registers: eleven accumulators and the eight z fit at once.
+    const ROWS_TOGETHER: usize = KR;
     #[inline(always)]
     unsafe fn step(cols: &Cols<f64>, xe: &mut [f64; 8], w: f64) -> [f64; 3] {
         use std::arch::x86_64::*;
@@ -155,6 +180,9 @@ pub struct Avx2Step;
 
 #[cfg(target_arch = "x86_64")]
 impl PaddedStep for Avx2Step {
+    // 16 registers, two per row of eight lanes: all eleven rows at once spill (measured: four
+    // at a time is 10–15 % faster on the passive batch).
+    const ROWS_TOGETHER: usize = 4;
     #[inline(always)]
     unsafe fn step(cols: &Cols<f64>, xe: &mut [f64; 8], w: f64) -> [f64; 3] {
         use std::arch::x86_64::*;
@@ -302,12 +330,25 @@ mod tests {
                 v.0[3] = x0[i];
                 v
             });
+            let lx0 = lx;
             let ly = step(&lc, &mut lx, Lanes::splat(w));
             assert_eq!(
                 xa.map(f64::to_bits),
                 std::array::from_fn(|i| lx[i].0[3].to_bits())
             );
             assert_eq!(ya.map(f64::to_bits), ly.map(|v| v.0[3].to_bits()));
+            // Rows taken a few at a time: every lane's bits, whatever the block.
+            for block in 1..=KR {
+                let mut bx = lx0;
+                let by = step_blocked::<_, KR>(&lc, &mut bx, Lanes::splat(w), block);
+                assert_eq!(bx, lx, "block {block}");
+                assert_eq!(by, ly, "block {block}");
+                let (mut sx, mut fx) = (lx0, lx0);
+                let sy = step_blocked::<_, { KR - 1 }>(&lc, &mut sx, Lanes::splat(w), block);
+                let fy = step_rows::<_, { KR - 1 }>(&lc, &mut fx, Lanes::splat(w));
+                assert_eq!((sx, sy), (fx, fy), "block {block}, r·z left out");
+                assert_eq!(sx, lx, "the state does not depend on the r·z row");
+            }
         }
     }
 

@@ -18,7 +18,7 @@ use crate::comfort::{WkStep, WkTrack};
 use crate::engine::Engine;
 use crate::error::SimError;
 use crate::events::{advance_series, settle, At};
-use crate::kernel::{step, Cols, KR};
+use crate::kernel::{step_blocked, Cols, PaddedStep, KR};
 use crate::lanes::{Lane, Lanes};
 use crate::metrics::Metrics;
 use crate::modes::ModeEntry;
@@ -144,7 +144,7 @@ fn set_lane(x: &mut [Lanes<LANES>; 7], l: usize, v: &State) {
 }
 
 #[inline(always)]
-fn run_batch_impl<K: WkLanes + ScreenLanes>(
+fn run_batch_impl<K: WkLanes + ScreenLanes + PaddedStep>(
     engines: &mut [Engine],
     w: &[f64],
     z0: f64,
@@ -220,7 +220,7 @@ fn run_batch_impl<K: WkLanes + ScreenLanes>(
         }
         dirty = 0;
         let before = x;
-        let y = step(&k.cols, &mut x, wl);
+        let y = step_blocked::<_, KR>(&k.cols, &mut x, wl, K::ROWS_TOGETHER);
         if n_step >= sim.warmup_steps {
             ctx.k = Lanes::splat(counted as f64);
             counted += 1;
