@@ -161,6 +161,30 @@ pub fn accumulate<L: Lane>(
     }
 }
 
+/// The sums of a semi-active run's damping setting: Σ recoverable power (W), Σ duty, Σ duty²,
+/// Σ c_s (N·s/m).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SettingSums<L> {
+    /// Σ share · c_s · v_d², W.
+    pub recoverable: L,
+    /// Σ duty.
+    pub duty: L,
+    /// Σ duty².
+    pub duty2: L,
+    /// Σ c_s, N·s/m.
+    pub c_s: L,
+}
+
+/// Adds one sample of a semi-active setting: damper velocity v_d (m/s), damping c_s (N·s/m),
+/// recoverable share and duty (lane by lane the operations of a single run).
+#[inline(always)]
+pub fn accumulate_setting<L: Lane>(s: &mut SettingSums<L>, v_d: L, c_s: L, share: L, duty: L) {
+    s.recoverable = s.recoverable + share * c_s * v_d * v_d;
+    s.duty = s.duty + duty;
+    s.duty2 = s.duty2 + duty * duty;
+    s.c_s = s.c_s + c_s;
+}
+
 /// Adds one sample of the weighted acceleration a_w (m/s²) to the comfort sums, its square
 /// entering the running window.
 #[inline(always)]
@@ -378,10 +402,22 @@ impl Accumulator {
     /// call this, so they sum the same bits.
     #[inline(always)]
     pub(crate) fn add_setting(&mut self, v_d: f64, c_s: f64, share: f64, duty: f64) {
-        self.recoverable += share * c_s * v_d * v_d;
-        self.duty += duty;
-        self.duty2 += duty * duty;
-        self.c_s += c_s;
+        let mut s = SettingSums {
+            recoverable: self.recoverable,
+            duty: self.duty,
+            duty2: self.duty2,
+            c_s: self.c_s,
+        };
+        accumulate_setting(&mut s, v_d, c_s, share, duty);
+        self.set_settings(&s);
+    }
+
+    /// The setting sums of a semi-active run summed elsewhere (side by side with others).
+    pub(crate) fn set_settings(&mut self, s: &SettingSums<f64>) {
+        self.recoverable = s.recoverable;
+        self.duty = s.duty;
+        self.duty2 = s.duty2;
+        self.c_s = s.c_s;
     }
 
     /// Turns sums into metrics.

@@ -25,6 +25,7 @@ mod error;
 mod events;
 mod flow;
 pub mod freq;
+mod group_sums;
 pub mod kernel;
 mod lanes;
 mod levels;

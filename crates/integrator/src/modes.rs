@@ -341,16 +341,16 @@ impl ModeCache {
         }
         match &self.family {
             Some(Some(family)) => {
-                let len = family.len();
-                let mut flat = vec![0.0; CHUNK * len];
-                family.eval8_dispatched(&c, &mut flat);
+                // The family's entries are a kernel's columns in order, so the eight kernels
+                // are written straight into the chunk.
+                if family.len() != 9 * KR {
+                    return false;
+                }
+                let flat = chunk.cols.as_flattened_mut().as_flattened_mut();
+                family.eval8_dispatched(&c, flat);
                 let filter = crate::comfort::filter();
                 for (l, &cl) in c.iter().enumerate() {
                     let cols = &mut chunk.cols[l];
-                    for (j, col) in cols.iter_mut().enumerate() {
-                        let at = l * len + j * KR;
-                        col.copy_from_slice(&flat[at..at + KR]);
-                    }
                     // X at the same clamped damping as the kernel, exactly (not interpolated).
                     if let Some(wk) = &self.wk_damping {
                         let level = wk.phi(cl);

@@ -12,6 +12,7 @@ use crate::accumulator::Accumulator;
 use crate::comfort::WkTrack;
 use crate::engine::Engine;
 use crate::error::SimError;
+use crate::group_sums::{GroupSums, Seat, SumKind};
 use crate::kernel::PaddedStep;
 use crate::levels::LevelTable;
 use crate::metrics::Metrics;
@@ -31,11 +32,13 @@ struct Run {
     controller: Controller,
     levels: LevelTable,
     acc: Accumulator,
+    /// Where its samples are summed.
+    seat: Seat,
     failed: Option<SimError>,
 }
 
 impl Run {
-    fn new(engine: &mut Engine, z0: f64) -> Run {
+    fn new(engine: &mut Engine, z0: f64, seat: Seat) -> Run {
         let sim = engine.config().sim;
         let mut x = [0.0; 8];
         x[ZR] = z0;
@@ -62,14 +65,34 @@ impl Run {
             controller: *engine.controller(),
             levels: engine.take_levels(),
             acc,
+            seat,
             failed: None,
         }
+    }
+
+    /// How this run's samples are summed, with its static tyre force F_st (N).
+    fn sum_kind(&self) -> (SumKind, f64) {
+        let kind = SumKind {
+            warmup: self.warmup,
+            lower: self.lower,
+            has_node: self.has_node,
+            comfort: self.acc.wk.is_some(),
+            settle: self.acc.info.settle.is_some(),
+        };
+        (kind, self.acc.info.f_st)
     }
 
     /// One step of this run over input w at step n (of `steps`); a level not yet visited is
     /// built from the engine's damping family.
     #[inline(always)]
-    fn step<K: PaddedStep>(&mut self, engine: &mut Engine, n: u64, steps: u64, w: f64, dt: f64) {
+    fn step<K: PaddedStep>(
+        &mut self,
+        engine: &mut Engine,
+        sums: &mut GroupSums,
+        (n, steps): (u64, u64),
+        w: f64,
+        dt: f64,
+    ) {
         if let Some(wk) = self.acc.wk.as_deref_mut() {
             wk.enter(w);
         }
@@ -98,13 +121,14 @@ impl Run {
         }
         // SAFETY: `advance_best` picks K for this CPU and compiles this loop for it.
         let [f_d, f_r, rz] = unsafe { K::step(level.cols, &mut self.x, w) };
-        let y = [self.x[7], f_d, f_r, rz];
         let before = [b[0], b[1], b[2], b[3], b[4], b[5], b[6]];
         if n >= self.warmup {
-            let setting = Some((level.share, level.duty));
-            let (lower, node) = (self.lower, self.has_node);
-            self.acc
-                .add_sample(&before, &y, lower, node, level.c_s, Mode::Free, setting);
+            // The sample as `Accumulator::add_sample` takes it (a semi-active run stays in
+            // the free mode: nothing at a stop, airborne or on a bump stop), summed side by
+            // side with the group's other runs.
+            let a_w = self.acc.wk.as_deref().map_or(0.0, |wk| wk.weighted(rz));
+            let setting = [level.c_s, level.share, level.duty];
+            sums.put(self.seat, &before, [self.x[7], f_d, f_r], a_w, setting);
         }
         if let Some(wk) = self.acc.wk.as_deref_mut() {
             wk.advance();
@@ -154,6 +178,7 @@ impl Inputs<'_> {
 fn advance<K: PaddedStep>(
     engines: &mut [Engine],
     runs: &mut [Run],
+    sums: &mut GroupSums,
     steps: u64,
     dt: f64,
     inputs: &mut Inputs<'_>,
@@ -163,23 +188,30 @@ fn advance<K: PaddedStep>(
         let w = inputs.at(n);
         for (engine, run) in engines.iter_mut().zip(runs.iter_mut()) {
             if run.failed.is_none() {
-                run.step::<K>(engine, n, steps, w, dt);
+                run.step::<K>(engine, sums, (n, steps), w, dt);
             }
         }
+        sums.end_step(n);
     }
+    sums.flush();
 }
 
 crate::simd_dispatch! {
     #[doc = "[`advance`] compiled for, and with the step variant of, the best instruction set of this CPU (detected at run time; the same bits on every one)."]
-    fn advance_best(engines: &mut [Engine], runs: &mut [Run], steps: u64, dt: f64, inputs: &mut Inputs<'_>) -> () => advance, with step
+    fn advance_best(engines: &mut [Engine], runs: &mut [Run], sums: &mut GroupSums, steps: u64, dt: f64, inputs: &mut Inputs<'_>) -> () => advance, with step
 }
 
 /// Ends each run: its level table back to its engine, its metrics or why it stopped.
-fn finish(engines: &mut [Engine], runs: Vec<Run>) -> Vec<Result<(Metrics, [f64; 7]), SimError>> {
+fn finish(
+    engines: &mut [Engine],
+    runs: Vec<Run>,
+    sums: &GroupSums,
+) -> Vec<Result<(Metrics, [f64; 7]), SimError>> {
     engines
         .iter_mut()
         .zip(runs)
-        .map(|(engine, run)| {
+        .map(|(engine, mut run)| {
+            sums.hand_over(run.seat, &mut run.acc);
             engine.put_levels(run.levels);
             let failed = run.failed.or_else(|| engine.check_comfort().err());
             match failed {
@@ -192,6 +224,21 @@ fn finish(engines: &mut [Engine], runs: Vec<Run>) -> Vec<Result<(Metrics, [f64; 
             }
         })
         .collect()
+}
+
+/// Each engine's run from road height `z0` (m), seated among the group's sums at step `dt` (s).
+fn start(engines: &mut [Engine], z0: f64, dt: f64) -> (Vec<Run>, GroupSums) {
+    let unseated = Seat::default();
+    let mut runs: Vec<Run> = engines
+        .iter_mut()
+        .map(|e| Run::new(e, z0, unseated))
+        .collect();
+    let kinds: Vec<(SumKind, f64)> = runs.iter().map(Run::sum_kind).collect();
+    let (sums, seats) = GroupSums::new(&kinds, dt);
+    for (run, seat) in runs.iter_mut().zip(seats) {
+        run.seat = seat;
+    }
+    (runs, sums)
 }
 
 /// Runs up to [`GROUP`] engines that pass [`Engine::pwm_groupable`] and share the step count,
@@ -211,9 +258,16 @@ pub fn run_group(engines: &mut [Engine], w: &[f64], z0: f64) -> Vec<Result<Metri
         return (0..n).map(|_| Err(why.clone())).collect();
     }
     let dt = engines.first().map_or(0.0, |e| e.config().sim.dt);
-    let mut runs: Vec<Run> = engines.iter_mut().map(|e| Run::new(e, z0)).collect();
-    advance_best(engines, &mut runs, steps, dt, &mut Inputs::Shared(w));
-    finish(engines, runs)
+    let (mut runs, mut sums) = start(engines, z0, dt);
+    advance_best(
+        engines,
+        &mut runs,
+        &mut sums,
+        steps,
+        dt,
+        &mut Inputs::Shared(w),
+    );
+    finish(engines, runs, &sums)
         .into_iter()
         .map(|r| r.map(|(m, _)| m))
         .collect()
@@ -228,15 +282,16 @@ pub(crate) fn run_one(
     let sim = engine.config().sim;
     let z0 = road.initial_height();
     let engines = std::slice::from_mut(engine);
-    let mut runs = vec![Run::new(&mut engines[0], z0)];
+    let (mut runs, mut sums) = start(engines, z0, sim.dt);
     advance_best(
         engines,
         &mut runs,
+        &mut sums,
         sim.steps,
         sim.dt,
         &mut Inputs::Source(road),
     );
-    finish(engines, runs)
+    finish(engines, runs, &sums)
         .pop()
         .unwrap_or_else(|| Err(SimError::Internal("empty semi-active group".into())))
 }

@@ -81,6 +81,10 @@ fn semi_active_groups_give_the_bits_of_single_and_recorded_runs() {
             ("control.period", "0.003"),
             ("sim.t_warmup", "0.5"),
         ],
+        // Without the HVRS node: a group of mixed damper layouts and warm-ups sums each run
+        // apart, as it would alone.
+        vec![("kind", "traditional"), ("c_h", "300")],
+        vec![("l_h", "inf"), ("k_h", "25000")],
     ];
     let configs: Vec<_> = sets.iter().map(|s| cfg("paper-bench-skyhook", s)).collect();
     let c0 = &configs[0];
