@@ -43,7 +43,10 @@ pub(crate) struct Level<'a> {
 pub(crate) struct LevelTable {
     /// Per chunk of slots: position in `chunks`, or `MISSING`.
     index: Vec<u32>,
+    /// The built chunks first, then (from `built` on) recycled ones whose contents are stale:
+    /// a build overwrites every field, so a recycled chunk is not cleared first.
     chunks: Vec<LevelChunk>,
+    built: usize,
 }
 
 const MISSING: u32 = u32::MAX;
@@ -61,11 +64,10 @@ thread_local! {
 
 impl Drop for LevelTable {
     fn drop(&mut self) {
-        let mut chunks = std::mem::take(&mut self.chunks);
+        let chunks = std::mem::take(&mut self.chunks);
         if chunks.capacity() == 0 {
             return;
         }
-        chunks.clear();
         // During thread teardown the spare list may be gone; the memory is then just freed.
         let _ = SPARE.try_with(|s| {
             if let Ok(mut s) = s.try_borrow_mut() {
@@ -83,6 +85,7 @@ impl LevelTable {
         LevelTable {
             index: vec![MISSING; slots.div_ceil(CHUNK)],
             chunks: Vec::new(),
+            built: 0,
         }
     }
 
@@ -90,7 +93,7 @@ impl LevelTable {
     #[inline(always)]
     pub(crate) fn get(&self, slot: usize) -> Option<Level<'_>> {
         let at = *self.index.get(slot / CHUNK)?;
-        let c = self.chunks.get(at as usize)?;
+        let c = self.chunks[..self.built].get(at as usize)?;
         let l = slot % CHUNK;
         Some(Level {
             cols: &c.cols[l],
@@ -125,18 +128,20 @@ impl LevelTable {
         if ci >= self.index.len() {
             self.index.resize(ci + 1, MISSING);
         }
-        self.chunks.push(LevelChunk {
-            cols: [[[0.0; crate::kernel::KR]; 9]; CHUNK],
-            wk: [WkLevel::ZERO; CHUNK],
-            c_s: [0.0; CHUNK],
-            share: [0.0; CHUNK],
-            duty: [0.0; CHUNK],
-        });
-        let at = self.chunks.len() - 1;
+        let at = self.built;
+        if at == self.chunks.len() {
+            self.chunks.push(LevelChunk {
+                cols: [[[0.0; crate::kernel::KR]; 9]; CHUNK],
+                wk: [WkLevel::ZERO; CHUNK],
+                c_s: [0.0; CHUNK],
+                share: [0.0; CHUNK],
+                duty: [0.0; CHUNK],
+            });
+        }
         if !build(ci * CHUNK, &mut self.chunks[at]) {
-            self.chunks.pop();
             return false;
         }
+        self.built += 1;
         self.index[ci] = at as u32;
         true
     }

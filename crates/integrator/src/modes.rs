@@ -10,7 +10,7 @@ use hvrs_model::config::{Absorber, Config, Method, SimSpec};
 use hvrs_model::control::Controller;
 use hvrs_model::plant::{Mat9, Mode, ModeSystem, Plant, State};
 
-use crate::comfort::{WkDamping, WkMode};
+use crate::comfort::{WkDamping, WkLevel, WkMode};
 use crate::damping::DampingFamily;
 use crate::flow::Flow;
 use crate::kernel::{Cols, KR};
@@ -328,9 +328,13 @@ impl ModeCache {
         }
         let (lo, hi) = self.controller.c_range();
         let mut c = [lo; CHUNK];
+        // Every field of the chunk is written (a recycled chunk holds stale levels).
         for (l, cl) in c.iter_mut().enumerate() {
             let slot = first + l;
             if slot == 0 || slot >= self.slots {
+                chunk.c_s[l] = 0.0;
+                chunk.duty[l] = 0.0;
+                chunk.share[l] = 0.0;
                 continue;
             }
             let (c_s, r_d, duty) = self.slot_setting(slot);
@@ -359,6 +363,8 @@ impl ModeCache {
                             col[10] = r[j];
                         }
                         chunk.wk[l] = level;
+                    } else {
+                        chunk.wk[l] = WkLevel::ZERO;
                     }
                 }
                 true

@@ -144,3 +144,39 @@ fn semi_active_groups_give_the_bits_of_single_and_recorded_runs() {
         assert!(!e.pwm_groupable(), "{sets:?}");
     }
 }
+
+#[test]
+fn recycled_duty_levels_carry_nothing_from_an_earlier_configuration() {
+    // Level stores are recycled per thread without being cleared: a run on a thread that has
+    // just run another configuration (other levels, layout and comfort) must get the bits of
+    // the same run on a fresh thread. Compared by their printed form, which tells every
+    // value apart and NaN (comfort off) equal to itself.
+    let hvrs = cfg(
+        "paper-bench-skyhook",
+        &[("l_h", "inf"), ("t_end", "2"), ("k_h", "61000")],
+    );
+    let traditional = cfg(
+        "paper-bench-skyhook",
+        &[
+            ("kind", "traditional"),
+            ("t_end", "2"),
+            ("pwm_levels", "900"),
+            ("comfort", "false"),
+        ],
+    );
+    for (wanted, other) in [(&hvrs, &traditional), (&traditional, &hvrs)] {
+        let run = |c: &hvrs_model::Config| format!("{:?}", simulate(c).expect("run").metrics);
+        let fresh = std::thread::scope(|s| s.spawn(|| run(wanted)).join().expect("thread"));
+        let recycled = std::thread::scope(|s| {
+            s.spawn(|| {
+                for _ in 0..3 {
+                    run(other);
+                }
+                run(wanted)
+            })
+            .join()
+            .expect("thread")
+        });
+        assert_eq!(fresh, recycled);
+    }
+}
