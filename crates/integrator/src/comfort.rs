@@ -16,7 +16,7 @@ use hvrs_model::plant::{Mat9, Mode, Row9, W, ZR};
 use nalgebra::{Complex, SMatrix, SVector};
 
 use crate::complex_lu::{CLanes, ComplexLu};
-use crate::lanes::Lane;
+use crate::lanes::{Lane, Lanes};
 
 /// Size of the augmented system: z = (x, w, 1) and the filter states.
 const NA: usize = 9 + NF;
@@ -314,6 +314,9 @@ pub struct WkDamping {
     q: [SVector<Complex<f64>, 9>; NF / 2],
     s: [Complex<f64>; NF / 2],
     beta: [Complex<f64>; NF / 2],
+    /// q by column: lanes (2k, 2k + 1) of column j are (Re, Im) of block k's q_j, so that
+    /// every block's q·z is one register's chain ([`WkDamping::shift`]).
+    q_cols: [Lanes<8>; 9],
 }
 
 impl WkDamping {
@@ -365,6 +368,7 @@ impl WkDamping {
             q: [zero; NF / 2],
             s: [Complex::new(0.0, 0.0); NF / 2],
             beta: [Complex::new(0.0, 0.0); NF / 2],
+            q_cols: [Lanes::splat(0.0); 9],
         };
         // (Ā₀ − p I)ᵀ, one block per lane, for both right-hand sides.
         let poles = CLanes::<{ NF / 2 }>::from_fn(|k| filter.pole(k));
@@ -385,6 +389,10 @@ impl WkDamping {
             out.beta[k] = q.dot(&bc);
             out.y0[k] = y0;
             out.q[k] = q;
+            for (j, col) in out.q_cols.iter_mut().enumerate() {
+                col.0[2 * k] = q[j].re;
+                col.0[2 * k + 1] = q[j].im;
+            }
         }
         Some(out)
     }
@@ -428,11 +436,14 @@ impl WkDamping {
     /// g += (X_from − X_to) z = (Re, Im) of (φ_from − φ_to)(q·z) per block.
     #[inline(always)]
     pub fn shift(&self, from: &WkLevel, to: &WkLevel, z: &[f64; 9], g: &mut [f64; NF]) {
+        // Every block's q·z at once, each part summed from zero over j in order (the bits of
+        // a complex sum q_0 z_0 + q_1 z_1 + ...).
+        let mut qz_all = Lanes::<8>::splat(0.0);
+        for j in 0..9 {
+            qz_all = qz_all + self.q_cols[j] * Lanes::splat(z[j]);
+        }
         for k in 0..NF / 2 {
-            let mut qz = Complex::new(0.0, 0.0);
-            for j in 0..9 {
-                qz += self.q[k][j] * z[j];
-            }
+            let qz = Complex::new(qz_all.0[2 * k], qz_all.0[2 * k + 1]);
             let d = (from.phi[k] - to.phi[k]) * qz;
             g[2 * k] += d.re;
             g[2 * k + 1] += d.im;
@@ -847,6 +858,26 @@ mod tests {
                     );
                 }
             }
+        }
+        // A level change moves g by (X_from − X_to) z: to rounding as the full X give it, and
+        // to the bit as block by block complex sums give it.
+        let z = [0.01, -0.004, 0.002, 0.3, -0.5, 0.8, 0.001, 0.2, 1.0];
+        let (from, to) = (fam.phi(333.3), fam.phi(2718.0));
+        let mut g = [0.0; NF];
+        fam.shift(&from, &to, &z, &mut g);
+        let (xf, xt) = (fam.at_level(&from).apply(&z), fam.at_level(&to).apply(&z));
+        for k in 0..NF / 2 {
+            let mut qz = Complex::new(0.0, 0.0);
+            for j in 0..9 {
+                qz += fam.q[k][j] * z[j];
+            }
+            let d = (from.phi[k] - to.phi[k]) * qz;
+            assert_eq!(g[2 * k].to_bits(), (0.0 + d.re).to_bits(), "block {k}");
+            assert_eq!(g[2 * k + 1].to_bits(), (0.0 + d.im).to_bits(), "block {k}");
+        }
+        let size = xf.iter().chain(&xt).fold(0.0f64, |m, v| m.max(v.abs()));
+        for i in 0..NF {
+            assert!((g[i] - (xf[i] - xt[i])).abs() <= 1e-12 * size, "g[{i}]");
         }
     }
 }
