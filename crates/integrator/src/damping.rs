@@ -10,6 +10,7 @@
 
 use std::f64::consts::PI;
 
+use crate::kernel::PaddedStep;
 use crate::lanes::{Lane, Lanes};
 
 /// Relative agreement, per kernel entry, with exact evaluations at check points.
@@ -209,9 +210,10 @@ impl DampingFamily {
 
     /// [`DampingFamily::eval`] at eight dampings at once, one per SIMD lane, into `out` (lane
     /// l's kernel at `out[l * len..]`; the same bits per lane as `eval`: the same operations in
-    /// the same order, none fused).
+    /// the same order, none fused), advancing `S` entries' recurrences together (each entry's
+    /// recurrence is its own chain, so the bits do not depend on `S`).
     #[inline(always)]
-    pub fn eval8(&self, c: &[f64; LANES], out: &mut [f64]) {
+    pub fn eval8<const S: usize>(&self, c: &[f64; LANES], out: &mut [f64]) {
         let l_len = self.len;
         assert!(out.len() >= LANES * l_len, "room for eight kernels");
         let mut x2 = Lanes([0.0; LANES]);
@@ -219,16 +221,17 @@ impl DampingFamily {
             x2.0[l] = 2.0 * (2.0 * c[l] - (self.lo + self.hi)) / (self.hi - self.lo);
         }
         let half = Lanes::<LANES>::splat(0.5);
-        // Lane l's entry i is out[l * len + i].
-        for &i in &self.zeros {
-            for l in 0..LANES {
-                out[l * l_len + i] = 0.0;
+        // Lane l's entry i is out[l * len + i]; the zero entries one kernel at a time (its
+        // stores close together).
+        for kernel in out.chunks_exact_mut(l_len.max(1)).take(LANES) {
+            for &i in &self.zeros {
+                kernel[i] = 0.0;
             }
         }
         for block in &self.blocks {
-            for e0 in (0..block.entries.len()).step_by(SUB) {
-                let f = sub_block(&block.coef, e0, x2, half);
-                for (e, &i) in block.entries[e0..].iter().take(SUB).enumerate() {
+            for e0 in (0..block.entries.len()).step_by(S) {
+                let f = sub_block::<S>(&block.coef, e0, x2, half);
+                for (e, &i) in block.entries[e0..].iter().take(S).enumerate() {
                     for l in 0..LANES {
                         out[l * l_len + i] = f[e].0[l];
                     }
@@ -263,32 +266,32 @@ impl DampingFamily {
     }
 }
 
-/// Clenshaw's recurrence for entries e0..e0+SUB of a block at eight x2 = 2x: the operations of
+/// Clenshaw's recurrence for entries e0..e0+S of a block at eight x2 = 2x: the operations of
 /// [`DampingFamily::eval`] per lane. The three-term rotation is unrolled by two so that b_{k+1}
 /// and b_{k+2} swap roles instead of being copied.
 #[inline(always)]
-fn sub_block(
+fn sub_block<const S: usize>(
     coef: &[[f64; PER_BLOCK]],
     e0: usize,
     x2: Lanes<LANES>,
     half: Lanes<LANES>,
-) -> [Lanes<LANES>; SUB] {
+) -> [Lanes<LANES>; S] {
     let zero = Lanes::<LANES>::splat(0.0);
-    let (mut b1, mut b2) = ([zero; SUB], [zero; SUB]);
+    let (mut b1, mut b2) = ([zero; S], [zero; S]);
     let a = |k: usize, e: usize| Lanes::splat(coef[k][e0 + e]);
     let mut k = coef.len() - 1;
     // Invariant: b1 = b_{k+1}, b2 = b_{k+2}.
     while k >= 2 {
-        for e in 0..SUB {
+        for e in 0..S {
             b2[e] = x2 * b1[e] + (a(k, e) - b2[e]);
         }
-        for e in 0..SUB {
+        for e in 0..S {
             b1[e] = x2 * b2[e] + (a(k - 1, e) - b1[e]);
         }
         k -= 2;
     }
     if k == 1 {
-        for e in 0..SUB {
+        for e in 0..S {
             let b0 = x2 * b1[e] + (a(1, e) - b2[e]);
             b2[e] = b1[e];
             b1[e] = b0;
@@ -296,15 +299,35 @@ fn sub_block(
     }
     // Plain loops, not closures handed to std: those may be compiled outside the caller's
     // instruction set.
-    let mut f = [zero; SUB];
-    for e in 0..SUB {
+    let mut f = [zero; S];
+    for e in 0..S {
         f[e] = half * a(0, e) + half * x2 * b1[e] - b2[e];
     }
     f
 }
 
+/// [`DampingFamily::eval8`] with as many entries together as the instruction set's registers
+/// hold (three on AVX2, whose eight lanes take two registers; [`SUB`] otherwise).
+#[inline(always)]
+fn eval8_for<K: PaddedStep>(
+    family: &DampingFamily,
+    c: &[f64; LANES],
+    out: &mut [f64],
+    _variant: K,
+) {
+    if K::NARROW {
+        family.eval8::<NARROW_SUB>(c, out)
+    } else {
+        family.eval8::<SUB>(c, out)
+    }
+}
+
+/// Entries advanced together where eight lanes take two registers.
+const NARROW_SUB: usize = 3;
+const _: () = assert!(PER_BLOCK.is_multiple_of(NARROW_SUB));
+
 crate::simd_dispatch! {
-    fn eval8_best(family: &DampingFamily, c: &[f64; LANES], out: &mut [f64]) -> () => DampingFamily::eval8
+    fn eval8_best(family: &DampingFamily, c: &[f64; LANES], out: &mut [f64]) -> () => eval8_for, with step
 }
 
 #[cfg(test)]
@@ -367,6 +390,17 @@ mod tests {
         let len = 9 * KR;
         let mut out = vec![f64::NAN; LANES * len];
         fam.eval8_dispatched(&c, &mut out);
+        // However many entries advance together: the same bits.
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        for together in [1, NARROW_SUB, SUB] {
+            let mut other = vec![f64::NAN; LANES * len];
+            match together {
+                1 => fam.eval8::<1>(&c, &mut other),
+                NARROW_SUB => fam.eval8::<NARROW_SUB>(&c, &mut other),
+                _ => fam.eval8::<SUB>(&c, &mut other),
+            }
+            assert_eq!(bits(&other), bits(&out), "{together} together");
+        }
         for (l, &cl) in c.iter().enumerate() {
             let (one, want) = (fam.eval(cl), flat(&f(cl)));
             for i in 0..len {

@@ -114,16 +114,20 @@ pub trait PaddedStep {
     unsafe fn step(cols: &Cols<f64>, xe: &mut [f64; 8], w: f64) -> [f64; 3];
     /// True when this CPU can run the variant.
     fn available() -> bool;
+    /// Eight lanes take two of this instruction set's sixteen registers (AVX2), so loops over
+    /// `Lanes<8>` keep fewer values live at once: spills cost more than the lost overlap.
+    const NARROW: bool;
     /// Kernel rows a batch step ([`step_blocked`] over `Lanes<8>`) takes together on this
-    /// instruction set: as many as keep their accumulators and z in registers.
-    const ROWS_TOGETHER: usize;
+    /// instruction set: as many as keep their accumulators and z in registers (measured: four
+    /// at a time is 10–25 % faster on AVX2's passive batch than all eleven).
+    const ROWS_TOGETHER: usize = if Self::NARROW { 4 } else { KR };
 }
 
 /// Any CPU: [`step_padded`] as written.
 pub struct PortableStep;
 
 impl PaddedStep for PortableStep {
-    const ROWS_TOGETHER: usize = KR;
+    const NARROW: bool = false;
     #[inline(always)]
     unsafe fn step(cols: &Cols<f64>, xe: &mut [f64; 8], w: f64) -> [f64; 3] {
         step_padded(cols, xe, w)
@@ -140,8 +144,8 @@ pub struct Avx512Step;
 
 #[cfg(target_arch = "x86_64")]
 impl PaddedStep for Avx512Step {
-    // 32 registers: eleven accumulators and the eight z fit at once.
-    const ROWS_TOGETHER: usize = KR;
+    // 32 registers, one per eight lanes: a step's eleven accumulators and eight z fit at once.
+    const NARROW: bool = false;
     #[inline(always)]
     unsafe fn step(cols: &Cols<f64>, xe: &mut [f64; 8], w: f64) -> [f64; 3] {
         use std::arch::x86_64::*;
@@ -180,9 +184,7 @@ pub struct Avx2Step;
 
 #[cfg(target_arch = "x86_64")]
 impl PaddedStep for Avx2Step {
-    // 16 registers, two per row of eight lanes: all eleven rows at once spill (measured: four
-    // at a time is 10–15 % faster on the passive batch).
-    const ROWS_TOGETHER: usize = 4;
+    const NARROW: bool = true;
     #[inline(always)]
     unsafe fn step(cols: &Cols<f64>, xe: &mut [f64; 8], w: f64) -> [f64; 3] {
         use std::arch::x86_64::*;
