@@ -221,26 +221,31 @@ impl FilterPass {
         from: usize,
         sums: &mut Sums<Lanes<LANES>>,
     ) {
-        let step = self.step;
         // 0 − X_w once (the generic step computes it every step: the same bits).
         let nxw = self.xw.map(|v| Lanes::splat(0.0) - v);
-        let mut g = self.g;
-        let mut w_prev = self.w_prev;
+        let mut dw = [0.0; BLOCK];
+        for (d, &wn) in dw.iter_mut().zip(w) {
+            *d = wn - self.w_prev;
+            self.w_prev = wn;
+        }
+        // The filter over the whole block first (its state in registers), then the sums.
+        let mut a = [Lanes::<LANES>::splat(0.0); BLOCK];
+        let n = w.len();
+        // SAFETY: K is the variant this copy of the loop is compiled for (`run_same`).
+        unsafe {
+            K::block(
+                &self.step,
+                &mut self.g,
+                &nxw,
+                &dw[..n],
+                &rz[..n],
+                &mut a[..n],
+            )
+        };
         let mut s = *sums;
-        for (k, (&wn, &r)) in w.iter().zip(rz).enumerate() {
-            // SAFETY: K is the variant this copy of the loop is compiled for (`run_same`).
-            unsafe {
-                K::enter(&mut g, &nxw, wn - w_prev);
-                w_prev = wn;
-                if k >= from {
-                    let a = K::output(&step, &g, r);
-                    accumulate_wk(&mut s, a, &mut self.window);
-                }
-                K::advance(&step, &mut g);
-            }
+        for &ak in &a[from.min(n)..n] {
+            accumulate_wk(&mut s, ak, &mut self.window);
         }
         *sums = s;
-        self.g = g;
-        self.w_prev = w_prev;
     }
 }

@@ -13,7 +13,8 @@ pub trait Lane: Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Se
     fn splat(v: f64) -> Self;
     /// `self × a + b`, fused (one rounding).
     fn fma(self, a: Self, b: Self) -> Self;
-    /// Lane-wise max of |self| and m.
+    /// Lane-wise max of |self| and a running peak m ≥ +0 (never NaN): a NaN self leaves m.
+    /// For such m this is `m.max(self.abs())` to the bit, in one compare-free max instruction.
     fn max_abs(self, m: Self) -> Self;
     /// Lane-wise max of self and m.
     fn max(self, m: Self) -> Self;
@@ -34,7 +35,12 @@ impl Lane for f64 {
     }
     #[inline(always)]
     fn max_abs(self, m: Self) -> Self {
-        m.max(self.abs())
+        let a = self.abs();
+        if a > m {
+            a
+        } else {
+            m
+        }
     }
     #[inline(always)]
     fn max(self, m: Self) -> Self {
@@ -95,7 +101,8 @@ impl<const N: usize> Lane for Lanes<N> {
     fn max_abs(self, m: Self) -> Self {
         let mut r = m.0;
         for i in 0..N {
-            r[i] = m.0[i].max(self.0[i].abs());
+            let a = self.0[i].abs();
+            r[i] = if a > m.0[i] { a } else { m.0[i] };
         }
         Lanes(r)
     }
@@ -124,5 +131,49 @@ impl<const N: usize> Lane for Lanes<N> {
             }
         }
         Lanes(r)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A running peak from +0 through samples with NaN, ±0, ±∞ and ties: the same bits as
+    /// `m.max(|a|)`, for f64 and for lanes.
+    #[test]
+    fn a_running_peak_is_the_max_of_magnitudes_to_the_bit() {
+        let samples = [
+            0.0,
+            -0.0,
+            1.5,
+            f64::NAN,
+            -1.5,
+            -f64::NAN,
+            2.0,
+            -3.0,
+            f64::MIN_POSITIVE,
+            f64::INFINITY,
+            f64::NAN,
+            -f64::INFINITY,
+            1.0,
+        ];
+        let (mut m, mut want) = (0.0f64, 0.0f64);
+        let mut lanes = Lanes::<4>::splat(0.0);
+        for (k, &a) in samples.iter().enumerate() {
+            m = a.max_abs(m);
+            want = want.max(a.abs());
+            assert_eq!(m.to_bits(), want.to_bits(), "sample {k}");
+            let v = Lanes([a, -a, samples[(k + 3) % samples.len()], 0.0]);
+            let next = v.max_abs(lanes);
+            for l in 0..4 {
+                assert_eq!(
+                    next.0[l].to_bits(),
+                    lanes.0[l].max(v.0[l].abs()).to_bits(),
+                    "lane {l} sample {k}"
+                );
+            }
+            lanes = next;
+        }
+        assert!(m.is_infinite() && lanes.0.iter().all(|v| !v.is_nan()));
     }
 }

@@ -34,6 +34,30 @@ pub trait WkLanes {
     /// # Safety
     /// As [`WkLanes::enter`].
     unsafe fn advance(step: &WkStep, g: &mut [L8; NF]);
+    /// A block of steps, each [`WkLanes::enter`] of `dw[k]`, a_w = [`WkLanes::output`] with
+    /// `rz[k]` into `out[k]`, then [`WkLanes::advance`]: the same operations, with the state
+    /// kept in registers across the block (the per-instruction-set variants).
+    ///
+    /// # Safety
+    /// As [`WkLanes::enter`].
+    #[inline(always)]
+    unsafe fn block(
+        step: &WkStep,
+        g: &mut [L8; NF],
+        nxw: &[L8; NF],
+        dw: &[f64],
+        rz: &[L8],
+        out: &mut [L8],
+    ) {
+        for ((&d, &r), a) in dw.iter().zip(rz).zip(out.iter_mut()) {
+            // SAFETY: as the caller's.
+            unsafe {
+                Self::enter(g, nxw, d);
+                *a = Self::output(step, g, r);
+                Self::advance(step, g);
+            }
+        }
+    }
 }
 
 impl WkLanes for PortableStep {
@@ -103,6 +127,49 @@ impl WkLanes for crate::kernel::Avx512Step {
             }
         }
     }
+
+    #[inline(always)]
+    unsafe fn block(
+        step: &WkStep,
+        g: &mut [L8; NF],
+        nxw: &[L8; NF],
+        dw: &[f64],
+        rz: &[L8],
+        out: &mut [L8],
+    ) {
+        use std::arch::x86_64::*;
+        // SAFETY: as above; the loop performs `enter`, `output` and `advance` in their order.
+        unsafe {
+            let c: [__m512d; NF] = std::array::from_fn(|i| _mm512_set1_pd(step.c[i]));
+            let e0: [__m512d; NF] = std::array::from_fn(|i| _mm512_set1_pd(step.e[i][0]));
+            let e1: [__m512d; NF] = std::array::from_fn(|i| _mm512_set1_pd(step.e[i][1]));
+            let n: [__m512d; NF] = std::array::from_fn(|i| _mm512_load_pd(nxw[i].0.as_ptr()));
+            let mut v: [__m512d; NF] = std::array::from_fn(|i| _mm512_load_pd(g[i].0.as_ptr()));
+            for ((&d, r), a) in dw.iter().zip(rz).zip(out.iter_mut()) {
+                let d = _mm512_set1_pd(d);
+                for i in 0..NF {
+                    v[i] = _mm512_fmadd_pd(n[i], d, v[i]);
+                }
+                let mut acc = _mm512_setzero_pd();
+                for i in 0..NF {
+                    acc = _mm512_fmadd_pd(c[i], v[i], acc);
+                }
+                _mm512_store_pd(
+                    a.0.as_mut_ptr(),
+                    _mm512_add_pd(acc, _mm512_load_pd(r.0.as_ptr())),
+                );
+                let v0 = v;
+                for i in 0..NF {
+                    let b = 2 * (i / 2);
+                    let t = _mm512_mul_pd(e1[i], v0[b + 1]);
+                    v[i] = _mm512_add_pd(v0[i], _mm512_fmadd_pd(e0[i], v0[b], t));
+                }
+            }
+            for i in 0..NF {
+                _mm512_store_pd(g[i].0.as_mut_ptr(), v[i]);
+            }
+        }
+    }
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -160,6 +227,50 @@ impl WkLanes for crate::kernel::Avx2Step {
             }
         }
     }
+
+    #[inline(always)]
+    unsafe fn block(
+        step: &WkStep,
+        g: &mut [L8; NF],
+        nxw: &[L8; NF],
+        dw: &[f64],
+        rz: &[L8],
+        out: &mut [L8],
+    ) {
+        use std::arch::x86_64::*;
+        // SAFETY: as above; each half of the lanes runs the block in turn (the halves never
+        // meet), with `enter`, `output` and `advance` in their order.
+        unsafe {
+            for h in [0, 4] {
+                let n: [__m256d; NF] =
+                    std::array::from_fn(|i| _mm256_load_pd(nxw[i].0.as_ptr().add(h)));
+                let mut v: [__m256d; NF] =
+                    std::array::from_fn(|i| _mm256_load_pd(g[i].0.as_ptr().add(h)));
+                for ((&d, r), a) in dw.iter().zip(rz).zip(out.iter_mut()) {
+                    let d = _mm256_set1_pd(d);
+                    for i in 0..NF {
+                        v[i] = _mm256_fmadd_pd(n[i], d, v[i]);
+                    }
+                    let mut acc = _mm256_setzero_pd();
+                    for i in 0..NF {
+                        acc = _mm256_fmadd_pd(_mm256_set1_pd(step.c[i]), v[i], acc);
+                    }
+                    let r = _mm256_load_pd(r.0.as_ptr().add(h));
+                    _mm256_store_pd(a.0.as_mut_ptr().add(h), _mm256_add_pd(acc, r));
+                    let v0 = v;
+                    for i in 0..NF {
+                        let b = 2 * (i / 2);
+                        let t = _mm256_mul_pd(_mm256_set1_pd(step.e[i][1]), v0[b + 1]);
+                        let dd = _mm256_fmadd_pd(_mm256_set1_pd(step.e[i][0]), v0[b], t);
+                        v[i] = _mm256_add_pd(v0[i], dd);
+                    }
+                }
+                for i in 0..NF {
+                    _mm256_store_pd(g[i].0.as_mut_ptr().add(h), v[i]);
+                }
+            }
+        }
+    }
 }
 
 #[cfg(test)]
@@ -202,6 +313,59 @@ mod tests {
                 h.map(|v| v.0.map(f64::to_bits))
             );
         }
+    }
+
+    fn block_matches<K: WkLanes + crate::kernel::PaddedStep>() {
+        if !K::available() {
+            eprintln!("skipped: this CPU lacks the variant's instruction set");
+            return;
+        }
+        let step = WkStep::new(&crate::comfort::filter(), 1e-3, Method::Exact);
+        let mut s = 0x0fed_cba9_8765_4321u64;
+        let mut num = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let g0: [L8; NF] = std::array::from_fn(|_| Lanes(std::array::from_fn(|_| num())));
+        let nxw: [L8; NF] = std::array::from_fn(|_| Lanes(std::array::from_fn(|_| num())));
+        let dw: Vec<f64> = (0..300).map(|_| num()).collect();
+        let rz: Vec<L8> = (0..300)
+            .map(|_| Lanes(std::array::from_fn(|_| num())))
+            .collect();
+        let (mut g, mut h) = (g0, g0);
+        let mut out = vec![L8::splat(0.0); dw.len()];
+        // SAFETY: `available` said the CPU has the instruction set.
+        unsafe { K::block(&step, &mut g, &nxw, &dw, &rz, &mut out) };
+        for (k, (&d, &r)) in dw.iter().zip(&rz).enumerate() {
+            // SAFETY: the portable variant needs no instruction set.
+            let a = unsafe {
+                PortableStep::enter(&mut h, &nxw, d);
+                let a = PortableStep::output(&step, &h, r);
+                PortableStep::advance(&step, &mut h);
+                a
+            };
+            assert_eq!(
+                out[k].0.map(f64::to_bits),
+                a.0.map(f64::to_bits),
+                "step {k}"
+            );
+        }
+        assert_eq!(
+            g.map(|v| v.0.map(f64::to_bits)),
+            h.map(|v| v.0.map(f64::to_bits))
+        );
+    }
+
+    #[test]
+    fn a_block_of_steps_gives_the_bits_of_step_by_step() {
+        #[cfg(target_arch = "x86_64")]
+        {
+            block_matches::<crate::kernel::Avx512Step>();
+            block_matches::<crate::kernel::Avx2Step>();
+        }
+        block_matches::<PortableStep>();
     }
 
     #[test]
