@@ -311,11 +311,10 @@ pub struct WkDamping {
     c0: f64,
     a: f64,
     y0: [SVector<Complex<f64>, 9>; NF / 2],
-    q: [SVector<Complex<f64>, 9>; NF / 2],
     s: [Complex<f64>; NF / 2],
     beta: [Complex<f64>; NF / 2],
-    /// q by column: lanes (2k, 2k + 1) of column j are (Re, Im) of block k's q_j, so that
-    /// every block's q·z is one register's chain ([`WkDamping::shift`]).
+    /// q (its only copy) by column: lanes (2k, 2k + 1) of column j are (Re, Im) of block k's
+    /// q_j, so that every block's q·z is one register's chain ([`WkDamping::shift`]).
     q_cols: [Lanes<8>; 9],
 }
 
@@ -365,7 +364,6 @@ impl WkDamping {
             c0,
             a,
             y0: [zero; NF / 2],
-            q: [zero; NF / 2],
             s: [Complex::new(0.0, 0.0); NF / 2],
             beta: [Complex::new(0.0, 0.0); NF / 2],
             q_cols: [Lanes::splat(0.0); 9],
@@ -388,7 +386,6 @@ impl WkDamping {
             out.s[k] = y0.dot(&bc);
             out.beta[k] = q.dot(&bc);
             out.y0[k] = y0;
-            out.q[k] = q;
             for (j, col) in out.q_cols.iter_mut().enumerate() {
                 col.0[2 * k] = q[j].re;
                 col.0[2 * k + 1] = q[j].im;
@@ -404,7 +401,7 @@ impl WkDamping {
         let phi: [Complex<f64>; NF / 2] =
             std::array::from_fn(|k| (self.a - self.s[k]) * delta / (1.0 + self.beta[k] * delta));
         let xw = std::array::from_fn(|i| {
-            let y = self.y0[i / 2][W] + self.q[i / 2][W] * phi[i / 2];
+            let y = self.y0[i / 2][W] + self.q(i / 2, W) * phi[i / 2];
             if i % 2 == 0 {
                 y.re
             } else {
@@ -412,6 +409,12 @@ impl WkDamping {
             }
         });
         WkLevel { phi, xw }
+    }
+
+    /// Block k's q over z's entry j (stored by column, [`WkDamping::shift`]).
+    #[inline(always)]
+    fn q(&self, k: usize, j: usize) -> Complex<f64> {
+        Complex::new(self.q_cols[j].0[2 * k], self.q_cols[j].0[2 * k + 1])
     }
 
     /// X at damping c (N·s/m).
@@ -424,7 +427,7 @@ impl WkDamping {
         let mut wk = WkMode::ZERO;
         for k in 0..NF / 2 {
             for j in 0..9 {
-                let y = self.y0[k][j] + self.q[k][j] * level.phi[k];
+                let y = self.y0[k][j] + self.q(k, j) * level.phi[k];
                 wk.x[2 * k][j] = y.re;
                 wk.x[2 * k + 1][j] = y.im;
             }
@@ -869,7 +872,7 @@ mod tests {
         for k in 0..NF / 2 {
             let mut qz = Complex::new(0.0, 0.0);
             for j in 0..9 {
-                qz += fam.q[k][j] * z[j];
+                qz += fam.q(k, j) * z[j];
             }
             let d = (from.phi[k] - to.phi[k]) * qz;
             assert_eq!(g[2 * k].to_bits(), (0.0 + d.re).to_bits(), "block {k}");
