@@ -14,7 +14,7 @@ pub trait Lane: Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Se
     /// `self × a + b`, fused (one rounding).
     fn fma(self, a: Self, b: Self) -> Self;
     /// Lane-wise max of |self| and a running peak m ≥ +0 (never NaN): a NaN self leaves m.
-    /// For such m this is `m.max(self.abs())` to the bit, in one compare-free max instruction.
+    /// For such m this is `m.max(self.abs())` to the bit, in one max instruction (no NaN fix-up).
     fn max_abs(self, m: Self) -> Self;
     /// Lane-wise max of self and m.
     fn max(self, m: Self) -> Self;

@@ -278,19 +278,23 @@ mod tests {
     use super::*;
     use hvrs_model::config::Method;
 
+    /// Reproducible numbers in [−0.5, 0.5) from a seed (xorshift).
+    fn numbers(mut s: u64) -> impl FnMut() -> f64 {
+        move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        }
+    }
+
     fn variant_matches<K: WkLanes + crate::kernel::PaddedStep>() {
         if !K::available() {
             eprintln!("skipped: this CPU lacks the variant's instruction set");
             return;
         }
         let step = WkStep::new(&crate::comfort::filter(), 1e-3, Method::Exact);
-        let mut s = 0x1234_5678_9abc_def1u64;
-        let mut num = || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut num = numbers(0x1234_5678_9abc_def1);
         let mut g: [L8; NF] = std::array::from_fn(|_| Lanes(std::array::from_fn(|_| num())));
         let xw: [L8; NF] = std::array::from_fn(|_| Lanes(std::array::from_fn(|_| num())));
         let nxw = xw.map(|v| L8::splat(0.0) - v);
@@ -321,13 +325,7 @@ mod tests {
             return;
         }
         let step = WkStep::new(&crate::comfort::filter(), 1e-3, Method::Exact);
-        let mut s = 0x0fed_cba9_8765_4321u64;
-        let mut num = || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut num = numbers(0x0fed_cba9_8765_4321);
         let g0: [L8; NF] = std::array::from_fn(|_| Lanes(std::array::from_fn(|_| num())));
         let nxw: [L8; NF] = std::array::from_fn(|_| Lanes(std::array::from_fn(|_| num())));
         let dw: Vec<f64> = (0..300).map(|_| num()).collect();
