@@ -170,6 +170,8 @@ impl BatchLanes {
             step: self.wk_step,
             window: Window::new(dt),
             w_prev: 0.0,
+            dw: [0.0; BLOCK],
+            a: [Lanes::splat(0.0); BLOCK],
         };
         let warm = (warmup as usize).min(w.len());
         let mut rz = [Lanes::<LANES>::splat(0.0); BLOCK];
@@ -208,6 +210,10 @@ struct FilterPass {
     step: WkStep,
     window: Window<Lanes<LANES>>,
     w_prev: f64,
+    /// A block's road input steps Δw, m/s (each block writes what it reads).
+    dw: [f64; BLOCK],
+    /// A block's a_w, m/s² (likewise).
+    a: [Lanes<LANES>; BLOCK],
 }
 
 impl FilterPass {
@@ -223,27 +229,17 @@ impl FilterPass {
     ) {
         // 0 − X_w once (the generic step computes it every step: the same bits).
         let nxw = self.xw.map(|v| Lanes::splat(0.0) - v);
-        let mut dw = [0.0; BLOCK];
-        for (d, &wn) in dw.iter_mut().zip(w) {
+        let n = w.len();
+        for (d, &wn) in self.dw.iter_mut().zip(w) {
             *d = wn - self.w_prev;
             self.w_prev = wn;
         }
         // The filter over the whole block first (its state in registers), then the sums.
-        let mut a = [Lanes::<LANES>::splat(0.0); BLOCK];
-        let n = w.len();
+        let (dw, a) = (&self.dw[..n], &mut self.a[..n]);
         // SAFETY: K is the variant this copy of the loop is compiled for (`run_same`).
-        unsafe {
-            K::block(
-                &self.step,
-                &mut self.g,
-                &nxw,
-                &dw[..n],
-                &rz[..n],
-                &mut a[..n],
-            )
-        };
+        unsafe { K::block(&self.step, &mut self.g, &nxw, dw, &rz[..n], a) };
         let mut s = *sums;
-        for &ak in &a[from.min(n)..n] {
+        for &ak in &self.a[from.min(n)..n] {
             accumulate_wk(&mut s, ak, &mut self.window);
         }
         *sums = s;
