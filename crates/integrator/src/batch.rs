@@ -166,7 +166,8 @@ impl BatchLanes {
         let mut sums = Sums::<Lanes<LANES>>::zero();
         let mut filter = FilterPass {
             g: self.g,
-            xw: self.xw,
+            // 0 − X_w once for the run (the generic step computes it every step: the same bits).
+            nxw: self.xw.map(|v| Lanes::splat(0.0) - v),
             step: self.wk_step,
             window: Window::new(dt),
             w_prev: 0.0,
@@ -206,7 +207,8 @@ impl BatchLanes {
 /// through r·z, and on the road through its steps Δw).
 struct FilterPass {
     g: [Lanes<LANES>; NF],
-    xw: [Lanes<LANES>; NF],
+    /// 0 − X_w per lane.
+    nxw: [Lanes<LANES>; NF],
     step: WkStep,
     window: Window<Lanes<LANES>>,
     w_prev: f64,
@@ -227,8 +229,6 @@ impl FilterPass {
         from: usize,
         sums: &mut Sums<Lanes<LANES>>,
     ) {
-        // 0 − X_w once (the generic step computes it every step: the same bits).
-        let nxw = self.xw.map(|v| Lanes::splat(0.0) - v);
         let n = w.len();
         for (d, &wn) in self.dw.iter_mut().zip(w) {
             *d = wn - self.w_prev;
@@ -237,7 +237,7 @@ impl FilterPass {
         // The filter over the whole block first (its state in registers), then the sums.
         let (dw, a) = (&self.dw[..n], &mut self.a[..n]);
         // SAFETY: K is the variant this copy of the loop is compiled for (`run_same`).
-        unsafe { K::block(&self.step, &mut self.g, &nxw, dw, &rz[..n], a) };
+        unsafe { K::block(&self.step, &mut self.g, &self.nxw, dw, &rz[..n], a) };
         let mut s = *sums;
         for &ak in &self.a[from.min(n)..n] {
             accumulate_wk(&mut s, ak, &mut self.window);
