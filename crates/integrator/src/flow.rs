@@ -140,14 +140,14 @@ impl Segment {
             c0 += row[i] * self.x0[i];
         }
         p.c[0] = c0 + row[NX] * w + row[NX + 1];
-        let mut c = [0.0; MAX_TERMS];
+        // Only the segment's terms: the rest of `u` is never read.
+        let c = &mut p.c[1..=self.n];
         for i in 0..NX {
             let r = row[i];
-            for (ck, uk) in c.iter_mut().zip(&self.u[i]) {
+            for (ck, uk) in c.iter_mut().zip(&self.u[i][..self.n]) {
                 *ck += r * uk;
             }
         }
-        p.c[1..=self.n].copy_from_slice(&c[..self.n]);
         p
     }
 }
@@ -243,6 +243,13 @@ impl Poly {
         let mut converged = false;
         for _ in 0..64 {
             let (g, d) = self.eval(tau);
+            if g == 0.0 {
+                // On the surface to rounding: Newton's fixed point. (Newton would stay put at
+                // the bracket's end, so the safeguard would bisect some forty times towards
+                // it and end a few ulp past.)
+                converged = true;
+                break;
+            }
             if g > 0.0 {
                 hi = tau;
             } else {
@@ -289,6 +296,21 @@ mod tests {
         assert!(Poly::from_coefficients(&[-1.0, 0.5])
             .first_crossing(1.0)
             .is_none());
+    }
+
+    #[test]
+    fn a_root_newton_lands_on_is_the_crossing() {
+        // A quadratic in a 1 ms segment on which Newton lands where the polynomial is exactly
+        // zero (common: about half of random such cases). That τ is the crossing, to the bit;
+        // the bisection that used to follow ended some ulp past it after about forty halvings.
+        let p = Poly::from_coefficients(&[
+            -0.0001694993509167986,
+            0.14592459935051777,
+            35.45104687794864,
+        ]);
+        let t = p.first_crossing(1e-3).expect("crossing");
+        assert_eq!(p.value(t), 0.0, "τ = {t:e}");
+        assert_eq!(t, 0.0009447272810725942);
     }
 
     #[test]
