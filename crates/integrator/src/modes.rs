@@ -166,16 +166,24 @@ impl ModeCache {
 
     /// The entry of a mode at a duty slot, built on first use (full step only; the bisection
     /// levels come with [`ModeCache::with_table`]).
+    #[inline]
     pub(crate) fn entry(&mut self, mode: Mode, slot: usize) -> &ModeEntry {
         let idx = self.index(mode, slot);
+        if self.cache.get(idx).is_none_or(|e| e.is_none()) {
+            self.insert(idx, mode, slot);
+        }
+        self.cache[idx].as_deref().expect("entry just built")
+    }
+
+    /// Builds the entry at `idx` (first use only: kept out of the lookup every event makes).
+    #[cold]
+    #[inline(never)]
+    fn insert(&mut self, idx: usize, mode: Mode, slot: usize) {
         if idx >= self.cache.len() {
             self.cache.resize_with(idx + 1, || None);
         }
-        if self.cache[idx].is_none() {
-            let e = self.build(mode, slot);
-            self.cache[idx] = Some(Box::new(e));
-        }
-        self.cache[idx].as_deref().expect("entry just built")
+        let e = self.build(mode, slot);
+        self.cache[idx] = Some(Box::new(e));
     }
 
     fn build(&mut self, mode: Mode, slot: usize) -> ModeEntry {
