@@ -1,8 +1,13 @@
 //! `hvrs bench`: throughput on this machine, per model and method, over several rounds. Each
-//! figure is printed with its ratio to the passive figure of the same round (what reproduces
-//! on another machine, or on this one when it is busy), with the range over the rounds.
+//! figure is printed with its ratio to the passive figure (what reproduces on another machine,
+//! or on this one when it is busy), with the range over the rounds. Within a round the passive
+//! workload runs before and after every other figure, and a figure's ratio is to the geometric
+//! mean of those two neighbours: on a shared host the speed drifts over seconds, and a ratio to
+//! one passive run at the round's start took that drift into the ratio.
 
 use std::io::Write;
+
+use hvrs_sweep::bench::Workload;
 
 use crate::CliError;
 
@@ -59,11 +64,20 @@ fn check(args: &BenchArgs) -> Result<(), CliError> {
     Ok(())
 }
 
-/// The figures' (name, unit), and their rates, one row per round.
-type Measured = (Vec<(String, &'static str)>, Vec<Vec<f64>>);
+/// One figure in one round: its rate, and its ratio to the passive figure measured next to it.
+#[derive(Debug, Clone, Copy)]
+struct Sample {
+    rate: f64,
+    ratio: f64,
+}
 
-/// Rates of every figure, one row per round (figure order as `workloads` gives them).
-fn rounds(args: &BenchArgs, threads: usize) -> Result<Measured, CliError> {
+/// The figures' (name, unit), and their samples, one row per round.
+type Measured = (Vec<(String, &'static str)>, Vec<Vec<Sample>>);
+
+/// Every figure's samples, one row per round (figure order as `workloads` gives them, the
+/// passive figure first). `neighbours`: time the passive workload before and after each other
+/// figure for its ratio (else the ratio is to the round's one passive run).
+fn rounds(args: &BenchArgs, threads: usize, neighbours: bool) -> Result<Measured, CliError> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -71,11 +85,43 @@ fn rounds(args: &BenchArgs, threads: usize) -> Result<Measured, CliError> {
     pool.install(|| {
         let work = hvrs_sweep::bench::workloads(args.configs, &args.t_end);
         let names = work.iter().map(|(n, u, _)| (n.to_string(), *u)).collect();
-        let rates = (0..args.repeat)
-            .map(|_| work.iter().map(|(_, _, w)| w.rate()).collect())
+        let samples = (0..args.repeat)
+            .map(|_| one_round(&work, neighbours))
             .collect();
-        Ok((names, rates))
+        Ok((names, samples))
     })
+}
+
+/// One round over the workloads (the first is the passive one).
+fn one_round(work: &[(&str, &str, Box<dyn Workload>)], neighbours: bool) -> Vec<Sample> {
+    let Some((_, _, passive)) = work.first() else {
+        return Vec::new();
+    };
+    let mut before = passive.rate();
+    let mut passives = vec![before];
+    let mut out = vec![Sample {
+        rate: before,
+        ratio: 1.0,
+    }];
+    for (_, _, w) in &work[1..] {
+        let rate = w.rate();
+        let reference = if neighbours {
+            let after = passive.rate();
+            passives.push(after);
+            let r = (before * after).sqrt();
+            before = after;
+            r
+        } else {
+            before
+        };
+        out.push(Sample {
+            rate,
+            ratio: rate / reference,
+        });
+    }
+    // The passive figure of the round: the middle of its runs.
+    out[0].rate = median(&passives);
+    out
 }
 
 fn range(v: &[f64]) -> (f64, f64) {
@@ -104,9 +150,10 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
         hvrs_integrator::kernel::instruction_set(),
         args.repeat
     );
-    let (names, many) = rounds(args, threads)?;
+    let (names, many) = rounds(args, threads, true)?;
+    // One thread only for the scaling: its ratios are not printed.
     let one = if args.scaling {
-        Some(rounds(args, 1)?.1)
+        Some(rounds(args, 1, false)?.1)
     } else {
         None
     };
@@ -121,12 +168,16 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
         if one.is_some() { " × one thread" } else { "" }
     );
     for (k, (name, unit)) in names.iter().enumerate() {
-        let rates: Vec<f64> = many.iter().map(|r| r[k]).collect();
-        let ratios: Vec<f64> = many.iter().map(|r| r[k] / r[0]).collect();
+        let rates: Vec<f64> = many.iter().map(|r| r[k].rate).collect();
+        let ratios: Vec<f64> = many.iter().map(|r| r[k].ratio).collect();
         let (lo, hi) = range(&rates);
         let (rlo, rhi) = range(&ratios);
         let scale = one.as_ref().map_or(String::new(), |o1| {
-            let s: Vec<f64> = many.iter().zip(o1).map(|(m, s)| m[k] / s[k]).collect();
+            let s: Vec<f64> = many
+                .iter()
+                .zip(o1)
+                .map(|(m, s)| m[k].rate / s[k].rate)
+                .collect();
             let (a, b) = range(&s);
             format!("   {a:.2}–{b:.2}")
         });
@@ -147,5 +198,67 @@ fn short(v: f64) -> String {
         format!("{v:.3}")
     } else {
         format!("{v:.2e}")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+
+    /// A workload whose "measured" rates are given in advance, one per call.
+    struct Scripted {
+        rates: Vec<f64>,
+        next: AtomicUsize,
+    }
+
+    impl Scripted {
+        fn new(rates: &[f64]) -> Box<dyn Workload> {
+            Box::new(Scripted {
+                rates: rates.to_vec(),
+                next: AtomicUsize::new(0),
+            })
+        }
+    }
+
+    impl Workload for Scripted {
+        fn run(&self) {}
+        fn units(&self) -> u64 {
+            1
+        }
+        fn rate(&self) -> f64 {
+            self.rates[self.next.fetch_add(1, Ordering::Relaxed)]
+        }
+    }
+
+    #[test]
+    fn a_ratio_is_to_the_passive_runs_on_either_side() {
+        // The host halves its speed during the round: passive 100, 50, 25 around two figures
+        // that ran at a fifth of the speed of their neighbours.
+        let work: Vec<(&str, &str, Box<dyn Workload>)> = vec![
+            ("passive", "u", Scripted::new(&[100.0, 50.0, 25.0])),
+            ("a", "u", Scripted::new(&[14.142135623730951])),
+            ("b", "u", Scripted::new(&[7.0710678118654755])),
+        ];
+        let s = one_round(&work, true);
+        assert_eq!(s.len(), 3);
+        assert_eq!(
+            s[0].rate, 50.0,
+            "the passive figure is the middle of its runs"
+        );
+        for f in &s[1..] {
+            assert!((f.ratio - 0.2).abs() < 1e-12, "{f:?}");
+        }
+        // Without neighbours the ratio is to the round's first passive run, drift and all.
+        let work: Vec<(&str, &str, Box<dyn Workload>)> = vec![
+            ("passive", "u", Scripted::new(&[100.0])),
+            ("a", "u", Scripted::new(&[14.142135623730951])),
+        ];
+        let s = one_round(&work, false);
+        assert!(
+            (s[1].ratio - 0.14142135623730951).abs() < 1e-12,
+            "{:?}",
+            s[1]
+        );
     }
 }
