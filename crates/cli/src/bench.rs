@@ -213,7 +213,7 @@ mod tests {
     }
 
     impl Scripted {
-        fn new(rates: &[f64]) -> Box<dyn Workload> {
+        fn boxed(rates: &[f64]) -> Box<dyn Workload> {
             Box::new(Scripted {
                 rates: rates.to_vec(),
                 next: AtomicUsize::new(0),
@@ -236,9 +236,9 @@ mod tests {
         // The host halves its speed during the round: passive 100, 50, 25 around two figures
         // that ran at a fifth of the speed of their neighbours.
         let work: Vec<(&str, &str, Box<dyn Workload>)> = vec![
-            ("passive", "u", Scripted::new(&[100.0, 50.0, 25.0])),
-            ("a", "u", Scripted::new(&[14.142135623730951])),
-            ("b", "u", Scripted::new(&[7.0710678118654755])),
+            ("passive", "u", Scripted::boxed(&[100.0, 50.0, 25.0])),
+            ("a", "u", Scripted::boxed(&[14.142135623730951])),
+            ("b", "u", Scripted::boxed(&[7.0710678118654755])),
         ];
         let s = one_round(&work, true);
         assert_eq!(s.len(), 3);
@@ -251,12 +251,12 @@ mod tests {
         }
         // Without neighbours the ratio is to the round's first passive run, drift and all.
         let work: Vec<(&str, &str, Box<dyn Workload>)> = vec![
-            ("passive", "u", Scripted::new(&[100.0])),
-            ("a", "u", Scripted::new(&[14.142135623730951])),
+            ("passive", "u", Scripted::boxed(&[100.0])),
+            ("a", "u", Scripted::boxed(&[14.142135623730951])),
         ];
         let s = one_round(&work, false);
         assert!(
-            (s[1].ratio - 0.14142135623730951).abs() < 1e-12,
+            (s[1].ratio - 0.141_421_356_237_309_5).abs() < 1e-12,
             "{:?}",
             s[1]
         );
