@@ -64,6 +64,12 @@ pub(crate) fn check_due(n: u64, steps: u64) -> bool {
 /// True when a state is no longer finite or absurdly large (Σ x² ≥ 1e12).
 #[inline(always)]
 pub(crate) fn diverged(x: &[f64]) -> bool {
-    let size: f64 = x.iter().map(|v| v * v).sum();
+    too_large(x.iter().map(|v| v * v).sum())
+}
+
+/// True when a state's Σ x² (summed in order) says it diverged: NaN (some entry is not
+/// finite) or ≥ 1e12.
+#[inline(always)]
+pub(crate) fn too_large(size: f64) -> bool {
     size.is_nan() || size >= 1e12
 }

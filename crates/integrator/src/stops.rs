@@ -23,7 +23,7 @@ use crate::lanes::{Lane, Lanes};
 use crate::metrics::Metrics;
 use crate::modes::ModeEntry;
 use crate::screen_lanes::ScreenLanes;
-use crate::step::{check_due, diverged, shared_input};
+use crate::step::{check_due, shared_input, too_large};
 use crate::wk_lanes::WkLanes;
 
 /// Configurations per batch (one AVX-512 register per kernel row).
@@ -336,9 +336,13 @@ fn sample_ctx(engines: &[Engine]) -> SampleCtx<Lanes<LANES>> {
 
 /// Lanes whose state has left every physical bound stop with `Diverged` at time `t` (s).
 fn check_divergence(x: &[Lanes<LANES>; 7], failed: &mut [Option<SimError>], t: f64) {
+    // Every lane's Σ x² at once, summed in the order `diverged` sums a single run's.
+    let mut size = x[0] * x[0];
+    for v in &x[1..] {
+        size = size + *v * *v;
+    }
     for (l, f) in failed.iter_mut().enumerate() {
-        let xl: [f64; 7] = std::array::from_fn(|i| x[i].0[l]);
-        if f.is_none() && diverged(&xl) {
+        if f.is_none() && too_large(size.0[l]) {
             *f = Some(SimError::Diverged { t });
         }
     }
@@ -552,4 +556,43 @@ fn finish(
             Ok(a.finish())
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::step::diverged;
+
+    #[test]
+    fn the_lanes_divergence_check_is_a_single_runs() {
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            match seed % 23 {
+                0 => f64::NAN,
+                1 => f64::INFINITY,
+                2 => f64::NEG_INFINITY,
+                3 => 0.0,
+                // Near the bound: Σ x² around 1e12 over seven states.
+                4..=8 => ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 8e5,
+                _ => ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 10.0,
+            }
+        };
+        let mut hits = 0;
+        for _ in 0..2000 {
+            let x: [Lanes<LANES>; 7] =
+                std::array::from_fn(|_| Lanes(std::array::from_fn(|_| next())));
+            let mut failed: Vec<Option<SimError>> = vec![None; LANES];
+            check_divergence(&x, &mut failed, 1.5);
+            for (l, f) in failed.iter().enumerate() {
+                let xl: [f64; 7] = std::array::from_fn(|i| x[i].0[l]);
+                assert_eq!(f.is_some(), diverged(&xl), "lane {l}: {xl:?}");
+                hits += f.is_some() as usize;
+            }
+        }
+        // Both outcomes occur.
+        assert!(hits > 1000 && hits < 15000, "{hits}");
+    }
 }
