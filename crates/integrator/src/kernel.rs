@@ -292,11 +292,10 @@ mod tests {
 
     /// Numbers spread over many magnitudes and both signs, reproducibly.
     fn numbers(seed: &mut u64) -> f64 {
-        *seed ^= *seed << 13;
-        *seed ^= *seed >> 7;
-        *seed ^= *seed << 17;
-        let u = (*seed >> 11) as f64 / (1u64 << 53) as f64;
-        (u - 0.5) * 10f64.powi((*seed % 7) as i32 - 3)
+        let mut rng = crate::xorshift::Xorshift(*seed);
+        let b = rng.bits();
+        *seed = b;
+        crate::xorshift::Xorshift::centred(b) * 10f64.powi((b % 7) as i32 - 3)
     }
 
     #[test]

@@ -44,6 +44,8 @@ pub mod stops;
 mod weighted;
 mod window;
 mod wk_lanes;
+#[cfg(test)]
+mod xorshift;
 
 pub use engine::{simulate, Engine, LinearKernel, Recorder, RunReport, SliceRoad};
 pub use error::{RecordError, SimError};

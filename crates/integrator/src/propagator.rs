@@ -250,13 +250,10 @@ mod tests {
         // A dense, stiff, damped 7-state matrix with both inputs: the series-and-doubling
         // routes (12 terms at 1/4, and many at 1e−2 from dt/2^24) agree to rounding.
         let mut abar = Mat9::zeros();
-        let mut seed = 0x1234_5678_9abc_def1u64;
+        let mut rng = crate::xorshift::Xorshift(0x1234_5678_9abc_def1);
         for r in 0..NX {
             for k in 0..9 {
-                seed ^= seed << 13;
-                seed ^= seed >> 7;
-                seed ^= seed << 17;
-                abar[(r, k)] = ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 200.0;
+                abar[(r, k)] = rng.uniform() * 200.0;
             }
             abar[(r, r)] -= 900.0;
         }

@@ -110,16 +110,14 @@ mod tests {
     /// Every variant this CPU has gives the portable screen's bits, NaN and ±0 included.
     #[test]
     fn every_instruction_set_screens_as_the_portable_code() {
-        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut rng = crate::xorshift::Xorshift(0x9e37_79b9_7f4a_7c15);
         let mut next = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            match seed % 17 {
+            let b = rng.bits();
+            match b % 17 {
                 0 => f64::NAN,
                 1 => 0.0,
                 2 => -0.0,
-                _ => ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 4.0,
+                _ => crate::xorshift::Xorshift::centred(b) * 4.0,
             }
         };
         for _ in 0..500 {

@@ -565,19 +565,17 @@ mod tests {
 
     #[test]
     fn the_lanes_divergence_check_is_a_single_runs() {
-        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut rng = crate::xorshift::Xorshift(0x2545_f491_4f6c_dd1d);
         let mut next = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            match seed % 23 {
+            let b = rng.bits();
+            match b % 23 {
                 0 => f64::NAN,
                 1 => f64::INFINITY,
                 2 => f64::NEG_INFINITY,
                 3 => 0.0,
                 // Near the bound: Σ x² around 1e12 over seven states.
-                4..=8 => ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 8e5,
-                _ => ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 10.0,
+                4..=8 => crate::xorshift::Xorshift::centred(b) * 8e5,
+                _ => crate::xorshift::Xorshift::centred(b) * 10.0,
             }
         };
         let mut hits = 0;

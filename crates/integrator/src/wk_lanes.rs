@@ -279,13 +279,9 @@ mod tests {
     use hvrs_model::config::Method;
 
     /// Reproducible numbers in [−0.5, 0.5) from a seed (xorshift).
-    fn numbers(mut s: u64) -> impl FnMut() -> f64 {
-        move || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        }
+    fn numbers(s: u64) -> impl FnMut() -> f64 {
+        let mut rng = crate::xorshift::Xorshift(s);
+        move || rng.uniform()
     }
 
     fn variant_matches<K: WkLanes + crate::kernel::PaddedStep>() {
