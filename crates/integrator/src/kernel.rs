@@ -289,25 +289,24 @@ macro_rules! simd_dispatch {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::xorshift::Xorshift;
 
     /// Numbers spread over many magnitudes and both signs, reproducibly.
-    fn numbers(seed: &mut u64) -> f64 {
-        let mut rng = crate::xorshift::Xorshift(*seed);
+    fn numbers(rng: &mut Xorshift) -> f64 {
         let b = rng.bits();
-        *seed = b;
-        crate::xorshift::Xorshift::centred(b) * 10f64.powi((b % 7) as i32 - 3)
+        Xorshift::centred(b) * 10f64.powi((b % 7) as i32 - 3)
     }
 
     #[test]
     fn one_run_in_registers_and_batch_lanes_give_the_step_bits() {
-        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut rng = Xorshift(0x2545_f491_4f6c_dd1d);
         for _ in 0..200 {
             let mut cols: Cols<f64> = [[0.0; KR]; 9];
             for c in cols.iter_mut().flatten() {
-                *c = numbers(&mut seed);
+                *c = numbers(&mut rng);
             }
-            let x0: [f64; 7] = std::array::from_fn(|_| numbers(&mut seed));
-            let w = numbers(&mut seed);
+            let x0: [f64; 7] = std::array::from_fn(|_| numbers(&mut rng));
+            let w = numbers(&mut rng);
             let (mut xa, mut xb) = (x0, x0);
             let ya = step(&cols, &mut xa, w);
             let yb = step_one(&cols, &mut xb, w);
@@ -321,13 +320,13 @@ mod tests {
                         lc[j][r].0[l] = if l == 3 {
                             cols[j][r]
                         } else {
-                            numbers(&mut seed)
+                            numbers(&mut rng)
                         };
                     }
                 }
             }
             let mut lx: [Lanes<8>; 7] = std::array::from_fn(|i| {
-                let mut v = Lanes::splat(numbers(&mut seed));
+                let mut v = Lanes::splat(numbers(&mut rng));
                 v.0[3] = x0[i];
                 v
             });
@@ -360,14 +359,14 @@ mod tests {
             eprintln!("skipped: this CPU has no {name}; its step variant is not tested here");
             return;
         }
-        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut rng = Xorshift(0x9e37_79b9_7f4a_7c15);
         for _ in 0..200 {
             let mut cols: Cols<f64> = [[0.0; KR]; 9];
             for c in cols.iter_mut().flatten() {
-                *c = numbers(&mut seed);
+                *c = numbers(&mut rng);
             }
-            let x0: [f64; 7] = std::array::from_fn(|_| numbers(&mut seed));
-            let w = numbers(&mut seed);
+            let x0: [f64; 7] = std::array::from_fn(|_| numbers(&mut rng));
+            let w = numbers(&mut rng);
             let mut xa = x0;
             let ya = step(&cols, &mut xa, w);
             // Whatever the 8th entry holds on entry is ignored.
@@ -379,7 +378,7 @@ mod tests {
                 x0[4],
                 x0[5],
                 x0[6],
-                numbers(&mut seed),
+                numbers(&mut rng),
             ];
             // SAFETY: `available` said this CPU has the instruction set.
             let [f_d, f_r, rz] = unsafe { K::step(&cols, &mut xe, w) };
