@@ -28,12 +28,26 @@ fn unregister(p: &Path) {
     }
 }
 
-/// Removes every registered temporary file and folder.
+/// Removes every registered temporary file and folder. The main thread may still be writing
+/// into a staging folder: the folder is first renamed aside, so that no new file can appear
+/// under its name, and its removal is retried until it is gone.
 fn remove_temporary() {
     if let Ok(t) = TEMPORARY.lock() {
         for p in t.iter() {
             if p.is_dir() {
-                let _ = std::fs::remove_dir_all(p);
+                let mut aside = p.as_os_str().to_owned();
+                aside.push("-gone");
+                let aside = PathBuf::from(aside);
+                let target = if std::fs::rename(p, &aside).is_ok() {
+                    aside
+                } else {
+                    p.clone()
+                };
+                for _ in 0..100 {
+                    if std::fs::remove_dir_all(&target).is_ok() || !target.exists() {
+                        break;
+                    }
+                }
             } else {
                 let _ = std::fs::remove_file(p);
             }
@@ -166,9 +180,12 @@ impl AtomicFile {
             )));
         }
         let (dir, tmp) = temporary_name(path)?;
-        let file = File::create(&tmp)
-            .map_err(|e| CliError::input(io_msg(&dir, "cannot write in folder", &e)))?;
+        // Registered first: a signal between creating and registering would leave it.
         register(&tmp);
+        let file = File::create(&tmp).map_err(|e| {
+            unregister(&tmp);
+            CliError::input(io_msg(&dir, "cannot write in folder", &e))
+        })?;
         Ok(AtomicFile {
             tmp,
             path: path.to_path_buf(),
@@ -252,9 +269,12 @@ impl AtomicDir {
     /// Creates the temporary folder beside `path`.
     pub fn create(path: &Path) -> Result<AtomicDir, CliError> {
         let (_, tmp) = temporary_name(path)?;
-        std::fs::create_dir_all(&tmp)
-            .map_err(|e| CliError::input(io_msg(&tmp, "cannot create", &e)))?;
+        // Registered first, as a file.
         register(&tmp);
+        std::fs::create_dir_all(&tmp).map_err(|e| {
+            unregister(&tmp);
+            CliError::input(io_msg(&tmp, "cannot create", &e))
+        })?;
         Ok(AtomicDir {
             tmp,
             path: path.to_path_buf(),
