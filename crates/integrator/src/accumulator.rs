@@ -198,6 +198,19 @@ pub fn accumulate_wk<L: Lane>(s: &mut Sums<L>, a: L, window: &mut Window<L>) {
     s.wk_run_max = s.wk_run.max_abs(s.wk_run_max);
 }
 
+/// [`accumulate_wk`] with the window's slot for this sample given (`slot`: the square that
+/// leaves, replaced by this one): the same operations, for a loop over a run of slots.
+#[inline(always)]
+pub fn accumulate_wk_at<L: Lane>(s: &mut Sums<L>, a: L, slot: &mut L) {
+    let sq = a * a;
+    s.wk2 = a.fma(a, s.wk2);
+    s.wk4 = sq.fma(sq, s.wk4);
+    s.wk_peak = a.max_abs(s.wk_peak);
+    let old = std::mem::replace(slot, sq);
+    s.wk_run = (s.wk_run + sq) - old;
+    s.wk_run_max = s.wk_run.max_abs(s.wk_run_max);
+}
+
 /// The comfort metrics from the sums over `n` samples of `dt` s (ISO 2631-1): a_w, VDV =
 /// (Σ a_w⁴ dt)^¼, MTVV = √(max running mean square), crest factor = max |a_w| / a_w. Not
 /// computed (`on` false): NaN, never a number that looks measured.

@@ -3,15 +3,17 @@
 //! batched or alone, and on any instruction set.
 
 use hvrs_model::comfort::NF;
+use hvrs_model::config::Method;
 
 use crate::accumulator::Window;
-use crate::accumulator::{accumulate, accumulate_wk, passive_metrics, RunInfo, SampleCtx, Sums};
+use crate::accumulator::{accumulate, accumulate_wk_at, passive_metrics, RunInfo, SampleCtx, Sums};
 use crate::comfort::{at_rest, WkMode, WkStep};
 use crate::engine::LinearKernel;
 use crate::kernel::{step_blocked, Cols, PaddedStep, KR};
 use crate::lanes::{Lane, Lanes};
 use crate::metrics::Metrics;
 use crate::step::diverged;
+use crate::wk_basis::{lanes_need_free, superposed, BasisGen, WkBasis};
 use crate::wk_lanes::WkLanes;
 
 /// Configurations per batch: one AVX-512 register (two AVX2) per row; wider batches spill registers.
@@ -22,24 +24,27 @@ pub type LaneResult = Option<(Metrics, [f64; 7])>;
 
 /// Runs up to [`LANES`] kernels that share the damper layout over the same held inputs `w`
 /// from road height `z0`, counting samples from `warmup`. The W_k filter's own step follows
-/// the method, so kernels of mixed methods run as two batches.
+/// the method, so kernels of mixed methods run as two batches. `basis` is the road's shared
+/// W_k response ([`WkBasis`]), used where it is of this road's step and method; without it
+/// the batch makes its own, to the same bits.
 pub fn run_batch(
     kernels: &[LinearKernel],
     w: &[f64],
     z0: f64,
     warmup: u64,
     dt: f64,
+    basis: &[&WkBasis],
 ) -> Vec<LaneResult> {
     let n = kernels.len();
     if kernels.iter().all(|k| k.method == kernels[0].method) {
-        return run_same(kernels, w, z0, warmup, dt);
+        return run_same(kernels, w, z0, warmup, dt, basis);
     }
     let (same, other): (Vec<usize>, Vec<usize>) =
         (0..n).partition(|&i| kernels[i].method == kernels[0].method);
     let pick = |idx: &[usize]| idx.iter().map(|&i| kernels[i]).collect::<Vec<_>>();
     let (a, b) = (
-        run_same(&pick(&same), w, z0, warmup, dt),
-        run_same(&pick(&other), w, z0, warmup, dt),
+        run_same(&pick(&same), w, z0, warmup, dt, basis),
+        run_same(&pick(&other), w, z0, warmup, dt, basis),
     );
     let mut out = vec![None; n];
     for (i, r) in same.iter().zip(a).chain(other.iter().zip(b)) {
@@ -49,7 +54,7 @@ pub fn run_batch(
 }
 
 crate::simd_dispatch! {
-    fn run_same(kernels: &[LinearKernel], w: &[f64], z0: f64, warmup: u64, dt: f64) -> Vec<LaneResult> => run_batch_impl, with step
+    fn run_same(kernels: &[LinearKernel], w: &[f64], z0: f64, warmup: u64, dt: f64, basis: &[&WkBasis]) -> Vec<LaneResult> => run_batch_impl, with step
 }
 
 #[inline(always)]
@@ -59,6 +64,7 @@ fn run_batch_impl<K: WkLanes + PaddedStep>(
     z0: f64,
     warmup: u64,
     dt: f64,
+    basis: &[&WkBasis],
     _variant: K,
 ) -> Vec<LaneResult> {
     let n = kernels.len();
@@ -73,6 +79,7 @@ fn run_batch_impl<K: WkLanes + PaddedStep>(
         xw: [Lanes::splat(0.0); NF],
         g: [Lanes::splat(0.0); NF],
         wk_step: WkStep::standard(dt, kernels[0].method),
+        method: kernels[0].method,
         lower: kernels[0].lower,
         has_node: kernels[0].has_node,
     };
@@ -98,9 +105,9 @@ fn run_batch_impl<K: WkLanes + PaddedStep>(
     }
     let comfort = kernels.iter().any(|k| k.wk.is_some());
     let (sums, x) = if comfort {
-        lanes.run::<K, true>(w, z0, warmup, dt)
+        lanes.run::<K, true>(w, z0, warmup, dt, basis)
     } else {
-        lanes.run::<K, false>(w, z0, warmup, dt)
+        lanes.run::<K, false>(w, z0, warmup, dt, basis)
     };
     let counted = (w.len() - (warmup as usize).min(w.len())) as u64;
     (0..n)
@@ -131,16 +138,19 @@ struct BatchLanes {
     neg_fst: Lanes<LANES>,
     /// The road is transient: track the settling.
     settle: bool,
+    /// X_w per lane (the input column of the W_k filter's g).
     xw: [Lanes<LANES>; NF],
+    /// g at rest per lane.
     g: [Lanes<LANES>; NF],
     wk_step: WkStep,
+    method: Method,
     lower: usize,
     has_node: bool,
 }
 
 /// Steps per block: the vehicle pass stores each step's r·z, then the filter pass takes the
 /// block (two short loops keep their few live values in registers; one long loop spills).
-const BLOCK: usize = 256;
+const BLOCK: usize = crate::wk_basis::BASIS_BLOCK;
 
 impl BatchLanes {
     /// Every step over the inputs, the comfort sums taken when `WK`: the sums and the final
@@ -152,6 +162,7 @@ impl BatchLanes {
         z0: f64,
         warmup: u64,
         dt: f64,
+        basis: &[&WkBasis],
     ) -> (Sums<Lanes<LANES>>, [Lanes<LANES>; 7]) {
         // Locals, so that nothing the loop writes can alias what it reads.
         let cols = self.cols;
@@ -164,15 +175,24 @@ impl BatchLanes {
         let mut x = [Lanes::<LANES>::splat(0.0); 7];
         x[6] = Lanes::splat(z0);
         let mut sums = Sums::<Lanes<LANES>>::zero();
+        let free = lanes_need_free(&self.g);
         let mut filter = FilterPass {
-            g: self.g,
-            // 0 − X_w once for the run (the generic step computes it every step: the same bits).
+            // 0 − X_w once for the run.
             nxw: self.xw.map(|v| Lanes::splat(0.0) - v),
+            g0: self.g,
+            free,
+            stored: basis
+                .iter()
+                .copied()
+                .find(|b| b.of(w) && b.rows(dt, self.method, free, 0, w.len()).is_some()),
             step: self.wk_step,
+            dt,
+            method: self.method,
+            gen: BasisGen::new(),
             window: Window::new(dt),
-            w_prev: 0.0,
-            dw: [0.0; BLOCK],
-            a: [Lanes::splat(0.0); BLOCK],
+            next: 0,
+            r: [[0.0; NF]; BLOCK],
+            q: [[0.0; NF]; BLOCK],
         };
         let warm = (warmup as usize).min(w.len());
         let mut rz = [Lanes::<LANES>::splat(0.0); BLOCK];
@@ -203,22 +223,32 @@ impl BatchLanes {
     }
 }
 
-/// The W_k filter of a batch's lanes over blocks of steps (it depends on the vehicle only
-/// through r·z, and on the road through its steps Δw).
-struct FilterPass {
-    g: [Lanes<LANES>; NF],
+/// The W_k filter's share of a batch's a_w over blocks of steps, by superposition of the
+/// road's unit responses (a linear run never changes mode, so g is the road's alone): r·z +
+/// Σᵢ (−X_w)ᵢ R_i + Σᵢ g₀ᵢ Q_i per lane ([`superposed`]).
+struct FilterPass<'a> {
     /// 0 − X_w per lane.
     nxw: [Lanes<LANES>; NF],
+    /// g at rest per lane.
+    g0: [Lanes<LANES>; NF],
+    /// Some lane starts with g₀ ≠ 0 (the road starts off zero): the Q terms are needed.
+    free: bool,
+    /// The road's shared series, when it fits.
+    stored: Option<&'a WkBasis>,
     step: WkStep,
+    dt: f64,
+    method: Method,
+    /// Makes the series block by block when there is no shared one.
+    gen: BasisGen,
     window: Window<Lanes<LANES>>,
-    w_prev: f64,
-    /// A block's road input steps Δw, m/s (each block writes what it reads).
-    dw: [f64; BLOCK],
-    /// A block's a_w, m/s² (likewise).
-    a: [Lanes<LANES>; BLOCK],
+    /// The first step of the next block.
+    next: usize,
+    /// A block's R and Q rows when made here.
+    r: [[f64; NF]; BLOCK],
+    q: [[f64; NF]; BLOCK],
 }
 
-impl FilterPass {
+impl FilterPass<'_> {
     /// One block of inputs `w` with the vehicle's r·z per step; the steps from `from` on are
     /// counted (the earlier ones are warm-up).
     #[inline(always)]
@@ -230,17 +260,33 @@ impl FilterPass {
         sums: &mut Sums<Lanes<LANES>>,
     ) {
         let n = w.len();
-        for (d, &wn) in self.dw.iter_mut().zip(w) {
-            *d = wn - self.w_prev;
-            self.w_prev = wn;
-        }
-        // The filter over the whole block first (its state in registers), then the sums.
-        let (dw, a) = (&self.dw[..n], &mut self.a[..n]);
-        // SAFETY: K is the variant this copy of the loop is compiled for (`run_same`).
-        unsafe { K::block(&self.step, &mut self.g, &self.nxw, dw, &rz[..n], a) };
+        let first = self.next;
+        self.next += n;
+        let stored = self
+            .stored
+            .and_then(|b| b.rows(self.dt, self.method, self.free, first, n));
+        let (r, q) = match stored {
+            Some(rows) => rows,
+            None => {
+                let q = self.free.then_some(&mut self.q[..n]);
+                // SAFETY: K is the variant this copy of the loop is compiled for (`run_same`).
+                unsafe { self.gen.fill::<K>(&self.step, w, &mut self.r[..n], q) };
+                (&self.r[..n], self.free.then_some(&self.q[..n]))
+            }
+        };
+        let (nxw, g0) = (&self.nxw, &self.g0);
+        // a_w and its sums step by step over runs of the MTVV window's slots.
         let mut s = *sums;
-        for &ak in &self.a[from.min(n)..n] {
-            accumulate_wk(&mut s, ak, &mut self.window);
+        let mut k = from.min(n);
+        while k < n {
+            let ahead = self.window.ahead();
+            let m = ahead.len().min(n - k);
+            for (j, slot) in (k..k + m).zip(&mut ahead[..m]) {
+                let a = superposed(rz[j], nxw, &r[j], g0, q.map(|q| &q[j]));
+                accumulate_wk_at(&mut s, a, slot);
+            }
+            self.window.pushed(m);
+            k += m;
         }
         *sums = s;
     }

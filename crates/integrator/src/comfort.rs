@@ -17,6 +17,7 @@ use nalgebra::{Complex, SMatrix, SVector};
 
 use crate::complex_lu::{CLanes, ComplexLu};
 use crate::lanes::{Lane, Lanes};
+use crate::wk_basis::{needs_free, superposed, BasisOne};
 
 /// Size of the augmented system: z = (x, w, 1) and the filter states.
 const NA: usize = 9 + NF;
@@ -551,6 +552,41 @@ pub struct WkTrack {
     pub level: Option<WkLevel>,
     /// The MTVV's running window.
     pub window: crate::window::Window<f64>,
+    /// Until the run's first mode or damping change, a_w by superposition of the road's unit
+    /// responses (as a batch of linear runs takes it); None from that change on.
+    pub sup: Option<Box<Superposed>>,
+    /// g is kept up to date while superposed (false only for a run that cannot change mode
+    /// or damping, which needs only the superposition).
+    pub recurse: bool,
+}
+
+/// A run's a_w before its first mode or damping change ([`crate::wk_basis`]): its own unit
+/// responses, stepped with the road, and its input column and rest state.
+#[derive(Debug, Clone)]
+pub struct Superposed {
+    gen: BasisOne,
+    /// 0 − X_w of the mode the run starts in.
+    pub nxw: [f64; NF],
+    /// g at rest.
+    pub g0: [f64; NF],
+    /// g₀ ≠ 0: the free responses are needed.
+    pub free: bool,
+    /// This step's R(k) and Q(k).
+    r: [f64; NF],
+    q: [f64; NF],
+}
+
+impl Superposed {
+    fn new(xw: &[f64; NF], g0: &[f64; NF]) -> Box<Superposed> {
+        Box::new(Superposed {
+            gen: BasisOne::new(),
+            nxw: xw.map(|v| 0.0 - v),
+            g0: *g0,
+            free: needs_free(g0),
+            r: [0.0; NF],
+            q: [0.0; NF],
+        })
+    }
 }
 
 impl WkTrack {
@@ -573,26 +609,52 @@ impl WkTrack {
             xw: mode.input_column(),
             level: None,
             window: crate::window::Window::new(dt),
+            sup: Some(Superposed::new(&mode.input_column(), &at_rest(mode, x0))),
+            recurse: true,
         }
     }
 
     /// The step's start with road input w (m/s).
     #[inline(always)]
     pub fn enter(&mut self, w: f64) {
-        enter(&mut self.g, &self.xw, w - self.w_prev);
+        if self.recurse || self.sup.is_none() {
+            enter(&mut self.g, &self.xw, w - self.w_prev);
+        }
         self.w_prev = w;
+        if let Some(s) = self.sup.as_deref_mut() {
+            (s.r, s.q) = s.gen.enter(&self.step, w, s.free);
+        }
+    }
+
+    /// Leaves the superposition (a mode or damping change comes): g from the unit filters
+    /// where it was not kept.
+    fn unsuperpose(&mut self) {
+        if let Some(s) = self.sup.take() {
+            if !self.recurse {
+                self.g = s.gen.state(&s.nxw, &s.g0, s.free);
+                self.recurse = true;
+            }
+        }
     }
 
     /// a_w at the step's start from the kernel's r·z.
     #[inline(always)]
     pub fn weighted(&self, rz: f64) -> f64 {
-        self.step.output(&self.g) + rz
+        match self.sup.as_deref() {
+            Some(s) => superposed(rz, &s.nxw, &s.r, &s.g0, s.free.then_some(&s.q)),
+            None => self.step.output(&self.g) + rz,
+        }
     }
 
     /// The free filter over the whole step (after any switch inside it).
     #[inline(always)]
     pub fn advance(&mut self) {
-        self.step.advance(&mut self.g);
+        if self.recurse || self.sup.is_none() {
+            self.step.advance(&mut self.g);
+        }
+        if let Some(s) = self.sup.as_deref_mut() {
+            s.gen.advance(&self.step, s.free);
+        }
     }
 
     /// A new mode or damping (X `to`, its mode and slot `key`) at τ (s) into the step, from
@@ -607,6 +669,7 @@ impl WkTrack {
         dv_s: f64,
         tau: f64,
     ) {
+        self.unsuperpose();
         rebase(
             &mut self.g,
             &self.filter,
@@ -630,6 +693,7 @@ impl WkTrack {
         self.mode = x;
         self.xw = start.xw;
         self.level = Some(*start);
+        self.sup = Some(Superposed::new(&self.xw, &self.g));
     }
 
     /// A new duty level from the family at the step's start (z unchanged); a run on family
@@ -647,6 +711,7 @@ impl WkTrack {
             return;
         }
         if let Some(from) = self.level {
+            self.unsuperpose();
             fam.shift(&from, to, z, &mut self.g);
             self.level = Some(*to);
             self.xw = to.xw;
@@ -709,6 +774,51 @@ mod tests {
         (0..n)
             .map(|k| ((k * 7919 % 23) as f64 - 11.0) * 0.02)
             .collect()
+    }
+
+    #[test]
+    fn a_track_that_kept_no_g_recovers_it_from_its_unit_filters() {
+        // Two tracks from a raised road (g₀ ≠ 0): one keeps g as it goes, one only the
+        // superposition. Both give the same a_w bits; leaving the superposition, the second
+        // rebuilds g from its unit filters, to rounding of the first's.
+        use hvrs_model::plant::Plant;
+        use hvrs_model::{presets, Config};
+        let cfg = Config::from_raw(&presets::preset("paper-bench").expect("preset")).expect("cfg");
+        let plant = Plant::new(&cfg);
+        let sys = plant.mode_system(Mode::Free, cfg.absorber.c_s());
+        let wk = WkMode::new(&sys.abar, &sys.body_acc, &WkFilter::new()).expect("X");
+        let mut x0 = [0.0; 7];
+        x0[ZR] = 0.04;
+        for method in [Method::Exact, Method::Rk4] {
+            let mut kept = WkTrack::new(cfg.sim.dt, method, &wk, (Mode::Free, 0), &x0);
+            let mut lean = kept.clone();
+            lean.recurse = false;
+            for (k, w) in inputs(700).into_iter().enumerate() {
+                kept.enter(w);
+                lean.enter(w);
+                assert_eq!(kept.weighted(0.25).to_bits(), lean.weighted(0.25).to_bits());
+                if k == 500 {
+                    break;
+                }
+                kept.advance();
+                lean.advance();
+            }
+            let g = kept.g;
+            lean.unsuperpose();
+            assert!(lean.recurse && lean.sup.is_none());
+            let size = g.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            for i in 0..NF {
+                assert!(
+                    (lean.g[i] - g[i]).abs() <= 1e-12 * size,
+                    "{method:?} g{i}: {} vs {}",
+                    lean.g[i],
+                    g[i]
+                );
+            }
+            // From there on, the same filter as the kept track's.
+            kept.unsuperpose();
+            assert_eq!(kept.g, g, "a kept g is not rebuilt");
+        }
     }
 
     #[test]

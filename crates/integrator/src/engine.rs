@@ -240,7 +240,10 @@ impl Engine {
         let mut xa: [f64; 7] = x.into();
         let mut cur = self.modes.current(mode, slot);
         if self.modes.comfort() {
-            acc.wk = Some(Box::new(self.start_wk(&cur, family, &xa)));
+            let mut wk = self.start_wk(&cur, family, &xa);
+            // A run that can change neither mode nor damping needs only the superposition.
+            wk.recurse = self.has_events || active || audit.is_some();
+            acc.wk = Some(Box::new(wk));
         }
         for n in 0..sim.steps {
             let t = n as f64 * dt;

@@ -43,6 +43,7 @@ mod step;
 pub mod stops;
 mod weighted;
 mod window;
+mod wk_basis;
 mod wk_lanes;
 #[cfg(test)]
 mod xorshift;
@@ -52,3 +53,4 @@ pub use error::{RecordError, SimError};
 pub use events::MAX_EVENTS_PER_STEP;
 pub use metrics::{EnergyAudit, Metric, MetricDef, Metrics, METRICS};
 pub use sample::{Sample, SeriesDef, SERIES, SERIES_COLUMNS};
+pub use wk_basis::WkBasis;

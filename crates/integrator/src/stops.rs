@@ -24,6 +24,7 @@ use crate::metrics::Metrics;
 use crate::modes::ModeEntry;
 use crate::screen_lanes::ScreenLanes;
 use crate::step::{check_due, shared_input, too_large};
+use crate::wk_basis::{superposed, BasisOne};
 use crate::wk_lanes::WkLanes;
 
 /// Configurations per batch (one AVX-512 register per kernel row).
@@ -175,6 +176,9 @@ fn run_batch_impl<K: WkLanes + ScreenLanes + PaddedStep>(
         wk_in(&mut runs.g, &mut k.nxw, l, a);
     }
     let wk_step = WkStep::standard(dt, sim.method);
+    // Lanes whose a_w is still the superposition of the road's unit responses (no mode
+    // change yet), as their single runs take it.
+    let mut sup = LaneSuperposition::new(&runs.acc);
     let mut ctx = sample_ctx(engines);
     let mut window = Window::<Lanes<LANES>>::new(dt);
     let any_comfort = comfort.iter().any(|&c| c);
@@ -195,6 +199,7 @@ fn run_batch_impl<K: WkLanes + ScreenLanes + PaddedStep>(
             // SAFETY: K is the variant this copy of the loop is compiled for (`run_batch`).
             unsafe { K::enter(&mut runs.g, &k.nxw, wn - w_prev) };
             w_prev = wn;
+            sup.enter(&wk_step, wn);
         }
         // SAFETY: as above.
         let start = unsafe { screen::<K>(&k.rows, used, &x, wn, false) } & runs.live;
@@ -207,6 +212,7 @@ fn run_batch_impl<K: WkLanes + ScreenLanes + PaddedStep>(
             };
             runs.settle_at_start(engines, &mut k.nxw, start, &mut x, at);
             flags.refresh(start, &runs.mode, &l_h, &runs.acc);
+            sup.refresh(start, &runs.acc);
             dirty |= start;
         }
         // As a single run: the screen above used the rows of the mode the lane was in, and a
@@ -228,7 +234,7 @@ fn run_batch_impl<K: WkLanes + ScreenLanes + PaddedStep>(
             if any_comfort {
                 // SAFETY: as above.
                 let a = unsafe { K::output(&wk_step, &runs.g, y[3]) };
-                accumulate_wk(&mut sums, a, &mut window);
+                accumulate_wk(&mut sums, sup.weighted(a, y[3]), &mut window);
             }
             flags.count(&before, &runs.mode, &mut runs.acc);
         }
@@ -240,6 +246,7 @@ fn run_batch_impl<K: WkLanes + ScreenLanes + PaddedStep>(
         if end != 0 {
             runs.advance_through_events(engines, &mut k.nxw, end, &mut x, &before, (wn, t, dt));
             flags.refresh(end, &runs.mode, &l_h, &runs.acc);
+            sup.refresh(end, &runs.acc);
             dirty = end;
         }
         if any_comfort {
@@ -260,6 +267,80 @@ fn run_batch_impl<K: WkLanes + ScreenLanes + PaddedStep>(
         counted,
         sim.steps as f64 * dt,
     )
+}
+
+/// The lanes whose a_w is still by superposition ([`crate::wk_basis`]): their input columns
+/// and rest states from their runs' tracks, and the unit responses, stepped while any lane
+/// needs them.
+struct LaneSuperposition {
+    /// Bit l: lane l's track is still superposed.
+    mask: u8,
+    nxw: [Lanes<LANES>; NF],
+    g0: [Lanes<LANES>; NF],
+    free: bool,
+    gen: BasisOne,
+    r: [f64; NF],
+    q: [f64; NF],
+}
+
+impl LaneSuperposition {
+    fn new(acc: &[Accumulator]) -> LaneSuperposition {
+        let zero = Lanes::<LANES>::splat(0.0);
+        let mut s = LaneSuperposition {
+            mask: 0,
+            nxw: [zero; NF],
+            g0: [zero; NF],
+            free: false,
+            gen: BasisOne::new(),
+            r: [0.0; NF],
+            q: [0.0; NF],
+        };
+        for (l, a) in acc.iter().enumerate().take(LANES) {
+            if let Some(p) = a.wk.as_deref().and_then(|w| w.sup.as_deref()) {
+                s.mask |= 1 << l;
+                for i in 0..NF {
+                    s.nxw[i].0[l] = p.nxw[i];
+                    s.g0[i].0[l] = p.g0[i];
+                }
+                s.free |= p.free;
+            }
+        }
+        s
+    }
+
+    /// The step's start with road input `wn` (m/s).
+    #[inline(always)]
+    fn enter(&mut self, step: &WkStep, wn: f64) {
+        if self.mask != 0 {
+            (self.r, self.q) = self.gen.enter(step, wn, self.free);
+            self.gen.advance(step, self.free);
+        }
+    }
+
+    /// The lanes in `changed` whose runs have left the superposition since.
+    fn refresh(&mut self, changed: u8, acc: &[Accumulator]) {
+        for l in lanes_of(changed & self.mask) {
+            if acc[l].wk.as_deref().is_none_or(|w| w.sup.is_none()) {
+                self.mask &= !(1 << l);
+            }
+        }
+    }
+
+    /// a_w per lane: `filtered` (from the lanes' g) where a lane has left the superposition,
+    /// the superposition with the kernel's r·z `rz` where not.
+    #[inline(always)]
+    fn weighted(&self, filtered: Lanes<LANES>, rz: Lanes<LANES>) -> Lanes<LANES> {
+        if self.mask == 0 {
+            return filtered;
+        }
+        let q = self.free.then_some(&self.q);
+        let s = superposed(rz, &self.nxw, &self.r, &self.g0, q);
+        let mut a = filtered;
+        for l in lanes_of(self.mask) {
+            a.0[l] = s.0[l];
+        }
+        a
+    }
 }
 
 /// Event rows the batch screens: the most events any mode of its engines has.

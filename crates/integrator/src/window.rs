@@ -34,6 +34,21 @@ impl<L: Lane> Window<L> {
         }
         old
     }
+
+    /// The slots the next pushes go to, in order, up to the buffer's end (at least one).
+    #[inline(always)]
+    pub fn ahead(&mut self) -> &mut [L] {
+        &mut self.buf[self.pos..]
+    }
+
+    /// Marks the first `m` slots of [`Window::ahead`] as pushed.
+    #[inline(always)]
+    pub fn pushed(&mut self, m: usize) {
+        self.pos += m;
+        if self.pos >= self.buf.len() {
+            self.pos = 0;
+        }
+    }
 }
 
 /// Samples in the MTVV's window (τ = 1 s) at step dt, at most 10⁷.

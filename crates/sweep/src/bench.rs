@@ -88,8 +88,12 @@ impl LinearBatched {
 impl Workload for LinearBatched {
     fn run(&self) {
         let (w, z0) = self.road.inputs();
+        // The road's W_k responses are made within the timed work, as a sweep makes them.
+        let method = self.kernels[0].method;
+        let basis = hvrs_integrator::WkBasis::new(w, self.dt, method, z0 != 0.0);
+        let bases: Vec<_> = basis.iter().collect();
         self.kernels.par_chunks(LANES).for_each(|part| {
-            std::hint::black_box(run_batch(part, w, z0, 0, self.dt));
+            std::hint::black_box(run_batch(part, w, z0, 0, self.dt, &bases));
         });
     }
     fn units(&self) -> u64 {

@@ -5,11 +5,12 @@
 use std::ops::Range;
 
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::OnceLock;
 
 use hvrs_integrator::batch::{run_batch, LANES};
 use hvrs_integrator::lyapunov::stationary_rms;
-use hvrs_integrator::{Engine, LinearKernel, Metrics, SimError, SliceRoad};
-use hvrs_model::config::{Config, RoadSpec};
+use hvrs_integrator::{Engine, LinearKernel, Metrics, SimError, SliceRoad, WkBasis};
+use hvrs_model::config::{Config, Method, RoadSpec};
 use hvrs_model::road;
 
 use crate::spec::{Analysis, Sweep};
@@ -37,6 +38,9 @@ pub struct SharedRoad {
     steps: u64,
     inputs: Vec<f64>,
     z0: f64,
+    /// The W_k filter's unit responses to this road, per method (exact, RK4), made on first
+    /// use; None where too long to keep (batches then make their own).
+    basis: [OnceLock<Option<WkBasis>>; 2],
 }
 
 impl SharedRoad {
@@ -59,7 +63,30 @@ impl SharedRoad {
             steps: cfg.sim.steps,
             inputs,
             z0,
+            basis: [OnceLock::new(), OnceLock::new()],
         })
+    }
+
+    /// The road's W_k unit responses for `method` (with the free ones when it starts off zero).
+    pub fn basis(&self, method: Method) -> Option<&WkBasis> {
+        let slot = match method {
+            Method::Exact => 0,
+            Method::Rk4 => 1,
+        };
+        self.basis[slot]
+            .get_or_init(|| WkBasis::new(&self.inputs, self.dt, method, self.z0 != 0.0))
+            .as_ref()
+    }
+
+    /// The bases a batch of `kernels` may use.
+    pub fn bases_for(&self, kernels: &[LinearKernel]) -> Vec<&WkBasis> {
+        let mut out = Vec::new();
+        for m in [Method::Exact, Method::Rk4] {
+            if kernels.iter().any(|k| k.method == m && k.wk.is_some()) {
+                out.extend(self.basis(m));
+            }
+        }
+        out
     }
 
     /// The held inputs and the initial road height.
@@ -280,7 +307,8 @@ impl Batches {
         for group in linear.chunk_by(|a, b| a.1.lower == b.1.lower && a.2 == b.2) {
             for part in group.chunks(LANES).filter(|_| go()) {
                 let kernels: Vec<LinearKernel> = part.iter().map(|p| p.1).collect();
-                let results = run_batch(&kernels, &s.inputs, s.z0, part[0].2, part[0].3);
+                let bases = s.bases_for(&kernels);
+                let results = run_batch(&kernels, &s.inputs, s.z0, part[0].2, part[0].3, &bases);
                 for ((pos, _, _, _), res) in part.iter().zip(results) {
                     let t = s.dt * s.steps as f64;
                     let res = res.map(|(m, _)| m).ok_or(SimError::Diverged { t });

@@ -210,3 +210,75 @@ fn comfort_off_reports_no_number() {
     assert_eq!(m.rms_body_acc.to_bits(), on.rms_body_acc.to_bits());
     assert_eq!(m.impacts, on.impacts);
 }
+
+#[test]
+fn a_w_by_superposition_follows_the_direct_form_from_a_raised_road_and_batches_to_its_bits() {
+    // A linear run's a_w is the superposition of the road's unit responses: R through the
+    // input column and, from a road that starts off zero (g₀ ≠ 0), Q from the rest state. The
+    // direct form of the augmented system (f at rest, driven by the recorded state) checks
+    // both; dropping Q would miss the start's transient by far more than the bound.
+    let c = cfg(
+        "paper-bench",
+        &[("l_h", "inf"), ("t_end", "3"), ("t_warmup", "0")],
+    );
+    let w = road_inputs(&c);
+    let z0 = 0.05;
+    let mut e = Engine::new(&c).expect("engine");
+    let mut samples = vec![];
+    let mut rec = |s: &hvrs_integrator::Sample| {
+        samples.push(*s);
+        Ok(())
+    };
+    let mut road = hvrs_integrator::SliceRoad::new(&w, z0);
+    let single = e.run(&mut road, Some(&mut rec), 1).expect("run").metrics;
+    let p = Plant::new(&c);
+    let sys = p.mode_system(Mode::Free, c.absorber.c_s());
+    let filter = WkFilter::new();
+    let g = coupling(&sys.abar, &sys.body_acc, &filter, c.sim.dt, Method::Exact);
+    let step = WkStep::new(&filter, c.sim.dt, Method::Exact);
+    let mut f = [0.0; NF];
+    let (mut worst, mut size, mut early) = (0.0f64, 0.0f64, 0.0f64);
+    for (k, (s, &wn)) in samples.iter().zip(&w).enumerate() {
+        let a = step.output(&f);
+        worst = worst.max((a - s.body_acc_wk).abs());
+        size = size.max(a.abs());
+        if k < 200 {
+            early = early.max(a.abs());
+        }
+        let x: [f64; 7] = std::array::from_fn(|i| s.x[i]);
+        step.direct(&g, &mut f, &x, wn);
+    }
+    assert!(worst <= 1e-10 * size, "a_w: {worst:e} of {size:e}");
+    assert!(
+        early > 1e-3 * size,
+        "the raised start must excite the filter: {early:e}"
+    );
+    // The batch takes the same superposition, with the road's shared series or its own.
+    // Lane 0 is the run above; the others differ in k_h.
+    let mut engines: Vec<Engine> = (0..3)
+        .map(|i| {
+            let k_h = format!("{}", 20000.0 + 5000.0 * i as f64);
+            let mut sets = vec![("l_h", "inf"), ("t_end", "3"), ("t_warmup", "0")];
+            if i > 0 {
+                sets.push(("k_h", &k_h));
+            }
+            Engine::new(&cfg("paper-bench", &sets)).expect("engine")
+        })
+        .collect();
+    let kernels: Vec<_> = engines
+        .iter_mut()
+        .map(|e| e.linear_kernel().expect("linear"))
+        .collect();
+    let basis = hvrs_integrator::WkBasis::new(&w, c.sim.dt, Method::Exact, true).expect("fits");
+    let dt = c.sim.dt;
+    let shared = hvrs_integrator::batch::run_batch(&kernels, &w, z0, 0, dt, &[&basis]);
+    let own = hvrs_integrator::batch::run_batch(&kernels, &w, z0, 0, dt, &[]);
+    for (l, e) in engines.iter_mut().enumerate() {
+        let mut road = hvrs_integrator::SliceRoad::new(&w, z0);
+        let alone = e.run(&mut road, None, 1).expect("run").metrics;
+        let (a, b) = (shared[l].expect("finite").0, own[l].expect("finite").0);
+        assert_eq!(a, alone, "lane {l}, shared series");
+        assert_eq!(b, alone, "lane {l}, the batch's own series");
+    }
+    assert_eq!(shared[0].expect("finite").0, single);
+}
