@@ -281,9 +281,20 @@ impl FilterPass<'_> {
         while k < n {
             let ahead = self.window.ahead();
             let m = ahead.len().min(n - k);
-            for (j, slot) in (k..k + m).zip(&mut ahead[..m]) {
-                let a = superposed(rz[j], nxw, &r[j], g0, q.map(|q| &q[j]));
-                accumulate_wk_at(&mut s, a, slot);
+            let (rz, r) = (&rz[k..k + m], &r[k..k + m]);
+            match q {
+                // One loop each, with no test inside (most roads start at zero: no Q).
+                None => {
+                    for ((&z, rk), slot) in rz.iter().zip(r).zip(&mut ahead[..m]) {
+                        accumulate_wk_at(&mut s, superposed(z, nxw, rk, g0, None), slot);
+                    }
+                }
+                Some(q) => {
+                    let q = &q[k..k + m];
+                    for (((&z, rk), qk), slot) in rz.iter().zip(r).zip(q).zip(&mut ahead[..m]) {
+                        accumulate_wk_at(&mut s, superposed(z, nxw, rk, g0, Some(qk)), slot);
+                    }
+                }
             }
             self.window.pushed(m);
             k += m;
