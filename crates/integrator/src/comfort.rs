@@ -577,9 +577,9 @@ pub struct Superposed {
 }
 
 impl Superposed {
-    fn new(xw: &[f64; NF], g0: &[f64; NF]) -> Box<Superposed> {
+    fn new(step: &WkStep, xw: &[f64; NF], g0: &[f64; NF]) -> Box<Superposed> {
         Box::new(Superposed {
-            gen: BasisOne::new(),
+            gen: BasisOne::new(step),
             nxw: xw.map(|v| 0.0 - v),
             g0: *g0,
             free: needs_free(g0),
@@ -599,17 +599,22 @@ impl WkTrack {
         x0: &[f64; 7],
     ) -> WkTrack {
         let filter = filter();
+        let step = WkStep::standard(dt, method);
         WkTrack {
             g: at_rest(mode, x0),
             w_prev: 0.0,
-            step: WkStep::standard(dt, method),
+            step,
             filter,
             mode: *mode,
             key,
             xw: mode.input_column(),
             level: None,
             window: crate::window::Window::new(dt),
-            sup: Some(Superposed::new(&mode.input_column(), &at_rest(mode, x0))),
+            sup: Some(Superposed::new(
+                &step,
+                &mode.input_column(),
+                &at_rest(mode, x0),
+            )),
             recurse: true,
         }
     }
@@ -622,7 +627,7 @@ impl WkTrack {
         }
         self.w_prev = w;
         if let Some(s) = self.sup.as_deref_mut() {
-            (s.r, s.q) = s.gen.enter(&self.step, w, s.free);
+            (s.r, s.q) = s.gen.enter(w, s.free);
         }
     }
 
@@ -653,7 +658,7 @@ impl WkTrack {
             self.step.advance(&mut self.g);
         }
         if let Some(s) = self.sup.as_deref_mut() {
-            s.gen.advance(&self.step, s.free);
+            s.gen.advance(s.free);
         }
     }
 
@@ -693,7 +698,7 @@ impl WkTrack {
         self.mode = x;
         self.xw = start.xw;
         self.level = Some(*start);
-        self.sup = Some(Superposed::new(&self.xw, &self.g));
+        self.sup = Some(Superposed::new(&self.step, &self.xw, &self.g));
     }
 
     /// A new duty level from the family at the step's start (z unchanged); a run on family

@@ -178,7 +178,7 @@ fn run_batch_impl<K: WkLanes + ScreenLanes + PaddedStep>(
     let wk_step = WkStep::standard(dt, sim.method);
     // Lanes whose a_w is still the superposition of the road's unit responses (no mode
     // change yet), as their single runs take it.
-    let mut sup = LaneSuperposition::new(&runs.acc);
+    let mut sup = LaneSuperposition::new(&runs.acc, &wk_step);
     let mut ctx = sample_ctx(engines);
     let mut window = Window::<Lanes<LANES>>::new(dt);
     let any_comfort = comfort.iter().any(|&c| c);
@@ -199,7 +199,7 @@ fn run_batch_impl<K: WkLanes + ScreenLanes + PaddedStep>(
             // SAFETY: K is the variant this copy of the loop is compiled for (`run_batch`).
             unsafe { K::enter(&mut runs.g, &k.nxw, wn - w_prev) };
             w_prev = wn;
-            sup.enter(&wk_step, wn);
+            sup.enter(wn);
         }
         // SAFETY: as above.
         let start = unsafe { screen::<K>(&k.rows, used, &x, wn, false) } & runs.live;
@@ -284,14 +284,14 @@ struct LaneSuperposition {
 }
 
 impl LaneSuperposition {
-    fn new(acc: &[Accumulator]) -> LaneSuperposition {
+    fn new(acc: &[Accumulator], step: &WkStep) -> LaneSuperposition {
         let zero = Lanes::<LANES>::splat(0.0);
         let mut s = LaneSuperposition {
             mask: 0,
             nxw: [zero; NF],
             g0: [zero; NF],
             free: false,
-            gen: BasisOne::new(),
+            gen: BasisOne::new(step),
             r: [0.0; NF],
             q: [0.0; NF],
         };
@@ -310,10 +310,10 @@ impl LaneSuperposition {
 
     /// The step's start with road input `wn` (m/s).
     #[inline(always)]
-    fn enter(&mut self, step: &WkStep, wn: f64) {
+    fn enter(&mut self, wn: f64) {
         if self.mask != 0 {
-            (self.r, self.q) = self.gen.enter(step, wn, self.free);
-            self.gen.advance(step, self.free);
+            (self.r, self.q) = self.gen.enter(wn, self.free);
+            self.gen.advance(self.free);
         }
     }
 

@@ -121,33 +121,44 @@ impl BasisGen {
 /// [`BasisGen`] one step at a time, for a single run (and a batch of event lanes). A unit
 /// filter's states outside its own 2×2 block stay +0 in [`BasisGen::fill`] (their inputs are
 /// zero, and +0 plus a zero is +0), and a +0 term changes no fused sum, so each unit filter
-/// keeps only its block's two states: ten operations per unit filter and step instead of the
-/// full filter's forty, to the same bits (tested).
+/// keeps only its block's two states, side by side over the eight unit filters: eleven lane
+/// operations per step instead of the full filter's forty-one, to the same bits (tested).
 #[derive(Debug, Clone)]
 pub struct BasisOne {
-    /// Lane i's own block states (g_b, g_{b+1}), b = 2⌊i/2⌋, driven through e_i.
-    r: [[f64; 2]; NF],
+    /// Unit filter i's own block states (g_b, g_{b+1}) in lane i, b = 2⌊i/2⌋, driven
+    /// through e_i.
+    r: [L8; 2],
     /// The free filters' block states, from g = e_i.
-    q: [[f64; 2]; NF],
+    q: [L8; 2],
+    /// Lane i: 1 where state b + j is the unit filter's input (i = b + j), else 0.
+    unit: [L8; 2],
+    /// Lane i: C and the rows of E_f of its block (c_b, c_{b+1}; E_{b+j} = (e0, e1)).
+    c: [L8; 2],
+    e: [[L8; 2]; 2],
     w_prev: f64,
 }
 
-impl Default for BasisOne {
-    fn default() -> Self {
-        Self::new()
-    }
-}
-
 impl BasisOne {
-    /// At rest before the first input, as [`BasisGen::new`].
-    pub fn new() -> BasisOne {
-        let mut q = [[0.0; 2]; NF];
-        for (i, g) in q.iter_mut().enumerate() {
-            g[i % 2] = 1.0;
-        }
+    /// At rest before the first input, as [`BasisGen::new`], for the filter's `step`.
+    pub fn new(step: &WkStep) -> BasisOne {
+        let lanes = |f: &dyn Fn(usize) -> f64| Lanes(std::array::from_fn(f));
+        let unit = [
+            lanes(&|i| (i % 2 == 0) as u8 as f64),
+            lanes(&|i| (i % 2 == 1) as u8 as f64),
+        ];
+        let b = |i: usize| 2 * (i / 2);
         BasisOne {
-            r: [[0.0; 2]; NF],
-            q,
+            r: [L8::splat(0.0); 2],
+            q: unit,
+            unit,
+            c: [lanes(&|i| step.c[b(i)]), lanes(&|i| step.c[b(i) + 1])],
+            e: [
+                [lanes(&|i| step.e[b(i)][0]), lanes(&|i| step.e[b(i)][1])],
+                [
+                    lanes(&|i| step.e[b(i) + 1][0]),
+                    lanes(&|i| step.e[b(i) + 1][1]),
+                ],
+            ],
             w_prev: 0.0,
         }
     }
@@ -156,34 +167,35 @@ impl BasisOne {
     /// a caller that asks for Q must ask from the first step on. [`BasisOne::advance`] ends
     /// the step.
     #[inline(always)]
-    pub fn enter(&mut self, step: &WkStep, w: f64, free: bool) -> ([f64; NF], [f64; NF]) {
-        let dw = w - self.w_prev;
+    pub fn enter(&mut self, w: f64, free: bool) -> ([f64; NF], [f64; NF]) {
+        let dw = L8::splat(w - self.w_prev);
         self.w_prev = w;
-        let (mut r, mut q) = ([0.0; NF], [0.0; NF]);
-        for i in 0..NF {
-            let g = &mut self.r[i];
-            // `enter`: the unit column's one entry (1 × Δw + g, fused as the lanes do it).
-            g[i % 2] = 1.0f64.mul_add(dw, g[i % 2]);
-            r[i] = block_output(step, 2 * (i / 2), g);
+        // `enter` with the unit column (1 × Δw + g on its entry, 0 × Δw + g on the other).
+        for j in 0..2 {
+            self.r[j] = self.unit[j].fma(dw, self.r[j]);
         }
-        if free {
-            for (i, (qi, g)) in q.iter_mut().zip(&self.q).enumerate() {
-                *qi = block_output(step, 2 * (i / 2), g);
-            }
-        }
+        let r = self.output(&self.r).0;
+        let q = if free {
+            self.output(&self.q).0
+        } else {
+            [0.0; NF]
+        };
         (r, q)
     }
 
-    /// The free filters over the whole step.
+    /// `WkLanes::output` of the unit filters with r·z = 0: the fused chain from +0 over
+    /// their blocks.
     #[inline(always)]
-    pub fn advance(&mut self, step: &WkStep, free: bool) {
-        for i in 0..NF {
-            block_advance(step, 2 * (i / 2), &mut self.r[i]);
-        }
+    fn output(&self, g: &[L8; 2]) -> L8 {
+        self.c[1].fma(g[1], self.c[0].fma(g[0], L8::splat(0.0))) + L8::splat(0.0)
+    }
+
+    /// The unit filters over the whole step: g ← g + (E₀ g_b + E₁ g_{b+1}).
+    #[inline(always)]
+    pub fn advance(&mut self, free: bool) {
+        block_advance(&self.e, &mut self.r);
         if free {
-            for i in 0..NF {
-                block_advance(step, 2 * (i / 2), &mut self.q[i]);
-            }
+            block_advance(&self.e, &mut self.q);
         }
     }
 
@@ -192,28 +204,22 @@ impl BasisOne {
     pub fn state(&self, nxw: &[f64; NF], g0: &[f64; NF], free: bool) -> [f64; NF] {
         std::array::from_fn(|s| {
             let (b, j) = (2 * (s / 2), s % 2);
-            let mut v = nxw[b] * self.r[b][j] + nxw[b + 1] * self.r[b + 1][j];
+            let (r, q) = (&self.r[j].0, &self.q[j].0);
+            let mut v = nxw[b] * r[b] + nxw[b + 1] * r[b + 1];
             if free {
-                v += g0[b] * self.q[b][j] + g0[b + 1] * self.q[b + 1][j];
+                v += g0[b] * q[b] + g0[b + 1] * q[b + 1];
             }
             v
         })
     }
 }
 
-/// `WkLanes::output` of a unit filter with r·z = 0: the fused chain from +0 over its block.
+/// `WkLanes::advance` of the unit filters' blocks: g ← g + (E₀ g_b + E₁ g_{b+1}).
 #[inline(always)]
-fn block_output(step: &WkStep, b: usize, g: &[f64; 2]) -> f64 {
-    step.c[b + 1].mul_add(g[1], step.c[b].mul_add(g[0], 0.0)) + 0.0
-}
-
-/// `WkLanes::advance` of a block: g ← g + (E₀ g_b + E₁ g_{b+1}).
-#[inline(always)]
-fn block_advance(step: &WkStep, b: usize, g: &mut [f64; 2]) {
+fn block_advance(e: &[[L8; 2]; 2], g: &mut [L8; 2]) {
     let g0 = *g;
     for j in 0..2 {
-        let t = step.e[b + j][1] * g0[1];
-        g[j] = g0[j] + step.e[b + j][0].mul_add(g0[0], t);
+        g[j] = g0[j] + e[j][0].fma(g0[0], e[j][1] * g0[1]);
     }
 }
 
@@ -365,7 +371,7 @@ mod tests {
         for method in [Method::Exact, Method::Rk4] {
             let basis = WkBasis::new(&w, dt, method, true).expect("small");
             let step = WkStep::standard(dt, method);
-            let mut one = BasisOne::new();
+            let mut one = BasisOne::new(&step);
             let mut blocks = BasisGen::new();
             let (mut r, mut q) = ([[0.0; NF]; BASIS_BLOCK], [[0.0; NF]; BASIS_BLOCK]);
             for (b, block) in w.chunks(100).enumerate() {
@@ -378,8 +384,8 @@ mod tests {
                     .rows(dt, method, true, b * 100, n)
                     .expect("the series of this road");
                 for k in 0..n {
-                    let (r1, q1) = one.enter(&step, block[k], true);
-                    one.advance(&step, true);
+                    let (r1, q1) = one.enter(block[k], true);
+                    one.advance(true);
                     assert_eq!(
                         r1.map(f64::to_bits),
                         rs[k].map(f64::to_bits),
@@ -399,7 +405,7 @@ mod tests {
         }
         // Q decays from the unit states; R starts at the first step's input.
         let step = WkStep::standard(dt, Method::Exact);
-        let (r0, q0) = BasisOne::new().enter(&step, 1.0, true);
+        let (r0, q0) = BasisOne::new(&step).enter(1.0, true);
         assert!(r0.iter().any(|&v| v != 0.0) && q0.iter().any(|&v| v != 0.0));
     }
 }
