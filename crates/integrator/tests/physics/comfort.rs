@@ -15,6 +15,35 @@ fn mean_se(v: &[f64]) -> (f64, f64) {
     (m, (var / n).sqrt())
 }
 
+/// a_w of a free run by the direct form of the augmented system: the filter's own state f
+/// from rest, driven by the recorded vehicle states and the road inputs `w`.
+fn direct_a_w(c: &Config, samples: &[hvrs_integrator::Sample], w: &[f64]) -> Vec<f64> {
+    let p = Plant::new(c);
+    let sys = p.mode_system(Mode::Free, c.absorber.c_s());
+    let filter = WkFilter::new();
+    let g = coupling(&sys.abar, &sys.body_acc, &filter, c.sim.dt, Method::Exact);
+    let step = WkStep::new(&filter, c.sim.dt, Method::Exact);
+    let mut f = [0.0; NF];
+    samples
+        .iter()
+        .zip(w)
+        .map(|(s, &wn)| {
+            let a = step.output(&f);
+            let x: [f64; 7] = std::array::from_fn(|i| s.x[i]);
+            step.direct(&g, &mut f, &x, wn);
+            a
+        })
+        .collect()
+}
+
+/// The largest gap between a direct a_w series and the recorded one.
+fn worst_gap(direct: &[f64], samples: &[hvrs_integrator::Sample]) -> f64 {
+    direct
+        .iter()
+        .zip(samples)
+        .fold(0.0f64, |m, (a, s)| m.max((a - s.body_acc_wk).abs()))
+}
+
 #[test]
 fn long_weighted_runs_reproduce_the_stationary_a_w() {
     for preset in ["paper-bench-traditional", "paper-bench"] {
@@ -121,21 +150,9 @@ fn recorded_a_w_follows_the_filter_direct_form_and_its_metrics_their_definitions
     };
     let report = e.run(road.as_mut(), Some(&mut rec), 1).expect("run");
     let m = report.metrics;
-    let p = Plant::new(&c);
-    let sys = p.mode_system(Mode::Free, c.absorber.c_s());
-    let filter = WkFilter::new();
-    let g = coupling(&sys.abar, &sys.body_acc, &filter, c.sim.dt, Method::Exact);
-    let step = WkStep::new(&filter, c.sim.dt, Method::Exact);
-    let mut f = [0.0; NF];
-    let (mut worst, mut size) = (0.0f64, 0.0f64);
-    let w = road_inputs(&c);
-    for (s, &wn) in samples.iter().zip(&w) {
-        let a = step.output(&f);
-        worst = worst.max((a - s.body_acc_wk).abs());
-        size = size.max(a.abs());
-        let x: [f64; 7] = std::array::from_fn(|i| s.x[i]);
-        step.direct(&g, &mut f, &x, wn);
-    }
+    let direct = direct_a_w(&c, &samples, &road_inputs(&c));
+    let size = direct.iter().fold(0.0f64, |m, a| m.max(a.abs()));
+    let worst = worst_gap(&direct, &samples);
     assert!(worst <= 1e-10 * size, "a_w: {worst:e} of {size:e}");
     let a: Vec<f64> = samples.iter().map(|s| s.body_acc_wk).collect();
     let n = a.len() as f64;
@@ -231,23 +248,10 @@ fn a_w_by_superposition_follows_the_direct_form_from_a_raised_road_and_batches_t
     };
     let mut road = hvrs_integrator::SliceRoad::new(&w, z0);
     let single = e.run(&mut road, Some(&mut rec), 1).expect("run").metrics;
-    let p = Plant::new(&c);
-    let sys = p.mode_system(Mode::Free, c.absorber.c_s());
-    let filter = WkFilter::new();
-    let g = coupling(&sys.abar, &sys.body_acc, &filter, c.sim.dt, Method::Exact);
-    let step = WkStep::new(&filter, c.sim.dt, Method::Exact);
-    let mut f = [0.0; NF];
-    let (mut worst, mut size, mut early) = (0.0f64, 0.0f64, 0.0f64);
-    for (k, (s, &wn)) in samples.iter().zip(&w).enumerate() {
-        let a = step.output(&f);
-        worst = worst.max((a - s.body_acc_wk).abs());
-        size = size.max(a.abs());
-        if k < 200 {
-            early = early.max(a.abs());
-        }
-        let x: [f64; 7] = std::array::from_fn(|i| s.x[i]);
-        step.direct(&g, &mut f, &x, wn);
-    }
+    let direct = direct_a_w(&c, &samples, &w);
+    let peak = |a: &[f64]| a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let (size, early) = (peak(&direct), peak(&direct[..200]));
+    let worst = worst_gap(&direct, &samples);
     assert!(worst <= 1e-10 * size, "a_w: {worst:e} of {size:e}");
     assert!(
         early > 1e-3 * size,
