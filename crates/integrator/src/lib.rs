@@ -8,7 +8,8 @@
 //! events located inside a step); `step` (what every loop does around the step); the loops:
 //! [`Engine::run`] (any configuration), [`batch`] (passive, SIMD lanes), [`stops`]
 //! (stroke-limited lanes, with `screen_lanes`, their event screen per instruction set), [`semiactive`] (interleaved PWM runs, their samples summed side by side by `group_sums`); results in [`metrics`] and
-//! `accumulator`; analyses [`lyapunov`] (with `weighted` for a_w, and `complex_lu` for the small complex solves), [`freq`], [`spectrum`],
+//! `accumulator` (a_w before a run's first mode change by `wk_basis`, the superposition of the
+//! road's W_k unit responses); analyses [`lyapunov`] (with `weighted` for a_w, and `complex_lu` for the small complex solves), [`freq`], [`spectrum`],
 //! [`dyno`], [`stability`]. The public surface is what the sweep engine, the CLI, Python and
 //! the benchmarks use; the rest is private.
 #![warn(missing_docs)]
