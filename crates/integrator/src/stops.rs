@@ -24,7 +24,7 @@ use crate::metrics::Metrics;
 use crate::modes::ModeEntry;
 use crate::screen_lanes::ScreenLanes;
 use crate::step::{check_due, shared_input, too_large};
-use crate::wk_basis::{superposed, BasisOne};
+use crate::wk_basis::{superposed, BasisOne, RowSpan, WkBasis};
 use crate::wk_lanes::WkLanes;
 
 /// Configurations per batch (one AVX-512 register per kernel row).
@@ -35,8 +35,8 @@ pub const LANES: usize = 8;
 const ROWS: usize = 8;
 
 crate::simd_dispatch! {
-    #[doc = "Runs up to [`LANES`] engines that pass [`Engine::stops_batchable`] and share the damper layout, warm-up and step over the same held inputs `w` from road height `z0`; per engine, its metrics or why it stopped."]
-    pub fn run_batch(engines: &mut [Engine], w: &[f64], z0: f64) -> Vec<Result<Metrics, SimError>> => run_batch_impl, with step
+    #[doc = "Runs up to [`LANES`] engines that pass [`Engine::stops_batchable`] and share the damper layout, warm-up and step over the same held inputs `w` from road height `z0`; per engine, its metrics or why it stopped. `basis` is the road's shared W_k response ([`WkBasis`]), used where it fits; without it the batch makes its own, to the same bits."]
+    pub fn run_batch(engines: &mut [Engine], w: &[f64], z0: f64, basis: &[&WkBasis]) -> Vec<Result<Metrics, SimError>> => run_batch_impl, with step
 }
 
 /// What every lane steps with: kernels, event rows, damping and the W_k filter's input
@@ -149,6 +149,7 @@ fn run_batch_impl<K: WkLanes + ScreenLanes + PaddedStep>(
     engines: &mut [Engine],
     w: &[f64],
     z0: f64,
+    basis: &[&WkBasis],
     _variant: K,
 ) -> Vec<Result<Metrics, SimError>> {
     let n = engines.len();
@@ -179,6 +180,11 @@ fn run_batch_impl<K: WkLanes + ScreenLanes + PaddedStep>(
     // Lanes whose a_w is still the superposition of the road's unit responses (no mode
     // change yet), as their single runs take it.
     let mut sup = LaneSuperposition::new(&runs.acc, &wk_step);
+    sup.stored = basis.iter().find_map(|b| {
+        let fits = b.of(w) && w.len() as u64 >= sim.steps;
+        fits.then(|| b.rows(dt, sim.method, sup.free, 0, sim.steps as usize))
+            .flatten()
+    });
     let mut ctx = sample_ctx(engines);
     let mut window = Window::<Lanes<LANES>>::new(dt);
     let any_comfort = comfort.iter().any(|&c| c);
@@ -270,11 +276,17 @@ fn run_batch_impl<K: WkLanes + ScreenLanes + PaddedStep>(
 }
 
 /// The lanes whose a_w is still by superposition ([`crate::wk_basis`]): their input columns
-/// and rest states from their runs' tracks, and the unit responses, stepped while any lane
-/// needs them.
-struct LaneSuperposition {
+/// and rest states from their runs' tracks, and the unit responses (the road's shared series,
+/// or made here while any lane needs them).
+struct LaneSuperposition<'a> {
     /// Bit l: lane l's track is still superposed.
     mask: u8,
+    /// 1 in the lanes of `mask`, 0 elsewhere (for a blend).
+    sel: Lanes<LANES>,
+    /// The road's shared series, when it fits.
+    stored: Option<RowSpan<'a>>,
+    /// The step the next `enter` is.
+    next: usize,
     nxw: [Lanes<LANES>; NF],
     g0: [Lanes<LANES>; NF],
     free: bool,
@@ -283,11 +295,14 @@ struct LaneSuperposition {
     q: [f64; NF],
 }
 
-impl LaneSuperposition {
-    fn new(acc: &[Accumulator], step: &WkStep) -> LaneSuperposition {
+impl LaneSuperposition<'_> {
+    fn new(acc: &[Accumulator], step: &WkStep) -> LaneSuperposition<'static> {
         let zero = Lanes::<LANES>::splat(0.0);
         let mut s = LaneSuperposition {
             mask: 0,
+            sel: zero,
+            stored: None,
+            next: 0,
             nxw: [zero; NF],
             g0: [zero; NF],
             free: false,
@@ -298,6 +313,7 @@ impl LaneSuperposition {
         for (l, a) in acc.iter().enumerate().take(LANES) {
             if let Some(p) = a.wk.as_deref().and_then(|w| w.sup.as_deref()) {
                 s.mask |= 1 << l;
+                s.sel.0[l] = 1.0;
                 for i in 0..NF {
                     s.nxw[i].0[l] = p.nxw[i];
                     s.g0[i].0[l] = p.g0[i];
@@ -312,9 +328,18 @@ impl LaneSuperposition {
     #[inline(always)]
     fn enter(&mut self, wn: f64) {
         if self.mask != 0 {
-            (self.r, self.q) = self.gen.enter(wn, self.free);
-            self.gen.advance(self.free);
+            match self.stored {
+                Some((r, q)) => {
+                    self.r = r[self.next];
+                    self.q = q.map_or([0.0; NF], |q| q[self.next]);
+                }
+                None => {
+                    (self.r, self.q) = self.gen.enter(wn, self.free);
+                    self.gen.advance(self.free);
+                }
+            }
         }
+        self.next += 1;
     }
 
     /// The lanes in `changed` whose runs have left the superposition since.
@@ -322,6 +347,7 @@ impl LaneSuperposition {
         for l in lanes_of(changed & self.mask) {
             if acc[l].wk.as_deref().is_none_or(|w| w.sup.is_none()) {
                 self.mask &= !(1 << l);
+                self.sel.0[l] = 0.0;
             }
         }
     }
@@ -335,11 +361,7 @@ impl LaneSuperposition {
         }
         let q = self.free.then_some(&self.q);
         let s = superposed(rz, &self.nxw, &self.r, &self.g0, q);
-        let mut a = filtered;
-        for l in lanes_of(self.mask) {
-            a.0[l] = s.0[l];
-        }
-        a
+        self.sel.select_gt(Lanes::splat(0.5), s, filtered)
     }
 }
 

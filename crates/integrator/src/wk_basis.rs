@@ -24,6 +24,9 @@ pub type RowSpan<'a> = (&'a [Rows], Option<&'a [Rows]>);
 /// Steps the generator takes at a time.
 pub const BASIS_BLOCK: usize = 256;
 
+/// r·z = 0 for a block of unit filters (their output is C g alone).
+static NO_RZ: [L8; BASIS_BLOCK] = [Lanes([0.0; 8]); BASIS_BLOCK];
+
 /// The unit filters that produce R and Q step by step: lane i of `r` is the filter driven
 /// through the unit input column e_i, lane i of `q` the free filter from g = e_i. Every path
 /// (a shared series, a batch on its own, a single run) steps them with this code, so R and Q
@@ -82,7 +85,7 @@ impl BasisGen {
             *d = wn - self.w_prev;
             self.w_prev = wn;
         }
-        let zero = [L8::splat(0.0); BASIS_BLOCK];
+        let zero = &NO_RZ[..n];
         let mut out = [L8::splat(0.0); BASIS_BLOCK];
         // SAFETY: per the caller.
         unsafe {

@@ -3,7 +3,7 @@
 
 use std::time::Instant;
 
-use hvrs_integrator::{Engine, LinearKernel, Metrics, SimError};
+use hvrs_integrator::{Engine, LinearKernel, Metrics, SimError, WkBasis};
 use hvrs_model::{presets, Config, RawConfig};
 use rayon::prelude::*;
 
@@ -90,7 +90,7 @@ impl Workload for LinearBatched {
         let (w, z0) = self.road.inputs();
         // The road's W_k responses are made within the timed work, as a sweep makes them.
         let method = self.kernels[0].method;
-        let basis = hvrs_integrator::WkBasis::new(w, self.dt, method, z0 != 0.0);
+        let basis = WkBasis::new(w, self.dt, method, z0 != 0.0);
         let bases: Vec<_> = basis.iter().collect();
         self.kernels.par_chunks(LANES).for_each(|part| {
             std::hint::black_box(run_batch(part, w, z0, 0, self.dt, &bases));
@@ -103,7 +103,7 @@ impl Workload for LinearBatched {
 
 /// How a group of engines is run: [`hvrs_integrator::stops::run_batch`] or
 /// [`hvrs_integrator::semiactive::run_group`].
-pub type GroupRun = fn(&mut [Engine], &[f64], f64) -> Vec<Result<Metrics, SimError>>;
+pub type GroupRun = fn(&mut [Engine], &[f64], f64, &[&WkBasis]) -> Vec<Result<Metrics, SimError>>;
 
 /// Configurations run in groups as a sweep groups them, engines built fresh each run (so a
 /// semi-active run also builds its damping family and duty levels): stroke-limited
@@ -130,12 +130,16 @@ impl EngineGroups {
 impl Workload for EngineGroups {
     fn run(&self) {
         let (w, z0) = self.road.inputs();
+        // The road's W_k responses are made within the timed work, as a sweep makes them.
+        let cfg = &self.configs[0];
+        let basis = WkBasis::new(w, cfg.sim.dt, cfg.sim.method, z0 != 0.0);
+        let bases: Vec<_> = basis.iter().collect();
         self.configs.par_chunks(self.size).for_each(|part| {
             let mut engines: Vec<Engine> = part
                 .iter()
                 .map(|c| Engine::new(c).expect("engine"))
                 .collect();
-            std::hint::black_box((self.run)(&mut engines, w, z0));
+            std::hint::black_box((self.run)(&mut engines, w, z0, &bases));
         });
     }
     fn units(&self) -> u64 {
@@ -250,7 +254,7 @@ pub fn workloads(n: usize, t_end: &str) -> Vec<(&'static str, &'static str, Box<
                     n / 4,
                 ),
                 hvrs_integrator::semiactive::GROUP,
-                hvrs_integrator::semiactive::run_group,
+                |e, w, z0, _| hvrs_integrator::semiactive::run_group(e, w, z0),
             )),
         ),
         (

@@ -296,7 +296,9 @@ impl Batches {
                 at.push(p);
                 engines.push(e);
             }
-            let results = hvrs_integrator::stops::run_batch(&mut engines, &s.inputs, s.z0);
+            let method = engines[0].config().sim.method;
+            let bases: Vec<&WkBasis> = s.basis(method).into_iter().collect();
+            let results = hvrs_integrator::stops::run_batch(&mut engines, &s.inputs, s.z0, &bases);
             for (pos, res) in at.into_iter().zip(results) {
                 self.settle(pos, res, emit);
             }

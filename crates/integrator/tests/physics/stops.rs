@@ -157,7 +157,7 @@ fn stop_event_batches_give_the_bits_of_single_runs() {
             .map(|c| Engine::new(c).expect("engine"))
             .collect();
         assert!(engines.iter_mut().all(|e| e.stops_batchable()));
-        let batch = run_batch(&mut engines, &w, 0.0);
+        let batch = run_batch(&mut engines, &w, 0.0, &[]);
         for (k, (b, s)) in batch.iter().zip(&single).enumerate() {
             assert_eq!(
                 b.as_ref().expect("batched"),

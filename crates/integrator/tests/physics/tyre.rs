@@ -6,6 +6,7 @@
 use crate::common::*;
 use hvrs_integrator::stops::run_batch;
 use hvrs_integrator::SliceRoad;
+use hvrs_model::config::Method;
 
 const HARSH: [(&str, &str); 4] = [
     ("tyre", "unilateral"),
@@ -124,6 +125,9 @@ fn without_tyre_damping_contact_changes_exchange_no_energy() {
 
 #[test]
 fn lift_off_runs_are_batched_to_the_bits_of_single_runs() {
+    // The last configuration never lifts off (its a_w stays a superposition of the road's
+    // unit responses all run, beside lanes that left it); the batch takes the responses from
+    // the road's shared series or makes its own; the road starts at zero or raised.
     let sets: Vec<Vec<(&str, &str)>> = vec![
         HARSH.to_vec(),
         vec![("tyre", "unilateral"), ("class", "E"), ("speed_kmh", "100")],
@@ -133,6 +137,7 @@ fn lift_off_runs_are_batched_to_the_bits_of_single_runs() {
             ("speed_kmh", "100"),
             ("k_h", "50000"),
         ],
+        vec![("tyre", "unilateral"), ("class", "A"), ("speed_kmh", "20")],
     ];
     let configs: Vec<_> = sets
         .iter()
@@ -143,27 +148,39 @@ fn lift_off_runs_are_batched_to_the_bits_of_single_runs() {
         })
         .collect();
     let w = road_inputs(&configs[0]);
-    let single: Vec<_> = configs
-        .iter()
-        .map(|c| {
-            let mut e = Engine::new(c).expect("engine");
-            e.run(&mut SliceRoad::new(&w, 0.0), None, 1)
-                .expect("run")
-                .metrics
-        })
-        .collect();
-    assert!(single[0].liftoffs > 10);
-    let mut engines: Vec<Engine> = configs
-        .iter()
-        .map(|c| Engine::new(c).expect("engine"))
-        .collect();
-    assert!(engines.iter_mut().all(|e| e.stops_batchable()));
-    for (k, (b, s)) in run_batch(&mut engines, &w, 0.0)
-        .iter()
-        .zip(&single)
-        .enumerate()
-    {
-        assert_eq!(b.as_ref().expect("batched"), s, "configuration {k}");
+    for z0 in [0.0, 0.03] {
+        let single: Vec<_> = configs
+            .iter()
+            .map(|c| {
+                let mut e = Engine::new(c).expect("engine");
+                e.run(&mut SliceRoad::new(&w, z0), None, 1)
+                    .expect("run")
+                    .metrics
+            })
+            .collect();
+        assert!(single[0].liftoffs > 10);
+        assert_eq!(single[3].liftoffs, 0);
+        let dt = configs[0].sim.dt;
+        let basis = hvrs_integrator::WkBasis::new(&w, dt, Method::Exact, z0 != 0.0).expect("fits");
+        for bases in [vec![], vec![&basis]] {
+            let mut engines: Vec<Engine> = configs
+                .iter()
+                .map(|c| Engine::new(c).expect("engine"))
+                .collect();
+            assert!(engines.iter_mut().all(|e| e.stops_batchable()));
+            for (k, (b, s)) in run_batch(&mut engines, &w, z0, &bases)
+                .iter()
+                .zip(&single)
+                .enumerate()
+            {
+                let shared = !bases.is_empty();
+                assert_eq!(
+                    b.as_ref().expect("batched"),
+                    s,
+                    "configuration {k}, z0 {z0}, shared {shared}"
+                );
+            }
+        }
     }
 }
 
