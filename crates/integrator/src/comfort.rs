@@ -600,21 +600,18 @@ impl WkTrack {
     ) -> WkTrack {
         let filter = filter();
         let step = WkStep::standard(dt, method);
+        let (g, xw) = (at_rest(mode, x0), mode.input_column());
         WkTrack {
-            g: at_rest(mode, x0),
+            g,
             w_prev: 0.0,
             step,
             filter,
             mode: *mode,
             key,
-            xw: mode.input_column(),
+            xw,
             level: None,
             window: crate::window::Window::new(dt),
-            sup: Some(Superposed::new(
-                &step,
-                &mode.input_column(),
-                &at_rest(mode, x0),
-            )),
+            sup: Some(Superposed::new(&step, &xw, &g)),
             recurse: true,
         }
     }

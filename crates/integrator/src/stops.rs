@@ -180,11 +180,10 @@ fn run_batch_impl<K: WkLanes + ScreenLanes + PaddedStep>(
     // Lanes whose a_w is still the superposition of the road's unit responses (no mode
     // change yet), as their single runs take it.
     let mut sup = LaneSuperposition::new(&runs.acc, &wk_step);
-    sup.stored = basis.iter().find_map(|b| {
-        let fits = b.of(w) && w.len() as u64 >= sim.steps;
-        fits.then(|| b.rows(dt, sim.method, sup.free, 0, sim.steps as usize))
-            .flatten()
-    });
+    sup.stored = basis
+        .iter()
+        .filter(|b| b.of(w))
+        .find_map(|b| b.rows(dt, sim.method, sup.free, 0, sim.steps as usize));
     let mut ctx = sample_ctx(engines);
     let mut window = Window::<Lanes<LANES>>::new(dt);
     let any_comfort = comfort.iter().any(|&c| c);
