@@ -189,13 +189,8 @@ pub fn accumulate_setting<L: Lane>(s: &mut SettingSums<L>, v_d: L, c_s: L, share
 /// entering the running window.
 #[inline(always)]
 pub fn accumulate_wk<L: Lane>(s: &mut Sums<L>, a: L, window: &mut Window<L>) {
-    let sq = a * a;
-    s.wk2 = a.fma(a, s.wk2);
-    s.wk4 = sq.fma(sq, s.wk4);
-    s.wk_peak = a.max_abs(s.wk_peak);
-    let old = window.push(sq);
-    s.wk_run = (s.wk_run + sq) - old;
-    s.wk_run_max = s.wk_run.max_abs(s.wk_run_max);
+    accumulate_wk_at(s, a, &mut window.ahead()[0]);
+    window.pushed(1);
 }
 
 /// [`accumulate_wk`] with the window's slot for this sample given (`slot`: the square that

@@ -13,7 +13,7 @@ use crate::kernel::{step_blocked, Cols, PaddedStep, KR};
 use crate::lanes::{Lane, Lanes};
 use crate::metrics::Metrics;
 use crate::step::diverged;
-use crate::wk_basis::{lanes_need_free, superposed, BasisGen, WkBasis};
+use crate::wk_basis::{lanes_need_free, superposed, BasisGen, RowSpan, WkBasis};
 use crate::wk_lanes::WkLanes;
 
 /// Configurations per batch: one AVX-512 register (two AVX2) per row; wider batches spill registers.
@@ -183,11 +183,9 @@ impl BatchLanes {
             free,
             stored: basis
                 .iter()
-                .copied()
-                .find(|b| b.of(w) && b.rows(dt, self.method, free, 0, w.len()).is_some()),
+                .filter(|b| b.of(w))
+                .find_map(|b| b.rows(dt, self.method, free, 0, w.len())),
             step: self.wk_step,
-            dt,
-            method: self.method,
             gen: BasisGen::new(),
             window: Window::new(dt),
             next: 0,
@@ -233,11 +231,9 @@ struct FilterPass<'a> {
     g0: [Lanes<LANES>; NF],
     /// Some lane starts with g₀ ≠ 0 (the road starts off zero): the Q terms are needed.
     free: bool,
-    /// The road's shared series, when it fits.
-    stored: Option<&'a WkBasis>,
+    /// The road's shared series over the whole run, when it fits.
+    stored: Option<RowSpan<'a>>,
     step: WkStep,
-    dt: f64,
-    method: Method,
     /// Makes the series block by block when there is no shared one.
     gen: BasisGen,
     window: Window<Lanes<LANES>>,
@@ -262,11 +258,8 @@ impl FilterPass<'_> {
         let n = w.len();
         let first = self.next;
         self.next += n;
-        let stored = self
-            .stored
-            .and_then(|b| b.rows(self.dt, self.method, self.free, first, n));
-        let (r, q) = match stored {
-            Some(rows) => rows,
+        let (r, q) = match self.stored {
+            Some((r, q)) => (&r[first..first + n], q.map(|q| &q[first..first + n])),
             None => {
                 let q = self.free.then_some(&mut self.q[..n]);
                 // SAFETY: K is the variant this copy of the loop is compiled for (`run_same`).

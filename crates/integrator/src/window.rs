@@ -24,17 +24,6 @@ impl<L: Lane> Window<L> {
         }
     }
 
-    /// Puts a new square in; returns the one that leaves.
-    #[inline(always)]
-    pub fn push(&mut self, sq: L) -> L {
-        let old = std::mem::replace(&mut self.buf[self.pos], sq);
-        self.pos += 1;
-        if self.pos == self.buf.len() {
-            self.pos = 0;
-        }
-        old
-    }
-
     /// The slots the next pushes go to, in order, up to the buffer's end (at least one).
     #[inline(always)]
     pub fn ahead(&mut self) -> &mut [L] {
