@@ -204,13 +204,13 @@ impl WkStep {
 /// a mode switch, an impact, a new damping — moves g.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WkMode {
-    /// X, row i over z = (x, w, 1).
-    pub x: [[f64; 9]; NF],
+    /// X by columns: `x[j][i]` is row i (filter state i) at z_j, z = (x, w, 1).
+    pub x: [[f64; NF]; 9],
 }
 
 impl WkMode {
     /// No coupling: the comfort metrics are off (a_w's rows are zero).
-    pub const ZERO: WkMode = WkMode { x: [[0.0; 9]; NF] };
+    pub const ZERO: WkMode = WkMode { x: [[0.0; NF]; 9] };
 
     /// X of a mode from its Ā and z̈_s row, block by block in the filter's complex modal
     /// coordinate ζ = f₁ + i f₂ (ζ̇ = p ζ + u): ŷ (Ā − p I) = c, X rows = (Re ŷ, Im ŷ). The
@@ -255,7 +255,7 @@ impl WkMode {
         let scale = (0..7)
             .fold(0.0f64, |a, r| a.max(body_acc[r].abs()))
             .max(1e-300);
-        let mut x = [[0.0; 9]; NF];
+        let mut x = [[0.0; NF]; 9];
         for k in 0..B {
             lu.lane_of(&vehicle, k)?;
             let yx: [Complex<f64>; 7] = std::array::from_fn(|r| sol[r].lane(k));
@@ -278,8 +278,8 @@ impl WkMode {
                 return None;
             }
             for j in 0..9 {
-                x[2 * k][j] = y[j].re;
-                x[2 * k + 1][j] = y[j].im;
+                x[j][2 * k] = y[j].re;
+                x[j][2 * k + 1] = y[j].im;
             }
         }
         Some(WkMode { x })
@@ -287,17 +287,22 @@ impl WkMode {
 
     /// X's column for the road input w: how g moves when w steps.
     pub fn input_column(&self) -> [f64; NF] {
-        std::array::from_fn(|i| self.x[i][W])
+        self.x[W]
     }
 
     /// The kernel row C X over z: a_w = C g + r·z.
     pub fn output_row(&self, filter: &WkFilter) -> [f64; 9] {
-        std::array::from_fn(|j| (0..NF).map(|i| filter.c[i] * self.x[i][j]).sum())
+        std::array::from_fn(|j| (0..NF).map(|i| filter.c[i] * self.x[j][i]).sum())
     }
 
-    /// X z.
+    /// X z, every row a sum from −0 over the columns in order (as `Iterator::sum`), all
+    /// rows at once.
     fn apply(&self, z: &[f64; 9]) -> [f64; NF] {
-        std::array::from_fn(|i| (0..9).map(|j| self.x[i][j] * z[j]).sum())
+        let mut acc = Lanes::<NF>::splat(-0.0);
+        for j in 0..9 {
+            acc = acc + Lanes(self.x[j]) * Lanes::splat(z[j]);
+        }
+        acc.0
     }
 }
 
@@ -429,8 +434,8 @@ impl WkDamping {
         for k in 0..NF / 2 {
             for j in 0..9 {
                 let y = self.y0[k][j] + self.q(k, j) * level.phi[k];
-                wk.x[2 * k][j] = y.re;
-                wk.x[2 * k + 1][j] = y.im;
+                wk.x[j][2 * k] = y.re;
+                wk.x[j][2 * k + 1] = y.im;
             }
         }
         wk
@@ -966,10 +971,10 @@ mod tests {
             for i in 0..NF {
                 for j in 0..9 {
                     assert!(
-                        (got.x[i][j] - want.x[i][j]).abs() <= 1e-12 * size,
+                        (got.x[j][i] - want.x[j][i]).abs() <= 1e-12 * size,
                         "c = {c}: X[{i}][{j}] {} vs {}",
-                        got.x[i][j],
-                        want.x[i][j]
+                        got.x[j][i],
+                        want.x[j][i]
                     );
                 }
             }

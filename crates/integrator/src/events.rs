@@ -9,7 +9,7 @@ use nalgebra::Vector3;
 
 use crate::accumulator::Accumulator;
 use crate::error::SimError;
-use crate::lanes::Lane;
+use crate::lanes::{Lane, Lanes};
 use crate::metrics::EnergyAudit;
 use crate::modes::ModeCache;
 use crate::propagator::{augment, LEVELS};
@@ -93,10 +93,10 @@ fn switch(
     }
     modes.plant.snap(x, ev.next);
     if let Some(wk) = acc.wk.as_deref_mut() {
-        let to = modes.entry(ev.next, at.slot).wk.clone();
+        let to = &modes.entry(ev.next, at.slot).wk;
         let z_plus = z_of(x, at.w);
         wk.switch(
-            &to,
+            to,
             (ev.next, at.slot),
             &z_minus,
             &z_plus,
@@ -149,7 +149,16 @@ pub(crate) fn settle(
 
 /// The first crossing of an event's row inside a segment of length h where its guard holds:
 /// crossings where the guard is negative are passed over (a few at most).
-fn guarded_crossing(seg: &crate::flow::Segment, ev: &Event, w: f64, h: f64) -> Option<f64> {
+fn guarded_crossing(
+    seg: &crate::flow::Segment,
+    reach: &Lanes<8>,
+    ev: &Event,
+    w: f64,
+    h: f64,
+) -> Option<f64> {
+    if !seg.may_cross(&ev.row, w, reach) {
+        return None;
+    }
     let row = seg.event_poly(&ev.row, w);
     let mut te = row.first_crossing(h)?;
     let Some(g) = ev.guard else {
@@ -182,6 +191,7 @@ pub(crate) fn advance_series(
 ) -> Result<u32, SimError> {
     let mut tau = 0.0;
     let mut events = 0u32;
+    let mut seg = crate::flow::Segment::empty();
     loop {
         let h = dt - tau;
         let z = augment(x, w);
@@ -191,10 +201,11 @@ pub(crate) fn advance_series(
                 "event series used before it was built".into(),
             ));
         };
-        let seg = flow.segment(&z);
+        flow.segment(&z, &mut seg);
+        let reach = seg.reach(h);
         let mut first: Option<(f64, Event)> = None;
         for ev in &e.sys.events {
-            if let Some(te) = guarded_crossing(&seg, ev, w, h) {
+            if let Some(te) = guarded_crossing(&seg, &reach, ev, w, h) {
                 if first.is_none_or(|(t0, _)| te < t0) {
                     first = Some((te, *ev));
                 }

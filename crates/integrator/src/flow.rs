@@ -36,25 +36,37 @@ pub struct Flow {
     pub terms: usize,
 }
 
-/// The Taylor vectors of one segment, from its start z₀, stored per state (`u[i][k]`: state
-/// i of u_{k+1}) so that an event function's coefficients are whole-register sums.
+/// The Taylor vectors of one segment from its start z₀: `u[k]` is u_{k+1}, state i in lane i
+/// (lane 7 zero), as the series' matrix-vector products give them, so that the state at τ is
+/// one Horner chain of whole registers.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Segment {
-    x0: [f64; NX],
-    u: [[f64; MAX_TERMS]; NX],
+    x0: Lanes<8>,
+    u: [Lanes<8>; MAX_TERMS],
     n: usize,
 }
 
 /// `m z` over the first `cols` columns as nalgebra's matrix-vector product computes it: the
 /// first column's products, then each further column's product added, row by row.
 #[inline(always)]
-fn product(m: &Padded, z: &[f64; 9], cols: usize) -> Lanes<8> {
+fn product(m: &Padded, z: &[f64], cols: usize) -> Lanes<8> {
     let mut y = m[0] * Lanes::splat(z[0]);
     for j in 1..cols {
         y = m[j] * Lanes::splat(z[j]) + y;
     }
     y
 }
+
+/// 1/(k + 1) for the series' terms, as the recursion divides.
+const RECIPROCALS: [f64; MAX_TERMS] = {
+    let mut r = [0.0; MAX_TERMS];
+    let mut k = 0;
+    while k < MAX_TERMS {
+        r[k] = 1.0 / (k + 1) as f64;
+        k += 1;
+    }
+    r
+};
 
 fn padded<const C: usize>(m: &SMatrix<f64, NX, C>) -> Padded {
     let mut p = [Lanes([0.0; 8]); 9];
@@ -93,60 +105,98 @@ impl Flow {
         None
     }
 
-    /// Taylor vectors u_1..u_K from the augmented start z₀.
-    pub fn segment(&self, z0: &Z) -> Segment {
+    /// Taylor vectors u_1..u_K from the augmented start z₀, into `seg` (reused from segment to
+    /// segment: only its first K vectors are written and read).
+    pub fn segment(&self, z0: &Z, seg: &mut Segment) {
         let z: [f64; 9] = std::array::from_fn(|i| z0[i]);
-        let mut seg = Segment {
-            x0: std::array::from_fn(|i| z[i]),
-            u: [[0.0; MAX_TERMS]; NX],
-            n: self.terms,
-        };
+        seg.x0.0[..NX].copy_from_slice(&z[..NX]);
+        seg.n = self.terms;
         let mut u = product(&self.top, &z, 9);
-        for k in 0..self.terms {
-            if k > 0 {
-                let prev: [f64; 9] = std::array::from_fn(|i| if i < 8 { u.0[i] } else { 0.0 });
-                u = product(&self.a, &prev, NX) * Lanes::splat(1.0 / (k + 1) as f64);
-            }
-            for i in 0..NX {
-                seg.u[i][k] = u.0[i];
-            }
+        seg.u[0] = u;
+        for (uk, &rk) in seg.u[1..self.terms].iter_mut().zip(&RECIPROCALS[1..]) {
+            u = product(&self.a, &u.0, NX) * Lanes::splat(rk);
+            *uk = u;
         }
-        seg
     }
 }
 
 impl Segment {
-    /// The state at τ into the segment (Horner).
+    /// A segment to be filled by [`Flow::segment`].
+    pub fn empty() -> Segment {
+        Segment {
+            x0: Lanes([0.0; 8]),
+            u: [Lanes([0.0; 8]); MAX_TERMS],
+            n: 1,
+        }
+    }
+
+    /// The state at τ into the segment (Horner, all states at once).
     pub fn state(&self, tau: f64) -> State {
-        State::from_fn(|i, _| {
-            let u = &self.u[i];
-            let mut acc = u[self.n - 1];
-            for k in (0..self.n - 1).rev() {
-                acc = u[k] + acc * tau;
-            }
-            self.x0[i] + acc * tau
-        })
+        let t = Lanes::splat(tau);
+        let mut acc = self.u[self.n - 1];
+        for k in (0..self.n - 1).rev() {
+            acc = self.u[k] + acc * t;
+        }
+        let x = self.x0 + acc * t;
+        State::from_fn(|i, _| x.0[i])
+    }
+
+    /// The event function r·z at the segment's start (c_0 of [`Segment::event_poly`]).
+    fn start_value(&self, row: &Row9, w: f64) -> f64 {
+        let mut c0 = 0.0;
+        for i in 0..NX {
+            c0 += row[i] * self.x0.0[i];
+        }
+        c0 + row[NX] * w + row[NX + 1]
+    }
+
+    /// Per state, Σ_k |u_k| hᵏ: how far the state can move from its start within h (s).
+    pub fn reach(&self, h: f64) -> Lanes<8> {
+        let (mut s, mut hk) = (Lanes([0.0; 8]), 1.0);
+        for u in &self.u[..self.n] {
+            hk *= h;
+            s = s + Lanes(u.0.map(f64::abs)) * Lanes::splat(hk);
+        }
+        s
+    }
+
+    /// False when the event function cannot reach zero within the segment's `reach` (from
+    /// [`Segment::reach`]): c_0 + Σ |r_i| reach_i < 0 bounds c_0 + Σ max(c_k, 0) hᵏ, the
+    /// bound [`Poly::first_crossing`] screens with, from above (with a margin far beyond
+    /// rounding), so skipping the polynomial then changes no result.
+    pub fn may_cross(&self, row: &Row9, w: f64, reach: &Lanes<8>) -> bool {
+        let mut spread = 0.0;
+        for i in 0..NX {
+            spread += row[i].abs() * reach.0[i];
+        }
+        // Not `>= 0`: a NaN start or reach must not skip the polynomial.
+        let below = self.start_value(row, w) + spread * (1.0 + 1e-9) < 0.0;
+        !below
     }
 
     /// Coefficients c_0..c_K of the event function r·z(τ) (r over z = (x, w, 1)), each a
-    /// sum from zero over the states in order (nalgebra's dot product of seven).
+    /// sum from zero over the states in order (nalgebra's dot product of seven). States the
+    /// row does not weigh are left out: adding their +0 products changes no sum.
     pub fn event_poly(&self, row: &Row9, w: f64) -> Poly {
         let mut p = Poly {
             c: [0.0; MAX_TERMS + 1],
             n: self.n + 1,
         };
-        let mut c0 = 0.0;
+        p.c[0] = self.start_value(row, w);
+        let mut used = [0usize; NX];
+        let mut m = 0;
         for i in 0..NX {
-            c0 += row[i] * self.x0[i];
-        }
-        p.c[0] = c0 + row[NX] * w + row[NX + 1];
-        // Only the segment's terms: the rest of `u` is never read.
-        let c = &mut p.c[1..=self.n];
-        for i in 0..NX {
-            let r = row[i];
-            for (ck, uk) in c.iter_mut().zip(&self.u[i][..self.n]) {
-                *ck += r * uk;
+            if row[i] != 0.0 {
+                used[m] = i;
+                m += 1;
             }
+        }
+        for (ck, uk) in p.c[1..=self.n].iter_mut().zip(&self.u[..self.n]) {
+            let mut c = 0.0;
+            for &i in &used[..m] {
+                c += row[i] * uk.0[i];
+            }
+            *ck = c;
         }
         p
     }
@@ -313,6 +363,110 @@ mod tests {
         assert_eq!(t, 0.0009447272810725942);
     }
 
+    /// Every mode of the bench vehicle with its series, and random starts of many sizes.
+    type ModeRows = Vec<(Flow, Vec<Row9>)>;
+
+    fn modes_and_starts() -> (ModeRows, Vec<Z>, f64) {
+        use hvrs_model::plant::Plant;
+        use hvrs_model::{presets, Config};
+        let cfg = Config::from_raw(&presets::preset("paper-bench").expect("preset")).expect("cfg");
+        let plant = Plant::new(&cfg);
+        let dt = cfg.sim.dt;
+        let flows = plant
+            .modes()
+            .into_iter()
+            .map(|mode| {
+                let sys = plant.mode_system(mode, cfg.absorber.c_s());
+                let e = crate::propagator::expm1(&sys.abar, dt);
+                let top: Top = e.fixed_view::<NX, 9>(0, 0).into_owned();
+                let flow = Flow::new(&sys.abar, &top, dt).expect("series converges");
+                (flow, sys.events.iter().map(|ev| ev.row).collect())
+            })
+            .collect();
+        let mut rng = crate::xorshift::Xorshift(0x9e37_79b9_7f4a_7c15);
+        let starts = (0..400)
+            .map(|n| {
+                let mut z = Z::zeros();
+                let scale = 10f64.powi(n % 5 - 4);
+                for i in 0..NX {
+                    z[i] = crate::xorshift::Xorshift::centred(rng.bits()) * scale;
+                }
+                z[NX] = crate::xorshift::Xorshift::centred(rng.bits()) * scale;
+                z[NX + 1] = 1.0;
+                z
+            })
+            .collect();
+        (flows, starts, dt)
+    }
+
+    #[test]
+    fn the_state_in_registers_is_the_scalar_horner_to_the_bit() {
+        let (flows, starts, dt) = modes_and_starts();
+        let mut seg = Segment::empty();
+        for (flow, _) in &flows {
+            for z in &starts {
+                flow.segment(z, &mut seg);
+                for tau in [0.0, 0.3 * dt, dt] {
+                    let got = seg.state(tau);
+                    for i in 0..NX {
+                        let mut acc = seg.u[seg.n - 1].0[i];
+                        for k in (0..seg.n - 1).rev() {
+                            acc = seg.u[k].0[i] + acc * tau;
+                        }
+                        let want = seg.x0.0[i] + acc * tau;
+                        assert_eq!(got[i].to_bits(), want.to_bits(), "state {i} at {tau}");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_reach_screen_skips_only_events_the_polynomial_cannot_fire() {
+        let (flows, starts, dt) = modes_and_starts();
+        let mut seg = Segment::empty();
+        let (mut skipped, mut kept) = (0, 0);
+        for (flow, rows) in &flows {
+            for z in &starts {
+                flow.segment(z, &mut seg);
+                for h in [dt, 0.25 * dt, 1e-3 * dt] {
+                    let reach = seg.reach(h);
+                    for row in rows {
+                        // Each stop row as it is, and shifted so that the start sits below the
+                        // surface by a fraction of how far the state can move.
+                        let spread: f64 = (0..NX).map(|i| row[i].abs() * reach.0[i]).sum();
+                        let c0 = seg.start_value(row, z[NX]);
+                        for frac in [
+                            None,
+                            Some(0.001),
+                            Some(0.1),
+                            Some(0.5),
+                            Some(0.9),
+                            Some(1.1),
+                        ] {
+                            let mut r = *row;
+                            if let Some(f) = frac {
+                                r[NX + 1] -= c0 + f * spread;
+                            }
+                            let poly = seg.event_poly(&r, z[NX]);
+                            if seg.may_cross(&r, z[NX], &reach) {
+                                kept += 1;
+                            } else {
+                                skipped += 1;
+                                assert!(poly.first_crossing(h).is_none(), "{r:?} from {z:?}");
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        // Both outcomes occur.
+        assert!(
+            skipped > 1000 && kept > 1000,
+            "{skipped} skipped, {kept} kept"
+        );
+    }
+
     #[test]
     fn the_series_reproduces_the_exact_flow_inside_the_step() {
         use hvrs_model::plant::{Mode, Plant};
@@ -333,7 +487,8 @@ mod tests {
             {
                 z0[i] = *v;
             }
-            let seg = flow.segment(&z0);
+            let mut seg = Segment::empty();
+            flow.segment(&z0, &mut seg);
             for frac in [0.125, 0.37, 1.0] {
                 let tau = dt * frac;
                 let exact = crate::propagator::expm1(&sys.abar, tau) * z0;

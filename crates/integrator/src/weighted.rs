@@ -63,7 +63,7 @@ fn weighted(
     let mu = B::from_fn(|k| (filter.pole(k) * dt).exp());
     let out = B::from_fn(|k| C::new(filter.c[2 * k], -filter.c[2 * k + 1]));
     let y: [B; 9] =
-        std::array::from_fn(|j| B::from_fn(|k| C::new(wk.x[2 * k][j], wk.x[2 * k + 1][j])));
+        std::array::from_fn(|j| B::from_fn(|k| C::new(wk.x[j][2 * k], wk.x[j][2 * k + 1])));
     // The coupling h_k = ŷ_k (I + E) − μ_k ŷ_k over (x, w) (the constant's column is not
     // needed), summed over the rows of I + E in order.
     let zstep = |m: usize, j: usize| e[(m, j)] + if m == j { 1.0 } else { 0.0 };
