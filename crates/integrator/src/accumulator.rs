@@ -36,8 +36,9 @@ pub struct Sums<L> {
     pub wk2: L,
     /// Σ a_w⁴.
     pub wk4: L,
-    /// max |a_w|.
-    pub wk_peak: L,
+    /// max a_w² (its square root is max |a_w| to the bit: √(a·a) = |a| in binary floating
+    /// point with rounding to nearest, short of underflow).
+    pub wk_peak2: L,
     /// Σ a_w² over the last τ = 1 s of samples (the running window).
     pub wk_run: L,
     /// Its largest value.
@@ -84,7 +85,7 @@ impl<const N: usize> Sums<Lanes<N>> {
             power: self.power.0[l],
             wk2: self.wk2.0[l],
             wk4: self.wk4.0[l],
-            wk_peak: self.wk_peak.0[l],
+            wk_peak2: self.wk_peak2.0[l],
             wk_run: self.wk_run.0[l],
             wk_run_max: self.wk_run_max.0[l],
             acc_peak: self.acc_peak.0[l],
@@ -112,7 +113,7 @@ impl<L: Lane> Sums<L> {
             power: z,
             wk2: z,
             wk4: z,
-            wk_peak: z,
+            wk_peak2: z,
             wk_run: z,
             wk_run_max: z,
             acc_peak: z,
@@ -200,10 +201,12 @@ pub fn accumulate_wk_at<L: Lane>(s: &mut Sums<L>, a: L, slot: &mut L) {
     let sq = a * a;
     s.wk2 = a.fma(a, s.wk2);
     s.wk4 = sq.fma(sq, s.wk4);
-    s.wk_peak = a.max_abs(s.wk_peak);
+    // The peak as a square, so that no absolute value is taken per sample.
+    s.wk_peak2 = sq.peak(s.wk_peak2);
     let old = std::mem::replace(slot, sq);
     s.wk_run = (s.wk_run + sq) - old;
-    s.wk_run_max = s.wk_run.max_abs(s.wk_run_max);
+    // A sum of squares: a negative value is rounding around zero and never the largest.
+    s.wk_run_max = s.wk_run.peak(s.wk_run_max);
 }
 
 /// The comfort metrics from the sums over `n` samples of `dt` s (ISO 2631-1): a_w, VDV =
@@ -222,7 +225,7 @@ pub fn comfort_metrics(s: &Sums<f64>, n: u64, dt: f64, on: bool, m: &mut Metrics
     m.vdv_wk = (s.wk4 * dt).sqrt().sqrt();
     m.mtvv_wk = (s.wk_run_max / window_samples(dt) as f64).sqrt();
     m.crest_factor_wk = if m.rms_body_acc_wk > 0.0 {
-        s.wk_peak / m.rms_body_acc_wk
+        s.wk_peak2.sqrt() / m.rms_body_acc_wk
     } else {
         0.0
     };

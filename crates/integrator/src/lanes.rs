@@ -16,6 +16,9 @@ pub trait Lane: Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Se
     /// Lane-wise max of |self| and a running peak m ≥ +0 (never NaN): a NaN self leaves m.
     /// For such m this is `m.max(self.abs())` to the bit, in one max instruction (no NaN fix-up).
     fn max_abs(self, m: Self) -> Self;
+    /// Lane-wise `self` where it exceeds `m`, else `m`: a running peak in one max
+    /// instruction (a NaN `self` leaves `m`, unlike [`f64::max`], which needs more).
+    fn peak(self, m: Self) -> Self;
     /// Lane-wise max of self and m.
     fn max(self, m: Self) -> Self;
     /// Lane-wise min of self and m.
@@ -38,6 +41,14 @@ impl Lane for f64 {
         let a = self.abs();
         if a > m {
             a
+        } else {
+            m
+        }
+    }
+    #[inline(always)]
+    fn peak(self, m: Self) -> Self {
+        if self > m {
+            self
         } else {
             m
         }
@@ -103,6 +114,18 @@ impl<const N: usize> Lane for Lanes<N> {
         for i in 0..N {
             let a = self.0[i].abs();
             r[i] = if a > m.0[i] { a } else { m.0[i] };
+        }
+        Lanes(r)
+    }
+    #[inline(always)]
+    fn peak(self, m: Self) -> Self {
+        let mut r = m.0;
+        for i in 0..N {
+            r[i] = if self.0[i] > m.0[i] {
+                self.0[i]
+            } else {
+                m.0[i]
+            };
         }
         Lanes(r)
     }
@@ -175,5 +198,27 @@ mod tests {
             lanes = next;
         }
         assert!(m.is_infinite() && lanes.0.iter().all(|v| !v.is_nan()));
+    }
+
+    /// The comfort sums keep the peak of a_w as max a_w² and take its root at the end: the
+    /// root of a square is the magnitude to the bit over the range a_w can have, and the
+    /// peak of squares from +0 (NaN samples left out) is the square of the peak of
+    /// magnitudes.
+    #[test]
+    fn the_root_of_the_peak_square_is_the_peak_magnitude_to_the_bit() {
+        let mut rng = crate::xorshift::Xorshift(0x5851_f42d_4c95_7f2d);
+        let (mut p2, mut p) = (Lanes::<4>::splat(0.0), Lanes::<4>::splat(0.0));
+        for n in 0..200_000 {
+            let b = rng.bits();
+            // Mantissas over [1, 2), exponents over ±150 (squares stay normal), both signs.
+            let a = f64::from_bits((b & 0x800f_ffff_ffff_ffff) | ((1023 + (n % 301) - 150) << 52));
+            assert_eq!((a * a).sqrt().to_bits(), a.abs().to_bits(), "{a:e}");
+            let v = Lanes([a, -a, if n % 7 == 0 { f64::NAN } else { a }, 0.0]);
+            p2 = (v * v).peak(p2);
+            p = v.max_abs(p);
+        }
+        for l in 0..4 {
+            assert_eq!(p2.0[l].sqrt().to_bits(), p.0[l].to_bits(), "lane {l}");
+        }
     }
 }

@@ -201,8 +201,11 @@ fn run_batch_impl<K: WkLanes + ScreenLanes + PaddedStep>(
         let wn = shared_input(w, n_step);
         let wl = Lanes::splat(wn);
         if any_comfort {
-            // SAFETY: K is the variant this copy of the loop is compiled for (`run_batch`).
-            unsafe { K::enter(&mut runs.g, &k.nxw, wn - w_prev) };
+            if n_step == 0 {
+                // SAFETY: K is the variant this copy of the loop is compiled for
+                // (`run_batch`). Later steps enter at the end of the step before.
+                unsafe { K::enter(&mut runs.g, &k.nxw, wn - w_prev) };
+            }
             w_prev = wn;
             sup.enter(wn);
         }
@@ -255,8 +258,18 @@ fn run_batch_impl<K: WkLanes + ScreenLanes + PaddedStep>(
             dirty = end;
         }
         if any_comfort {
+            // The filter over this step, and the next step's input change (what its start
+            // would enter), in one pass.
+            let next = n_step + 1;
             // SAFETY: as above.
-            unsafe { K::advance(&wk_step, &mut runs.g) };
+            unsafe {
+                if next < sim.steps {
+                    let dw = shared_input(w, next) - w_prev;
+                    K::advance_enter(&wk_step, &mut runs.g, &k.nxw, dw);
+                } else {
+                    K::advance(&wk_step, &mut runs.g);
+                }
+            }
         }
         if check_due(n_step, sim.steps) {
             check_divergence(&x, &mut runs.failed, t + dt);

@@ -34,6 +34,19 @@ pub trait WkLanes {
     /// # Safety
     /// As [`WkLanes::enter`].
     unsafe fn advance(step: &WkStep, g: &mut [L8; NF]);
+    /// [`WkLanes::advance`] at a step's end, then [`WkLanes::enter`] of the next step's
+    /// input change `dw`: the same operations, with each state loaded and stored once.
+    ///
+    /// # Safety
+    /// As [`WkLanes::enter`].
+    #[inline(always)]
+    unsafe fn advance_enter(step: &WkStep, g: &mut [L8; NF], nxw: &[L8; NF], dw: f64) {
+        // SAFETY: as the caller's.
+        unsafe {
+            Self::advance(step, g);
+            Self::enter(g, nxw, dw);
+        }
+    }
     /// A block of steps, each [`WkLanes::enter`] of `dw[k]`, a_w = [`WkLanes::output`] with
     /// `rz[k]` into `out[k]`, then [`WkLanes::advance`]: the same operations, with the state
     /// kept in registers across the block (the per-instruction-set variants).
@@ -127,6 +140,23 @@ impl WkLanes for crate::kernel::Avx512Step {
             }
         }
     }
+    #[inline(always)]
+    unsafe fn advance_enter(step: &WkStep, g: &mut [L8; NF], nxw: &[L8; NF], dw: f64) {
+        use std::arch::x86_64::*;
+        // SAFETY: as above.
+        unsafe {
+            let dv = _mm512_set1_pd(dw);
+            let g0: [__m512d; NF] = std::array::from_fn(|i| _mm512_load_pd(g[i].0.as_ptr()));
+            for i in 0..NF {
+                let b = 2 * (i / 2);
+                let t = _mm512_mul_pd(_mm512_set1_pd(step.e[i][1]), g0[b + 1]);
+                let d = _mm512_fmadd_pd(_mm512_set1_pd(step.e[i][0]), g0[b], t);
+                let v = _mm512_add_pd(g0[i], d);
+                let n = _mm512_load_pd(nxw[i].0.as_ptr());
+                _mm512_store_pd(g[i].0.as_mut_ptr(), _mm512_fmadd_pd(n, dv, v));
+            }
+        }
+    }
 
     #[inline(always)]
     unsafe fn block(
@@ -169,6 +199,27 @@ impl WkLanes for crate::kernel::Avx512Step {
                 _mm512_store_pd(g[i].0.as_mut_ptr(), v[i]);
             }
         }
+    }
+}
+
+/// The lanes `h..h + 4` of every state after the free filter's step, g + (E₀ g_b + E₁ g_{b+1}),
+/// in registers (AVX2).
+///
+/// # Safety
+/// AVX2 and FMA, as [`WkLanes::enter`]; `h` is 0 or 4.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn advanced_half(step: &WkStep, g: &[L8; NF], h: usize) -> [std::arch::x86_64::__m256d; NF] {
+    use std::arch::x86_64::*;
+    // SAFETY: per the caller; each half is 32 bytes inside a 64-byte lane set.
+    unsafe {
+        let g0: [__m256d; NF] = std::array::from_fn(|i| _mm256_load_pd(g[i].0.as_ptr().add(h)));
+        std::array::from_fn(|i| {
+            let b = 2 * (i / 2);
+            let t = _mm256_mul_pd(_mm256_set1_pd(step.e[i][1]), g0[b + 1]);
+            let d = _mm256_fmadd_pd(_mm256_set1_pd(step.e[i][0]), g0[b], t);
+            _mm256_add_pd(g0[i], d)
+        })
     }
 }
 
@@ -216,13 +267,24 @@ impl WkLanes for crate::kernel::Avx2Step {
         // SAFETY: as above.
         unsafe {
             for h in [0, 4] {
-                let g0: [__m256d; NF] =
-                    std::array::from_fn(|i| _mm256_load_pd(g[i].0.as_ptr().add(h)));
+                let v = advanced_half(step, g, h);
                 for i in 0..NF {
-                    let b = 2 * (i / 2);
-                    let t = _mm256_mul_pd(_mm256_set1_pd(step.e[i][1]), g0[b + 1]);
-                    let d = _mm256_fmadd_pd(_mm256_set1_pd(step.e[i][0]), g0[b], t);
-                    _mm256_store_pd(g[i].0.as_mut_ptr().add(h), _mm256_add_pd(g0[i], d));
+                    _mm256_store_pd(g[i].0.as_mut_ptr().add(h), v[i]);
+                }
+            }
+        }
+    }
+    #[inline(always)]
+    unsafe fn advance_enter(step: &WkStep, g: &mut [L8; NF], nxw: &[L8; NF], dw: f64) {
+        use std::arch::x86_64::*;
+        // SAFETY: as above.
+        unsafe {
+            let dv = _mm256_set1_pd(dw);
+            for h in [0, 4] {
+                let v = advanced_half(step, g, h);
+                for i in 0..NF {
+                    let n = _mm256_load_pd(nxw[i].0.as_ptr().add(h));
+                    _mm256_store_pd(g[i].0.as_mut_ptr().add(h), _mm256_fmadd_pd(n, dv, v[i]));
                 }
             }
         }
@@ -284,15 +346,48 @@ mod tests {
         move || rng.uniform()
     }
 
-    fn variant_matches<K: WkLanes + crate::kernel::PaddedStep>() {
+    /// The filter's step and numbers from `seed`, when this CPU has K's instruction set.
+    fn ready<K: WkLanes + crate::kernel::PaddedStep>(
+        seed: u64,
+    ) -> Option<(WkStep, impl FnMut() -> f64)> {
         if !K::available() {
             eprintln!("skipped: this CPU lacks the variant's instruction set");
-            return;
+            return None;
         }
         let step = WkStep::new(&crate::comfort::filter(), 1e-3, Method::Exact);
-        let mut num = numbers(0x1234_5678_9abc_def1);
-        let mut g: [L8; NF] = std::array::from_fn(|_| Lanes(std::array::from_fn(|_| num())));
-        let xw: [L8; NF] = std::array::from_fn(|_| Lanes(std::array::from_fn(|_| num())));
+        Some((step, numbers(seed)))
+    }
+
+    /// Eight lanes of random filter states.
+    fn states(num: &mut impl FnMut() -> f64) -> [L8; NF] {
+        std::array::from_fn(|_| Lanes(std::array::from_fn(|_| num())))
+    }
+
+    fn assert_same_bits(g: &[L8; NF], h: &[L8; NF]) {
+        assert_eq!(
+            g.map(|v| v.0.map(f64::to_bits)),
+            h.map(|v| v.0.map(f64::to_bits))
+        );
+    }
+
+    /// A check run for every variant this build has.
+    macro_rules! each_variant {
+        ($check:ident) => {{
+            #[cfg(target_arch = "x86_64")]
+            {
+                $check::<crate::kernel::Avx512Step>();
+                $check::<crate::kernel::Avx2Step>();
+            }
+            $check::<PortableStep>();
+        }};
+    }
+
+    fn variant_matches<K: WkLanes + crate::kernel::PaddedStep>() {
+        let Some((step, mut num)) = ready::<K>(0x1234_5678_9abc_def1) else {
+            return;
+        };
+        let mut g = states(&mut num);
+        let xw = states(&mut num);
         let nxw = xw.map(|v| L8::splat(0.0) - v);
         let mut h = g;
         for _ in 0..50 {
@@ -308,22 +403,16 @@ mod tests {
                 (a, b)
             };
             assert_eq!(a.0.map(f64::to_bits), b.0.map(f64::to_bits));
-            assert_eq!(
-                g.map(|v| v.0.map(f64::to_bits)),
-                h.map(|v| v.0.map(f64::to_bits))
-            );
+            assert_same_bits(&g, &h);
         }
     }
 
     fn block_matches<K: WkLanes + crate::kernel::PaddedStep>() {
-        if !K::available() {
-            eprintln!("skipped: this CPU lacks the variant's instruction set");
+        let Some((step, mut num)) = ready::<K>(0x0fed_cba9_8765_4321) else {
             return;
-        }
-        let step = WkStep::new(&crate::comfort::filter(), 1e-3, Method::Exact);
-        let mut num = numbers(0x0fed_cba9_8765_4321);
-        let g0: [L8; NF] = std::array::from_fn(|_| Lanes(std::array::from_fn(|_| num())));
-        let nxw: [L8; NF] = std::array::from_fn(|_| Lanes(std::array::from_fn(|_| num())));
+        };
+        let g0 = states(&mut num);
+        let nxw = states(&mut num);
         let dw: Vec<f64> = (0..300).map(|_| num()).collect();
         let rz: Vec<L8> = (0..300)
             .map(|_| Lanes(std::array::from_fn(|_| num())))
@@ -346,29 +435,41 @@ mod tests {
                 "step {k}"
             );
         }
-        assert_eq!(
-            g.map(|v| v.0.map(f64::to_bits)),
-            h.map(|v| v.0.map(f64::to_bits))
-        );
+        assert_same_bits(&g, &h);
     }
 
     #[test]
     fn a_block_of_steps_gives_the_bits_of_step_by_step() {
-        #[cfg(target_arch = "x86_64")]
-        {
-            block_matches::<crate::kernel::Avx512Step>();
-            block_matches::<crate::kernel::Avx2Step>();
+        each_variant!(block_matches);
+    }
+
+    fn advance_enter_matches<K: WkLanes + crate::kernel::PaddedStep>() {
+        let Some((step, mut num)) = ready::<K>(0x2545_f491_4f6c_dd1d) else {
+            return;
+        };
+        let mut g = states(&mut num);
+        let nxw = states(&mut num);
+        let mut h = g;
+        for _ in 0..50 {
+            let dw = num();
+            // SAFETY: `available` said the CPU has the instruction set; the portable variant
+            // needs none.
+            unsafe {
+                K::advance_enter(&step, &mut g, &nxw, dw);
+                PortableStep::advance(&step, &mut h);
+                PortableStep::enter(&mut h, &nxw, dw);
+            }
+            assert_same_bits(&g, &h);
         }
-        block_matches::<PortableStep>();
+    }
+
+    #[test]
+    fn a_step_end_and_the_next_start_together_give_their_bits_apart() {
+        each_variant!(advance_enter_matches);
     }
 
     #[test]
     fn every_variant_gives_the_generic_bits() {
-        #[cfg(target_arch = "x86_64")]
-        {
-            variant_matches::<crate::kernel::Avx512Step>();
-            variant_matches::<crate::kernel::Avx2Step>();
-        }
-        variant_matches::<PortableStep>();
+        each_variant!(variant_matches);
     }
 }

@@ -88,9 +88,15 @@ impl LinearBatched {
 impl Workload for LinearBatched {
     fn run(&self) {
         let (w, z0) = self.road.inputs();
-        // The road's W_k responses are made within the timed work, as a sweep makes them.
+        // The road's W_k responses are made within the timed work, as a sweep makes them
+        // (only for configurations that take the comfort metrics).
         let method = self.kernels[0].method;
-        let basis = WkBasis::new(w, self.dt, method, z0 != 0.0);
+        let basis = self
+            .kernels
+            .iter()
+            .any(|k| k.wk.is_some())
+            .then(|| WkBasis::new(w, self.dt, method, z0 != 0.0))
+            .flatten();
         let bases: Vec<_> = basis.iter().collect();
         self.kernels.par_chunks(LANES).for_each(|part| {
             std::hint::black_box(run_batch(part, w, z0, 0, self.dt, &bases));
@@ -130,9 +136,15 @@ impl EngineGroups {
 impl Workload for EngineGroups {
     fn run(&self) {
         let (w, z0) = self.road.inputs();
-        // The road's W_k responses are made within the timed work, as a sweep makes them.
+        // The road's W_k responses are made within the timed work, as a sweep makes them
+        // (only for configurations that take the comfort metrics).
         let cfg = &self.configs[0];
-        let basis = WkBasis::new(w, cfg.sim.dt, cfg.sim.method, z0 != 0.0);
+        let basis = self
+            .configs
+            .iter()
+            .any(|c| c.sim.comfort)
+            .then(|| WkBasis::new(w, cfg.sim.dt, cfg.sim.method, z0 != 0.0))
+            .flatten();
         let bases: Vec<_> = basis.iter().collect();
         self.configs.par_chunks(self.size).for_each(|part| {
             let mut engines: Vec<Engine> = part
