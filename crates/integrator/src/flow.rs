@@ -160,10 +160,10 @@ impl Segment {
         s
     }
 
-    /// False when the event function cannot reach zero within the segment's `reach` (from
-    /// [`Segment::reach`]): c_0 + Σ |r_i| reach_i < 0 bounds c_0 + Σ max(c_k, 0) hᵏ, the
-    /// bound [`Poly::first_crossing`] screens with, from above (with a margin far beyond
-    /// rounding), so skipping the polynomial then changes no result.
+    /// False when the event function surely stays below zero over the segment: its start
+    /// value plus Σ |r_i| reach_i (`reach` from [`Segment::reach`]) bounds from above the
+    /// c_0 + Σ max(c_k, 0) hᵏ that [`Poly::first_crossing`] screens with, so when it is
+    /// negative by more than rounding, skipping the polynomial changes no result.
     pub fn may_cross(&self, row: &Row9, w: f64, reach: &Lanes<8>) -> bool {
         let mut spread = 0.0;
         for i in 0..NX {

@@ -85,18 +85,24 @@ impl LinearBatched {
     }
 }
 
+/// The road's W_k responses for a workload's run, made within the timed work as a sweep makes
+/// them: only when some configuration takes the comfort metrics.
+fn road_basis(
+    (w, z0): (&[f64], f64),
+    dt: f64,
+    method: hvrs_model::config::Method,
+    comfort: bool,
+) -> Option<WkBasis> {
+    comfort
+        .then(|| WkBasis::new(w, dt, method, z0 != 0.0))
+        .flatten()
+}
+
 impl Workload for LinearBatched {
     fn run(&self) {
         let (w, z0) = self.road.inputs();
-        // The road's W_k responses are made within the timed work, as a sweep makes them
-        // (only for configurations that take the comfort metrics).
-        let method = self.kernels[0].method;
-        let basis = self
-            .kernels
-            .iter()
-            .any(|k| k.wk.is_some())
-            .then(|| WkBasis::new(w, self.dt, method, z0 != 0.0))
-            .flatten();
+        let comfort = self.kernels.iter().any(|k| k.wk.is_some());
+        let basis = road_basis((w, z0), self.dt, self.kernels[0].method, comfort);
         let bases: Vec<_> = basis.iter().collect();
         self.kernels.par_chunks(LANES).for_each(|part| {
             std::hint::black_box(run_batch(part, w, z0, 0, self.dt, &bases));
@@ -136,15 +142,8 @@ impl EngineGroups {
 impl Workload for EngineGroups {
     fn run(&self) {
         let (w, z0) = self.road.inputs();
-        // The road's W_k responses are made within the timed work, as a sweep makes them
-        // (only for configurations that take the comfort metrics).
-        let cfg = &self.configs[0];
-        let basis = self
-            .configs
-            .iter()
-            .any(|c| c.sim.comfort)
-            .then(|| WkBasis::new(w, cfg.sim.dt, cfg.sim.method, z0 != 0.0))
-            .flatten();
+        let (cfg, comfort) = (&self.configs[0], self.configs.iter().any(|c| c.sim.comfort));
+        let basis = road_basis((w, z0), cfg.sim.dt, cfg.sim.method, comfort);
         let bases: Vec<_> = basis.iter().collect();
         self.configs.par_chunks(self.size).for_each(|part| {
             let mut engines: Vec<Engine> = part
