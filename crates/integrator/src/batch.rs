@@ -181,10 +181,7 @@ impl BatchLanes {
             nxw: self.xw.map(|v| Lanes::splat(0.0) - v),
             g0: self.g,
             free,
-            stored: basis
-                .iter()
-                .filter(|b| b.of(w))
-                .find_map(|b| b.rows(dt, self.method, free, 0, w.len())),
+            stored: WkBasis::shared_rows(basis, w, (dt, self.method), free, w.len()),
             step: self.wk_step,
             gen: BasisGen::new(),
             window: Window::new(dt),

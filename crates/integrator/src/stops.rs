@@ -180,10 +180,8 @@ fn run_batch_impl<K: WkLanes + ScreenLanes + PaddedStep>(
     // Lanes whose a_w is still the superposition of the road's unit responses (no mode
     // change yet), as their single runs take it.
     let mut sup = LaneSuperposition::new(&runs.acc, &wk_step);
-    sup.stored = basis
-        .iter()
-        .filter(|b| b.of(w))
-        .find_map(|b| b.rows(dt, sim.method, sup.free, 0, sim.steps as usize));
+    let steps = sim.steps as usize;
+    sup.stored = WkBasis::shared_rows(basis, w, (dt, sim.method), sup.free, steps);
     let mut ctx = sample_ctx(engines);
     let mut window = Window::<Lanes<LANES>>::new(dt);
     let any_comfort = comfort.iter().any(|&c| c);
@@ -196,16 +194,16 @@ fn run_batch_impl<K: WkLanes + ScreenLanes + PaddedStep>(
     // Lanes whose mode may have changed since their kernel was loaded.
     let mut dirty = 0u8;
     let mut counted = 0u64;
+    if any_comfort && sim.steps > 0 {
+        // SAFETY: K is the variant this copy of the loop is compiled for (`run_batch`). The
+        // first step's input change; every later one is entered at the end of the step before.
+        unsafe { K::enter(&mut runs.g, &k.nxw, shared_input(w, 0) - 0.0) };
+    }
     for n_step in 0..sim.steps {
         let t = n_step as f64 * dt;
         let wn = shared_input(w, n_step);
         let wl = Lanes::splat(wn);
         if any_comfort {
-            if n_step == 0 {
-                // SAFETY: K is the variant this copy of the loop is compiled for
-                // (`run_batch`). Later steps enter at the end of the step before.
-                unsafe { K::enter(&mut runs.g, &k.nxw, wn - w_prev) };
-            }
             w_prev = wn;
             sup.enter(wn);
         }

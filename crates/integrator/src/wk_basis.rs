@@ -292,6 +292,22 @@ impl WkBasis {
         })
     }
 
+    /// The rows of steps 0..n from the series among `bases` that was made from the inputs
+    /// `w` themselves, at this step and method (with Q when `free`): what a batch uses instead
+    /// of making its own.
+    pub fn shared_rows<'a>(
+        bases: &[&'a WkBasis],
+        w: &[f64],
+        (dt, method): (f64, Method),
+        free: bool,
+        n: usize,
+    ) -> Option<RowSpan<'a>> {
+        bases
+            .iter()
+            .filter(|b| b.of(w))
+            .find_map(|&b| b.rows(dt, method, free, 0, n))
+    }
+
     /// Whether this is the series of the inputs `w` themselves (the same slice).
     pub fn of(&self, w: &[f64]) -> bool {
         self.inputs == (w.as_ptr() as usize, w.len())
