@@ -441,6 +441,18 @@ impl WkDamping {
         wk
     }
 
+    /// A level's kernel row C X (a_w = C g + r·z) from its rank-one form: the bits of
+    /// `at_level(level).output_row(filter)`, without building X (a run builds ~1000 levels).
+    pub fn output_row(&self, level: &WkLevel, filter: &WkFilter) -> [f64; 9] {
+        std::array::from_fn(|j| {
+            let y: [Complex<f64>; NF / 2] =
+                std::array::from_fn(|k| self.y0[k][j] + self.q(k, j) * level.phi[k]);
+            (0..NF)
+                .map(|i| filter.c[i] * if i % 2 == 0 { y[i / 2].re } else { y[i / 2].im })
+                .sum()
+        })
+    }
+
     /// How g moves when the damping changes from level `from` to `to` at z (the step's start):
     /// g += (X_from − X_to) z = (Re, Im) of (φ_from − φ_to)(q·z) per block.
     #[inline(always)]
@@ -978,6 +990,15 @@ mod tests {
                     );
                 }
             }
+        }
+        // A level's output row from the rank-one form has the bits of the full X's.
+        for c in [lo, 333.3, 1000.0, 2718.0, hi] {
+            let level = fam.phi(c);
+            let (got, want) = (
+                fam.output_row(&level, &filter),
+                fam.at_level(&level).output_row(&filter),
+            );
+            assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits), "c = {c}");
         }
         // A level change moves g by (X_from − X_to) z: to rounding as the full X give it, and
         // to the bit as block by block complex sums give it.

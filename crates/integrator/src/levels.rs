@@ -11,18 +11,50 @@ use crate::kernel::Cols;
 /// [`DampingFamily::eval8`]: crate::damping::DampingFamily::eval8
 pub(crate) const CHUNK: usize = crate::damping::LANES;
 
+/// One slot's kernel columns on whole cache lines: a level change fetches a level from
+/// memory (a run visits about a thousand, more than the second-level cache holds), so each
+/// line less per level is time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C, align(64))]
+pub(crate) struct SlotCols {
+    pub(crate) cols: Cols<f64>,
+}
+
+/// One slot's W_k factors on whole cache lines (see [`SlotCols`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C, align(64))]
+pub(crate) struct SlotWk {
+    pub(crate) wk: WkLevel,
+}
+
+/// One slot's setting, within one cache line.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C, align(32))]
+pub(crate) struct Setting {
+    /// Damping, N·s/m.
+    pub(crate) c_s: f64,
+    /// Recoverable share R_d/(R_d+R_m).
+    pub(crate) share: f64,
+    /// PWM duty.
+    pub(crate) duty: f64,
+}
+
+impl Setting {
+    const ZERO: Setting = Setting {
+        c_s: 0.0,
+        share: 0.0,
+        duty: 0.0,
+    };
+}
+
 /// The kernels and settings of [`CHUNK`] consecutive duty slots.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct LevelChunk {
-    pub(crate) cols: [Cols<f64>; CHUNK],
+    pub(crate) cols: [SlotCols; CHUNK],
     /// The W_k filter's X per slot (rank-one form).
-    pub(crate) wk: [WkLevel; CHUNK],
-    /// Damping per slot, N·s/m.
-    pub(crate) c_s: [f64; CHUNK],
-    /// Recoverable share R_d/(R_d+R_m) per slot.
-    pub(crate) share: [f64; CHUNK],
-    /// PWM duty per slot.
-    pub(crate) duty: [f64; CHUNK],
+    pub(crate) wk: [SlotWk; CHUNK],
+    /// Damping, recoverable share and duty per slot.
+    pub(crate) setting: [Setting; CHUNK],
 }
 
 /// One duty level as the step loop uses it.
@@ -95,13 +127,29 @@ impl LevelTable {
         let at = *self.index.get(slot / CHUNK)?;
         let c = self.chunks[..self.built].get(at as usize)?;
         let l = slot % CHUNK;
+        let setting = &c.setting[l];
         Some(Level {
-            cols: &c.cols[l],
-            wk: &c.wk[l],
-            c_s: c.c_s[l],
-            share: c.share[l],
-            duty: c.duty[l],
+            cols: &c.cols[l].cols,
+            wk: &c.wk[l].wk,
+            c_s: setting.c_s,
+            share: setting.share,
+            duty: setting.duty,
         })
+    }
+
+    /// Asks for the memory of `slot`'s level, if built, in the first-level cache: a hint that
+    /// lets a loop fetch a level while it works on something else (no effect on any value).
+    #[inline(always)]
+    pub(crate) fn prefetch(&self, slot: usize) {
+        let Some(&at) = self.index.get(slot / CHUNK) else {
+            return;
+        };
+        if let Some(c) = self.chunks[..self.built].get(at as usize) {
+            let l = slot % CHUNK;
+            prefetch(&c.cols[l]);
+            prefetch(&c.wk[l]);
+            prefetch(&c.setting[l]);
+        }
     }
 
     /// Builds the chunk holding `slot` with `build(first slot of the chunk, chunk)`; false if
@@ -131,11 +179,11 @@ impl LevelTable {
         let at = self.built;
         if at == self.chunks.len() {
             self.chunks.push(LevelChunk {
-                cols: [[[0.0; crate::kernel::KR]; 9]; CHUNK],
-                wk: [WkLevel::ZERO; CHUNK],
-                c_s: [0.0; CHUNK],
-                share: [0.0; CHUNK],
-                duty: [0.0; CHUNK],
+                cols: [SlotCols {
+                    cols: [[0.0; crate::kernel::KR]; 9],
+                }; CHUNK],
+                wk: [SlotWk { wk: WkLevel::ZERO }; CHUNK],
+                setting: [Setting::ZERO; CHUNK],
             });
         }
         if !build(ci * CHUNK, &mut self.chunks[at]) {
@@ -145,4 +193,21 @@ impl LevelTable {
         self.index[ci] = at as u32;
         true
     }
+}
+
+/// Asks for `v`'s memory in the first-level cache, line by line (a hint: no effect on any
+/// value).
+#[inline(always)]
+fn prefetch<T>(v: &T) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        let p = (v as *const T).cast::<i8>();
+        for line in (0..std::mem::size_of::<T>()).step_by(64) {
+            // SAFETY: a prefetch never faults, and `line` stays inside `v`.
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(line)) };
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = v;
 }

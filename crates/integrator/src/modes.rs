@@ -339,40 +339,43 @@ impl ModeCache {
         // Every field of the chunk is written (a recycled chunk holds stale levels).
         for (l, cl) in c.iter_mut().enumerate() {
             let slot = first + l;
+            let setting = &mut chunk.setting[l];
             if slot == 0 || slot >= self.slots {
-                chunk.c_s[l] = 0.0;
-                chunk.duty[l] = 0.0;
-                chunk.share[l] = 0.0;
+                setting.c_s = 0.0;
+                setting.duty = 0.0;
+                setting.share = 0.0;
                 continue;
             }
             let (c_s, r_d, duty) = self.slot_setting(slot);
             *cl = c_s.clamp(lo, hi);
-            chunk.c_s[l] = c_s;
-            chunk.duty[l] = duty;
-            chunk.share[l] = Absorber::recoverable_share(r_d, self.absorber.r_m);
+            setting.c_s = c_s;
+            setting.duty = duty;
+            setting.share = Absorber::recoverable_share(r_d, self.absorber.r_m);
         }
         match &self.family {
             Some(Some(family)) => {
-                // The family's entries are a kernel's columns in order, so the eight kernels
-                // are written straight into the chunk.
+                // The family's entries are a kernel's columns in order: the eight kernels side
+                // by side, then each into its slot's lines.
                 if family.len() != 9 * KR {
                     return false;
                 }
-                let flat = chunk.cols.as_flattened_mut().as_flattened_mut();
-                family.eval8_dispatched(&c, flat);
+                let mut flat = [0.0; CHUNK * 9 * KR];
+                family.eval8_dispatched(&c, &mut flat);
                 let filter = crate::comfort::filter();
                 for (l, &cl) in c.iter().enumerate() {
-                    let cols = &mut chunk.cols[l];
+                    let cols = &mut chunk.cols[l].cols;
+                    cols.as_flattened_mut()
+                        .copy_from_slice(&flat[l * 9 * KR..(l + 1) * 9 * KR]);
                     // X at the same clamped damping as the kernel, exactly (not interpolated).
                     if let Some(wk) = &self.wk_damping {
                         let level = wk.phi(cl);
-                        let r = wk.at_level(&level).output_row(&filter);
+                        let r = wk.output_row(&level, &filter);
                         for (j, col) in cols.iter_mut().enumerate() {
                             col[10] = r[j];
                         }
-                        chunk.wk[l] = level;
+                        chunk.wk[l].wk = level;
                     } else {
-                        chunk.wk[l] = WkLevel::ZERO;
+                        chunk.wk[l].wk = WkLevel::ZERO;
                     }
                 }
                 true

@@ -82,8 +82,26 @@ impl Run {
         (kind, self.acc.info.f_st)
     }
 
-    /// One step of this run over input w at step n (of `steps`); a level not yet visited is
-    /// built from the engine's damping family.
+    /// The control decision for step n (from the state at its start): the duty slot, its
+    /// level built if not yet visited, and that level's memory asked for, so that it arrives
+    /// while the loop steps the group's other runs.
+    #[inline(always)]
+    fn decide(&mut self, engine: &mut Engine, n: u64) {
+        let (v_s, v_l) = (self.x[VS], self.x[3 + self.lower]);
+        let c = &self.controller;
+        let before = self.slot;
+        self.slot = self
+            .clock
+            .slot(c, v_s, v_l, self.slot, n, &mut self.acc.switches);
+        if self.levels.get(self.slot).is_none() {
+            self.build(engine);
+        } else if self.slot != before {
+            self.levels.prefetch(self.slot);
+        }
+    }
+
+    /// One step of this run over input w at step n (of `steps`), its decision taken
+    /// ([`Run::decide`]).
     #[inline(always)]
     fn step<K: PaddedStep>(
         &mut self,
@@ -95,17 +113,6 @@ impl Run {
     ) {
         if let Some(wk) = self.acc.wk.as_deref_mut() {
             wk.enter(w);
-        }
-        let (v_s, v_l) = (self.x[VS], self.x[3 + self.lower]);
-        let c = &self.controller;
-        self.slot = self
-            .clock
-            .slot(c, v_s, v_l, self.slot, n, &mut self.acc.switches);
-        if self.levels.get(self.slot).is_none() {
-            self.build(engine);
-            if self.failed.is_some() {
-                return;
-            }
         }
         let Some(level) = self.levels.get(self.slot) else {
             return;
@@ -184,11 +191,21 @@ fn advance<K: PaddedStep>(
     inputs: &mut Inputs<'_>,
     _variant: K,
 ) {
+    if steps > 0 {
+        for (engine, run) in engines.iter_mut().zip(runs.iter_mut()) {
+            run.decide(engine, 0);
+        }
+    }
     for n in 0..steps {
         let w = inputs.at(n);
         for (engine, run) in engines.iter_mut().zip(runs.iter_mut()) {
             if run.failed.is_none() {
                 run.step::<K>(engine, sums, (n, steps), w, dt);
+            }
+            // The next step's decision now, from this step's end state: its level's memory
+            // is fetched while the other runs step.
+            if run.failed.is_none() && n + 1 < steps {
+                run.decide(engine, n + 1);
             }
         }
         sums.end_step(n);
