@@ -75,6 +75,9 @@ pub(crate) struct ModeCache {
     pub(crate) wk_failed: bool,
     /// X over the PWM range, with the family.
     pub(crate) wk_damping: Option<WkDamping>,
+    /// Eight kernels side by side, as the family evaluates them (kept: a run builds over a
+    /// hundred chunks of levels).
+    eval_out: Vec<f64>,
 }
 
 impl ModeCache {
@@ -97,6 +100,7 @@ impl ModeCache {
             family: None,
             series: vec![None; slots],
             levels: LevelTable::new(slots),
+            eval_out: Vec::new(),
             wk_failed: false,
             wk_damping: None,
         }
@@ -359,8 +363,9 @@ impl ModeCache {
                 if family.len() != 9 * KR {
                     return false;
                 }
-                let mut flat = [0.0; CHUNK * 9 * KR];
-                family.eval8_dispatched(&c, &mut flat);
+                let flat = &mut self.eval_out;
+                flat.resize(CHUNK * 9 * KR, 0.0);
+                family.eval8_dispatched(&c, flat);
                 let filter = crate::comfort::filter();
                 for (l, &cl) in c.iter().enumerate() {
                     let cols = &mut chunk.cols[l].cols;
