@@ -1,8 +1,11 @@
 //! Semi-active runs without stop events, several interleaved in one loop. A single run waits
 //! every step on one chain: velocities → control law (a division) → PWM level → that level's
-//! kernel → next state. Interleaving independent runs lets the core overlap their chains. Each
-//! run does the operations of the general loop in [`Engine::run`] in the same order, so a
-//! configuration gets the same bits alone, interleaved or recorded.
+//! kernel → next state. Interleaving independent runs lets the core overlap their chains. A
+//! run visits about a thousand duty levels, more than the second-level cache holds, so each
+//! run decides its next step's level at the end of its step and asks for that level's memory
+//! then, while the other runs step. Each run does the operations of the general loop in
+//! [`Engine::run`] in the same order, so a configuration gets the same bits alone, interleaved
+//! or recorded.
 
 use hvrs_model::control::Controller;
 use hvrs_model::plant::{Mode, VS, ZR};
