@@ -11,50 +11,37 @@ use crate::kernel::Cols;
 /// [`DampingFamily::eval8`]: crate::damping::DampingFamily::eval8
 pub(crate) const CHUNK: usize = crate::damping::LANES;
 
-/// One slot's kernel columns on whole cache lines: a level change fetches a level from
-/// memory (a run visits about a thousand, more than the second-level cache holds), so each
-/// line less per level is time.
+/// One slot's level: its kernel columns, setting and W_k factors together, on whole cache lines
+/// (15). A level change fetches a level from memory (a run visits about a thousand, more
+/// than the second-level cache holds), so each line less per level is time.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[repr(C, align(64))]
-pub(crate) struct SlotCols {
+pub(crate) struct SlotLevel {
     pub(crate) cols: Cols<f64>,
-}
-
-/// One slot's W_k factors on whole cache lines (see [`SlotCols`]).
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[repr(C, align(64))]
-pub(crate) struct SlotWk {
-    pub(crate) wk: WkLevel,
-}
-
-/// One slot's setting, within one cache line.
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[repr(C, align(32))]
-pub(crate) struct Setting {
     /// Damping, N·s/m.
     pub(crate) c_s: f64,
     /// Recoverable share R_d/(R_d+R_m).
     pub(crate) share: f64,
     /// PWM duty.
     pub(crate) duty: f64,
+    /// The W_k filter's X (rank-one form).
+    pub(crate) wk: WkLevel,
 }
 
-impl Setting {
-    const ZERO: Setting = Setting {
+impl SlotLevel {
+    const ZERO: SlotLevel = SlotLevel {
+        cols: [[0.0; crate::kernel::KR]; 9],
         c_s: 0.0,
         share: 0.0,
         duty: 0.0,
+        wk: WkLevel::ZERO,
     };
 }
 
-/// The kernels and settings of [`CHUNK`] consecutive duty slots.
+/// The levels of [`CHUNK`] consecutive duty slots.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct LevelChunk {
-    pub(crate) cols: [SlotCols; CHUNK],
-    /// The W_k filter's X per slot (rank-one form).
-    pub(crate) wk: [SlotWk; CHUNK],
-    /// Damping, recoverable share and duty per slot.
-    pub(crate) setting: [Setting; CHUNK],
+    pub(crate) slots: [SlotLevel; CHUNK],
 }
 
 /// One duty level as the step loop uses it.
@@ -126,14 +113,13 @@ impl LevelTable {
     pub(crate) fn get(&self, slot: usize) -> Option<Level<'_>> {
         let at = *self.index.get(slot / CHUNK)?;
         let c = self.chunks[..self.built].get(at as usize)?;
-        let l = slot % CHUNK;
-        let setting = &c.setting[l];
+        let s = &c.slots[slot % CHUNK];
         Some(Level {
-            cols: &c.cols[l].cols,
-            wk: &c.wk[l].wk,
-            c_s: setting.c_s,
-            share: setting.share,
-            duty: setting.duty,
+            cols: &s.cols,
+            wk: &s.wk,
+            c_s: s.c_s,
+            share: s.share,
+            duty: s.duty,
         })
     }
 
@@ -145,10 +131,7 @@ impl LevelTable {
             return;
         };
         if let Some(c) = self.chunks[..self.built].get(at as usize) {
-            let l = slot % CHUNK;
-            prefetch(&c.cols[l]);
-            prefetch(&c.wk[l]);
-            prefetch(&c.setting[l]);
+            prefetch(&c.slots[slot % CHUNK]);
         }
     }
 
@@ -179,11 +162,7 @@ impl LevelTable {
         let at = self.built;
         if at == self.chunks.len() {
             self.chunks.push(LevelChunk {
-                cols: [SlotCols {
-                    cols: [[0.0; crate::kernel::KR]; 9],
-                }; CHUNK],
-                wk: [SlotWk { wk: WkLevel::ZERO }; CHUNK],
-                setting: [Setting::ZERO; CHUNK],
+                slots: [SlotLevel::ZERO; CHUNK],
             });
         }
         if !build(ci * CHUNK, &mut self.chunks[at]) {

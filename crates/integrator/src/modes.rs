@@ -343,18 +343,18 @@ impl ModeCache {
         // Every field of the chunk is written (a recycled chunk holds stale levels).
         for (l, cl) in c.iter_mut().enumerate() {
             let slot = first + l;
-            let setting = &mut chunk.setting[l];
+            let level = &mut chunk.slots[l];
             if slot == 0 || slot >= self.slots {
-                setting.c_s = 0.0;
-                setting.duty = 0.0;
-                setting.share = 0.0;
+                level.c_s = 0.0;
+                level.duty = 0.0;
+                level.share = 0.0;
                 continue;
             }
             let (c_s, r_d, duty) = self.slot_setting(slot);
             *cl = c_s.clamp(lo, hi);
-            setting.c_s = c_s;
-            setting.duty = duty;
-            setting.share = Absorber::recoverable_share(r_d, self.absorber.r_m);
+            level.c_s = c_s;
+            level.duty = duty;
+            level.share = Absorber::recoverable_share(r_d, self.absorber.r_m);
         }
         match &self.family {
             Some(Some(family)) => {
@@ -368,7 +368,8 @@ impl ModeCache {
                 family.eval8_dispatched(&c, flat);
                 let filter = crate::comfort::filter();
                 for (l, &cl) in c.iter().enumerate() {
-                    let cols = &mut chunk.cols[l].cols;
+                    let slot_level = &mut chunk.slots[l];
+                    let cols = &mut slot_level.cols;
                     cols.as_flattened_mut()
                         .copy_from_slice(&flat[l * 9 * KR..(l + 1) * 9 * KR]);
                     // X at the same clamped damping as the kernel, exactly (not interpolated).
@@ -378,9 +379,9 @@ impl ModeCache {
                         for (j, col) in cols.iter_mut().enumerate() {
                             col[10] = r[j];
                         }
-                        chunk.wk[l].wk = level;
+                        slot_level.wk = level;
                     } else {
-                        chunk.wk[l].wk = WkLevel::ZERO;
+                        slot_level.wk = WkLevel::ZERO;
                     }
                 }
                 true
