@@ -17,6 +17,7 @@ pub(crate) const CHUNK: usize = crate::damping::LANES;
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[repr(C, align(64))]
 pub(crate) struct SlotLevel {
+    /// The kernel's columns (Φ(dt) − I and the output rows, as the step takes them).
     pub(crate) cols: Cols<f64>,
     /// Damping, N·s/m.
     pub(crate) c_s: f64,
@@ -27,6 +28,8 @@ pub(crate) struct SlotLevel {
     /// The W_k filter's X (rank-one form).
     pub(crate) wk: WkLevel,
 }
+
+const _: () = assert!(std::mem::size_of::<SlotLevel>() == 15 * 64);
 
 impl SlotLevel {
     const ZERO: SlotLevel = SlotLevel {
