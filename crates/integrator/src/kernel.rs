@@ -119,8 +119,11 @@ pub trait PaddedStep {
     const NARROW: bool;
     /// Kernel rows a batch step ([`step_blocked`] over `Lanes<8>`) takes together on this
     /// instruction set: as many as keep their accumulators and z in registers (measured: four
-    /// at a time is 10–25 % faster on AVX2's passive batch than all eleven).
-    const ROWS_TOGETHER: usize = if Self::NARROW { 4 } else { KR };
+    /// at a time is 10–25 % faster on AVX2's passive batch than all eleven). With 32
+    /// registers, six: all eleven in one block (88 FMAs) stay a rolled loop that stores z and
+    /// reloads it every column, and the passive batch with the comfort metrics ran 1.1–1.4×
+    /// slower that way (AVX-512, Zen 4); six rows are still more chains than the FMA latency needs.
+    const ROWS_TOGETHER: usize = if Self::NARROW { 4 } else { 6 };
 }
 
 /// Any CPU: [`step_padded`] as written.
