@@ -126,6 +126,28 @@ impl<L: Lane> Sums<L> {
     }
 }
 
+/// What a sample takes from the state at its step's start: suspension deflection s_d (m),
+/// damper velocity v_d (m/s) and HVRS deflection (m, used when the layout has the node).
+#[derive(Debug, Clone, Copy)]
+pub struct StartState<L> {
+    sd: L,
+    vd: L,
+    sh: L,
+}
+
+impl<L: Lane> StartState<L> {
+    /// From the state x at the step's start; `lower` is the damper's lower end (1 node, 2
+    /// wheel). Taken before the step, it keeps three values live across it instead of seven.
+    #[inline(always)]
+    pub fn of(x: &[L; 7], lower: usize) -> Self {
+        StartState {
+            sd: x[0] - x[2],
+            vd: x[3 + lower] - x[3],
+            sh: x[1] - x[2],
+        }
+    }
+}
+
 /// Adds one sample to the sums; `lower` is the damper's lower end (1 node, 2 wheel).
 #[inline(always)]
 pub fn accumulate<L: Lane>(
@@ -137,8 +159,20 @@ pub fn accumulate<L: Lane>(
     has_node: bool,
     ctx: &SampleCtx<L>,
 ) {
-    let vd = x[3 + lower] - x[3];
-    let sd = x[0] - x[2];
+    accumulate_start(s, StartState::of(x, lower), y, c_s, has_node, ctx);
+}
+
+/// [`accumulate`] from the state at the step's start as [`StartState`] gives it.
+#[inline(always)]
+pub fn accumulate_start<L: Lane>(
+    s: &mut Sums<L>,
+    start: StartState<L>,
+    y: &Outputs<L>,
+    c_s: L,
+    has_node: bool,
+    ctx: &SampleCtx<L>,
+) {
+    let StartState { sd, vd, sh } = start;
     let zero = L::splat(0.0);
     s.acc_peak = y[0].max_abs(s.acc_peak);
     s.load_max = y[1].max(s.load_max);
@@ -157,7 +191,6 @@ pub fn accumulate<L: Lane>(
     s.vd2 = vd.fma(vd, s.vd2);
     s.power = (c_s * vd).fma(vd, s.power);
     if has_node {
-        let sh = x[1] - x[2];
         s.s2 = sh.fma(sh, s.s2);
     }
 }

@@ -6,7 +6,9 @@ use hvrs_model::comfort::NF;
 use hvrs_model::config::Method;
 
 use crate::accumulator::Window;
-use crate::accumulator::{accumulate, accumulate_wk_at, passive_metrics, RunInfo, SampleCtx, Sums};
+use crate::accumulator::{
+    accumulate_start, accumulate_wk_at, passive_metrics, RunInfo, SampleCtx, StartState, Sums,
+};
 use crate::comfort::{at_rest, WkMode, WkStep};
 use crate::engine::LinearKernel;
 use crate::kernel::{step_blocked, Cols, PaddedStep, KR};
@@ -193,24 +195,25 @@ impl BatchLanes {
         let mut rz = [Lanes::<LANES>::splat(0.0); BLOCK];
         for (b, block) in w.chunks(BLOCK).enumerate() {
             let first = b * BLOCK;
-            for (k, &wn) in block.iter().enumerate() {
+            // The block's warm-up steps, then its counted ones: two loops, so that the counted
+            // loop holds one step whatever the compiler makes of a test inside it.
+            let counted = warm.saturating_sub(first).min(block.len());
+            for &wn in &block[..counted] {
+                step_blocked::<_, { KR - 1 }>(&cols, &mut x, Lanes::splat(wn), K::ROWS_TOGETHER);
+            }
+            for (k, &wn) in block.iter().enumerate().skip(counted) {
                 let wl = Lanes::splat(wn);
-                if first + k < warm {
-                    step_blocked::<_, { KR - 1 }>(&cols, &mut x, wl, K::ROWS_TOGETHER);
-                    continue;
-                }
-                let before = x;
+                let start = StartState::of(&x, lower);
                 let y = if WK {
                     step_blocked::<_, KR>(&cols, &mut x, wl, K::ROWS_TOGETHER)
                 } else {
                     step_blocked::<_, { KR - 1 }>(&cols, &mut x, wl, K::ROWS_TOGETHER)
                 };
                 ctx.k = Lanes::splat((first + k - warm) as f64);
-                accumulate(&mut sums, &before, &y, lower, c_s, has_node, &ctx);
+                accumulate_start(&mut sums, start, &y, c_s, has_node, &ctx);
                 rz[k] = y[3];
             }
             if WK {
-                let counted = warm.saturating_sub(first).min(block.len());
                 filter.block::<K>(block, &rz[..block.len()], counted, &mut sums);
             }
         }

@@ -6,6 +6,8 @@
 use hvrs_model::plant::{Mat9, State, NX};
 use nalgebra::{SMatrix, SVector};
 
+use crate::kernel::PaddedStep;
+
 const _: () = assert!(TERMS.is_multiple_of(3));
 
 /// Bisection depth: events are located to dt / 2^LEVELS.
@@ -71,7 +73,7 @@ pub fn expm1(abar: &Mat9, dt: f64) -> Mat9 {
 }
 
 crate::simd_dispatch! {
-    fn expm1_dispatched(abar: &Mat9, dt: f64) -> Mat9 => expm1_impl
+    fn expm1_dispatched(abar: &Mat9, dt: f64) -> Mat9 => expm1_impl, with step
 }
 
 /// A 7-row product A B (A 7×7, given by its column-major entries: a 7×7 matrix's slice or the
@@ -80,7 +82,7 @@ crate::simd_dispatch! {
 /// nalgebra's product sums it, each entry then passed through `finish(i, j, ·)`: with
 /// `v + X_ij` the same bits as nalgebra's `X + A * B` (IEEE addition commutes).
 #[inline(always)]
-fn mul7_plus<const C: usize>(
+fn mul7_plus<K: PaddedStep, const C: usize>(
     a: &[f64],
     b: &SMatrix<f64, NX, C>,
     finish: impl Fn(usize, usize, f64) -> f64,
@@ -92,6 +94,14 @@ fn mul7_plus<const C: usize>(
     });
     let mut out = SMatrix::<f64, NX, C>::zeros();
     for j in 0..C {
+        // Opaque except on AVX2: on AVX-512 the compiler vectorised this loop across the
+        // columns with gathers and scatters (slow on Zen 4: the stationary RMS 1.07x faster
+        // without them); an opaque index keeps each column's loop down its rows.
+        let j = if K::NARROW {
+            j
+        } else {
+            std::hint::black_box(j)
+        };
         let b0 = b[(0, j)];
         let mut acc = cols[0].map(|v| v * b0);
         for k in 1..NX {
@@ -109,12 +119,16 @@ fn mul7_plus<const C: usize>(
 
 /// A B for a 7×7 A, as [`mul7_plus`] computes it.
 #[inline(always)]
-fn mul7<const C: usize>(a: &SMatrix<f64, NX, NX>, b: &SMatrix<f64, NX, C>) -> SMatrix<f64, NX, C> {
-    mul7_plus(a.as_slice(), b, |_, _, v| v)
+fn mul7<K: PaddedStep, const C: usize>(
+    a: &SMatrix<f64, NX, NX>,
+    b: &SMatrix<f64, NX, C>,
+) -> SMatrix<f64, NX, C> {
+    mul7_plus::<K, C>(a.as_slice(), b, |_, _, v| v)
 }
 
+/// [`expm1`] on the instruction set `K` stands for.
 #[inline(always)]
-fn expm1_impl(abar: &Mat9, dt: f64) -> Mat9 {
+fn expm1_impl<K: PaddedStep>(abar: &Mat9, dt: f64, _variant: K) -> Mat9 {
     type M7 = SMatrix<f64, NX, NX>;
     type T = SMatrix<f64, NX, 9>;
     // ‖Ā‖₁, the largest column sum of |Ā|, each summed down the column in order.
@@ -130,8 +144,8 @@ fn expm1_impl(abar: &Mat9, dt: f64) -> Mat9 {
     let tau = dt / 2f64.powi(s);
     let top = T::from_fn(|i, j| abar[(i, j)] * tau);
     let a = M7::from_column_slice(&top.as_slice()[..NX * NX]);
-    let a2 = mul7(&a, &a);
-    let a3 = mul7(&a2, &a);
+    let a2 = mul7::<K, NX>(&a, &a);
+    let a3 = mul7::<K, NX>(&a2, &a);
     let id = M7::identity();
     // c_i = 1/(i+1)!, i = 0..TERMS−1, in blocks of three: P = Σ_q (A³)^q (c_3q + c_3q+1 A + c_3q+2 A²).
     let mut c = [0.0; TERMS];
@@ -144,12 +158,12 @@ fn expm1_impl(abar: &Mat9, dt: f64) -> Mat9 {
     let mut p = block(TERMS / 3 - 1);
     for q in (0..TERMS / 3 - 1).rev() {
         let b = block(q);
-        p = mul7_plus(p.as_slice(), &a3, |i, j, v| v + b[(i, j)]);
+        p = mul7_plus::<K, NX>(p.as_slice(), &a3, |i, j, v| v + b[(i, j)]);
     }
-    let mut e: T = mul7(&p, &top);
+    let mut e: T = mul7::<K, 9>(&p, &top);
     for _ in 0..s {
         // E ← 2E + E_A E (E_A: E's first seven columns, contiguous in its column-major data).
-        e = mul7_plus(&e.as_slice()[..NX * NX], &e, |i, j, v| v + e[(i, j)] * 2.0);
+        e = mul7_plus::<K, 9>(&e.as_slice()[..NX * NX], &e, |i, j, v| v + e[(i, j)] * 2.0);
     }
     Mat9::from_fn(|i, j| if i < NX { e[(i, j)] } else { 0.0 })
 }
