@@ -453,6 +453,50 @@ impl WkDamping {
         })
     }
 
+    /// [`WkDamping::output_row`] of eight levels at once, one per SIMD lane (a chunk of duty
+    /// levels): per lane the same operations in the same order (plain multiply and add), so
+    /// the same bits, compiled for the best instruction set of this CPU.
+    pub fn output_rows8(&self, levels: &[WkLevel; 8], filter: &WkFilter) -> [[f64; 9]; 8] {
+        output_rows8_best(self, levels, filter)
+    }
+}
+
+crate::simd_dispatch! {
+    fn output_rows8_best(fam: &WkDamping, levels: &[WkLevel; 8], filter: &WkFilter) -> [[f64; 9]; 8] => output_rows8
+}
+
+/// The body of [`WkDamping::output_rows8`].
+#[inline(always)]
+fn output_rows8(fam: &WkDamping, levels: &[WkLevel; 8], filter: &WkFilter) -> [[f64; 9]; 8] {
+    type L8 = Lanes<8>;
+    let (mut re, mut im) = ([L8::splat(0.0); NF / 2], [L8::splat(0.0); NF / 2]);
+    for (l, level) in levels.iter().enumerate() {
+        for k in 0..NF / 2 {
+            re[k].0[l] = level.phi[k].re;
+            im[k].0[l] = level.phi[k].im;
+        }
+    }
+    let mut out = [[0.0; 9]; 8];
+    for j in 0..9 {
+        // y = ŷ₀ + q φ per block as num-complex computes it, then Σ C_i y_i from −0 in
+        // order (as `Iterator::sum`).
+        let mut acc = L8::splat(-0.0);
+        for k in 0..NF / 2 {
+            let (q, y0) = (fam.q(k, j), fam.y0[k][j]);
+            let (qr, qi) = (L8::splat(q.re), L8::splat(q.im));
+            let y_re = L8::splat(y0.re) + (qr * re[k] - qi * im[k]);
+            let y_im = L8::splat(y0.im) + (qr * im[k] + qi * re[k]);
+            acc = acc + L8::splat(filter.c[2 * k]) * y_re;
+            acc = acc + L8::splat(filter.c[2 * k + 1]) * y_im;
+        }
+        for (l, row) in out.iter_mut().enumerate() {
+            row[j] = acc.0[l];
+        }
+    }
+    out
+}
+
+impl WkDamping {
     /// How g moves when the damping changes from level `from` to `to` at z (the step's start):
     /// g += (X_from − X_to) z = (Re, Im) of (φ_from − φ_to)(q·z) per block.
     #[inline(always)]
@@ -999,6 +1043,23 @@ mod tests {
                 fam.at_level(&level).output_row(&filter),
             );
             assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits), "c = {c}");
+        }
+        // Eight levels side by side have each level's bits.
+        let cs = [
+            lo,
+            333.3,
+            1000.0,
+            2718.0,
+            hi,
+            17.0,
+            0.5 * (lo + hi),
+            1e-3 * hi,
+        ];
+        let levels = cs.map(|c| fam.phi(c));
+        let rows = fam.output_rows8(&levels, &filter);
+        for (level, row) in levels.iter().zip(&rows) {
+            let want = fam.output_row(level, &filter);
+            assert_eq!(row.map(f64::to_bits), want.map(f64::to_bits));
         }
         // A level change moves g by (X_from − X_to) z: to rounding as the full X give it, and
         // to the bit as block by block complex sums give it.

@@ -152,8 +152,14 @@ impl<const N: usize, const L: usize> ComplexLu<N, L> {
     /// Factorises the matrices whose entry (r, c) is `entry(r, c)` (one matrix per lane).
     #[inline]
     pub fn new(entry: impl Fn(usize, usize) -> CLanes<L>) -> ComplexLu<N, L> {
-        let mut a: [[CLanes<L>; N]; N] =
-            std::array::from_fn(|r| std::array::from_fn(|c| entry(r, c)));
+        // Filled in place: nested `array::from_fn` copied every row through memcpy (8 % of
+        // a stationary configuration's time).
+        let mut a = [[CLanes::splat(C::new(0.0, 0.0)); N]; N];
+        for (r, row) in a.iter_mut().enumerate() {
+            for (c, v) in row.iter_mut().enumerate() {
+                *v = entry(r, c);
+            }
+        }
         let mut swaps = [[0u8; L]; N];
         let mut regular = [true; L];
         for i in 0..N {

@@ -19,9 +19,6 @@ pub const TOLERANCE: f64 = 1e-13;
 /// Degrees tried.
 const DEGREES: [usize; 3] = [12, 18, 26];
 
-/// Entries in one register (AVX-512).
-const CHUNK: usize = 8;
-
 /// Dampings evaluated side by side by [`DampingFamily::eval8`].
 pub const LANES: usize = 8;
 
@@ -29,12 +26,12 @@ pub const LANES: usize = 8;
 const SUB: usize = 6;
 const _: () = assert!(PER_BLOCK.is_multiple_of(SUB));
 
-/// Registers of entries a block advances together, so that the recurrence's dependent chain of
-/// one register is overlapped by the others (48 entries: the varying part of Φ − I here).
-const BLOCK: usize = 6;
-
-/// Entries per block.
-const PER_BLOCK: usize = CHUNK * BLOCK;
+/// Entries per block: as many as [`DampingFamily::eval8`] advances together, so that each
+/// block takes only the terms of its own entries (entries are packed by their term counts,
+/// which range from 2 to the full degree; blocks of 48 padded them all to the longest, twice
+/// the work). An entry's leading zero coefficients leave the recurrence at zero, so the block
+/// size changes no bit.
+const PER_BLOCK: usize = SUB;
 
 /// A trailing Chebyshev coefficient below this fraction of its entry's size is dropped: each
 /// such term moves the entry by less than that, far inside [`TOLERANCE`].
@@ -208,22 +205,24 @@ impl DampingFamily {
         self.len
     }
 
-    /// [`DampingFamily::eval`] at eight dampings at once, one per SIMD lane, into `out` (lane
-    /// l's kernel at `out[l * len..]`; the same bits per lane as `eval`: the same operations in
-    /// the same order, none fused), advancing `S` entries' recurrences together (each entry's
-    /// recurrence is its own chain, so the bits do not depend on `S`).
+    /// [`DampingFamily::eval`] at eight dampings at once, one per SIMD lane, lane l's kernel
+    /// into `out[l]` (at least `len` entries; the same bits per lane as `eval`: the same
+    /// operations in the same order, none fused), advancing `S` entries' recurrences together
+    /// (each entry's recurrence is its own chain, so the bits do not depend on `S`).
     #[inline(always)]
-    pub fn eval8<const S: usize>(&self, c: &[f64; LANES], out: &mut [f64]) {
+    pub fn eval8<const S: usize>(&self, c: &[f64; LANES], out: &mut [&mut [f64]; LANES]) {
         let l_len = self.len;
-        assert!(out.len() >= LANES * l_len, "room for eight kernels");
+        assert!(
+            out.iter().all(|k| k.len() >= l_len),
+            "room for eight kernels"
+        );
         let mut x2 = Lanes([0.0; LANES]);
         for l in 0..LANES {
             x2.0[l] = 2.0 * (2.0 * c[l] - (self.lo + self.hi)) / (self.hi - self.lo);
         }
         let half = Lanes::<LANES>::splat(0.5);
-        // Lane l's entry i is out[l * len + i]; the zero entries one kernel at a time (its
-        // stores close together).
-        for kernel in out.chunks_exact_mut(l_len.max(1)).take(LANES) {
+        // The zero entries one kernel at a time (its stores close together).
+        for kernel in out.iter_mut() {
             for &i in &self.zeros {
                 kernel[i] = 0.0;
             }
@@ -232,8 +231,8 @@ impl DampingFamily {
             for e0 in (0..block.entries.len()).step_by(S) {
                 let f = sub_block::<S>(&block.coef, e0, x2, half);
                 for (e, &i) in block.entries[e0..].iter().take(S).enumerate() {
-                    for l in 0..LANES {
-                        out[l * l_len + i] = f[e].0[l];
+                    for (l, kernel) in out.iter_mut().enumerate() {
+                        kernel[i] = f[e].0[l];
                     }
                 }
             }
@@ -242,7 +241,7 @@ impl DampingFamily {
 
     /// [`DampingFamily::eval8`] compiled for the best instruction set of this CPU (same bits on
     /// every one), for callers outside a dispatched loop.
-    pub fn eval8_dispatched(&self, c: &[f64; LANES], out: &mut [f64]) {
+    pub fn eval8_dispatched(&self, c: &[f64; LANES], out: &mut [&mut [f64]; LANES]) {
         eval8_best(self, c, out)
     }
 
@@ -312,7 +311,7 @@ fn sub_block<const S: usize>(
 fn eval8_for<K: PaddedStep>(
     family: &DampingFamily,
     c: &[f64; LANES],
-    out: &mut [f64],
+    out: &mut [&mut [f64]; LANES],
     _variant: K,
 ) {
     if K::NARROW {
@@ -327,13 +326,19 @@ const NARROW_SUB: usize = 3;
 const _: () = assert!(PER_BLOCK.is_multiple_of(NARROW_SUB));
 
 crate::simd_dispatch! {
-    fn eval8_best(family: &DampingFamily, c: &[f64; LANES], out: &mut [f64]) -> () => eval8_for, with step
+    fn eval8_best(family: &DampingFamily, c: &[f64; LANES], out: &mut [&mut [f64]; LANES]) -> () => eval8_for, with step
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::kernel::{Cols, KR};
+
+    /// Eight kernels of `len` entries side by side in `v`, one slice each.
+    fn kernels(v: &mut [f64], len: usize) -> [&mut [f64]; LANES] {
+        let mut parts = v.chunks_exact_mut(len);
+        std::array::from_fn(|_| parts.next().expect("eight kernels"))
+    }
 
     fn flat(m: &Cols<f64>) -> Vec<f64> {
         m.iter().flatten().copied().collect()
@@ -389,15 +394,16 @@ mod tests {
         let c = [10.0, 11.5, 400.0, 1234.5, 2000.0, 2999.0, 3000.0, 77.0];
         let len = 9 * KR;
         let mut out = vec![f64::NAN; LANES * len];
-        fam.eval8_dispatched(&c, &mut out);
+        fam.eval8_dispatched(&c, &mut kernels(&mut out, len));
         // However many entries advance together: the same bits.
         let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
         for together in [1, NARROW_SUB, SUB] {
             let mut other = vec![f64::NAN; LANES * len];
+            let mut k = kernels(&mut other, len);
             match together {
-                1 => fam.eval8::<1>(&c, &mut other),
-                NARROW_SUB => fam.eval8::<NARROW_SUB>(&c, &mut other),
-                _ => fam.eval8::<SUB>(&c, &mut other),
+                1 => fam.eval8::<1>(&c, &mut k),
+                NARROW_SUB => fam.eval8::<NARROW_SUB>(&c, &mut k),
+                _ => fam.eval8::<SUB>(&c, &mut k),
             }
             assert_eq!(bits(&other), bits(&out), "{together} together");
         }

@@ -75,9 +75,6 @@ pub(crate) struct ModeCache {
     pub(crate) wk_failed: bool,
     /// X over the PWM range, with the family.
     pub(crate) wk_damping: Option<WkDamping>,
-    /// Eight kernels side by side, as the family evaluates them (kept: a run builds over a
-    /// hundred chunks of levels).
-    eval_out: Vec<f64>,
 }
 
 impl ModeCache {
@@ -100,7 +97,6 @@ impl ModeCache {
             family: None,
             series: vec![None; slots],
             levels: LevelTable::new(slots),
-            eval_out: Vec::new(),
             wk_failed: false,
             wk_damping: None,
         }
@@ -363,25 +359,29 @@ impl ModeCache {
                 if family.len() != 9 * KR {
                     return false;
                 }
-                let flat = &mut self.eval_out;
-                flat.resize(CHUNK * 9 * KR, 0.0);
-                family.eval8_dispatched(&c, flat);
+                // The eight kernels straight into their slots' columns.
+                family.eval8_dispatched(
+                    &c,
+                    &mut chunk.slots.each_mut().map(|s| s.cols.as_flattened_mut()),
+                );
                 let filter = crate::comfort::filter();
-                for (l, &cl) in c.iter().enumerate() {
+                // X at the same clamped damping as the kernel, exactly (not interpolated): the
+                // eight levels' factors, then their W_k rows side by side.
+                let wk = self.wk_damping.as_ref().map(|wk| {
+                    let levels = c.map(|cl| wk.phi(cl));
+                    (levels, wk.output_rows8(&levels, &filter))
+                });
+                for l in 0..CHUNK {
                     let slot_level = &mut chunk.slots[l];
                     let cols = &mut slot_level.cols;
-                    cols.as_flattened_mut()
-                        .copy_from_slice(&flat[l * 9 * KR..(l + 1) * 9 * KR]);
-                    // X at the same clamped damping as the kernel, exactly (not interpolated).
-                    if let Some(wk) = &self.wk_damping {
-                        let level = wk.phi(cl);
-                        let r = wk.output_row(&level, &filter);
-                        for (j, col) in cols.iter_mut().enumerate() {
-                            col[10] = r[j];
+                    match &wk {
+                        Some((levels, rows)) => {
+                            for (j, col) in cols.iter_mut().enumerate() {
+                                col[10] = rows[l][j];
+                            }
+                            slot_level.wk = levels[l];
                         }
-                        slot_level.wk = level;
-                    } else {
-                        slot_level.wk = WkLevel::ZERO;
+                        None => slot_level.wk = WkLevel::ZERO,
                     }
                 }
                 true
