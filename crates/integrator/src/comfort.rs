@@ -441,21 +441,10 @@ impl WkDamping {
         wk
     }
 
-    /// A level's kernel row C X (a_w = C g + r·z) from its rank-one form: the bits of
-    /// `at_level(level).output_row(filter)`, without building X (a run builds ~1000 levels).
-    pub fn output_row(&self, level: &WkLevel, filter: &WkFilter) -> [f64; 9] {
-        std::array::from_fn(|j| {
-            let y: [Complex<f64>; NF / 2] =
-                std::array::from_fn(|k| self.y0[k][j] + self.q(k, j) * level.phi[k]);
-            (0..NF)
-                .map(|i| filter.c[i] * if i % 2 == 0 { y[i / 2].re } else { y[i / 2].im })
-                .sum()
-        })
-    }
-
-    /// [`WkDamping::output_row`] of eight levels at once, one per SIMD lane (a chunk of duty
-    /// levels): per lane the same operations in the same order (plain multiply and add), so
-    /// the same bits, compiled for the best instruction set of this CPU.
+    /// The kernel rows C X (a_w = C g + r·z) of eight levels (a chunk of duty levels) from
+    /// their rank-one form, one per SIMD lane: the bits of `at_level(level).output_row(filter)`
+    /// for each, without building X (a run builds ~1000 levels), compiled for the best
+    /// instruction set of this CPU (plain multiply and add: the same bits on every one).
     pub fn output_rows8(&self, levels: &[WkLevel; 8], filter: &WkFilter) -> [[f64; 9]; 8] {
         output_rows8_best(self, levels, filter)
     }
@@ -1035,16 +1024,8 @@ mod tests {
                 }
             }
         }
-        // A level's output row from the rank-one form has the bits of the full X's.
-        for c in [lo, 333.3, 1000.0, 2718.0, hi] {
-            let level = fam.phi(c);
-            let (got, want) = (
-                fam.output_row(&level, &filter),
-                fam.at_level(&level).output_row(&filter),
-            );
-            assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits), "c = {c}");
-        }
-        // Eight levels side by side have each level's bits.
+        // Levels' output rows from the rank-one form, eight side by side, have the bits of
+        // the full X's.
         let cs = [
             lo,
             333.3,
@@ -1057,9 +1038,9 @@ mod tests {
         ];
         let levels = cs.map(|c| fam.phi(c));
         let rows = fam.output_rows8(&levels, &filter);
-        for (level, row) in levels.iter().zip(&rows) {
-            let want = fam.output_row(level, &filter);
-            assert_eq!(row.map(f64::to_bits), want.map(f64::to_bits));
+        for ((level, row), c) in levels.iter().zip(&rows).zip(cs) {
+            let want = fam.at_level(level).output_row(&filter);
+            assert_eq!(row.map(f64::to_bits), want.map(f64::to_bits), "c = {c}");
         }
         // A level change moves g by (X_from − X_to) z: to rounding as the full X give it, and
         // to the bit as block by block complex sums give it.

@@ -24,7 +24,6 @@ pub const LANES: usize = 8;
 
 /// Entries whose recurrences [`DampingFamily::eval8`] advances together.
 const SUB: usize = 6;
-const _: () = assert!(PER_BLOCK.is_multiple_of(SUB));
 
 /// Entries per block: as many as [`DampingFamily::eval8`] advances together, so that each
 /// block takes only the terms of its own entries (entries are packed by their term counts,
@@ -47,8 +46,8 @@ struct Block {
 }
 
 /// Chebyshev coefficients of the kernel entries over [lo, hi], packed by the terms each entry
-/// needs: on the paper's set 48 entries of Φ − I take the full degree, the output rows are
-/// affine or constant in c_s, and the constant column is zero (skipped).
+/// needs: on the paper's set 48 entries of Φ − I take 4 to 12 terms (12 the degree), the output
+/// rows are affine or constant in c_s, and the constant column is zero (skipped).
 #[derive(Debug, Clone, PartialEq)]
 pub struct DampingFamily {
     lo: f64,
