@@ -459,7 +459,7 @@ impl Engine {
         let series =
             audit.is_none() && self.cfg.sim.method == Method::Exact && m.series_ready(slot);
         Ok(if series {
-            advance_series(m, x, mode, slot, w, t, dt, acc)?
+            advance_series(m, x, mode, slot, (w, t, dt), acc)?
         } else {
             advance_dyadic(m, x, mode, slot, w, t, dt, acc, audit)?
         } as u64)

@@ -9,7 +9,8 @@ use nalgebra::Vector3;
 
 use crate::accumulator::Accumulator;
 use crate::error::SimError;
-use crate::lanes::{Lane, Lanes};
+use crate::flow::{Flow, RowSeries};
+use crate::lanes::Lane;
 use crate::metrics::EnergyAudit;
 use crate::modes::ModeCache;
 use crate::propagator::{augment, LEVELS};
@@ -147,77 +148,77 @@ pub(crate) fn settle(
     Ok(count)
 }
 
-/// The first crossing of an event's row inside a segment of length h where its guard holds:
-/// crossings where the guard is negative are passed over (a few at most).
+/// The first crossing of an event's row inside a segment of length h from z₀ where its
+/// guard holds: crossings where the guard is negative are passed over (a few at most).
+#[inline(always)]
 fn guarded_crossing(
-    seg: &crate::flow::Segment,
-    reach: &Lanes<8>,
-    ev: &Event,
-    w: f64,
+    flow: &Flow,
+    (row, guard): &(RowSeries, Option<RowSeries>),
+    z0: &[f64; 9],
     h: f64,
 ) -> Option<f64> {
-    if !seg.may_cross(&ev.row, w, reach) {
-        return None;
-    }
-    let row = seg.event_poly(&ev.row, w);
-    let mut te = row.first_crossing(h)?;
-    let Some(g) = ev.guard else {
+    let poly = flow.poly(row, z0);
+    let mut te = poly.first_crossing(h)?;
+    let Some(g) = guard else {
         return Some(te);
     };
-    let guard = seg.event_poly(&g, w);
+    let guard = flow.poly(g, z0);
     for _ in 0..8 {
         if guard.value(te) >= 0.0 {
             return Some(te);
         }
-        te = row.crossing_after(te, h)?;
+        te = poly.crossing_after(te, h)?;
     }
     None
 }
 
-/// Advances one step in which an event fires, by segments: the in-step series of the current
-/// mode gives each event function as a polynomial in τ, the earliest upward crossing is the
-/// event (to rounding of τ), the switch is applied there and the rest of the step continues
-/// in the new mode. Needs [`ModeCache::series_ready`] for this slot.
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn advance_series(
+crate::simd_dispatch! {
+    #[doc = "Advances one step in which an event fires, by segments: the in-step series of the current mode gives each event function as a polynomial in τ, the earliest upward crossing is the event (to rounding of τ), the switch is applied there and the rest of the step continues in the new mode. Needs [`ModeCache::series_ready`] for this slot; `step` is (held input w, t, dt). Returns the switches made."]
+    pub(crate) fn advance_series(modes: &mut ModeCache, x: &mut State, mode: &mut Mode, slot: usize, step: (f64, f64, f64), acc: &mut Accumulator) -> Result<u32, SimError> => advance_series_impl
+}
+
+/// [`advance_series`] for one instruction set; `(w, t, dt)`: the held input, the step's start
+/// and length.
+#[inline(always)]
+fn advance_series_impl(
     modes: &mut ModeCache,
     x: &mut State,
     mode: &mut Mode,
     slot: usize,
-    w: f64,
-    t: f64,
-    dt: f64,
+    (w, t, dt): (f64, f64, f64),
     acc: &mut Accumulator,
 ) -> Result<u32, SimError> {
     let mut tau = 0.0;
     let mut events = 0u32;
-    let mut seg = crate::flow::Segment::empty();
     loop {
         let h = dt - tau;
-        let z = augment(x, w);
+        let z = z_of(x, w);
         let e = modes.entry(*mode, slot);
         let Some(Some(flow)) = &e.flow else {
             return Err(SimError::Internal(
                 "event series used before it was built".into(),
             ));
         };
-        flow.segment(&z, &mut seg);
-        let reach = seg.reach(h);
-        let mut first: Option<(f64, Event)> = None;
-        for ev in &e.sys.events {
-            if let Some(te) = guarded_crossing(&seg, &reach, ev, w, h) {
+        let mut first: Option<(f64, usize)> = None;
+        for i in 0..e.sys.events.len() {
+            let Some(series) = flow.event(i) else {
+                return Err(SimError::Internal(
+                    "event series without the mode's events".into(),
+                ));
+            };
+            if let Some(te) = guarded_crossing(flow, series, &z, h) {
                 if first.is_none_or(|(t0, _)| te < t0) {
-                    first = Some((te, *ev));
+                    first = Some((te, i));
                 }
             }
         }
-        let mass = e.sys.mass;
-        let Some((mut te, ev)) = first else {
-            *x = seg.state(h);
+        let Some((mut te, i)) = first else {
+            *x = flow.state(&z, h);
             modes.plant.snap(x, *mode);
             return Ok(events);
         };
-        *x = seg.state(te);
+        let (ev, mass) = (e.sys.events[i], e.sys.mass);
+        *x = flow.state(&z, te);
         // The switch happens on the far side of the surface, as the state gives it (not
         // only the polynomial): otherwise the new mode would see its own exit event at
         // once and switch back, over and over.
@@ -225,7 +226,7 @@ pub(crate) fn advance_series(
         while ev.row.dot(&augment(x, w)) <= 0.0 && te < h {
             te = (te + nudge).min(h);
             nudge *= 2.0;
-            *x = seg.state(te);
+            *x = flow.state(&z, te);
         }
         modes.plant.snap(x, *mode);
         let at = At {

@@ -1,15 +1,17 @@
 //! A mode's flow inside one step as a Taylor series, for locating stop events to machine
-//! precision. With the input held, z(τ) = exp(Ā τ) z₀, so x(τ) − x₀ = Σ_{k=1..K} τᵏ u_k with
-//! u_k = Ā u_{k−1} / k; every event function r·z(τ) is then a polynomial in τ whose first
-//! upward crossing is found by sampling and safeguarded Newton. K is chosen per mode so that
-//! the series reproduces the exact step Φ(dt) − I to 1e−13 of each column, else the series is
-//! not used and the engine falls back to dyadic bisection.
+//! precision. With the input held, z(τ) = exp(Ā τ) z₀, so x(τ) − x₀ = Σ_{k=1..K} τᵏ M_k z₀ with
+//! M_k = Ā^{k−1} Ā_top / k!; every event function r·z(τ) is then a polynomial in τ whose
+//! coefficients r·M_k are kept per event row, so a segment's polynomial is one short
+//! matrix-vector product, and its first upward crossing is found by sampling and safeguarded
+//! Newton. K is chosen per mode so that the series reproduces the exact step Φ(dt) − I to
+//! 1e−13 of each column, else the series is not used and the engine falls back to dyadic
+//! bisection.
 
-use hvrs_model::plant::{Mat9, Row9, State, NX};
+use hvrs_model::plant::{Event, Mat9, Row9, State, NX};
 use nalgebra::SMatrix;
 
 use crate::lanes::{Lane, Lanes};
-use crate::propagator::{Top, Z};
+use crate::propagator::Top;
 
 /// Most terms tried for the series.
 pub const MAX_TERMS: usize = 24;
@@ -20,53 +22,53 @@ pub const TOLERANCE: f64 = 1e-13;
 /// Sample points per segment used to bracket the first crossing.
 const SAMPLES: usize = 8;
 
-/// Columns padded to eight rows (the state's seven and a zero), so that a matrix-vector
-/// product is a few whole-register operations.
+/// Coefficients of a polynomial in blocks of eight (c_0..c_{MAX_TERMS}, padded).
+const BLOCKS: usize = (MAX_TERMS + 1).div_ceil(8);
+
+/// Columns over z = (x, w, 1), each padded to eight rows (the state's seven and a zero), so
+/// that a matrix-vector product is a few whole-register operations.
 type Padded = [Lanes<8>; 9];
+
+/// An event function's polynomial coefficients as a linear map of the segment's start z₀:
+/// block b, column j holds the coefficients c_{8b}..c_{8b+7} that z_j contributes (c_0 is
+/// the row itself, c_k = (r_x M_k) z₀ for k ≥ 1; past K, zeros).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RowSeries {
+    blocks: Vec<Padded>,
+}
+
+impl RowSeries {
+    /// The series of row `r` over the terms `m` (M_1..M_K).
+    fn new(r: &Row9, m: &[Padded]) -> RowSeries {
+        let n = m.len() + 1;
+        let mut blocks = vec![[Lanes([0.0; 8]); 9]; n.div_ceil(8)];
+        for j in 0..9 {
+            blocks[0][j].0[0] = r[j];
+        }
+        for (k, mk) in m.iter().enumerate() {
+            let k = k + 1;
+            for j in 0..9 {
+                let mut c = 0.0;
+                for i in 0..NX {
+                    c += r[i] * mk[j].0[i];
+                }
+                blocks[k / 8][j].0[k % 8] = c;
+            }
+        }
+        RowSeries { blocks }
+    }
+}
 
 /// The series of one mode over steps up to `dt`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Flow {
-    /// Columns of the state block of Ā (7×7, padded): u_k = a u_{k−1} / k for k ≥ 2 (the
-    /// input rows of Ā are zero).
-    a: Padded,
-    /// Columns of the top rows of Ā (7×9, padded): u_1 = Ā_top z₀.
-    top: Padded,
+    /// M_1..M_K (state rows padded to eight).
+    m: Vec<Padded>,
+    /// Per event of the mode (in the mode's order): its row's series and its guard's.
+    events: Vec<(RowSeries, Option<RowSeries>)>,
     /// Terms used.
     pub terms: usize,
 }
-
-/// The Taylor vectors of one segment from its start z₀: `u[k]` is u_{k+1}, state i in lane i
-/// (lane 7 zero), as the series' matrix-vector products give them, so that the state at τ is
-/// one Horner chain of whole registers.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Segment {
-    x0: Lanes<8>,
-    u: [Lanes<8>; MAX_TERMS],
-    n: usize,
-}
-
-/// `m z` over the first `cols` columns as nalgebra's matrix-vector product computes it: the
-/// first column's products, then each further column's product added, row by row.
-#[inline(always)]
-fn product(m: &Padded, z: &[f64], cols: usize) -> Lanes<8> {
-    let mut y = m[0] * Lanes::splat(z[0]);
-    for j in 1..cols {
-        y = m[j] * Lanes::splat(z[j]) + y;
-    }
-    y
-}
-
-/// 1/(k + 1) for the series' terms, as the recursion divides.
-const RECIPROCALS: [f64; MAX_TERMS] = {
-    let mut r = [0.0; MAX_TERMS];
-    let mut k = 0;
-    while k < MAX_TERMS {
-        r[k] = 1.0 / (k + 1) as f64;
-        k += 1;
-    }
-    r
-};
 
 fn padded<const C: usize>(m: &SMatrix<f64, NX, C>) -> Padded {
     let mut p = [Lanes([0.0; 8]); 9];
@@ -78,26 +80,48 @@ fn padded<const C: usize>(m: &SMatrix<f64, NX, C>) -> Padded {
     p
 }
 
+/// Σ_j cols_j z_j, one fused multiply-add per column in column order.
+#[inline(always)]
+fn product(cols: &Padded, z: &[f64; 9]) -> Lanes<8> {
+    let mut y = cols[0] * Lanes::splat(z[0]);
+    for j in 1..9 {
+        y = cols[j].fma(Lanes::splat(z[j]), y);
+    }
+    y
+}
+
 impl Flow {
-    /// The series of `ż = Ā z`, if `terms` ≤ MAX_TERMS reproduce the exact step `e_dt` =
-    /// top rows of Φ(dt) − I to [`TOLERANCE`] of each column's largest entry.
-    pub fn new(abar: &Mat9, e_dt: &Top, dt: f64) -> Option<Flow> {
+    /// The series of `ż = Ā z` with the polynomials of `events`' rows and guards, if `terms` ≤
+    /// MAX_TERMS reproduce the exact step `e_dt` = top rows of Φ(dt) − I to [`TOLERANCE`] of
+    /// each column's largest entry.
+    pub fn new(abar: &Mat9, e_dt: &Top, dt: f64, events: &[Event]) -> Option<Flow> {
         let top: Top = abar.fixed_view::<NX, 9>(0, 0).into_owned();
         let a: SMatrix<f64, NX, NX> = abar.fixed_view::<NX, NX>(0, 0).into_owned();
-        // Σ dtᵏ Āᵏ/k! column by column: term_k = Ā term_{k−1} dt / k.
-        let mut term: Top = top * dt;
-        let mut sum = term;
+        // M_k = Ā M_{k−1} / k (the input rows of Ā are zero), and Σ dtᵏ M_k column by column.
+        let mut mk: Top = top;
+        let mut dtk = dt;
+        let mut sum = mk * dtk;
+        let mut m = vec![padded(&mk)];
         for k in 2..=MAX_TERMS {
-            term = a * term * (dt / k as f64);
-            sum += term;
+            mk = a * mk * (1.0 / k as f64);
+            dtk *= dt;
+            sum += mk * dtk;
+            m.push(padded(&mk));
             let close = (0..9).all(|j| {
                 let scale = e_dt.column(j).amax();
                 (sum.column(j) - e_dt.column(j)).amax() <= TOLERANCE * scale
             });
             if close {
+                let events = events
+                    .iter()
+                    .map(|ev| {
+                        let guard = ev.guard.as_ref().map(|g| RowSeries::new(g, &m));
+                        (RowSeries::new(&ev.row, &m), guard)
+                    })
+                    .collect();
                 return Some(Flow {
-                    a: padded(&a),
-                    top: padded(&top),
+                    m,
+                    events,
                     terms: k,
                 });
             }
@@ -105,98 +129,40 @@ impl Flow {
         None
     }
 
-    /// Taylor vectors u_1..u_K from the augmented start z₀, into `seg` (reused from segment to
-    /// segment: only its first K vectors are written and read).
-    pub fn segment(&self, z0: &Z, seg: &mut Segment) {
-        let z: [f64; 9] = std::array::from_fn(|i| z0[i]);
-        seg.x0.0[..NX].copy_from_slice(&z[..NX]);
-        seg.n = self.terms;
-        let mut u = product(&self.top, &z, 9);
-        seg.u[0] = u;
-        for (uk, &rk) in seg.u[1..self.terms].iter_mut().zip(&RECIPROCALS[1..]) {
-            u = product(&self.a, &u.0, NX) * Lanes::splat(rk);
-            *uk = u;
-        }
-    }
-}
-
-impl Segment {
-    /// A segment to be filled by [`Flow::segment`].
-    pub fn empty() -> Segment {
-        Segment {
-            x0: Lanes([0.0; 8]),
-            u: [Lanes([0.0; 8]); MAX_TERMS],
-            n: 1,
-        }
+    /// The row and guard series of the mode's event `i`.
+    pub fn event(&self, i: usize) -> Option<&(RowSeries, Option<RowSeries>)> {
+        self.events.get(i)
     }
 
-    /// The state at τ into the segment (Horner, all states at once).
-    pub fn state(&self, tau: f64) -> State {
+    /// The state at τ from the augmented start z₀ = (x₀, w, 1): x₀ + τ(u_1 + τ(u_2 + …)) with
+    /// u_k = M_k z₀ (independent products, then one Horner chain), all states at once.
+    #[inline(always)]
+    pub fn state(&self, z0: &[f64; 9], tau: f64) -> State {
         let t = Lanes::splat(tau);
-        let mut acc = self.u[self.n - 1];
-        for k in (0..self.n - 1).rev() {
-            acc = self.u[k] + acc * t;
+        let Some((last, rest)) = self.m.split_last() else {
+            // No terms: Flow::new makes at least one, so this is never taken.
+            return State::from_fn(|i, _| z0[i]);
+        };
+        let mut acc = product(last, z0);
+        for mk in rest.iter().rev() {
+            acc = acc.fma(t, product(mk, z0));
         }
-        let x = self.x0 + acc * t;
+        let x0 = Lanes(std::array::from_fn(|i| if i < NX { z0[i] } else { 0.0 }));
+        // Kept whole: with only seven lanes read, the compiler splits every product into 4-,
+        // 2- and 1-wide pieces (three instructions for one).
+        let x = std::hint::black_box(acc.fma(t, x0));
         State::from_fn(|i, _| x.0[i])
     }
 
-    /// The event function r·z at the segment's start (c_0 of [`Segment::event_poly`]).
-    fn start_value(&self, row: &Row9, w: f64) -> f64 {
-        let mut c0 = 0.0;
-        for i in 0..NX {
-            c0 += row[i] * self.x0.0[i];
-        }
-        c0 + row[NX] * w + row[NX + 1]
-    }
-
-    /// Per state, Σ_k |u_k| hᵏ: how far the state can move from its start within h (s).
-    pub fn reach(&self, h: f64) -> Lanes<8> {
-        let (mut s, mut hk) = (Lanes([0.0; 8]), 1.0);
-        for u in &self.u[..self.n] {
-            hk *= h;
-            s = s + Lanes(u.0.map(f64::abs)) * Lanes::splat(hk);
-        }
-        s
-    }
-
-    /// False when the event function surely stays below zero over the segment: its start
-    /// value plus Σ |r_i| reach_i (`reach` from [`Segment::reach`]) bounds from above the
-    /// c_0 + Σ max(c_k, 0) hᵏ that [`Poly::first_crossing`] screens with, so when it is
-    /// negative by more than rounding, skipping the polynomial changes no result.
-    pub fn may_cross(&self, row: &Row9, w: f64, reach: &Lanes<8>) -> bool {
-        let mut spread = 0.0;
-        for i in 0..NX {
-            spread += row[i].abs() * reach.0[i];
-        }
-        // Not `>= 0`: a NaN start or reach must not skip the polynomial.
-        let below = self.start_value(row, w) + spread * (1.0 + 1e-9) < 0.0;
-        !below
-    }
-
-    /// Coefficients c_0..c_K of the event function r·z(τ) (r over z = (x, w, 1)), each a
-    /// sum from zero over the states in order (nalgebra's dot product of seven). States the
-    /// row does not weigh are left out: adding their +0 products changes no sum.
-    pub fn event_poly(&self, row: &Row9, w: f64) -> Poly {
+    /// The polynomial of an event function (its [`RowSeries`]) from the start z₀.
+    #[inline(always)]
+    pub fn poly(&self, series: &RowSeries, z0: &[f64; 9]) -> Poly {
         let mut p = Poly {
-            c: [0.0; MAX_TERMS + 1],
-            n: self.n + 1,
+            c: [0.0; BLOCKS * 8],
+            n: self.terms + 1,
         };
-        p.c[0] = self.start_value(row, w);
-        let mut used = [0usize; NX];
-        let mut m = 0;
-        for i in 0..NX {
-            if row[i] != 0.0 {
-                used[m] = i;
-                m += 1;
-            }
-        }
-        for (ck, uk) in p.c[1..=self.n].iter_mut().zip(&self.u[..self.n]) {
-            let mut c = 0.0;
-            for &i in &used[..m] {
-                c += row[i] * uk.0[i];
-            }
-            *ck = c;
+        for (b, block) in series.blocks.iter().enumerate() {
+            p.c[8 * b..8 * b + 8].copy_from_slice(&product(block, z0).0);
         }
         p
     }
@@ -205,7 +171,7 @@ impl Segment {
 /// A polynomial Σ c_k τᵏ.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Poly {
-    c: [f64; MAX_TERMS + 1],
+    c: [f64; BLOCKS * 8],
     n: usize,
 }
 
@@ -214,43 +180,51 @@ impl Poly {
     #[cfg(test)]
     pub fn from_coefficients(c: &[f64]) -> Poly {
         let mut p = Poly {
-            c: [0.0; MAX_TERMS + 1],
+            c: [0.0; BLOCKS * 8],
             n: c.len().clamp(1, MAX_TERMS + 1),
         };
         p.c[..p.n].copy_from_slice(&c[..p.n]);
         p
     }
 
-    /// Value at τ (Horner).
+    /// Value at τ (Horner, fused).
+    #[inline(always)]
     pub fn value(&self, tau: f64) -> f64 {
         let mut v = self.c[self.n - 1];
         for k in (0..self.n - 1).rev() {
-            v = v * tau + self.c[k];
+            v = v.mul_add(tau, self.c[k]);
         }
         v
     }
 
     /// Values at eight τ at once, each as [`Poly::value`] computes it.
+    #[inline(always)]
     fn values(&self, tau: Lanes<SAMPLES>) -> Lanes<SAMPLES> {
         let mut v = Lanes::splat(self.c[self.n - 1]);
         for k in (0..self.n - 1).rev() {
-            v = v * tau + Lanes::splat(self.c[k]);
+            v = v.fma(tau, Lanes::splat(self.c[k]));
         }
         v
     }
 
-    /// Value and derivative at τ.
-    pub fn eval(&self, tau: f64) -> (f64, f64) {
-        let (mut v, mut d) = (self.c[self.n - 1], 0.0);
+    /// Value and derivative at τ (Horner, fused), and the value's rounding scale 2ε Σ |c_k|
+    /// |τ|ᵏ: a value within it is zero to what the evaluation can resolve (the fused Horner's
+    /// worst case is n/2 times that).
+    #[inline(always)]
+    pub fn eval(&self, tau: f64) -> (f64, f64, f64) {
+        let (mut v, mut d) = (self.c[self.n - 1], 0.0f64);
+        let (t, mut e) = (tau.abs(), self.c[self.n - 1].abs());
         for k in (0..self.n - 1).rev() {
-            d = d * tau + v;
-            v = v * tau + self.c[k];
+            d = d.mul_add(tau, v);
+            v = v.mul_add(tau, self.c[k]);
+            e = e.mul_add(t, self.c[k].abs());
         }
-        (v, d)
+        (v, d, e * (2.0 * f64::EPSILON))
     }
 
     /// The first τ in (0, h] where the function crosses from ≤ 0 to > 0, to rounding of τ:
     /// brackets by sampling, then Newton kept inside the bracket (bisection when it leaves).
+    #[inline(always)]
     pub fn first_crossing(&self, h: f64) -> Option<f64> {
         // Most stops are far: c_0 + Σ max(c_k, 0) hᵏ bounds the function on [0, h] from above.
         let (mut bound, mut hk) = (self.c[0], 1.0);
@@ -265,6 +239,7 @@ impl Poly {
     }
 
     /// The first crossing from ≤ 0 to > 0 in (start, h], to rounding of τ.
+    #[inline(always)]
     pub fn crossing_after(&self, start: f64, h: f64) -> Option<f64> {
         let mut a = start;
         let mut ga = self.value(start);
@@ -292,11 +267,15 @@ impl Poly {
         };
         let mut converged = false;
         for _ in 0..64 {
-            let (g, d) = self.eval(tau);
-            if g == 0.0 {
-                // On the surface to rounding: Newton's fixed point. (Newton would stay put at
-                // the bracket's end, so the safeguard would bisect some forty times towards
-                // it and end a few ulp past.)
+            let (g, d, slack) = self.eval(tau);
+            if g.abs() <= slack {
+                // On the surface to rounding: Newton's last correction (below the rounding
+                // scale over the slope) is its fixed point. Iterating on would chase rounding
+                // noise until the bracket closes to a few ulp.
+                let last = tau - g / d;
+                if d > 0.0 && last > lo && last < hi {
+                    tau = last;
+                }
                 converged = true;
                 break;
             }
@@ -349,27 +328,46 @@ mod tests {
     }
 
     #[test]
-    fn a_root_newton_lands_on_is_the_crossing() {
-        // A quadratic in a 1 ms segment on which Newton lands where the polynomial is exactly
-        // zero (common: about half of random such cases). That τ is the crossing, to the bit;
-        // the bisection that used to follow ended some ulp past it after about forty halvings.
-        let p = Poly::from_coefficients(&[
-            -0.0001694993509167986,
-            0.14592459935051777,
-            35.45104687794864,
-        ]);
+    fn newton_stops_on_the_surface_to_rounding() {
+        // 32 τ² + τ/8 − (2⁻¹⁵ + 2⁻¹³) is exactly zero at τ = 2⁻¹⁰ (every coefficient and the
+        // root dyadic), inside a 1 ms segment.
+        let r = 2f64.powi(-10);
+        let p = Poly::from_coefficients(&[-(2f64.powi(-15) + 2f64.powi(-13)), 0.125, 32.0]);
+        assert_eq!(p.value(r), 0.0);
         let t = p.first_crossing(1e-3).expect("crossing");
-        assert_eq!(p.value(t), 0.0, "τ = {t:e}");
-        assert_eq!(t, 0.0009447272810725942);
+        assert!((t - r).abs() <= 2.0 * f64::EPSILON * r, "τ = {t:e}");
+        // Random rising quadratics in a 1 ms segment: the crossing is the root (by the
+        // cancellation-free formula) to a few ulp of the segment.
+        let mut rng = crate::xorshift::Xorshift(0x1234_5678_9abc_def1);
+        let mut found = 0;
+        for _ in 0..5000 {
+            let c0 = -crate::xorshift::Xorshift::centred(rng.bits()).abs() * 6e-4;
+            let c1 = crate::xorshift::Xorshift::centred(rng.bits()).abs() * 0.6;
+            let c2 = crate::xorshift::Xorshift::centred(rng.bits()).abs() * 140.0;
+            let root = 2.0 * -c0 / (c1 + (c1 * c1 - 4.0 * c2 * c0).sqrt());
+            let got = Poly::from_coefficients(&[c0, c1, c2]).first_crossing(1e-3);
+            if root < 0.999e-3 && root > 1e-6 {
+                let t = got.expect("a root inside the segment is found");
+                assert!(
+                    (t - root).abs() <= 2.0 * f64::EPSILON * 1e-3,
+                    "{t:e} against {root:e}"
+                );
+                found += 1;
+            }
+        }
+        assert!(found > 1000, "{found}");
     }
 
-    /// Every mode of the bench vehicle with its series, and random starts of many sizes.
-    type ModeRows = Vec<(Flow, Vec<Row9>)>;
+    /// Every mode of the bench vehicle (class-E unilateral tyre, so that guarded events are
+    /// among them) with its series and events, and random starts of many sizes.
+    type ModeEvents = Vec<(Flow, Vec<Event>)>;
 
-    fn modes_and_starts() -> (ModeRows, Vec<Z>, f64) {
+    fn modes_and_starts() -> (ModeEvents, Vec<[f64; 9]>, f64) {
         use hvrs_model::plant::Plant;
         use hvrs_model::{presets, Config};
-        let cfg = Config::from_raw(&presets::preset("paper-bench").expect("preset")).expect("cfg");
+        let mut raw = presets::preset("paper-bench").expect("preset");
+        raw.set_str("tyre", "unilateral").expect("tyre");
+        let cfg = Config::from_raw(&raw).expect("cfg");
         let plant = Plant::new(&cfg);
         let dt = cfg.sim.dt;
         let flows = plant
@@ -379,92 +377,61 @@ mod tests {
                 let sys = plant.mode_system(mode, cfg.absorber.c_s());
                 let e = crate::propagator::expm1(&sys.abar, dt);
                 let top: Top = e.fixed_view::<NX, 9>(0, 0).into_owned();
-                let flow = Flow::new(&sys.abar, &top, dt).expect("series converges");
-                (flow, sys.events.iter().map(|ev| ev.row).collect())
+                let flow = Flow::new(&sys.abar, &top, dt, &sys.events).expect("series converges");
+                (flow, sys.events.clone())
             })
             .collect();
         let mut rng = crate::xorshift::Xorshift(0x9e37_79b9_7f4a_7c15);
         let starts = (0..400)
             .map(|n| {
-                let mut z = Z::zeros();
+                let mut z = [0.0; 9];
                 let scale = 10f64.powi(n % 5 - 4);
-                for i in 0..NX {
-                    z[i] = crate::xorshift::Xorshift::centred(rng.bits()) * scale;
+                for v in &mut z[..8] {
+                    *v = crate::xorshift::Xorshift::centred(rng.bits()) * scale;
                 }
-                z[NX] = crate::xorshift::Xorshift::centred(rng.bits()) * scale;
-                z[NX + 1] = 1.0;
+                z[8] = 1.0;
                 z
             })
             .collect();
         (flows, starts, dt)
     }
 
+    /// Each event row's and guard's polynomial is r·z(τ) of the state the series gives, to
+    /// rounding of the terms: a coefficient built from a wrong M_k or a dropped input column
+    /// would be off by far more.
     #[test]
-    fn the_state_in_registers_is_the_scalar_horner_to_the_bit() {
+    fn an_event_polynomial_is_its_row_along_the_series_state() {
         let (flows, starts, dt) = modes_and_starts();
-        let mut seg = Segment::empty();
-        for (flow, _) in &flows {
+        let mut guards = 0;
+        for (flow, events) in &flows {
             for z in &starts {
-                flow.segment(z, &mut seg);
-                for tau in [0.0, 0.3 * dt, dt] {
-                    let got = seg.state(tau);
-                    for i in 0..NX {
-                        let mut acc = seg.u[seg.n - 1].0[i];
-                        for k in (0..seg.n - 1).rev() {
-                            acc = seg.u[k].0[i] + acc * tau;
-                        }
-                        let want = seg.x0.0[i] + acc * tau;
-                        assert_eq!(got[i].to_bits(), want.to_bits(), "state {i} at {tau}");
+                for (i, ev) in events.iter().enumerate() {
+                    let (row, guard) = flow.event(i).expect("series of the event");
+                    let mut pairs = vec![(ev.row, flow.poly(row, z))];
+                    if let (Some(g), Some(gs)) = (ev.guard, guard) {
+                        pairs.push((g, flow.poly(gs, z)));
+                        guards += 1;
                     }
-                }
-            }
-        }
-    }
-
-    #[test]
-    fn the_reach_screen_skips_only_events_the_polynomial_cannot_fire() {
-        let (flows, starts, dt) = modes_and_starts();
-        let mut seg = Segment::empty();
-        let (mut skipped, mut kept) = (0, 0);
-        for (flow, rows) in &flows {
-            for z in &starts {
-                flow.segment(z, &mut seg);
-                for h in [dt, 0.25 * dt, 1e-3 * dt] {
-                    let reach = seg.reach(h);
-                    for row in rows {
-                        // Each stop row as it is, and shifted so that the start sits below the
-                        // surface by a fraction of how far the state can move.
-                        let spread: f64 = (0..NX).map(|i| row[i].abs() * reach.0[i]).sum();
-                        let c0 = seg.start_value(row, z[NX]);
-                        for frac in [
-                            None,
-                            Some(0.001),
-                            Some(0.1),
-                            Some(0.5),
-                            Some(0.9),
-                            Some(1.1),
-                        ] {
-                            let mut r = *row;
-                            if let Some(f) = frac {
-                                r[NX + 1] -= c0 + f * spread;
+                    for (r, poly) in pairs {
+                        for tau in [0.0, 0.3 * dt, dt] {
+                            let x = flow.state(z, tau);
+                            let mut want = r[7] * z[7] + r[8];
+                            let mut scale = (r[7] * z[7]).abs() + r[8].abs();
+                            for i in 0..NX {
+                                want += r[i] * x[i];
+                                scale += (r[i] * x[i]).abs() + (r[i] * z[i]).abs();
                             }
-                            let poly = seg.event_poly(&r, z[NX]);
-                            if seg.may_cross(&r, z[NX], &reach) {
-                                kept += 1;
-                            } else {
-                                skipped += 1;
-                                assert!(poly.first_crossing(h).is_none(), "{r:?} from {z:?}");
-                            }
+                            let got = poly.value(tau);
+                            assert!(
+                                (got - want).abs() <= 1e-12 * scale,
+                                "τ = {tau}: {got:e} against {want:e} (scale {scale:e})"
+                            );
                         }
                     }
                 }
             }
         }
-        // Both outcomes occur.
-        assert!(
-            skipped > 1000 && kept > 1000,
-            "{skipped} skipped, {kept} kept"
-        );
+        assert!(guards > 0, "no guarded event among the modes");
     }
 
     #[test]
@@ -478,22 +445,15 @@ mod tests {
             let sys = plant.mode_system(mode, cfg.absorber.c_s());
             let e = crate::propagator::expm1(&sys.abar, dt);
             let top: Top = e.fixed_view::<NX, 9>(0, 0).into_owned();
-            let flow = Flow::new(&sys.abar, &top, dt).expect("series converges");
+            let flow = Flow::new(&sys.abar, &top, dt, &sys.events).expect("series converges");
             assert!(flow.terms <= 14, "{mode:?}: {} terms", flow.terms);
-            let mut z0 = Z::zeros();
-            for (i, v) in [0.01, -0.004, 0.002, 0.3, -0.5, 0.8, 0.001, 0.2, 1.0]
-                .iter()
-                .enumerate()
-            {
-                z0[i] = *v;
-            }
-            let mut seg = Segment::empty();
-            flow.segment(&z0, &mut seg);
+            let z = [0.01, -0.004, 0.002, 0.3, -0.5, 0.8, 0.001, 0.2, 1.0];
+            let z0 = crate::propagator::Z::from_column_slice(&z);
             for frac in [0.125, 0.37, 1.0] {
                 let tau = dt * frac;
                 let exact = crate::propagator::expm1(&sys.abar, tau) * z0;
                 let want: State = z0.fixed_rows::<NX>(0) + exact.fixed_rows::<NX>(0);
-                let got = seg.state(tau);
+                let got = flow.state(&z, tau);
                 assert!(
                     (got - want).amax() <= 1e-13 * want.amax(),
                     "{mode:?} τ = {tau}: {got} vs {want}"

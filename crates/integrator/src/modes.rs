@@ -269,7 +269,12 @@ impl ModeCache {
             let idx = self.index(mode, slot);
             if let Some(e) = self.cache[idx].as_deref_mut() {
                 if e.flow.is_none() {
-                    e.flow = Some(Flow::new(&e.sys.abar, &full_top(&e.cols), dt));
+                    e.flow = Some(Flow::new(
+                        &e.sys.abar,
+                        &full_top(&e.cols),
+                        dt,
+                        &e.sys.events,
+                    ));
                 }
                 ready &= matches!(e.flow, Some(Some(_)));
             }

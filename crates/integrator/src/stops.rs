@@ -619,9 +619,7 @@ impl LaneRuns {
                 &mut xs,
                 &mut self.mode[l],
                 0,
-                wn,
-                t,
-                dt,
+                (wn, t, dt),
                 &mut self.acc[l],
             );
             self.lane_done(l, done.map(|_| ()), x, &xs);
