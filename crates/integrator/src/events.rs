@@ -172,6 +172,13 @@ fn guarded_crossing(
     None
 }
 
+/// The series of the mode's event i (built with the mode's events, so always there).
+#[inline(always)]
+fn series_row(flow: &Flow, i: usize) -> Result<&(RowSeries, Option<RowSeries>), SimError> {
+    flow.event(i)
+        .ok_or_else(|| SimError::Internal("event series without the mode's events".into()))
+}
+
 crate::simd_dispatch! {
     #[doc = "Advances one step in which an event fires, by segments: the in-step series of the current mode gives each event function as a polynomial in τ, the earliest upward crossing is the event (to rounding of τ), the switch is applied there and the rest of the step continues in the new mode. Needs [`ModeCache::series_ready`] for this slot; `step` is (held input w, t, dt). Returns the switches made."]
     pub(crate) fn advance_series(modes: &mut ModeCache, x: &mut State, mode: &mut Mode, slot: usize, step: (f64, f64, f64), acc: &mut Accumulator) -> Result<u32, SimError> => advance_series_impl
@@ -201,11 +208,7 @@ fn advance_series_impl(
         };
         let mut first: Option<(f64, usize)> = None;
         for i in 0..e.sys.events.len() {
-            let Some(series) = flow.event(i) else {
-                return Err(SimError::Internal(
-                    "event series without the mode's events".into(),
-                ));
-            };
+            let series = series_row(flow, i)?;
             if let Some(te) = guarded_crossing(flow, series, &z, h) {
                 if first.is_none_or(|(t0, _)| te < t0) {
                     first = Some((te, i));
@@ -218,10 +221,20 @@ fn advance_series_impl(
             return Ok(events);
         };
         let (ev, mass) = (e.sys.events[i], e.sys.mass);
-        *x = flow.state(&z, te);
         // The switch happens on the far side of the surface, as the state gives it (not
         // only the polynomial): otherwise the new mode would see its own exit event at
-        // once and switch back, over and over.
+        // once and switch back, over and over. So τ goes past the crossing by twice the
+        // rounding scale of the state's event value (ε Σ|r_j z_j|) over its rate, which
+        // spares the nudges below (each a state; 2.2 per event without it, none with it on
+        // the bench's runs). A grazing crossing (a rate so small that this would move τ by
+        // more than 1e−9 of the step) keeps only the nudges.
+        let rate = flow.poly(&series_row(flow, i)?.0, &z).eval(te).1;
+        let scale: f64 = (0..9).map(|j| (ev.row[j] * z[j]).abs()).sum();
+        let past = 2.0 * f64::EPSILON * scale / rate;
+        if past > 0.0 && past <= 1e-9 * h {
+            te = (te + past).min(h);
+        }
+        *x = flow.state(&z, te);
         let mut nudge = f64::EPSILON * h;
         while ev.row.dot(&augment(x, w)) <= 0.0 && te < h {
             te = (te + nudge).min(h);
