@@ -9,7 +9,7 @@ use nalgebra::Vector3;
 
 use crate::accumulator::Accumulator;
 use crate::error::SimError;
-use crate::flow::{Flow, RowSeries};
+use crate::flow::{Flow, Poly, RowSeries};
 use crate::lanes::Lane;
 use crate::metrics::EnergyAudit;
 use crate::modes::ModeCache;
@@ -149,34 +149,28 @@ pub(crate) fn settle(
 }
 
 /// The first crossing of an event's row inside a segment of length h from z₀ where its
-/// guard holds: crossings where the guard is negative are passed over (a few at most).
+/// guard holds (crossings where the guard is negative are passed over, a few at most), with
+/// the row's polynomial.
 #[inline(always)]
 fn guarded_crossing(
     flow: &Flow,
     (row, guard): &(RowSeries, Option<RowSeries>),
     z0: &[f64; 9],
     h: f64,
-) -> Option<f64> {
+) -> Option<(f64, Poly)> {
     let poly = flow.poly(row, z0);
     let mut te = poly.first_crossing(h)?;
     let Some(g) = guard else {
-        return Some(te);
+        return Some((te, poly));
     };
     let guard = flow.poly(g, z0);
     for _ in 0..8 {
         if guard.value(te) >= 0.0 {
-            return Some(te);
+            return Some((te, poly));
         }
         te = poly.crossing_after(te, h)?;
     }
     None
-}
-
-/// The series of the mode's event i (built with the mode's events, so always there).
-#[inline(always)]
-fn series_row(flow: &Flow, i: usize) -> Result<&(RowSeries, Option<RowSeries>), SimError> {
-    flow.event(i)
-        .ok_or_else(|| SimError::Internal("event series without the mode's events".into()))
 }
 
 crate::simd_dispatch! {
@@ -206,16 +200,18 @@ fn advance_series_impl(
                 "event series used before it was built".into(),
             ));
         };
-        let mut first: Option<(f64, usize)> = None;
+        let mut first: Option<(f64, usize, Poly)> = None;
         for i in 0..e.sys.events.len() {
-            let series = series_row(flow, i)?;
-            if let Some(te) = guarded_crossing(flow, series, &z, h) {
-                if first.is_none_or(|(t0, _)| te < t0) {
-                    first = Some((te, i));
+            let series = flow.event(i).ok_or_else(|| {
+                SimError::Internal("event series without the mode's events".into())
+            })?;
+            if let Some((te, poly)) = guarded_crossing(flow, series, &z, h) {
+                if first.as_ref().is_none_or(|(t0, ..)| te < *t0) {
+                    first = Some((te, i, poly));
                 }
             }
         }
-        let Some((mut te, i)) = first else {
+        let Some((mut te, i, poly)) = first else {
             *x = flow.state(&z, h);
             modes.plant.snap(x, *mode);
             return Ok(events);
@@ -228,7 +224,7 @@ fn advance_series_impl(
         // spares the nudges below (each a state; 2.2 per event without it, none with it on
         // the bench's runs). A grazing crossing (a rate so small that this would move τ by
         // more than 1e−9 of the step) keeps only the nudges.
-        let rate = flow.poly(&series_row(flow, i)?.0, &z).eval(te).1;
+        let rate = poly.eval(te).1;
         let scale: f64 = (0..9).map(|j| (ev.row[j] * z[j]).abs()).sum();
         let past = 2.0 * f64::EPSILON * scale / rate;
         if past > 0.0 && past <= 1e-9 * h {

@@ -66,8 +66,6 @@ pub struct Flow {
     m: Vec<Padded>,
     /// Per event of the mode (in the mode's order): its row's series and its guard's.
     events: Vec<(RowSeries, Option<RowSeries>)>,
-    /// Terms used.
-    pub terms: usize,
 }
 
 fn padded<const C: usize>(m: &SMatrix<f64, NX, C>) -> Padded {
@@ -91,8 +89,8 @@ fn product(cols: &Padded, z: &[f64; 9]) -> Lanes<8> {
 }
 
 impl Flow {
-    /// The series of `ż = Ā z` with the polynomials of `events`' rows and guards, if `terms` ≤
-    /// MAX_TERMS reproduce the exact step `e_dt` = top rows of Φ(dt) − I to [`TOLERANCE`] of
+    /// The series of `ż = Ā z` with the polynomials of `events`' rows and guards, if K ≤
+    /// MAX_TERMS terms reproduce the exact step `e_dt` = top rows of Φ(dt) − I to [`TOLERANCE`] of
     /// each column's largest entry.
     pub fn new(abar: &Mat9, e_dt: &Top, dt: f64, events: &[Event]) -> Option<Flow> {
         let top: Top = abar.fixed_view::<NX, 9>(0, 0).into_owned();
@@ -119,14 +117,15 @@ impl Flow {
                         (RowSeries::new(&ev.row, &m), guard)
                     })
                     .collect();
-                return Some(Flow {
-                    m,
-                    events,
-                    terms: k,
-                });
+                return Some(Flow { m, events });
             }
         }
         None
+    }
+
+    /// Terms used (K).
+    pub fn terms(&self) -> usize {
+        self.m.len()
     }
 
     /// The row and guard series of the mode's event `i`.
@@ -159,7 +158,7 @@ impl Flow {
     pub fn poly(&self, series: &RowSeries, z0: &[f64; 9]) -> Poly {
         let mut p = Poly {
             c: [0.0; BLOCKS * 8],
-            n: self.terms + 1,
+            n: self.terms() + 1,
         };
         for (b, block) in series.blocks.iter().enumerate() {
             p.c[8 * b..8 * b + 8].copy_from_slice(&product(block, z0).0);
@@ -446,7 +445,7 @@ mod tests {
             let e = crate::propagator::expm1(&sys.abar, dt);
             let top: Top = e.fixed_view::<NX, 9>(0, 0).into_owned();
             let flow = Flow::new(&sys.abar, &top, dt, &sys.events).expect("series converges");
-            assert!(flow.terms <= 14, "{mode:?}: {} terms", flow.terms);
+            assert!(flow.terms() <= 14, "{mode:?}: {} terms", flow.terms());
             let z = [0.01, -0.004, 0.002, 0.3, -0.5, 0.8, 0.001, 0.2, 1.0];
             let z0 = crate::propagator::Z::from_column_slice(&z);
             for frac in [0.125, 0.37, 1.0] {
