@@ -78,6 +78,18 @@ const PACKED_ROW: [[usize; NV]; NV] = {
     pos
 };
 
+/// The identity's rows over the packed columns (row (i, j) has its 1 in its own column),
+/// the right-hand side's column zero.
+const IDENTITY: [Row; NSYM] = {
+    let mut m = [[Lanes([0.0; 8]); WIDTH / 8]; NSYM];
+    let mut c = 0;
+    while c < NSYM {
+        m[c][c / 8].0[c % 8] = 1.0;
+        c += 1;
+    }
+    m
+};
+
 /// The vehicle block of Φ, zero in the rows and columns of inactive states.
 type Block = [[f64; NV]; NV];
 
@@ -129,30 +141,45 @@ fn solve_vehicle(a: &Block, q: &Block, on: &[bool; NX]) -> Option<([f64; NSYM], 
     const R: usize = WIDTH / 8;
     let (kk, ll) = PACKED;
     // A's rows over the packed columns: first[r][c] = A_{r,K[c]}, second[r][c] = A_{r,L[c]},
-    // and `off` the same with the diagonal columns zero (their second term is absent).
-    let zero = [Lanes([0.0; 8]); R];
-    let (mut first, mut second, mut off) = ([zero; NV], [zero; NV], [zero; NV]);
+    // and `off` the same with the diagonal columns zero (their second term is absent). Each
+    // register is put together whole and then stored: entries stored one by one into a
+    // register's memory and read back whole cannot be forwarded (the load waits for the
+    // stores to reach the cache). Plain loops: closures handed to std may be compiled
+    // outside this function's instruction set.
+    let zero = Lanes([0.0; 8]);
+    let (mut first, mut second, mut off) = ([[zero; R]; NV], [[zero; R]; NV], [[zero; R]; NV]);
     for r in 0..NV {
-        for c in 0..NSYM {
-            let (k, l) = (kk[c], ll[c]);
-            first[r][c / 8].0[c % 8] = a[r][k];
-            second[r][c / 8].0[c % 8] = a[r][l];
-            if k != l {
-                off[r][c / 8].0[c % 8] = a[r][l];
+        for s in 0..R {
+            let (mut f, mut g, mut o) = ([0.0; 8], [0.0; 8], [0.0; 8]);
+            for i in 0..8 {
+                let c = 8 * s + i;
+                if c < NSYM {
+                    let (k, l) = (kk[c], ll[c]);
+                    f[i] = a[r][k];
+                    g[i] = a[r][l];
+                    if k != l {
+                        o[i] = a[r][l];
+                    }
+                }
             }
+            (first[r][s], second[r][s], off[r][s]) = (Lanes(f), Lanes(g), Lanes(o));
         }
     }
-    let mut m = [zero; NSYM];
-    for (row, (&i, &j)) in m.iter_mut().zip(kk.iter().zip(ll.iter())) {
-        let r = PACKED_ROW[i][j];
-        row[r / 8].0[r % 8] = 1.0;
-        if !(on[i] && on[j]) {
-            continue;
+    let mut m = [[zero; R]; NSYM];
+    for (c, row) in m.iter_mut().enumerate() {
+        let (i, j) = (kk[c], ll[c]);
+        let mut v = IDENTITY[c];
+        if on[i] && on[j] {
+            for s in 0..R {
+                v[s] = v[s] - first[i][s] * second[j][s] - off[i][s] * first[j][s];
+            }
+            // The right-hand side's column, put into its register whole.
+            let (s, lane) = (NSYM / 8, NSYM % 8);
+            let mut rhs = v[s].0;
+            rhs[lane] = q[i][j];
+            v[s] = Lanes(rhs);
         }
-        for s in 0..R {
-            row[s] = row[s] - first[i][s] * second[j][s] - off[i][s] * first[j][s];
-        }
-        row[NSYM / 8].0[NSYM % 8] = q[i][j];
+        *row = v;
     }
     let at = |row: &Row, c: usize| row[c / 8].0[c % 8];
     let mut pivots = Pivots::NONE;
