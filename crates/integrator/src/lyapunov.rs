@@ -150,19 +150,21 @@ fn solve_vehicle(a: &Block, q: &Block, on: &[bool; NX]) -> Option<([f64; NSYM], 
     let (mut first, mut second, mut off) = ([[zero; R]; NV], [[zero; R]; NV], [[zero; R]; NV]);
     for r in 0..NV {
         for s in 0..R {
-            let (mut f, mut g, mut o) = ([0.0; 8], [0.0; 8], [0.0; 8]);
+            let (mut by_k, mut by_l, mut by_l_off) = ([0.0; 8], [0.0; 8], [0.0; 8]);
             for i in 0..8 {
                 let c = 8 * s + i;
                 if c < NSYM {
                     let (k, l) = (kk[c], ll[c]);
-                    f[i] = a[r][k];
-                    g[i] = a[r][l];
+                    by_k[i] = a[r][k];
+                    by_l[i] = a[r][l];
                     if k != l {
-                        o[i] = a[r][l];
+                        by_l_off[i] = a[r][l];
                     }
                 }
             }
-            (first[r][s], second[r][s], off[r][s]) = (Lanes(f), Lanes(g), Lanes(o));
+            first[r][s] = Lanes(by_k);
+            second[r][s] = Lanes(by_l);
+            off[r][s] = Lanes(by_l_off);
         }
     }
     let mut m = [[zero; R]; NSYM];
