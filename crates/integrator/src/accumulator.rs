@@ -181,7 +181,11 @@ pub fn accumulate_start<L: Lane>(
     s.tension = s.tension + ctx.neg_fst.select_gt(y[1], L::splat(1.0), zero);
     if ctx.settle {
         let a = y[0].max_abs(zero);
-        s.settle_last = a.select_gt(s.acc_peak * L::splat(SETTLED), ctx.k, s.settle_last);
+        // The last sample above the threshold, as a running peak of k (k grows by one per
+        // sample, −1 where below): the same value as keeping k where a exceeds it, without a
+        // select stored back where it was read (see [`Lane::peak`]).
+        let above = a.select_gt(s.acc_peak * L::splat(SETTLED), ctx.k, L::splat(-1.0));
+        s.settle_last = above.peak(s.settle_last);
     }
     s.acc2 = y[0].fma(y[0], s.acc2);
     s.load2 = y[1].fma(y[1], s.load2);

@@ -14,10 +14,10 @@ pub trait Lane: Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Se
     /// `self × a + b`, fused (one rounding).
     fn fma(self, a: Self, b: Self) -> Self;
     /// Lane-wise max of |self| and a running peak m ≥ +0 (never NaN): a NaN self leaves m.
-    /// For such m this is `m.max(self.abs())` to the bit, in one max instruction (no NaN fix-up).
+    /// For such m this is `m.max(self.abs())` to the bit.
     fn max_abs(self, m: Self) -> Self;
-    /// Lane-wise `self` where it exceeds `m`, else `m`: a running peak in one max
-    /// instruction (a NaN `self` leaves `m`, unlike [`f64::max`], which needs more).
+    /// Lane-wise `self` where it exceeds `m`, else `m`: a running peak m that is never NaN (a
+    /// NaN `self` leaves `m`), over values that never tie as +0 against −0.
     fn peak(self, m: Self) -> Self;
     /// Lane-wise max of self and m.
     fn max(self, m: Self) -> Self;
@@ -108,26 +108,18 @@ impl<const N: usize> Lane for Lanes<N> {
         }
         Lanes(r)
     }
+    // The running peaks as `m.max(v)` (maxnum: a NaN v leaves m; as the scalar's `v > m`
+    // otherwise, ties of ±0 aside, which the peaks' values never make: |·| and squares are
+    // never −0). Written as a select of v and m, a peak stored back to where m was read
+    // becomes a masked store, which AMD machines run slowly on AVX2 (and a later load of the
+    // peak waits for); maxnum keeps it a whole register.
     #[inline(always)]
     fn max_abs(self, m: Self) -> Self {
-        let mut r = m.0;
-        for i in 0..N {
-            let a = self.0[i].abs();
-            r[i] = if a > m.0[i] { a } else { m.0[i] };
-        }
-        Lanes(r)
+        Lanes(std::array::from_fn(|i| m.0[i].max(self.0[i].abs())))
     }
     #[inline(always)]
     fn peak(self, m: Self) -> Self {
-        let mut r = m.0;
-        for i in 0..N {
-            r[i] = if self.0[i] > m.0[i] {
-                self.0[i]
-            } else {
-                m.0[i]
-            };
-        }
-        Lanes(r)
+        Lanes(std::array::from_fn(|i| m.0[i].max(self.0[i])))
     }
     #[inline(always)]
     fn max(self, m: Self) -> Self {
@@ -219,6 +211,127 @@ mod tests {
         }
         for l in 0..4 {
             assert_eq!(p2.0[l].sqrt().to_bits(), p.0[l].to_bits(), "lane {l}");
+        }
+    }
+
+    /// Per sample of `v`, `o`, `y`: the running max_abs of v and peak of v², and v where v >
+    /// o else y; inlined into each instruction set's copy below.
+    #[inline(always)]
+    fn lane_peaks(v: &[Lanes<8>], o: &[Lanes<8>], y: &[Lanes<8>]) -> Vec<[Lanes<8>; 3]> {
+        let (mut abs, mut sq) = (Lanes::<8>::splat(0.0), Lanes::<8>::splat(0.0));
+        let mut out = Vec::with_capacity(v.len());
+        for k in 0..v.len() {
+            abs = v[k].max_abs(abs);
+            // Squares are never −0: the peak's +0/−0 ties cannot occur.
+            sq = (v[k] * v[k]).peak(sq);
+            out.push([abs, sq, v[k].select_gt(o[k], y[k], v[k])]);
+        }
+        out
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
+    unsafe fn lane_peaks_avx512(
+        v: &[Lanes<8>],
+        o: &[Lanes<8>],
+        y: &[Lanes<8>],
+    ) -> Vec<[Lanes<8>; 3]> {
+        lane_peaks(v, o, y)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn lane_peaks_avx2(
+        v: &[Lanes<8>],
+        o: &[Lanes<8>],
+        y: &[Lanes<8>],
+    ) -> Vec<[Lanes<8>; 3]> {
+        lane_peaks(v, o, y)
+    }
+
+    /// Eight lanes take every running peak and select to the bit as a single run's f64 does,
+    /// on every instruction set this CPU has, through NaN, ±∞, ±0, subnormals and ties: the
+    /// lanes' peaks are maxnum, the scalar's a comparison, and the two must agree for every
+    /// value a peak is given (m never NaN, no +0/−0 tie).
+    #[test]
+    fn eight_lanes_take_peaks_and_selects_as_a_single_run() {
+        let special = [
+            0.0,
+            -0.0,
+            f64::NAN,
+            -f64::NAN,
+            f64::INFINITY,
+            -f64::INFINITY,
+            f64::MIN_POSITIVE / 4.0,
+            1.0,
+            -1.0,
+        ];
+        let mut rng = crate::xorshift::Xorshift(0x2545_f491_4f6c_dd1d);
+        let mut lanes = |n: usize| -> Vec<Lanes<8>> {
+            (0..n)
+                .map(|_| {
+                    Lanes(std::array::from_fn(|_| {
+                        let b = rng.bits();
+                        if b.is_multiple_of(5) {
+                            special[(b >> 8) as usize % special.len()]
+                        } else {
+                            // Values on a coarse grid repeat exactly, for ties.
+                            ((b >> 20) % 64) as f64 / 8.0 - 4.0
+                                + if b.is_multiple_of(3) {
+                                    0.0
+                                } else {
+                                    crate::xorshift::Xorshift::centred(b)
+                                }
+                        }
+                    }))
+                })
+                .collect()
+        };
+        let n = 50_000;
+        let (v, o, y) = (lanes(n), lanes(n), lanes(n));
+        let (mut abs, mut sq) = ([0.0f64; 8], [0.0f64; 8]);
+        let want: Vec<[[f64; 8]; 3]> = (0..n)
+            .map(|k| {
+                let mut sel = [0.0; 8];
+                for l in 0..8 {
+                    let x = v[k].0[l];
+                    abs[l] = x.max_abs(abs[l]);
+                    sq[l] = (x * x).peak(sq[l]);
+                    sel[l] = x.select_gt(o[k].0[l], y[k].0[l], x);
+                }
+                [abs, sq, sel]
+            })
+            .collect();
+        assert!(
+            abs.iter().all(|m| *m == f64::INFINITY),
+            "the specials were drawn"
+        );
+        let check = |got: Vec<[Lanes<8>; 3]>, set: &str| {
+            for (k, (g, w)) in got.iter().zip(&want).enumerate() {
+                for (what, (gv, wv)) in ["max_abs", "peak", "select_gt"].iter().zip(g.iter().zip(w))
+                {
+                    for l in 0..8 {
+                        assert_eq!(
+                            gv.0[l].to_bits(),
+                            wv[l].to_bits(),
+                            "{set} {what}, lane {l}, sample {k}"
+                        );
+                    }
+                }
+            }
+        };
+        check(lane_peaks(&v, &o, &y), "portable");
+        #[cfg(target_arch = "x86_64")]
+        {
+            use crate::kernel::{Avx2Step, Avx512Step, PaddedStep};
+            if Avx512Step::available() {
+                // SAFETY: detected just above.
+                check(unsafe { lane_peaks_avx512(&v, &o, &y) }, "AVX-512");
+            }
+            if Avx2Step::available() {
+                // SAFETY: as above.
+                check(unsafe { lane_peaks_avx2(&v, &o, &y) }, "AVX2");
+            }
         }
     }
 }

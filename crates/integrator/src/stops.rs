@@ -447,6 +447,16 @@ fn sample_ctx(engines: &[Engine]) -> SampleCtx<Lanes<LANES>> {
     ctx
 }
 
+/// `yes` in the lanes whose `mask` bits are all set, `no` where they are clear, by bits: a
+/// select stored back where `no` was read would become a masked store, which AMD machines run
+/// slowly on AVX2 (and which the next step's loads wait for).
+#[inline(always)]
+fn blend(mask: &[u64; LANES], yes: Lanes<LANES>, no: Lanes<LANES>) -> Lanes<LANES> {
+    Lanes(std::array::from_fn(|l| {
+        f64::from_bits((yes.0[l].to_bits() & mask[l]) | (no.0[l].to_bits() & !mask[l]))
+    }))
+}
+
 /// Lanes whose state has left every physical bound stop with `Diverged` at time `t` (s).
 fn check_divergence(x: &[Lanes<LANES>; 7], failed: &mut [Option<SimError>], t: f64) {
     // Every lane's Σ x² at once, summed in the order `diverged` sums a single run's.
@@ -478,8 +488,8 @@ fn alive(failed: &[Option<SimError>]) -> u8 {
 /// where (for the snap), its counts at the stop and airborne, and whether it is on a bump
 /// stop with bump metrics. Refreshed for the lanes whose events were handled.
 struct LaneModes {
-    /// 1 where the lane's node is locked on its stop, else 0.
-    lock: Lanes<LANES>,
+    /// All bits set where the lane's node is locked on its stop, else 0 (the snap's blend).
+    lock: [u64; LANES],
     /// Stop side × L_h per lane, m (ZH − ZU of a locked node).
     offset: Lanes<LANES>,
     /// Bit l: lane l's node is locked.
@@ -498,7 +508,7 @@ impl LaneModes {
     fn new(mode: &[Mode; LANES], l_h: &[f64], acc: &[Accumulator]) -> LaneModes {
         let zero = Lanes::splat(0.0);
         let mut f = LaneModes {
-            lock: zero,
+            lock: [0; LANES],
             offset: zero,
             locked: 0,
             at_stop: [0; LANES],
@@ -516,7 +526,7 @@ impl LaneModes {
         for l in lanes_of(mask) {
             let (m, bit) = (mode[l], 1u8 << l);
             let locked = m.locked();
-            self.lock.0[l] = if locked { 1.0 } else { 0.0 };
+            self.lock[l] = if locked { u64::MAX } else { 0 };
             self.offset.0[l] = m.side() * l_h[l];
             self.locked = (self.locked & !bit) | ((locked as u8) << l);
             self.at_stop[l] = m.at_stop() as u64;
@@ -543,9 +553,8 @@ impl LaneModes {
     #[inline(always)]
     fn snap(&self, x: &mut [Lanes<LANES>; 7]) {
         if self.locked != 0 {
-            let half = Lanes::splat(0.5);
-            x[VH] = self.lock.select_gt(half, x[VU], x[VH]);
-            x[ZH] = self.lock.select_gt(half, x[ZU] + self.offset, x[ZH]);
+            x[VH] = blend(&self.lock, x[VU], x[VH]);
+            x[ZH] = blend(&self.lock, x[ZU] + self.offset, x[ZH]);
         }
     }
 
