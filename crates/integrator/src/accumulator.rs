@@ -159,12 +159,15 @@ pub fn accumulate<L: Lane>(
     has_node: bool,
     ctx: &SampleCtx<L>,
 ) {
-    accumulate_start(s, StartState::of(x, lower), y, c_s, has_node, ctx);
+    accumulate_start::<L, false>(s, StartState::of(x, lower), y, c_s, has_node, ctx);
 }
 
-/// [`accumulate`] from the state at the step's start as [`StartState`] gives it.
+/// [`accumulate`] from the state at the step's start as [`StartState`] gives it. `HELD`: the
+/// caller's loop holds the sums in registers, so its peaks take one instruction each
+/// ([`Lane::peak`]); else they are kept in memory and take the form a masked store cannot be
+/// made of ([`Lane::peak_kept`]). Both give the same bits.
 #[inline(always)]
-pub fn accumulate_start<L: Lane>(
+pub fn accumulate_start<L: Lane, const HELD: bool>(
     s: &mut Sums<L>,
     start: StartState<L>,
     y: &Outputs<L>,
@@ -174,24 +177,35 @@ pub fn accumulate_start<L: Lane>(
 ) {
     let StartState { sd, vd, sh } = start;
     let zero = L::splat(0.0);
-    s.acc_peak = y[0].max_abs(s.acc_peak);
+    let max_abs = |v: L, m: L| {
+        if HELD {
+            v.max_abs(m)
+        } else {
+            v.max_abs_kept(m)
+        }
+    };
+    s.acc_peak = max_abs(y[0], s.acc_peak);
     s.load_max = y[1].max(s.load_max);
     s.load_min = y[1].min(s.load_min);
-    s.defl_peak = sd.max_abs(s.defl_peak);
+    s.defl_peak = max_abs(sd, s.defl_peak);
     s.tension = s.tension + ctx.neg_fst.select_gt(y[1], L::splat(1.0), zero);
     if ctx.settle {
         let a = y[0].max_abs(zero);
         // The last sample above the threshold, as a running peak of k (k grows by one per
         // sample, −1 where below): the same value as keeping k where a exceeds it, without a
-        // select stored back where it was read (see [`Lane::peak`]).
+        // select stored back where it was read (see [`Lane::peak_kept`]).
         let above = a.select_gt(s.acc_peak * L::splat(SETTLED), ctx.k, L::splat(-1.0));
-        s.settle_last = above.peak(s.settle_last);
+        s.settle_last = if HELD {
+            above.peak(s.settle_last)
+        } else {
+            above.peak_kept(s.settle_last)
+        };
     }
     s.acc2 = y[0].fma(y[0], s.acc2);
     s.load2 = y[1].fma(y[1], s.load2);
     s.defl2 = sd.fma(sd, s.defl2);
     s.fr2 = y[2].fma(y[2], s.fr2);
-    s.fr_peak = y[2].max_abs(s.fr_peak);
+    s.fr_peak = max_abs(y[2], s.fr_peak);
     s.vd2 = vd.fma(vd, s.vd2);
     s.power = (c_s * vd).fma(vd, s.power);
     if has_node {
@@ -227,23 +241,25 @@ pub fn accumulate_setting<L: Lane>(s: &mut SettingSums<L>, v_d: L, c_s: L, share
 /// entering the running window.
 #[inline(always)]
 pub fn accumulate_wk<L: Lane>(s: &mut Sums<L>, a: L, window: &mut Window<L>) {
-    accumulate_wk_at(s, a, &mut window.ahead()[0]);
+    accumulate_wk_at::<L, false>(s, a, &mut window.ahead()[0]);
     window.pushed(1);
 }
 
 /// [`accumulate_wk`] with the window's slot for this sample given (`slot`: the square that
-/// leaves, replaced by this one): the same operations, for a loop over a run of slots.
+/// leaves, replaced by this one): the same operations, for a loop over a run of slots; `HELD`
+/// as [`accumulate_start`] takes it.
 #[inline(always)]
-pub fn accumulate_wk_at<L: Lane>(s: &mut Sums<L>, a: L, slot: &mut L) {
+pub fn accumulate_wk_at<L: Lane, const HELD: bool>(s: &mut Sums<L>, a: L, slot: &mut L) {
+    let peak = |v: L, m: L| if HELD { v.peak(m) } else { v.peak_kept(m) };
     let sq = a * a;
     s.wk2 = a.fma(a, s.wk2);
     s.wk4 = sq.fma(sq, s.wk4);
     // The peak as a square, so that no absolute value is taken per sample.
-    s.wk_peak2 = sq.peak(s.wk_peak2);
+    s.wk_peak2 = peak(sq, s.wk_peak2);
     let old = std::mem::replace(slot, sq);
     s.wk_run = (s.wk_run + sq) - old;
     // A sum of squares: a negative value is rounding around zero and never the largest.
-    s.wk_run_max = s.wk_run.peak(s.wk_run_max);
+    s.wk_run_max = peak(s.wk_run, s.wk_run_max);
 }
 
 /// The comfort metrics from the sums over `n` samples of `dt` s (ISO 2631-1): a_w, VDV =

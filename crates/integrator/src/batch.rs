@@ -210,7 +210,8 @@ impl BatchLanes {
                     step_blocked::<_, { KR - 1 }>(&cols, &mut x, wl, K::ROWS_TOGETHER)
                 };
                 ctx.k = Lanes::splat((first + k - warm) as f64);
-                accumulate_start(&mut sums, start, &y, c_s, has_node, &ctx);
+                // The batch's sums stay in registers: peaks in one instruction each.
+                accumulate_start::<_, true>(&mut sums, start, &y, c_s, has_node, &ctx);
                 rz[k] = y[3];
             }
             if WK {
@@ -279,13 +280,17 @@ impl FilterPass<'_> {
                 // One loop each, with no test inside (most roads start at zero: no Q).
                 None => {
                     for ((&z, rk), slot) in rz.iter().zip(r).zip(&mut ahead[..m]) {
-                        accumulate_wk_at(&mut s, superposed(z, nxw, rk, g0, None), slot);
+                        accumulate_wk_at::<_, true>(&mut s, superposed(z, nxw, rk, g0, None), slot);
                     }
                 }
                 Some(q) => {
                     let q = &q[k..k + m];
                     for (((&z, rk), qk), slot) in rz.iter().zip(r).zip(q).zip(&mut ahead[..m]) {
-                        accumulate_wk_at(&mut s, superposed(z, nxw, rk, g0, Some(qk)), slot);
+                        accumulate_wk_at::<_, true>(
+                            &mut s,
+                            superposed(z, nxw, rk, g0, Some(qk)),
+                            slot,
+                        );
                     }
                 }
             }

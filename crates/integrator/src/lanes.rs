@@ -14,11 +14,19 @@ pub trait Lane: Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Se
     /// `self × a + b`, fused (one rounding).
     fn fma(self, a: Self, b: Self) -> Self;
     /// Lane-wise max of |self| and a running peak m ≥ +0 (never NaN): a NaN self leaves m.
-    /// For such m this is `m.max(self.abs())` to the bit.
+    /// For such m this is `m.max(self.abs())` to the bit, in one max instruction (no NaN
+    /// fix-up), for a peak the loop holds in registers.
     fn max_abs(self, m: Self) -> Self;
-    /// Lane-wise `self` where it exceeds `m`, else `m`: a running peak m that is never NaN (a
-    /// NaN `self` leaves `m`), over values that never tie as +0 against −0.
+    /// Lane-wise `self` where it exceeds `m`, else `m`: a running peak m (never NaN) in one
+    /// max instruction, for a peak the loop holds in registers (a NaN `self` leaves `m`).
     fn peak(self, m: Self) -> Self;
+    /// [`Lane::max_abs`] for a peak kept in memory by a loop too large for its registers:
+    /// the same bits, as maxnum, because a select stored back where `m` was read becomes a
+    /// masked store (LLVM), which AMD machines run slowly on AVX2 and a later load waits for.
+    fn max_abs_kept(self, m: Self) -> Self;
+    /// [`Lane::peak`] for a peak kept in memory (see [`Lane::max_abs_kept`]), over values
+    /// that never tie as +0 against −0 (maxnum may take either).
+    fn peak_kept(self, m: Self) -> Self;
     /// Lane-wise max of self and m.
     fn max(self, m: Self) -> Self;
     /// Lane-wise min of self and m.
@@ -52,6 +60,14 @@ impl Lane for f64 {
         } else {
             m
         }
+    }
+    #[inline(always)]
+    fn max_abs_kept(self, m: Self) -> Self {
+        self.max_abs(m)
+    }
+    #[inline(always)]
+    fn peak_kept(self, m: Self) -> Self {
+        self.peak(m)
     }
     #[inline(always)]
     fn max(self, m: Self) -> Self {
@@ -108,17 +124,36 @@ impl<const N: usize> Lane for Lanes<N> {
         }
         Lanes(r)
     }
-    // The running peaks as `m.max(v)` (maxnum: a NaN v leaves m; as the scalar's `v > m`
-    // otherwise, ties of ±0 aside, which the peaks' values never make: |·| and squares are
-    // never −0). Written as a select of v and m, a peak stored back to where m was read
-    // becomes a masked store, which AMD machines run slowly on AVX2 (and a later load of the
-    // peak waits for); maxnum keeps it a whole register.
     #[inline(always)]
     fn max_abs(self, m: Self) -> Self {
-        Lanes(std::array::from_fn(|i| m.0[i].max(self.0[i].abs())))
+        let mut r = m.0;
+        for i in 0..N {
+            let a = self.0[i].abs();
+            r[i] = if a > m.0[i] { a } else { m.0[i] };
+        }
+        Lanes(r)
     }
     #[inline(always)]
     fn peak(self, m: Self) -> Self {
+        let mut r = m.0;
+        for i in 0..N {
+            r[i] = if self.0[i] > m.0[i] {
+                self.0[i]
+            } else {
+                m.0[i]
+            };
+        }
+        Lanes(r)
+    }
+    // maxnum (`m.max(v)`): a NaN v leaves m, and otherwise the scalar's `v > m` but for
+    // +0/−0 ties, which these peaks' values never make (|·| and squares are never −0); a
+    // whole register with a NaN test more, never a masked store.
+    #[inline(always)]
+    fn max_abs_kept(self, m: Self) -> Self {
+        Lanes(std::array::from_fn(|i| m.0[i].max(self.0[i].abs())))
+    }
+    #[inline(always)]
+    fn peak_kept(self, m: Self) -> Self {
         Lanes(std::array::from_fn(|i| m.0[i].max(self.0[i])))
     }
     #[inline(always)]
@@ -214,17 +249,20 @@ mod tests {
         }
     }
 
-    /// Per sample of `v`, `o`, `y`: the running max_abs of v and peak of v², and v where v >
-    /// o else y; inlined into each instruction set's copy below.
+    /// Per sample of `v`, `o`, `y`: the running max_abs of v and peak of v² (held and kept
+    /// forms), and v where v > o else y; inlined into each instruction set's copy below.
     #[inline(always)]
-    fn lane_peaks(v: &[Lanes<8>], o: &[Lanes<8>], y: &[Lanes<8>]) -> Vec<[Lanes<8>; 3]> {
-        let (mut abs, mut sq) = (Lanes::<8>::splat(0.0), Lanes::<8>::splat(0.0));
+    fn lane_peaks(v: &[Lanes<8>], o: &[Lanes<8>], y: &[Lanes<8>]) -> Vec<[Lanes<8>; 5]> {
+        let zero = Lanes::<8>::splat(0.0);
+        let (mut abs, mut sq, mut abs_k, mut sq_k) = (zero, zero, zero, zero);
         let mut out = Vec::with_capacity(v.len());
         for k in 0..v.len() {
             abs = v[k].max_abs(abs);
+            abs_k = v[k].max_abs_kept(abs_k);
             // Squares are never −0: the peak's +0/−0 ties cannot occur.
             sq = (v[k] * v[k]).peak(sq);
-            out.push([abs, sq, v[k].select_gt(o[k], y[k], v[k])]);
+            sq_k = (v[k] * v[k]).peak_kept(sq_k);
+            out.push([abs, abs_k, sq, sq_k, v[k].select_gt(o[k], y[k], v[k])]);
         }
         out
     }
@@ -235,7 +273,7 @@ mod tests {
         v: &[Lanes<8>],
         o: &[Lanes<8>],
         y: &[Lanes<8>],
-    ) -> Vec<[Lanes<8>; 3]> {
+    ) -> Vec<[Lanes<8>; 5]> {
         lane_peaks(v, o, y)
     }
 
@@ -245,7 +283,7 @@ mod tests {
         v: &[Lanes<8>],
         o: &[Lanes<8>],
         y: &[Lanes<8>],
-    ) -> Vec<[Lanes<8>; 3]> {
+    ) -> Vec<[Lanes<8>; 5]> {
         lane_peaks(v, o, y)
     }
 
@@ -290,7 +328,7 @@ mod tests {
         let n = 50_000;
         let (v, o, y) = (lanes(n), lanes(n), lanes(n));
         let (mut abs, mut sq) = ([0.0f64; 8], [0.0f64; 8]);
-        let want: Vec<[[f64; 8]; 3]> = (0..n)
+        let want: Vec<[[f64; 8]; 5]> = (0..n)
             .map(|k| {
                 let mut sel = [0.0; 8];
                 for l in 0..8 {
@@ -299,16 +337,19 @@ mod tests {
                     sq[l] = (x * x).peak(sq[l]);
                     sel[l] = x.select_gt(o[k].0[l], y[k].0[l], x);
                 }
-                [abs, sq, sel]
+                [abs, abs, sq, sq, sel]
             })
             .collect();
         assert!(
             abs.iter().all(|m| *m == f64::INFINITY),
             "the specials were drawn"
         );
-        let check = |got: Vec<[Lanes<8>; 3]>, set: &str| {
+        let check = |got: Vec<[Lanes<8>; 5]>, set: &str| {
             for (k, (g, w)) in got.iter().zip(&want).enumerate() {
-                for (what, (gv, wv)) in ["max_abs", "peak", "select_gt"].iter().zip(g.iter().zip(w))
+                for (what, (gv, wv)) in
+                    ["max_abs", "max_abs_kept", "peak", "peak_kept", "select_gt"]
+                        .iter()
+                        .zip(g.iter().zip(w))
                 {
                     for l in 0..8 {
                         assert_eq!(
