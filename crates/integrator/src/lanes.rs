@@ -289,8 +289,8 @@ mod tests {
 
     /// Eight lanes take every running peak and select to the bit as a single run's f64 does,
     /// on every instruction set this CPU has, through NaN, ±∞, ±0, subnormals and ties: the
-    /// lanes' peaks are maxnum, the scalar's a comparison, and the two must agree for every
-    /// value a peak is given (m never NaN, no +0/−0 tie).
+    /// lanes' held peaks are selects, their kept ones maxnum, the scalar's a comparison, and
+    /// all must agree for every value a peak is given (m never NaN, no +0/−0 tie).
     #[test]
     fn eight_lanes_take_peaks_and_selects_as_a_single_run() {
         let special = [
