@@ -149,24 +149,25 @@ pub(crate) fn settle(
 }
 
 /// The first crossing of an event's row inside a segment of length h from z₀ where its
-/// guard holds (crossings where the guard is negative are passed over, a few at most), with
-/// the row's polynomial.
+/// guard holds (crossings where the guard is negative are passed over, a few at most), the
+/// row's polynomial written into `poly`.
 #[inline(always)]
 fn guarded_crossing(
     flow: &Flow,
     (row, guard): &(RowSeries, Option<RowSeries>),
     z0: &[f64; 9],
     h: f64,
-) -> Option<(f64, Poly)> {
-    let poly = flow.poly(row, z0);
+    poly: &mut Poly,
+) -> Option<f64> {
+    flow.poly_into(row, z0, poly);
     let mut te = poly.first_crossing(h)?;
     let Some(g) = guard else {
-        return Some((te, poly));
+        return Some(te);
     };
     let guard = flow.poly(g, z0);
     for _ in 0..8 {
         if guard.value(te) >= 0.0 {
-            return Some((te, poly));
+            return Some(te);
         }
         te = poly.crossing_after(te, h)?;
     }
@@ -191,6 +192,7 @@ fn advance_series_impl(
 ) -> Result<u32, SimError> {
     let mut tau = 0.0;
     let mut events = 0u32;
+    let mut polys = [Poly::EMPTY; 2];
     loop {
         let h = dt - tau;
         let z = z_of(x, w);
@@ -200,18 +202,24 @@ fn advance_series_impl(
                 "event series used before it was built".into(),
             ));
         };
-        let mut first: Option<(f64, usize, Poly)> = None;
+        // The earliest crossing so far and its polynomial, polys[best]; each candidate is
+        // written into the other slot.
+        let mut first: Option<(f64, usize)> = None;
+        let mut best = 0;
         for i in 0..e.sys.events.len() {
             let series = flow.event(i).ok_or_else(|| {
                 SimError::Internal("event series without the mode's events".into())
             })?;
-            if let Some((te, poly)) = guarded_crossing(flow, series, &z, h) {
-                if first.as_ref().is_none_or(|(t0, ..)| te < *t0) {
-                    first = Some((te, i, poly));
+            let cand = 1 - best;
+            if let Some(te) = guarded_crossing(flow, series, &z, h, &mut polys[cand]) {
+                if first.is_none_or(|(t0, _)| te < t0) {
+                    first = Some((te, i));
+                    best = cand;
                 }
             }
         }
-        let Some((mut te, i, poly)) = first else {
+        let poly = &polys[best];
+        let Some((mut te, i)) = first else {
             *x = flow.state(&z, h);
             modes.plant.snap(x, *mode);
             return Ok(events);

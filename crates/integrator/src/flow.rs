@@ -156,14 +156,20 @@ impl Flow {
     /// The polynomial of an event function (its [`RowSeries`]) from the start z₀.
     #[inline(always)]
     pub fn poly(&self, series: &RowSeries, z0: &[f64; 9]) -> Poly {
-        let mut p = Poly {
-            c: [0.0; BLOCKS * 8],
-            n: self.terms() + 1,
-        };
+        let mut p = Poly::EMPTY;
+        self.poly_into(series, z0, &mut p);
+        p
+    }
+
+    /// [`Flow::poly`] written into `p` (every coefficient): a caller comparing candidates
+    /// keeps two and swaps which is which, where moving a polynomial would be a libc copy.
+    #[inline(always)]
+    pub fn poly_into(&self, series: &RowSeries, z0: &[f64; 9], p: &mut Poly) {
+        p.c = [0.0; BLOCKS * 8];
+        p.n = self.terms() + 1;
         for (b, block) in series.blocks.iter().enumerate() {
             p.c[8 * b..8 * b + 8].copy_from_slice(&product(block, z0).0);
         }
-        p
     }
 }
 
@@ -175,6 +181,13 @@ pub struct Poly {
 }
 
 impl Poly {
+    /// A placeholder for [`Flow::poly_into`] to fill: all bytes zero (no terms), so that
+    /// making one is a few register stores, not a copy from a constant.
+    pub(crate) const EMPTY: Poly = Poly {
+        c: [0.0; BLOCKS * 8],
+        n: 0,
+    };
+
     /// From coefficients c_0, c_1, ... (at most MAX_TERMS + 1).
     #[cfg(test)]
     pub fn from_coefficients(c: &[f64]) -> Poly {

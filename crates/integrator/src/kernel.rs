@@ -46,6 +46,35 @@ pub fn step_blocked<L: Lane, const R: usize>(
     w: L,
     block: usize,
 ) -> Outputs<L> {
+    let acc = increments::<L, R>(cols, x, w, block);
+    for r in 0..7 {
+        x[r] = x[r] + acc[r];
+    }
+    [acc[7], acc[8], acc[9], acc[10]]
+}
+
+/// [`step_blocked`] from the state `x` at the step's start into `next`, `x` kept: the same
+/// chains and bits. A loop that needs the start state after the step (the stroke-limited
+/// lanes' events and sums) swaps two buffers instead of copying eight lanes' state each step.
+#[inline(always)]
+pub fn step_blocked_into<L: Lane, const R: usize>(
+    cols: &Cols<L>,
+    x: &[L; 7],
+    next: &mut [L; 7],
+    w: L,
+    block: usize,
+) -> Outputs<L> {
+    let acc = increments::<L, R>(cols, x, w, block);
+    for r in 0..7 {
+        next[r] = x[r] + acc[r];
+    }
+    [acc[7], acc[8], acc[9], acc[10]]
+}
+
+/// The step's rows over z = (x, w, 1): the seven state increments, then the outputs (rows
+/// from `R` on stay zero), `block` rows at a time.
+#[inline(always)]
+fn increments<L: Lane, const R: usize>(cols: &Cols<L>, x: &[L; 7], w: L, block: usize) -> [L; KR] {
     let z = [x[0], x[1], x[2], x[3], x[4], x[5], x[6], w];
     let mut acc = [L::splat(0.0); KR];
     let mut first = 0;
@@ -59,10 +88,7 @@ pub fn step_blocked<L: Lane, const R: usize>(
         }
         first = end;
     }
-    for r in 0..7 {
-        x[r] = x[r] + acc[r];
-    }
-    [acc[7], acc[8], acc[9], acc[10]]
+    acc
 }
 
 /// [`step`] for one configuration with the rows in SIMD registers: rows 0–7 (state and z̈_s)
@@ -140,8 +166,9 @@ impl PaddedStep for PortableStep {
     }
 }
 
-/// AVX-512: rows 0–7 in one 512-bit register, F_d, F_r and r·z in a 256-bit one (masked
-/// loads: the last column's rows end the kernel).
+/// AVX-512: rows 0–7 in one 512-bit register, rows 7–10 (z̈_s again, F_d, F_r and r·z) in a
+/// 256-bit one: a whole load that stays inside the column, where rows 8–11 would need a mask
+/// (the last column's rows end the kernel).
 #[cfg(target_arch = "x86_64")]
 pub struct Avx512Step;
 
@@ -153,11 +180,11 @@ impl PaddedStep for Avx512Step {
     unsafe fn step(cols: &Cols<f64>, xe: &mut [f64; 8], w: f64) -> [f64; 3] {
         use std::arch::x86_64::*;
         // SAFETY: the caller guarantees AVX-512F/VL and FMA; `cols` holds 9 × KR contiguous
-        // f64, so every column's rows 0..8 are in bounds and rows 8..11 are read masked.
+        // f64, so every column's rows 0..8 and 7..11 are in bounds.
         unsafe {
             let c = cols.as_ptr() as *const f64;
             let head = |j: usize| _mm512_loadu_pd(c.add(j * KR));
-            let tail = |j: usize| _mm256_maskz_loadu_pd(0b0111, c.add(j * KR + 8));
+            let tail = |j: usize| _mm256_loadu_pd(c.add(j * KR + 7));
             let mut acc = head(8);
             let mut acc2 = tail(8);
             for j in 0..8 {
@@ -169,9 +196,10 @@ impl PaddedStep for Avx512Step {
             let x = _mm512_loadu_pd(xe.as_ptr());
             let sum = _mm512_mask_add_pd(acc, 0x7f, x, acc);
             _mm512_storeu_pd(xe.as_mut_ptr(), sum);
+            // Lane 0 repeats z̈_s (the same chain as the head's lane 7), unused.
             let mut out = [0.0; 4];
             _mm256_storeu_pd(out.as_mut_ptr(), acc2);
-            [out[0], out[1], out[2]]
+            [out[1], out[2], out[3]]
         }
     }
     fn available() -> bool {
@@ -181,7 +209,9 @@ impl PaddedStep for Avx512Step {
     }
 }
 
-/// AVX2: rows 0–3 and 4–7 in two 256-bit registers, rows 8–10 in a third (masked loads).
+/// AVX2: rows 0–3 and 4–7 in two 256-bit registers, rows 7–10 (z̈_s again, then F_d, F_r and
+/// r·z) in a third: whole loads inside each column, which fold into the multiply-adds, where
+/// rows 8–11 would need masked loads.
 #[cfg(target_arch = "x86_64")]
 pub struct Avx2Step;
 
@@ -191,14 +221,13 @@ impl PaddedStep for Avx2Step {
     #[inline(always)]
     unsafe fn step(cols: &Cols<f64>, xe: &mut [f64; 8], w: f64) -> [f64; 3] {
         use std::arch::x86_64::*;
-        // SAFETY: the caller guarantees AVX2 and FMA; every load is inside `cols` or `xe` (the
-        // tail's fourth entry is masked off).
+        // SAFETY: the caller guarantees AVX2 and FMA; every load is inside `cols` (rows 0..4,
+        // 4..8 and 7..11 of a column of KR = 11) or `xe`.
         unsafe {
             let c = cols.as_ptr() as *const f64;
-            let mask = _mm256_setr_epi64x(-1, -1, -1, 0);
             let lo = |j: usize| _mm256_loadu_pd(c.add(j * KR));
             let hi = |j: usize| _mm256_loadu_pd(c.add(j * KR + 4));
-            let tail = |j: usize| _mm256_maskload_pd(c.add(j * KR + 8), mask);
+            let tail = |j: usize| _mm256_loadu_pd(c.add(j * KR + 7));
             let (mut a0, mut a1, mut a2) = (lo(8), hi(8), tail(8));
             for j in 0..8 {
                 let zj = if j < 7 { xe[j] } else { w };
@@ -213,15 +242,19 @@ impl PaddedStep for Avx2Step {
             let s1 = _mm256_blend_pd(_mm256_add_pd(x1, a1), a1, 0b1000);
             _mm256_storeu_pd(xe.as_mut_ptr(), _mm256_add_pd(x0, a0));
             _mm256_storeu_pd(xe.as_mut_ptr().add(4), s1);
+            // Lane 0 repeats z̈_s (the same chain as a1's lane 3), unused.
             let mut out = [0.0; 4];
             _mm256_storeu_pd(out.as_mut_ptr(), a2);
-            [out[0], out[1], out[2]]
+            [out[1], out[2], out[3]]
         }
     }
     fn available() -> bool {
         std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
     }
 }
+
+// The SIMD steps above read rows 7..11 of each column: eleven rows, the outputs last.
+const _: () = assert!(KR == 11);
 
 /// Which instruction set the run-time dispatch picked.
 pub fn instruction_set() -> &'static str {

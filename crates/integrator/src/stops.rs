@@ -18,7 +18,7 @@ use crate::comfort::{WkStep, WkTrack};
 use crate::engine::Engine;
 use crate::error::SimError;
 use crate::events::{advance_series, settle, At};
-use crate::kernel::{step_blocked, Cols, PaddedStep, KR};
+use crate::kernel::{step_blocked_into, Cols, PaddedStep, KR};
 use crate::lanes::{Lane, Lanes};
 use crate::metrics::Metrics;
 use crate::modes::ModeEntry;
@@ -48,9 +48,11 @@ struct LaneKernels {
     nxw: [Lanes<LANES>; NF],
 }
 
-/// Lane `l` of the batch takes the kernel and event rows of a mode's entry.
+/// Lane `l` of the batch takes the kernel and the first `screened` event rows of a mode's entry
+/// (the screen reads no more: [`screened_rows`]). A mode change costs a scalar store per
+/// entry, and the next step's whole-register loads wait for them.
 #[inline(always)]
-fn load_lane(k: &mut LaneKernels, l: usize, cur: &ModeEntry, comfort: bool) {
+fn load_lane(k: &mut LaneKernels, l: usize, cur: &ModeEntry, comfort: bool, screened: usize) {
     let (cols, rows) = (&mut k.cols, &mut k.rows);
     for j in 0..9 {
         for r in 0..KR {
@@ -65,7 +67,7 @@ fn load_lane(k: &mut LaneKernels, l: usize, cur: &ModeEntry, comfort: bool) {
     for i in 0..NF {
         k.nxw[i].0[l] = 0.0 - xw[i];
     }
-    for e in 0..ROWS {
+    for e in 0..screened.min(ROWS) {
         // A missing row never fires: g = −1 whatever the state.
         let row = cur.event_rows.get(e).map_or([0.0; 9], |r| r.0);
         for i in 0..9 {
@@ -113,13 +115,23 @@ unsafe fn screen<K: ScreenLanes>(
 ) -> u8 {
     // SAFETY: per the caller.
     unsafe {
-        match used {
+        match screened_rows(used) {
             0 => 0,
             1 => K::fires::<1>(rows, x, w, strict),
             2 => K::fires::<2>(rows, x, w, strict),
-            3 | 4 => K::fires::<4>(rows, x, w, strict),
+            4 => K::fires::<4>(rows, x, w, strict),
             _ => K::fires::<ROWS>(rows, x, w, strict),
         }
+    }
+}
+
+/// The event rows [`screen`] reads when the lanes' modes have at most `used` events: a fixed
+/// count of 0, 1, 2, 4 or [`ROWS`].
+fn screened_rows(used: usize) -> usize {
+    match used {
+        0..=2 => used,
+        3 | 4 => 4,
+        _ => ROWS,
     }
 }
 
@@ -165,6 +177,7 @@ fn run_batch_impl<K: WkLanes + ScreenLanes + PaddedStep>(
     let has_node = engines[0].plant().has_node();
     let zero = Lanes::<LANES>::splat(0.0);
     let used = rows_used(engines);
+    let screened = screened_rows(used);
     let (mut k, mut cur, comfort) = free_kernels(engines);
     let mut runs = LaneRuns {
         acc: lane_accumulators(engines, &comfort, z0, (dt, sim.method)),
@@ -186,8 +199,11 @@ fn run_batch_impl<K: WkLanes + ScreenLanes + PaddedStep>(
     let mut window = Window::<Lanes<LANES>>::new(dt);
     let any_comfort = comfort.iter().any(|&c| c);
     let mut w_prev = 0.0;
-    let mut x = [zero; 7];
-    x[ZR] = Lanes::splat(z0);
+    // The state and the step's start state, two buffers swapped each step (a copy of eight
+    // lanes' state is a libc call per step).
+    let (mut now, mut then) = ([zero; 7], [zero; 7]);
+    now[ZR] = Lanes::splat(z0);
+    let (mut x, mut before) = (&mut now, &mut then);
     let mut sums = Sums::<Lanes<LANES>>::zero();
     let l_h: Vec<f64> = engines.iter().map(|e| e.plant().l_h).collect();
     let mut flags = LaneModes::new(&runs.mode, &l_h, &runs.acc);
@@ -208,7 +224,7 @@ fn run_batch_impl<K: WkLanes + ScreenLanes + PaddedStep>(
             sup.enter(wn);
         }
         // SAFETY: as above.
-        let start = unsafe { screen::<K>(&k.rows, used, &x, wn, false) } & runs.live;
+        let start = unsafe { screen::<K>(&k.rows, used, x, wn, false) } & runs.live;
         if start != 0 {
             let at = At {
                 slot: 0,
@@ -216,7 +232,7 @@ fn run_batch_impl<K: WkLanes + ScreenLanes + PaddedStep>(
                 t,
                 tau: 0.0,
             };
-            runs.settle_at_start(engines, &mut k.nxw, start, &mut x, at);
+            runs.settle_at_start(engines, &mut k.nxw, start, x, at);
             flags.refresh(start, &runs.mode, &l_h, &runs.acc);
             sup.refresh(start, &runs.acc);
             dirty |= start;
@@ -227,30 +243,37 @@ fn run_batch_impl<K: WkLanes + ScreenLanes + PaddedStep>(
             let m = runs.mode[l];
             if m != cur[l] {
                 cur[l] = m;
-                load_lane(&mut k, l, engines[l].modes.entry(m, 0), comfort[l]);
+                load_lane(
+                    &mut k,
+                    l,
+                    engines[l].modes.entry(m, 0),
+                    comfort[l],
+                    screened,
+                );
             }
         }
         dirty = 0;
-        let before = x;
-        let y = step_blocked::<_, KR>(&k.cols, &mut x, wl, K::ROWS_TOGETHER);
+        std::mem::swap(&mut x, &mut before);
+        let y = step_blocked_into::<_, KR>(&k.cols, before, x, wl, K::ROWS_TOGETHER);
+        let before: &[Lanes<LANES>; 7] = before;
         if n_step >= sim.warmup_steps {
             ctx.k = Lanes::splat(counted as f64);
             counted += 1;
-            accumulate(&mut sums, &before, &y, lower, k.c_s, has_node, &ctx);
+            accumulate(&mut sums, before, &y, lower, k.c_s, has_node, &ctx);
             if any_comfort {
                 // SAFETY: as above.
                 let a = unsafe { K::output(&wk_step, &runs.g, y[3]) };
                 accumulate_wk(&mut sums, sup.weighted(a, y[3]), &mut window);
             }
-            flags.count(&before, &runs.mode, &mut runs.acc);
+            flags.count(before, &runs.mode, &mut runs.acc);
         }
         // SAFETY: as above.
-        let end = unsafe { screen::<K>(&k.rows, used, &x, wn, true) } & runs.live;
+        let end = unsafe { screen::<K>(&k.rows, used, x, wn, true) } & runs.live;
         // `Engine::snap` on every lane: a locked node stays exactly on its stop (a lane whose
         // screen fired is stepped again below, from `before`).
-        flags.snap(&mut x);
+        flags.snap(x);
         if end != 0 {
-            runs.advance_through_events(engines, &mut k.nxw, end, &mut x, &before, (wn, t, dt));
+            runs.advance_through_events(engines, &mut k.nxw, end, x, before, (wn, t, dt));
             flags.refresh(end, &runs.mode, &l_h, &runs.acc);
             sup.refresh(end, &runs.acc);
             dirty = end;
@@ -270,7 +293,7 @@ fn run_batch_impl<K: WkLanes + ScreenLanes + PaddedStep>(
             }
         }
         if check_due(n_step, sim.steps) {
-            check_divergence(&x, &mut runs.failed, t + dt);
+            check_divergence(x, &mut runs.failed, t + dt);
             runs.live &= alive(&runs.failed);
         }
     }
@@ -401,7 +424,7 @@ fn free_kernels(engines: &mut [Engine]) -> (LaneKernels, [Mode; LANES], Vec<bool
         .collect();
     for l in 0..LANES {
         let e = engines[l.min(n - 1)].modes.entry(Mode::Free, 0);
-        load_lane(&mut k, l, e, comfort[l]);
+        load_lane(&mut k, l, e, comfort[l], ROWS);
     }
     (k, [Mode::Free; LANES], comfort)
 }

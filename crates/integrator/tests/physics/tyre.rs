@@ -185,6 +185,58 @@ fn lift_off_runs_are_batched_to_the_bits_of_single_runs() {
 }
 
 #[test]
+fn batches_of_every_event_row_count_give_the_bits_of_single_runs() {
+    // A lane takes only the event rows its batch screens (0, 1, 2, 4 or 8, by the most events
+    // any configuration's mode has), and a mode with fewer rows fills the rest with rows that
+    // never fire: lanes of 2, 4 and 8 events side by side, each batch checked against single
+    // runs.
+    let rough = [("class", "E"), ("speed_kmh", "100"), ("t_end", "5")];
+    let with = |extra: &[(&'static str, &'static str)]| {
+        let mut s = rough.to_vec();
+        s.extend_from_slice(extra);
+        cfg("paper-bench", &s)
+    };
+    let all8 = with(&[("tyre", "unilateral"), ("bump_stops", "true")]);
+    let tyre2 = with(&[("tyre", "unilateral"), ("l_h", "inf")]);
+    let stop2 = with(&[]);
+    let bump4 = with(&[("bump_stops", "true"), ("l_h", "inf")]);
+    let tyre_stop4 = with(&[("tyre", "unilateral")]);
+    let w = road_inputs(&stop2);
+    let single = |c: &hvrs_model::config::Config| {
+        let mut e = Engine::new(c).expect("engine");
+        e.run(&mut SliceRoad::new(&w, 0.0), None, 1)
+            .expect("run")
+            .metrics
+    };
+    let m8 = single(&all8);
+    assert!(m8.bump_hits > 0 && m8.liftoffs > 0 && m8.impacts > 0, "{m8:?}");
+    for batch in [
+        vec![&all8, &tyre2, &stop2, &bump4],
+        vec![&tyre2, &stop2, &bump4],
+        vec![&tyre_stop4, &tyre2],
+        vec![&stop2, &tyre2],
+    ] {
+        let mut engines: Vec<Engine> = batch
+            .iter()
+            .map(|c| Engine::new(c).expect("engine"))
+            .collect();
+        assert!(engines.iter_mut().all(|e| e.stops_batchable()));
+        let events: Vec<usize> = engines.iter().map(|e| e.plant().max_events()).collect();
+        for (k, (b, c)) in run_batch(&mut engines, &w, 0.0, &[])
+            .iter()
+            .zip(&batch)
+            .enumerate()
+        {
+            assert_eq!(
+                b.as_ref().expect("batched"),
+                &single(c),
+                "configuration {k} of a batch with {events:?} events"
+            );
+        }
+    }
+}
+
+#[test]
 fn bump_stops_limit_the_stroke_and_their_energy_balances() {
     let base = [
         ("l_h", "inf"),
