@@ -209,7 +209,10 @@ fn batches_of_every_event_row_count_give_the_bits_of_single_runs() {
             .metrics
     };
     let m8 = single(&all8);
-    assert!(m8.bump_hits > 0 && m8.liftoffs > 0 && m8.impacts > 0, "{m8:?}");
+    assert!(
+        m8.bump_hits > 0 && m8.liftoffs > 0 && m8.impacts > 0,
+        "{m8:?}"
+    );
     for batch in [
         vec![&all8, &tyre2, &stop2, &bump4],
         vec![&tyre2, &stop2, &bump4],
