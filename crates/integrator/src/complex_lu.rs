@@ -150,7 +150,10 @@ pub struct ComplexLu<const N: usize, const L: usize> {
 
 impl<const N: usize, const L: usize> ComplexLu<N, L> {
     /// Factorises the matrices whose entry (r, c) is `entry(r, c)` (one matrix per lane).
-    #[inline]
+    /// Inlined, with [`ComplexLu::solve`], so that a caller compiled per instruction set (the
+    /// frequency response's lanes) takes it at that width: out of line it was SSE2 code, two
+    /// thirds of a sweep's frequency summary. The operations, and so the bits, are the same.
+    #[inline(always)]
     pub fn new(entry: impl Fn(usize, usize) -> CLanes<L>) -> ComplexLu<N, L> {
         // Filled in place: nested `array::from_fn` copied every row through memcpy (8 % of
         // a stationary configuration's time).
@@ -215,7 +218,7 @@ impl<const N: usize, const L: usize> ComplexLu<N, L> {
     }
 
     /// The solutions x of m x = b, lane by lane.
-    #[inline]
+    #[inline(always)]
     pub fn solve(&self, b: &[CLanes<L>; N]) -> [CLanes<L>; N] {
         let mut x = *b;
         for i in 0..N {

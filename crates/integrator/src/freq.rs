@@ -193,15 +193,18 @@ fn amplitudes_lanes(
         // The last chunk's spare lanes repeat its last frequency.
         let jw = L::from_fn(|l| Complex::new(0.0, 2.0 * PI * chunk[l.min(chunk.len() - 1)]));
         let jw2 = jw.mul(jw);
-        let entry = |m: f64, c_: f64, k: f64| {
+        // A function, not a closure, so that it is inlined into this instruction set's copy.
+        #[inline(always)]
+        fn entry(jw: L, jw2: L, m: f64, c_: f64, k: f64) -> L {
             L::splat(c(m))
                 .mul(jw2)
                 .add(L::splat(c(c_)).mul(jw))
                 .add(L::splat(c(k)))
-        };
-        let lu = ComplexLu::<3, FREQ_LANES>::new(|r, j| {
-            entry(form.m[(r, j)], form.c[(r, j)], form.k[(r, j)])
-        });
+        }
+        let lu = ComplexLu::<3, FREQ_LANES>::new(
+            #[inline(always)]
+            |r, j| entry(jw, jw2, form.m[(r, j)], form.c[(r, j)], form.k[(r, j)]),
+        );
         let rhs: [L; 3] = std::array::from_fn(|r| {
             L::splat(c(form.k_road[r])).add(L::splat(c(form.c_road[r])).mul(jw))
         });
