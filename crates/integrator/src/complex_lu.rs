@@ -129,7 +129,10 @@ impl<const L: usize> CLanes<L> {
     /// Exchanges the lanes marked in `lanes` with the same lanes of `other` (blends).
     #[inline(always)]
     fn exchange(&mut self, other: &mut Self, lanes: &[bool; L]) {
-        let (a, b) = (*self, *other);
+        // The rows as they were, through memory: a select between a value and the one just
+        // loaded from where it is stored back would become a masked store (slow on AMD
+        // cores) where this is inlined into a per-instruction-set loop.
+        let (a, b) = std::hint::black_box((*self, *other));
         for l in 0..L {
             let m = lanes[l];
             self.re[l] = if m { b.re[l] } else { a.re[l] };
