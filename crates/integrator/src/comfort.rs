@@ -297,6 +297,7 @@ impl WkMode {
 
     /// X z, every row a sum from −0 over the columns in order (as `Iterator::sum`), all
     /// rows at once.
+    #[inline(always)]
     fn apply(&self, z: &[f64; 9]) -> [f64; NF] {
         let mut acc = Lanes::<NF>::splat(-0.0);
         for j in 0..9 {
@@ -546,6 +547,28 @@ pub fn rebase(
     dv_s: f64,
     tau: f64,
 ) {
+    rebase_dispatched(g, filter, from, to, z_minus, z_plus, dv_s, tau);
+}
+
+crate::simd_dispatch! {
+    #[doc = "[`rebase`] compiled per instruction set (the two X z in whole registers; no multiply-add is fused, so every copy gives the same bits)."]
+    #[allow(clippy::too_many_arguments)]
+    fn rebase_dispatched(g: &mut [f64; NF], filter: &WkFilter, from: &WkMode, to: &WkMode, z_minus: &[f64; 9], z_plus: &[f64; 9], dv_s: f64, tau: f64) -> () => rebase_impl
+}
+
+/// [`rebase`] for one instruction set.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn rebase_impl(
+    g: &mut [f64; NF],
+    filter: &WkFilter,
+    from: &WkMode,
+    to: &WkMode,
+    z_minus: &[f64; 9],
+    z_plus: &[f64; 9],
+    dv_s: f64,
+    tau: f64,
+) {
     let (a, b) = (from.apply(z_minus), to.apply(z_plus));
     if tau == 0.0 {
         // At the step's start e^{−A_f τ} = I.
@@ -554,14 +577,14 @@ pub fn rebase(
         }
         return;
     }
+    let factors = crate::pole_exp::back_factors(filter, tau);
     for k in 0..NF / 2 {
         let i = 2 * k;
-        let p = filter.pole(k);
         let d = Complex::new(
             a[i] - b[i] + filter.b[i] * dv_s,
             a[i + 1] - b[i + 1] + filter.b[i + 1] * dv_s,
         );
-        let back = (-p * tau).exp() * d;
+        let back = factors[k] * d;
         g[i] += back.re;
         g[i + 1] += back.im;
     }

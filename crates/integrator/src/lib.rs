@@ -33,6 +33,7 @@ mod levels;
 pub mod lyapunov;
 pub mod metrics;
 mod modes;
+mod pole_exp;
 pub mod propagator;
 mod run;
 mod sample;
