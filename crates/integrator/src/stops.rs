@@ -481,19 +481,11 @@ fn blend(mask: &[u64; LANES], yes: Lanes<LANES>, no: Lanes<LANES>) -> Lanes<LANE
 }
 
 /// Lanes whose state has left every physical bound stop with `Diverged` at time `t` (s).
-/// Inlined into the dispatched lane loop (every eighth step): the sums in whole registers,
-/// and the lanes looked at one by one only when one of them is out of bounds.
-#[inline(always)]
 fn check_divergence(x: &[Lanes<LANES>; 7], failed: &mut [Option<SimError>], t: f64) {
     // Every lane's Σ x² at once, summed in the order `diverged` sums a single run's.
     let mut size = x[0] * x[0];
     for v in &x[1..] {
         size = size + *v * *v;
-    }
-    // Any lane out of bounds, before the lanes are looked at one by one.
-    let out = size.0.iter().fold(false, |o, &v| o | too_large(v));
-    if !out {
-        return;
     }
     for (l, f) in failed.iter_mut().enumerate() {
         if f.is_none() && too_large(size.0[l]) {

@@ -10,7 +10,7 @@ use std::rc::Rc;
 use crate::error::SweepError;
 use crate::objectives::Objective;
 use crate::status::Status;
-use crate::table::{finish_table, LineEncoder, TableReader};
+use crate::table::{finish_table, LineEncoder, SpanReader, TableReader};
 
 /// A sweep's summary.
 #[derive(Debug, Clone, PartialEq)]
@@ -25,6 +25,9 @@ pub struct Summary {
     pub best: Vec<(String, u64, f64, Vec<String>)>,
     /// Indices on the Pareto front, ascending.
     pub front: Vec<u64>,
+    /// CSV: where each front row is in `source` (its bytes, in the order of `front`), so that
+    /// the front is copied without reading the file again; None for Parquet.
+    pub front_spans: Option<Vec<(u64, u64)>>,
     /// The sweep file's first line and header.
     pub head: (String, Vec<String>),
     /// The file summarised.
@@ -62,8 +65,15 @@ pub fn summarise(path: &Path, objectives: &[Objective]) -> Result<Summary, Sweep
     let mut indices: Vec<u64> = Vec::new();
     let mut keys: Vec<f64> = Vec::new();
     let magic = reader.magic.clone();
+    // CSV: each row's bytes run from the end of the row before (the header's for the first).
+    let csv = reader.header_end > 0;
+    let mut start = reader.header_end;
+    let mut spans: Vec<(u64, u64)> = Vec::new();
     for rec in reader {
-        let f = Rc::new(rec?.fields);
+        let rec = rec?;
+        let span = (start, rec.end);
+        start = rec.end;
+        let f = Rc::new(rec.fields);
         let status = f.get(status_pos).map(String::as_str).unwrap_or_default();
         match Status::parse(status) {
             Some(Status::Ok) => {}
@@ -99,16 +109,22 @@ pub fn summarise(path: &Path, objectives: &[Objective]) -> Result<Summary, Sweep
             }
         }
         indices.push(idx);
+        if csv {
+            spans.push(span);
+        }
         keys.extend(key);
     }
     let mask = crate::pareto::front_mask_k(&keys, k_obj);
-    let mut front: Vec<u64> = indices
+    let mut on_front: Vec<(u64, Option<(u64, u64)>)> = indices
         .iter()
         .zip(mask)
-        .filter(|(_, on)| *on)
-        .map(|(i, _)| *i)
+        .enumerate()
+        .filter(|(_, (_, on))| *on)
+        .map(|(r, (i, _))| (*i, spans.get(r).copied()))
         .collect();
-    front.sort_unstable();
+    on_front.sort_unstable_by_key(|(i, _)| *i);
+    let front: Vec<u64> = on_front.iter().map(|(i, _)| *i).collect();
+    let front_spans = on_front.iter().map(|(_, s)| *s).collect();
     Ok(Summary {
         prefix: prefix.to_string(),
         ok,
@@ -121,6 +137,7 @@ pub fn summarise(path: &Path, objectives: &[Objective]) -> Result<Summary, Sweep
             })
             .collect(),
         front,
+        front_spans,
         head: (magic, cols),
         source: path.to_path_buf(),
     })
@@ -141,21 +158,14 @@ pub fn pareto_path(out: &Path) -> PathBuf {
 
 /// Writes the front rows (same columns as the sweep, copied from it) atomically.
 pub fn write_front(summary: &Summary, path: &Path) -> Result<(), SweepError> {
+    let enc = match front_by_spans(summary)? {
+        Some(enc) => enc,
+        None => front_by_scan(summary)?,
+    };
     let tmp = crate::sink::partial_path(path);
     let werr = |e| SweepError::io("write", &tmp, e);
     let mut w = std::fs::File::create(&tmp).map_err(werr)?;
-    let (magic, header) = &summary.head;
-    let mut enc = LineEncoder::default();
-    enc.push(header);
-    let mut want = summary.front.iter().peekable();
-    for rec in TableReader::open(&summary.source)? {
-        let f = rec?.fields;
-        let Some(&&next) = want.peek() else { break };
-        if f.first().and_then(|i| i.parse::<u64>().ok()) == Some(next) {
-            enc.push(&f);
-            want.next();
-        }
-    }
+    let magic = &summary.head.0;
     let result = w
         .write_all(format!("{magic}\n").as_bytes())
         .and_then(|_| w.write_all(&enc.finish()))
@@ -166,4 +176,136 @@ pub fn write_front(summary: &Summary, path: &Path) -> Result<(), SweepError> {
         let _ = std::fs::remove_file(&tmp);
     }
     result
+}
+
+/// The header and front rows read from their spans alone; None when the summary has no
+/// spans (Parquet) or a span no longer holds its row (the file changed since the summary).
+fn front_by_spans(summary: &Summary) -> Result<Option<LineEncoder>, SweepError> {
+    let Some(spans) = &summary.front_spans else {
+        return Ok(None);
+    };
+    let mut file = SpanReader::open(&summary.source)?;
+    let mut enc = LineEncoder::default();
+    enc.push(&summary.head.1);
+    // A few hundred rows at a time: one parser each, the memory of a few hundred rows.
+    for (indices, spans) in summary.front.chunks(256).zip(spans.chunks(256)) {
+        let Some(rows) = file.rows_at(spans)? else {
+            return Ok(None);
+        };
+        for (&index, f) in indices.iter().zip(&rows) {
+            if f.first().and_then(|i| i.parse::<u64>().ok()) != Some(index) {
+                return Ok(None);
+            }
+            enc.push(f);
+        }
+    }
+    Ok(Some(enc))
+}
+
+/// The header and front rows found by reading the sweep file until every front row is seen
+/// (in any order of the file's rows), written by ascending index.
+fn front_by_scan(summary: &Summary) -> Result<LineEncoder, SweepError> {
+    let want: std::collections::HashSet<u64> = summary.front.iter().copied().collect();
+    let mut found: std::collections::BTreeMap<u64, Vec<String>> = Default::default();
+    for rec in TableReader::open(&summary.source)? {
+        if found.len() == want.len() {
+            break;
+        }
+        let f = rec?.fields;
+        if let Some(i) = f.first().and_then(|i| i.parse::<u64>().ok()) {
+            if want.contains(&i) {
+                found.entry(i).or_insert(f);
+            }
+        }
+    }
+    let mut enc = LineEncoder::default();
+    enc.push(&summary.head.1);
+    for f in found.values() {
+        enc.push(f);
+    }
+    Ok(enc)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A sweep table by hand: quoted fields with commas, quotes and line breaks, a failed row,
+    /// and rows out of index order.
+    fn table(dir: &Path) -> PathBuf {
+        let objectives = crate::objectives::defaults();
+        let names: Vec<&str> = objectives.iter().map(|o| o.name()).collect();
+        let mut enc = LineEncoder::default();
+        let mut header = vec!["index", "status", "note"];
+        header.extend(&names);
+        enc.push(&header);
+        let rows: [(u64, &str, &str, [f64; 4]); 6] = [
+            (0, "ok", "plain", [1.0, 1.0, 1.0, 1.0]),
+            (3, "ok", "a, comma", [0.5, 2.0, 1.0, 1.0]),
+            (
+                1,
+                "invalid: k_h = -1 is out of range",
+                "x",
+                [0.1, 0.1, 0.1, 9.0],
+            ),
+            (2, "ok", "two\nlines \"quoted\"", [2.0, 0.5, 1.0, 1.0]),
+            (5, "ok", "dominated", [3.0, 3.0, 3.0, 0.5]),
+            (4, "ok", "", [1.0, 1.0, 0.25, 2.0]),
+        ];
+        for (i, status, note, v) in rows {
+            let mut f = vec![i.to_string(), status.to_string(), note.to_string()];
+            f.extend(v.iter().map(|x| x.to_string()));
+            enc.push(&f);
+        }
+        let path = dir.join("t.csv");
+        let mut bytes = b"# hvrs-sweep v1 spec=0 configs=6\n".to_vec();
+        bytes.extend(enc.finish());
+        std::fs::write(&path, bytes).expect("write the table");
+        path
+    }
+
+    fn dir(name: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("hvrs-summary-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).expect("temp dir");
+        d
+    }
+
+    #[test]
+    fn the_front_from_its_spans_is_the_front_from_a_scan() {
+        let d = dir("spans");
+        let path = table(&d);
+        let s = summarise(&path, &crate::objectives::defaults()).expect("summary");
+        // Row 4 dominates row 0 (equal in two, better in the others); 5 is dominated.
+        assert_eq!(s.front, vec![2, 3, 4]);
+        let spans = s.front_spans.as_ref().expect("a CSV table has spans");
+        assert_eq!(spans.len(), s.front.len());
+        let by_spans = front_by_spans(&s)
+            .expect("read")
+            .expect("the spans hold their rows");
+        let by_scan = front_by_scan(&s).expect("scan");
+        assert_eq!(by_spans.finish(), by_scan.finish());
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn a_table_changed_after_its_summary_is_scanned_again() {
+        let d = dir("changed");
+        let path = table(&d);
+        let s = summarise(&path, &crate::objectives::defaults()).expect("summary");
+        // Rewritten with a longer first line: every span now points elsewhere.
+        let text = std::fs::read_to_string(&path).expect("read");
+        let moved = text.replacen("configs=6", "configs=6 inputs=abcdefgh", 1);
+        std::fs::write(&path, moved).expect("rewrite");
+        assert!(front_by_spans(&s).expect("read").is_none());
+        let out = d.join("t.pareto.csv");
+        write_front(&s, &out).expect("front");
+        let kept: Vec<String> = TableReader::open(&out)
+            .expect("front file")
+            .map(|r| r.expect("row").fields[0].clone())
+            .collect();
+        // Every front row, from a file whose rows are not in index order.
+        assert_eq!(kept, vec!["2", "3", "4"]);
+        let _ = std::fs::remove_dir_all(&d);
+    }
 }

@@ -155,6 +155,92 @@ impl CsvRows {
     }
 }
 
+/// A CSV sweep file read at the byte spans of chosen rows (as [`Record::end`] values delimit
+/// them), buffered: spans in file order cost no seek beyond the buffer.
+pub struct SpanReader {
+    file: BufReader<File>,
+    path: PathBuf,
+    /// The byte offset `file` reads next.
+    at: u64,
+}
+
+impl SpanReader {
+    /// Opens `path` for reading spans.
+    pub fn open(path: &Path) -> Result<SpanReader, SweepError> {
+        let file = File::open(path).map_err(|e| SweepError::io("read", path, e))?;
+        Ok(SpanReader {
+            file: BufReader::with_capacity(64 << 10, file),
+            path: path.to_path_buf(),
+            at: 0,
+        })
+    }
+
+    /// The rows stored at `spans` (byte ranges `start..end`), in the order given. None when a
+    /// span is empty, longer than [`MAX_LINE`] or past the file's end, or the spans do not
+    /// hold exactly one row each. One parser reads them all, from their bytes put end to end.
+    pub fn rows_at(
+        &mut self,
+        spans: &[(u64, u64)],
+    ) -> Result<Option<Vec<Vec<String>>>, SweepError> {
+        let mut bytes = Vec::new();
+        for &(start, end) in spans {
+            match end.checked_sub(start) {
+                Some(n) if n > 0 && n <= MAX_LINE as u64 => {}
+                _ => return Ok(None),
+            }
+            if !self.read_span(start, end, &mut bytes)? {
+                return Ok(None);
+            }
+        }
+        let mut reader = ::csv::ReaderBuilder::new()
+            .has_headers(false)
+            .flexible(true)
+            .from_reader(&bytes[..]);
+        let mut rows = Vec::with_capacity(spans.len());
+        let mut record = ::csv::StringRecord::new();
+        // Each span must end where a row ends: the parser's position after row k is the sum
+        // of the first k + 1 span lengths.
+        let mut at = 0u64;
+        for &(start, end) in spans {
+            if !reader.read_record(&mut record).unwrap_or(false) {
+                return Ok(None);
+            }
+            at += end - start;
+            if reader.position().byte() != at {
+                return Ok(None);
+            }
+            rows.push(record.iter().map(String::from).collect());
+        }
+        if reader.read_record(&mut record).unwrap_or(true) {
+            return Ok(None);
+        }
+        Ok(Some(rows))
+    }
+
+    /// Appends bytes `start..end` of the file to `out`; false past the file's end.
+    fn read_span(&mut self, start: u64, end: u64, out: &mut Vec<u8>) -> Result<bool, SweepError> {
+        let rerr = |e| SweepError::io("read", &self.path, e);
+        match start
+            .checked_sub(self.at)
+            .and_then(|d| i64::try_from(d).ok())
+        {
+            Some(ahead) => self.file.seek_relative(ahead).map_err(rerr)?,
+            None => {
+                self.file.seek(SeekFrom::Start(start)).map_err(rerr)?;
+            }
+        }
+        let from = out.len();
+        out.resize(from + (end - start) as usize, 0);
+        if self.file.read_exact(&mut out[from..]).is_err() {
+            // Past the end: the position is unknown, so the next span seeks.
+            self.at = u64::MAX;
+            return Ok(false);
+        }
+        self.at = end;
+        Ok(true)
+    }
+}
+
 impl CsvRows {
     /// The byte offset of the first row (just past the header).
     pub(super) fn start(&self) -> u64 {
