@@ -58,8 +58,8 @@ pub fn summarise(path: &Path, objectives: &[Objective]) -> Result<Summary, Sweep
     let k_obj = objectives.len();
     let mut ok = 0;
     let mut failed: Vec<(String, u64)> = Vec::new();
-    // The best rows' fields are shared, not copied, while the best moves (it moves on nearly
-    // every row of a monotonic sweep).
+    // The best rows' fields are copied only when a best moves, once per row however many
+    // objectives it leads, and shared between those.
     let mut best: Vec<Option<Best>> = vec![None; k_obj];
     // Only indices and objectives are kept, flat: memory stays small for millions of rows.
     let mut indices: Vec<u64> = Vec::new();
@@ -69,12 +69,12 @@ pub fn summarise(path: &Path, objectives: &[Objective]) -> Result<Summary, Sweep
     let csv = reader.header_end > 0;
     let mut start = reader.header_end;
     let mut spans: Vec<(u64, u64)> = Vec::new();
-    for rec in reader {
-        let rec = rec?;
-        let span = (start, rec.end);
-        start = rec.end;
-        let f = Rc::new(rec.fields);
-        let status = f.get(status_pos).map(String::as_str).unwrap_or_default();
+    let mut vals: Vec<f64> = Vec::with_capacity(k_obj);
+    let mut key: Vec<f64> = Vec::with_capacity(k_obj);
+    reader.for_each_row(|f, end| {
+        let span = (start, end);
+        start = end;
+        let status = f.get(status_pos).unwrap_or_default();
         match Status::parse(status) {
             Some(Status::Ok) => {}
             s => {
@@ -83,37 +83,44 @@ pub fn summarise(path: &Path, objectives: &[Objective]) -> Result<Summary, Sweep
                     Some(e) => e.1 += 1,
                     None => failed.push((kind, 1)),
                 }
-                continue;
+                return Ok(());
             }
         }
-        let idx: u64 = f[0].parse().unwrap_or(0);
-        let vals: Vec<f64> = obj_pos
-            .iter()
-            .map(|&p| f.get(p).and_then(|v| v.parse().ok()).unwrap_or(f64::NAN))
-            .collect();
+        let idx: u64 = f.get(0).and_then(|i| i.parse().ok()).unwrap_or(0);
+        vals.clear();
+        vals.extend(
+            obj_pos
+                .iter()
+                .map(|&p| f.get(p).and_then(|v| v.parse().ok()).unwrap_or(f64::NAN)),
+        );
         if vals.iter().any(|v| !v.is_finite()) {
-            continue;
+            return Ok(());
         }
         ok += 1;
-        let key: Vec<f64> = objectives
-            .iter()
-            .zip(&vals)
-            .map(|((_, up), v)| if *up { -v } else { *v })
-            .collect();
+        key.clear();
+        key.extend(
+            objectives
+                .iter()
+                .zip(&vals)
+                .map(|((_, up), v)| if *up { -v } else { *v }),
+        );
+        let mut fields: Option<Rc<Vec<String>>> = None;
         for k in 0..k_obj {
             if best[k].as_ref().is_none_or(|b| {
                 let bk = if objectives[k].1 { -b.1 } else { b.1 };
                 key[k] < bk
             }) {
-                best[k] = Some((idx, vals[k], Rc::clone(&f)));
+                let shared = fields.get_or_insert_with(|| Rc::new(f.to_vec()));
+                best[k] = Some((idx, vals[k], Rc::clone(shared)));
             }
         }
         indices.push(idx);
         if csv {
             spans.push(span);
         }
-        keys.extend(key);
-    }
+        keys.extend_from_slice(&key);
+        Ok(())
+    })?;
     let mask = crate::pareto::front_mask_k(&keys, k_obj);
     let mut on_front: Vec<(u64, Option<(u64, u64)>)> = indices
         .iter()

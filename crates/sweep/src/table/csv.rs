@@ -248,25 +248,28 @@ impl CsvRows {
     }
 }
 
-impl Iterator for CsvRows {
-    type Item = Result<Record, SweepError>;
+impl CsvRows {
+    /// The next row as the parser holds it (no field copied) and the byte offset just past it;
+    /// None at the end or after an error.
+    pub(super) fn next_borrowed(
+        &mut self,
+    ) -> Option<Result<(&::csv::StringRecord, u64), SweepError>> {
+        let (_, end) = match self.advance()? {
+            Ok(at) => at,
+            Err(e) => return Some(Err(e)),
+        };
+        Some(Ok((&self.record, end)))
+    }
 
-    fn next(&mut self) -> Option<Self::Item> {
+    /// Reads the next row into `self.record`: its line number and the byte offset past it.
+    fn advance(&mut self) -> Option<Result<(u64, u64), SweepError>> {
         if self.failed {
             return None;
         }
         let line = self.reader.position().line() + 1;
         match self.reader.read_record(&mut self.record) {
             Ok(false) => None,
-            Ok(true) => {
-                let end = self.base + self.reader.position().byte();
-                Some(Ok(Record {
-                    fields: self.record.iter().map(String::from).collect(),
-                    line,
-                    end,
-                    complete: end < self.len || self.ends_with_newline,
-                }))
-            }
+            Ok(true) => Some(Ok((line, self.base + self.reader.position().byte()))),
             Err(e) => {
                 self.failed = true;
                 let what = match e.kind() {
@@ -280,6 +283,23 @@ impl Iterator for CsvRows {
                 )))
             }
         }
+    }
+}
+
+impl Iterator for CsvRows {
+    type Item = Result<Record, SweepError>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        let (line, end) = match self.advance()? {
+            Ok(at) => at,
+            Err(e) => return Some(Err(e)),
+        };
+        Some(Ok(Record {
+            fields: self.record.iter().map(String::from).collect(),
+            line,
+            end,
+            complete: end < self.len || self.ends_with_newline,
+        }))
     }
 }
 

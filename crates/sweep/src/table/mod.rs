@@ -143,6 +143,58 @@ impl Iterator for TableReader {
     }
 }
 
+/// A row lent by [`TableReader::for_each_row`]: the CSV parser's record (nothing copied) or a
+/// Parquet row's fields.
+pub enum RowRef<'a> {
+    /// A CSV row as the parser holds it.
+    Csv(&'a ::csv::StringRecord),
+    /// A row already split into fields.
+    Fields(&'a [String]),
+}
+
+impl RowRef<'_> {
+    /// Field `i`, if the row has it.
+    pub fn get(&self, i: usize) -> Option<&str> {
+        match self {
+            RowRef::Csv(r) => r.get(i),
+            RowRef::Fields(f) => f.get(i).map(String::as_str),
+        }
+    }
+
+    /// Every field, copied.
+    pub fn to_vec(&self) -> Vec<String> {
+        match self {
+            RowRef::Csv(r) => r.iter().map(String::from).collect(),
+            RowRef::Fields(f) => f.to_vec(),
+        }
+    }
+}
+
+impl TableReader {
+    /// Calls `visit` with every row and (CSV) the byte offset just past it, 0 for Parquet:
+    /// the rows lent, not copied, for a pass that reads a few fields of each (a summary).
+    pub fn for_each_row(
+        self,
+        mut visit: impl FnMut(RowRef<'_>, u64) -> Result<(), SweepError>,
+    ) -> Result<(), SweepError> {
+        match self.rows {
+            Rows::Csv(mut r) => {
+                while let Some(row) = r.next_borrowed() {
+                    let (record, end) = row?;
+                    visit(RowRef::Csv(record), end)?;
+                }
+            }
+            Rows::Parquet(r) => {
+                for row in *r {
+                    let rec = row?;
+                    visit(RowRef::Fields(&rec.fields), rec.end)?;
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
 /// Puts a finished CSV table `csv` in place as `out` in the format `out`'s extension asks for:
 /// renamed for CSV, converted (then the CSV removed) for Parquet.
 pub fn finish_table(csv: &Path, out: &Path) -> Result<(), SweepError> {
