@@ -532,28 +532,14 @@ pub fn enter<L: Lane>(g: &mut [L; NF], xw: &[L; NF], dw: L) {
     }
 }
 
-/// A change inside a step at τ (s from its start): the mode `from` at z⁻ becomes `to` at z⁺,
-/// with an impact's velocity jump Δv_s of the sprung mass (m/s, whose Dirac in z̈_s the
-/// filter integrates: f ← f + B Δv_s). f stays as it was; g, kept at the step's start, takes
-/// e^{−A_f τ} (X_from z⁻ − X_to z⁺ + B Δv_s).
-#[allow(clippy::too_many_arguments)]
-pub fn rebase(
-    g: &mut [f64; NF],
-    filter: &WkFilter,
-    from: &WkMode,
-    to: &WkMode,
-    z_minus: &[f64; 9],
-    z_plus: &[f64; 9],
-    dv_s: f64,
-    tau: f64,
-) {
-    rebase_dispatched(g, filter, from, to, z_minus, z_plus, dv_s, tau);
-}
-
 crate::simd_dispatch! {
-    #[doc = "[`rebase`] compiled per instruction set (the two X z in whole registers; no multiply-add is fused, so every copy gives the same bits)."]
+    /// A change inside a step at τ (s from its start): the mode `from` at z⁻ becomes `to` at
+    /// z⁺, with an impact's velocity jump Δv_s of the sprung mass (m/s, whose Dirac in z̈_s the
+    /// filter integrates: f ← f + B Δv_s). f stays as it was; g, kept at the step's start,
+    /// takes e^{−A_f τ} (X_from z⁻ − X_to z⁺ + B Δv_s). Compiled per instruction set (the two
+    /// X z in whole registers; no multiply-add is fused, so every copy gives the same bits).
     #[allow(clippy::too_many_arguments)]
-    fn rebase_dispatched(g: &mut [f64; NF], filter: &WkFilter, from: &WkMode, to: &WkMode, z_minus: &[f64; 9], z_plus: &[f64; 9], dv_s: f64, tau: f64) -> () => rebase_impl
+    pub fn rebase(g: &mut [f64; NF], filter: &WkFilter, from: &WkMode, to: &WkMode, z_minus: &[f64; 9], z_plus: &[f64; 9], dv_s: f64, tau: f64) -> () => rebase_impl
 }
 
 /// [`rebase`] for one instruction set.
