@@ -157,9 +157,21 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
     } else {
         None
     };
-    let _ = writeln!(
-        o,
-        "  {:<54} {:>10} {:<15} {:<21} {:<17}{}",
+    let _ = write!(o, "{}", table(&names, &many, one.as_deref()));
+    Ok(())
+}
+
+/// The figures as a table: median, range and ratio per figure, the name column as wide as the
+/// longest name; `one`: the one-thread rounds, for the scaling column.
+fn table(names: &[(String, &str)], many: &[Vec<Sample>], one: Option<&[Vec<Sample>]>) -> String {
+    let w = names
+        .iter()
+        .map(|(n, _)| n.chars().count())
+        .chain(std::iter::once("figure".len()))
+        .max()
+        .unwrap_or(0);
+    let mut out = format!(
+        "  {:<w$} {:>10} {:<15} {:<21} {:<17}{}\n",
         "figure",
         "median",
         "unit",
@@ -172,7 +184,7 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
         let ratios: Vec<f64> = many.iter().map(|r| r[k].ratio).collect();
         let (lo, hi) = range(&rates);
         let (rlo, rhi) = range(&ratios);
-        let scale = one.as_ref().map_or(String::new(), |o1| {
+        let scale = one.map_or(String::new(), |o1| {
             let s: Vec<f64> = many
                 .iter()
                 .zip(o1)
@@ -181,15 +193,14 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
             let (a, b) = range(&s);
             format!("   {a:.2}–{b:.2}")
         });
-        let _ = writeln!(
-            o,
-            "  {name:<54} {:>10.3e} {unit:<15} {:<21} {:<17}{scale}",
+        out += &format!(
+            "  {name:<w$} {:>10.3e} {unit:<15} {:<21} {:<17}{scale}\n",
             median(&rates),
             format!("{lo:.3e}–{hi:.3e}"),
             format!("{}–{}", short(rlo), short(rhi))
         );
     }
-    Ok(())
+    out
 }
 
 /// A ratio in three significant digits (scientific for the small stationary one).
@@ -259,6 +270,53 @@ mod tests {
             (s[1].ratio - 0.141_421_356_237_309_5).abs() < 1e-12,
             "{:?}",
             s[1]
+        );
+    }
+
+    #[test]
+    fn the_table_columns_line_up_whatever_the_names() {
+        let names = vec![
+            ("passive".to_string(), "config-steps/s"),
+            (
+                "a figure with a name longer than fifty-four characters, lift-off".to_string(),
+                "u",
+            ),
+        ];
+        let round = |r: f64| {
+            vec![
+                Sample {
+                    rate: 2e8,
+                    ratio: 1.0,
+                },
+                Sample {
+                    rate: r,
+                    ratio: r / 2e8,
+                },
+            ]
+        };
+        let many = vec![round(3e7), round(4e7)];
+        let t = table(&names, &many, Some(&many));
+        let lines: Vec<&str> = t.lines().collect();
+        assert_eq!(lines.len(), 3, "{t}");
+        // Every row's median ends in the column where the header's "median" ends.
+        let end = lines[0][..lines[0].find("median").expect("header")]
+            .chars()
+            .count()
+            + "median".len();
+        for l in &lines[1..] {
+            let chars: Vec<char> = l.chars().collect();
+            let field: String = chars[end - 10..end].iter().collect();
+            assert!(field.trim().parse::<f64>().is_ok(), "{field:?} in {t}");
+            assert_eq!(chars[end], ' ', "{t}");
+        }
+        assert!(
+            lines[2].contains("4.000e7"),
+            "the median of 3e7 and 4e7 is the upper one: {t}"
+        );
+        assert!(lines[2].contains("0.150–0.200"), "the ratios' range: {t}");
+        assert!(
+            lines[2].ends_with("1.00–1.00"),
+            "the scaling against itself: {t}"
         );
     }
 }
