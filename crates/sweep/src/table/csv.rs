@@ -246,9 +246,7 @@ impl CsvRows {
     pub(super) fn start(&self) -> u64 {
         self.base + self.reader.position().byte()
     }
-}
 
-impl CsvRows {
     /// The next row as the parser holds it (no field copied) and the byte offset just past it;
     /// None at the end or after an error.
     pub(super) fn next_borrowed(
