@@ -130,6 +130,29 @@ impl TableReader {
             .find_map(|w| w.strip_prefix("configs="))
             .and_then(|v| v.parse().ok())
     }
+
+    /// Calls `visit` with every row and (CSV) the byte offset just past it, 0 for Parquet:
+    /// the rows lent, not copied, for a pass that reads a few fields of each (a summary).
+    pub fn for_each_row(
+        self,
+        mut visit: impl FnMut(RowRef<'_>, u64) -> Result<(), SweepError>,
+    ) -> Result<(), SweepError> {
+        match self.rows {
+            Rows::Csv(mut r) => {
+                while let Some(row) = r.next_borrowed() {
+                    let (record, end) = row?;
+                    visit(RowRef::Csv(record), end)?;
+                }
+            }
+            Rows::Parquet(r) => {
+                for row in *r {
+                    let rec = row?;
+                    visit(RowRef::Fields(&rec.fields), rec.end)?;
+                }
+            }
+        }
+        Ok(())
+    }
 }
 
 impl Iterator for TableReader {
@@ -167,31 +190,6 @@ impl RowRef<'_> {
             RowRef::Csv(r) => r.iter().map(String::from).collect(),
             RowRef::Fields(f) => f.to_vec(),
         }
-    }
-}
-
-impl TableReader {
-    /// Calls `visit` with every row and (CSV) the byte offset just past it, 0 for Parquet:
-    /// the rows lent, not copied, for a pass that reads a few fields of each (a summary).
-    pub fn for_each_row(
-        self,
-        mut visit: impl FnMut(RowRef<'_>, u64) -> Result<(), SweepError>,
-    ) -> Result<(), SweepError> {
-        match self.rows {
-            Rows::Csv(mut r) => {
-                while let Some(row) = r.next_borrowed() {
-                    let (record, end) = row?;
-                    visit(RowRef::Csv(record), end)?;
-                }
-            }
-            Rows::Parquet(r) => {
-                for row in *r {
-                    let rec = row?;
-                    visit(RowRef::Fields(&rec.fields), rec.end)?;
-                }
-            }
-        }
-        Ok(())
     }
 }
 
