@@ -89,16 +89,7 @@ fn alive(pid: u32) -> bool {
 
 /// The hidden temporary name of `path` for this process.
 fn temporary_name(path: &Path) -> Result<(PathBuf, PathBuf), CliError> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    if !dir.is_dir() {
-        return Err(CliError::input(format!(
-            "output folder {} does not exist",
-            dir.display()
-        )));
-    }
+    let dir = existing_folder(path)?;
     let name = path
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
@@ -146,6 +137,7 @@ pub fn check_output(path: &Path, reads: &[PathBuf], extensions: &[&str]) -> Resu
             list.join(" or ")
         )));
     }
+    existing_folder(path)?;
     for r in reads {
         if hvrs_model::files::same_file(path, r) {
             return Err(CliError::input(format!(
@@ -156,6 +148,19 @@ pub fn check_output(path: &Path, reads: &[PathBuf], extensions: &[&str]) -> Resu
         }
     }
     Ok(())
+}
+
+/// The folder `path` goes in, if it exists (a clear error before any work if not).
+pub fn existing_folder(path: &Path) -> Result<PathBuf, CliError> {
+    let dir = hvrs_model::files::folder_of(path);
+    if dir.is_dir() {
+        Ok(dir)
+    } else {
+        Err(CliError::input(format!(
+            "output folder {} does not exist",
+            dir.display()
+        )))
+    }
 }
 
 /// A file being written; becomes `path` on [`AtomicFile::commit`], vanishes otherwise.

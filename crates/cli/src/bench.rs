@@ -49,11 +49,6 @@ fn check(args: &BenchArgs) -> Result<(), CliError> {
             args.repeat
         )));
     }
-    if args.threads == Some(0) {
-        return Err(CliError::input(
-            "--threads = 0 is out of range: must be ≥ 1",
-        ));
-    }
     let t: f64 = args.t_end.parse().unwrap_or(f64::NAN);
     if !(0.1..=3600.0).contains(&t) {
         return Err(CliError::input(format!(
@@ -77,18 +72,14 @@ type Measured = (Vec<(String, &'static str)>, Vec<Vec<Sample>>);
 /// Every figure's samples, one row per round (figure order as `workloads` gives them, the
 /// passive figure first). `neighbours`: time the passive workload before and after each other
 /// figure for its ratio (else the ratio is to the round's one passive run).
-fn rounds(args: &BenchArgs, threads: usize, neighbours: bool) -> Result<Measured, CliError> {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .map_err(|e| CliError::internal(format!("cannot start threads: {e}")))?;
+fn rounds(args: &BenchArgs, pool: &rayon::ThreadPool, neighbours: bool) -> Measured {
     pool.install(|| {
         let work = hvrs_sweep::bench::workloads(args.configs, &args.t_end);
         let names = work.iter().map(|(n, u, _)| (n.to_string(), *u)).collect();
         let samples = (0..args.repeat)
             .map(|_| one_round(&work, neighbours))
             .collect();
-        Ok((names, samples))
+        (names, samples)
     })
 }
 
@@ -140,20 +131,22 @@ fn median(v: &[f64]) -> f64 {
 /// Runs the command.
 pub fn run(args: &BenchArgs) -> Result<(), CliError> {
     check(args)?;
-    let threads = args.threads.unwrap_or_else(rayon::current_num_threads);
+    let pool = hvrs_sweep::threads::pool(args.threads, "--threads")?;
     let mut o = std::io::stdout().lock();
     let _ = writeln!(
         o,
-        "hvrs bench: {} configurations, {} s at dt = 1 ms, instruction set {}, {threads} threads, {} rounds",
+        "hvrs bench: {} configurations, {} s at dt = 1 ms, instruction set {}, {}, {} rounds",
         args.configs,
         args.t_end,
         hvrs_integrator::kernel::instruction_set(),
+        hvrs_sweep::threads::counted(pool.current_num_threads()),
         args.repeat
     );
-    let (names, many) = rounds(args, threads, true)?;
+    let (names, many) = rounds(args, &pool, true);
     // One thread only for the scaling: its ratios are not printed.
     let one = if args.scaling {
-        Some(rounds(args, 1, false)?.1)
+        let single = hvrs_sweep::threads::pool(Some(1), "--threads")?;
+        Some(rounds(args, &single, false).1)
     } else {
         None
     };

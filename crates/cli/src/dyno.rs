@@ -154,20 +154,26 @@ fn check_used(cfg: &ConfigArgs) -> Result<(), CliError> {
 /// Largest rig displacement amplitude, m, and frequency, Hz.
 const MAX_AMPLITUDE: f64 = 1.0;
 const MAX_FREQUENCY: f64 = 1000.0;
+/// Lowest rig frequency, Hz: the rig steps at most 20 µs, so a cycle of 1/f takes 50 000/f
+/// steps, held in memory (0.05 Hz: about 2 s and 120 MB).
+const MIN_FREQUENCY: f64 = 0.05;
 
 /// Runs the command.
 pub fn run(args: &DynoArgs) -> Result<(), CliError> {
-    for (name, v, max, unit) in [
-        ("--amplitude", args.amplitude, MAX_AMPLITUDE, "m"),
-        ("--frequency", args.frequency, MAX_FREQUENCY, "Hz"),
-    ] {
-        if !(v > 0.0 && v <= max) {
-            return Err(CliError::input(format!(
-                "{name} = {} is out of range: must be in (0, {}] {unit}",
-                hvrs_model::fmt::num(v),
-                hvrs_model::fmt::num(max)
-            )));
-        }
+    if !(args.amplitude > 0.0 && args.amplitude <= MAX_AMPLITUDE) {
+        return Err(CliError::input(format!(
+            "--amplitude = {} is out of range: must be in (0, {}] m",
+            hvrs_model::fmt::num(args.amplitude),
+            hvrs_model::fmt::num(MAX_AMPLITUDE)
+        )));
+    }
+    if !(MIN_FREQUENCY..=MAX_FREQUENCY).contains(&args.frequency) {
+        return Err(CliError::input(format!(
+            "--frequency = {} is out of range: must be in [{}, {}] Hz",
+            hvrs_model::fmt::num(args.frequency),
+            hvrs_model::fmt::num(MIN_FREQUENCY),
+            hvrs_model::fmt::num(MAX_FREQUENCY)
+        )));
     }
     if !(args.backlash >= 0.0 && args.backlash < args.amplitude) {
         return Err(CliError::input(format!(

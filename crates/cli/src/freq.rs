@@ -202,6 +202,10 @@ fn print_summary(cfg: &Config, trad: &Response, free: &Response, lim: &Response,
     }
 }
 
+/// Most rows of `hvrs freq --sweep` (configurations × frequencies), as many as a sweep may
+/// have configurations: about 20 GB of CSV.
+const MAX_SWEEP_ROWS: u64 = 100_000_000;
+
 /// The responses of every configuration of a sweep, in long format.
 fn run_sweep(args: &FreqArgs, spec: &str, f: &[f64]) -> Result<(), CliError> {
     let sweep = hvrs_sweep::Sweep::from_toml(&read_toml_file(spec)?)
@@ -213,6 +217,15 @@ fn run_sweep(args: &FreqArgs, spec: &str, f: &[f64]) -> Result<(), CliError> {
     let mut reads = vec![PathBuf::from(spec)];
     reads.extend(sweep.inputs.iter().map(|(p, _)| PathBuf::from(p)));
     check_output(&out, &reads, &["csv"])?;
+    // One row per configuration and frequency: bounded as a sweep's rows are.
+    let rows = sweep.count.saturating_mul(f.len() as u64);
+    if rows > MAX_SWEEP_ROWS {
+        return Err(CliError::input(format!(
+            "--points = {} × {} configurations = {rows} rows is out of range: at most {MAX_SWEEP_ROWS} (fewer points, or split the sweep)",
+            f.len(),
+            sweep.count
+        )));
+    }
     let mut head = vec!["index".to_string(), "freq_hz".to_string()];
     head.extend(CHANNELS.iter().map(|c| c.0.to_string()));
     head.push("p_h".into());

@@ -56,11 +56,6 @@ pub fn run_cli(args: &OptimizeArgs) -> Result<(), CliError> {
         }
         None => Problem::default_problem(),
     };
-    if args.threads == Some(0) {
-        return Err(CliError::input(
-            "--threads = 0 is out of range: must be ≥ 1",
-        ));
-    }
     let mut reads: Vec<PathBuf> = args.spec.iter().map(PathBuf::from).collect();
     reads.extend(args.compare.iter().cloned());
     let (evals, history) = side_files(&args.out);
@@ -69,10 +64,7 @@ pub fn run_cli(args: &OptimizeArgs) -> Result<(), CliError> {
     }
     let cancel = Arc::new(AtomicBool::new(false));
     crate::atomic::handle_signals(Some(Arc::clone(&cancel)));
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(args.threads.unwrap_or(0))
-        .build()
-        .map_err(|e| CliError::input(format!("cannot start threads: {e}")))?;
+    let pool = hvrs_sweep::threads::pool(args.threads, "--threads")?;
     let start = Instant::now();
     if !args.quiet {
         banner(&problem, pool.current_num_threads(), args);
@@ -87,7 +79,7 @@ pub fn run_cli(args: &OptimizeArgs) -> Result<(), CliError> {
 fn banner(problem: &Problem, threads: usize, args: &OptimizeArgs) {
     let _ = writeln!(
         std::io::stderr(),
-        "hvrs optimize '{}': {}, {} variables, {} objectives, {} constraints, {} candidates × {} generations on {} threads -> {}",
+        "hvrs optimize '{}': {}, {} variables, {} objectives, {} constraints, {} candidates × {} generations on {} -> {}",
         problem.name,
         problem.algorithm,
         problem.variables.len(),
@@ -95,7 +87,7 @@ fn banner(problem: &Problem, threads: usize, args: &OptimizeArgs) {
         problem.constraints.len(),
         problem.population,
         problem.generations + 1,
-        threads,
+        hvrs_sweep::threads::counted(threads),
         args.out.display()
     );
 }

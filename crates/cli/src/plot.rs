@@ -138,7 +138,9 @@ impl Columns {
             let mut r = csv::ReaderBuilder::new()
                 .comment(Some(b'#'))
                 .flexible(true)
-                .from_reader(std::io::BufReader::new(file));
+                .from_reader(hvrs_sweep::table::Bounded::new(std::io::BufReader::new(
+                    file,
+                )));
             let header: Vec<String> = r
                 .headers()
                 .map_err(|e| CliError::input(format!("{p}: {e}")))?
@@ -162,8 +164,13 @@ impl Columns {
                 "{p} is not an hvrs sweep output (no index/status columns)"
             )));
         }
-        let mut at = Vec::new();
+        // Each column once, however often it is asked for (--x and --where the same column):
+        // every column read then has one entry per row.
+        let mut at: Vec<(String, usize)> = Vec::new();
         for w in wanted {
+            if at.iter().any(|(name, _)| name == w) {
+                continue;
+            }
             let k = header.iter().position(|h| h == w).ok_or_else(|| {
                 CliError::input(format!(
                     "column '{w}' is not in {p} (columns: {})",
@@ -419,6 +426,11 @@ fn plot_heatmap(
     filters: &[String],
     out: &Path,
 ) -> Result<(), CliError> {
+    if x == y {
+        return Err(CliError::input(format!(
+            "--x and --y are both {x}: choose two different swept parameters"
+        )));
+    }
     let mut keep: Vec<(String, String)> = vec![];
     for f in filters {
         let (c, v) = f

@@ -575,16 +575,7 @@ fn html_escape(s: &str) -> String {
 /// manifest lists (true: it is to be replaced).
 fn check_folder(out: &Path) -> Result<bool, CliError> {
     if !out.exists() {
-        let parent = match out.parent() {
-            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-            _ => PathBuf::from("."),
-        };
-        if !parent.is_dir() {
-            return Err(CliError::input(format!(
-                "output folder {} does not exist",
-                parent.display()
-            )));
-        }
+        crate::atomic::existing_folder(out)?;
         return Ok(false);
     }
     let foreign = |why: String| {

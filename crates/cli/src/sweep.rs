@@ -145,16 +145,7 @@ pub fn run(args: &SweepArgs) -> Result<(), CliError> {
     }
     let cancel = Arc::new(AtomicBool::new(false));
     crate::atomic::handle_signals(Some(Arc::clone(&cancel)));
-    let threads = args.threads.unwrap_or(0);
-    if args.threads == Some(0) {
-        return Err(CliError::input(
-            "--threads = 0 is out of range: must be ≥ 1",
-        ));
-    }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .map_err(|e| CliError::input(format!("cannot start threads: {e}")))?;
+    let pool = hvrs_sweep::threads::pool(args.threads, "--threads")?;
     let opts = Options {
         shard,
         resume: args.resume,
@@ -162,14 +153,15 @@ pub fn run(args: &SweepArgs) -> Result<(), CliError> {
         reads: args.spec.iter().map(PathBuf::from).collect(),
     };
     let banner = format!(
-        "hvrs sweep '{}': {} configurations{} on {} threads ({}) -> {}",
+        "hvrs sweep '{}': {} configurations{} on {} ({}) -> {}",
         sweep.name,
         sweep.count,
         shard.map_or(String::new(), |(i, n)| format!(", shard {i}/{n}")),
-        pool.current_num_threads(),
+        hvrs_sweep::threads::counted(pool.current_num_threads()),
         hvrs_integrator::kernel::instruction_set(),
         args.out.display()
     );
+    hvrs_sweep::sink::check_target_and_front(&args.out, &opts.reads)?;
     let mut progress = progress_printer(args.quiet, banner);
     let report = run_to_file(&sweep, &args.out, &opts, &pool, &cancel, &mut progress)?;
     let mut out = std::io::stdout().lock();
@@ -303,6 +295,7 @@ fn objective_values(m: &hvrs_integrator::Metrics, objectives: &[Objective]) -> S
 
 /// Runs `hvrs merge`.
 pub fn merge(args: &MergeArgs) -> Result<(), CliError> {
+    hvrs_sweep::sink::check_target_and_front(&args.out, &args.inputs)?;
     let n = hvrs_sweep::merge::merge(&args.inputs, &args.out)?;
     let mut out = std::io::stdout().lock();
     let _ = writeln!(

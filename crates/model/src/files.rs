@@ -53,6 +53,14 @@ pub fn content_hash(path: &Path) -> Option<u64> {
     read_limited(path, MAX_ROAD_FILE).ok().map(|b| fnv1a(&b))
 }
 
+/// The folder a file named `path` goes in (`.` for a bare file name).
+pub fn folder_of(path: &Path) -> PathBuf {
+    match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    }
+}
+
 /// True when two paths name the same file (after symbolic links; by device and inode where
 /// both exist, so hard links count too).
 pub fn same_file(a: &Path, b: &Path) -> bool {
@@ -68,8 +76,7 @@ pub fn same_file(a: &Path, b: &Path) -> bool {
         _ => {
             // A file that does not exist yet: compare its folder and name.
             let norm = |p: &Path| {
-                let dir = p.parent().filter(|d| !d.as_os_str().is_empty());
-                let dir = dir.map_or_else(|| Path::new(".").canonicalize(), |d| d.canonicalize());
+                let dir = folder_of(p).canonicalize();
                 dir.ok().map(|d| d.join(p.file_name().unwrap_or_default()))
             };
             matches!((norm(a), norm(b)), (Some(x), Some(y)) if x == y)

@@ -467,11 +467,9 @@ pub(crate) fn table<'py>(
 
 /// A thread pool of `threads` (None: RAYON_NUM_THREADS or all cores).
 pub(crate) fn pool(threads: Option<Bound<'_, PyAny>>) -> PyResult<rayon::ThreadPool> {
-    let threads = threads.map(|t| whole("threads", &t, 1, 4096)).transpose()?;
-    rayon::ThreadPoolBuilder::new()
-        .num_threads(threads.unwrap_or(0) as usize)
-        .build()
-        .map_err(|e| errors::InternalError::new_err(format!("cannot start threads: {e}")))
+    let most = hvrs_sweep::threads::MAX_THREADS as i128;
+    let threads = threads.map(|t| whole("threads", &t, 1, most)).transpose()?;
+    hvrs_sweep::threads::pool(threads.map(|t| t as usize), "threads").map_err(|e| errors::sweep(&e))
 }
 
 /// The instruction set the engine's run-time dispatch uses on this CPU.

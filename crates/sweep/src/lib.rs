@@ -5,7 +5,7 @@
 //! configuration, batched where the engine can), [`status`] and [`columns`] (what a row holds,
 //! derived from the metric schema), [`table`] (CSV and Parquet files), [`sink`] (the output
 //! being written, resumed and locked), [`driver`] (parallel runs streamed in order),
-//! [`merge`], [`summary`] and [`pareto`], [`freqsum`], [`bench`].
+//! [`merge`], [`summary`] and [`pareto`], [`freqsum`], [`bench`], [`threads`] (worker pools).
 #![warn(missing_docs)]
 
 pub mod analysis;
@@ -25,6 +25,7 @@ pub mod spec;
 pub mod status;
 pub mod summary;
 pub mod table;
+pub mod threads;
 
 pub use driver::{parse_shard, run_to_file, Options, Prepared};
 pub use error::SweepError;

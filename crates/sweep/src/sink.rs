@@ -90,7 +90,8 @@ impl Drop for OutputLock {
 }
 
 /// Refuses an output that would replace a file the command reads (compared by device and
-/// inode, after symbolic links), or that is not a place a table can be written.
+/// inode, after symbolic links) through itself, its working file or its lock file, or that is
+/// not a place a table can be written.
 pub fn check_target(out: &Path, reads: &[PathBuf]) -> Result<(), SweepError> {
     if out.is_dir() {
         return Err(SweepError::table(
@@ -99,27 +100,48 @@ pub fn check_target(out: &Path, reads: &[PathBuf]) -> Result<(), SweepError> {
         ));
     }
     Format::of(out)?;
-    let dir = match out.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
+    let dir = hvrs_model::files::folder_of(out);
     if !dir.is_dir() {
         return Err(SweepError::table(&dir, "output folder does not exist"));
     }
-    for r in reads {
-        for target in [out.to_path_buf(), partial_path(out)] {
-            if hvrs_model::files::same_file(&target, r) {
-                return Err(SweepError::table(
-                    out,
-                    format!(
-                        "--out would write over {}, which this command reads; choose another output name",
-                        r.display()
-                    ),
-                ));
-            }
-        }
+    match overwritten(
+        &[out.to_path_buf(), partial_path(out), lock_path(out)],
+        reads,
+    ) {
+        Some(r) => Err(SweepError::table(
+            out,
+            format!(
+                "--out would write over {}, which this command reads; choose another output name",
+                r.display()
+            ),
+        )),
+        None => Ok(()),
     }
-    Ok(())
+}
+
+/// [`check_target`] for a sweep table and the Pareto front written beside it
+/// ([`crate::summary::pareto_path`], through its own working file).
+pub fn check_target_and_front(out: &Path, reads: &[PathBuf]) -> Result<(), SweepError> {
+    check_target(out, reads)?;
+    let front = crate::summary::pareto_path(out);
+    match overwritten(&[front.clone(), partial_path(&front)], reads) {
+        Some(r) => Err(SweepError::table(
+            out,
+            format!(
+                "its Pareto front {} would write over {}, which this command reads; choose another output name",
+                front.display(),
+                r.display()
+            ),
+        )),
+        None => Ok(()),
+    }
+}
+
+/// The first of `reads` that one of `writes` would replace.
+fn overwritten<'a>(writes: &[PathBuf], reads: &'a [PathBuf]) -> Option<&'a PathBuf> {
+    reads
+        .iter()
+        .find(|r| writes.iter().any(|w| hvrs_model::files::same_file(w, r)))
 }
 
 /// What checking a table's rows against a sweep found.

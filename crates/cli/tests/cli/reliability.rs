@@ -47,6 +47,12 @@ fn fixtures(d: &Path) {
     );
     w("ok.toml", b"[baseline]\npreset = \"paper-bench\"\n[baseline.sim]\nt_end = 0.5\n[[axis]]\nparam = \"k_h\"\nvalues = [20000.0, 30000.0]\n");
     w("not_sweep.csv", b"a,b\n1,2\n");
+    w("evals.toml", b"population = 100000\ngenerations = 10\n[baseline]\npreset = \"paper-bench\"\n[[variable]]\nparam = \"k_h\"\nmin = 1e4\nmax = 1e5\n[[objective]]\nmetric = \"rms_body_acc\"\n");
+    w("many.toml", b"[baseline]\npreset = \"paper-bench\"\n[[axis]]\nparam = \"k_h\"\nstart = 1e4\nstop = 1e5\ncount = 200\n");
+    // Inputs named as what an output writes beside itself: its Pareto front, its lock file.
+    w("y.pareto.csv", b"a,b\n1,2\n");
+    w("z.pareto.csv", b"[baseline]\npreset = \"paper-bench\"\n");
+    w("w.csv.lock", b"[baseline]\npreset = \"paper-bench\"\n");
     w("fake.parquet", b"PAR1 this is not a parquet file PAR1");
     std::fs::create_dir_all(d.join("ro")).expect("ro");
 }
@@ -163,7 +169,22 @@ const TABLE: &[(&str, &str)] = &[
     ("sweep --shard 3/2 --out {D}/o.csv", "must be < n = 2"),
     ("sweep --shard 1/0 --out {D}/o.csv", "n must be ≥ 1"),
     ("sweep --threads 0 --out {D}/o.csv", "--threads = 0"),
+    (
+        "sweep --threads 100000 --out {D}/o.csv",
+        "--threads = 100000 is out of range: must be a whole number in 1..=4096",
+    ),
+    (
+        "optimize --threads 4097 --out {D}/o.csv",
+        "--threads = 4097",
+    ),
+    ("bench --threads 5000", "--threads = 5000"),
     ("sweep --out {D}/o.txt", "use .csv or .parquet"),
+    ("merge {D}/y.pareto.csv --out {D}/y.csv", "its Pareto front"),
+    ("sweep {D}/z.pareto.csv --out {D}/z.csv", "would write over"),
+    (
+        "sweep {D}/w.csv.lock --out {D}/w.csv",
+        "which this command reads",
+    ),
     ("merge {D}/fake.parquet --out {D}/m.csv", "fake.parquet"),
     (
         "sweep {D}/ok.toml --out {D}/nofolder/o.csv",
@@ -180,6 +201,10 @@ const TABLE: &[(&str, &str)] = &[
     ("freq --f-min 0", "--f-min = 0"),
     ("freq --points 1", "--points = 1"),
     (
+        "freq --sweep {D}/many.toml --points 1000000 --out {D}/f.csv",
+        "= 200000000 rows is out of range",
+    ),
+    (
         "plot heatmap {D}/not_sweep.csv --x a --y b --out {D}/h.svg",
         "not an hvrs sweep output",
     ),
@@ -187,8 +212,36 @@ const TABLE: &[(&str, &str)] = &[
         "plot series {D}/not_sweep.csv --columns z --out {D}/h.svg",
         "column 't' is not in",
     ),
+    (
+        "plot heatmap {D}/not_sweep.csv --x k_h --y k_h --out {D}/h.svg",
+        "--x and --y are both k_h",
+    ),
+    (
+        "plot series /dev/zero --columns z_s --out {D}/h.svg",
+        "/dev/zero: a line longer than 1 MiB",
+    ),
     ("dyno --backlash 1", "--backlash = 1"),
+    ("dyno --figure {D}/nofolder/x", "output folder"),
+    (
+        "dyno --frequency 1e-9",
+        "--frequency = 0.000000001 is out of range: must be in [0.05, 1000] Hz",
+    ),
     ("reproduce --out {D}", "is not an earlier hvrs report"),
+];
+
+/// Bad thread counts from the environment: (arguments, RAYON_NUM_THREADS, text of the message).
+const ENV_TABLE: &[(&str, &str, &str)] = &[
+    (
+        "sweep --out {D}/o.csv",
+        "100000",
+        "RAYON_NUM_THREADS = '100000' is out of range",
+    ),
+    (
+        "optimize --out {D}/o.csv",
+        "two",
+        "RAYON_NUM_THREADS = 'two'",
+    ),
+    ("bench", "-1", "RAYON_NUM_THREADS = '-1'"),
 ];
 
 /// Bad inputs through the Python API (run when HVRS_PYTHON names an interpreter with hvrs
@@ -207,6 +260,11 @@ const PY_TABLE: &[(&str, &str)] = &[
     ("hvrs.sweep('[baseline]\\npreset = \"paper-bench\"\\n[[axis]]\\nparam = \"k_h\"\\nvalues = []\\n')", "is empty"),
     ("hvrs.sweep(None, shard=(3, 2))", "must be < n = 2"),
     ("hvrs.sweep(None, threads=0)", "threads = 0"),
+    ("hvrs.sweep(None, threads=100000)", "threads = 100000"),
+    (
+        "__import__('os').environ.__setitem__('RAYON_NUM_THREADS', '100000') or hvrs.sweep(None)",
+        "RAYON_NUM_THREADS = '100000'",
+    ),
     ("hvrs.freq_response(freqs=[0.0])", "every frequency"),
     ("hvrs.stationary_rms(road__kind='sine', road__amplitude=0.01, road__frequency=1.0)", "needs the iso-filtered road"),
 ];
@@ -245,6 +303,22 @@ fn every_bad_input_is_one_line_exit_2_and_leaves_nothing() {
         assert!(one_line_with_excerpt(&err), "{args}: one line, got {err}");
         assert!(err.contains(want), "{args}: expected '{want}' in {err}");
         assert!(!err.contains("panicked"), "{args}");
+        assert_eq!(listing(&d), before, "{args} left a file behind");
+        tried += 1;
+    }
+    for (args, threads, want) in ENV_TABLE {
+        let argv = args.replace("{D}", &d.display().to_string());
+        let o = Command::new(bin())
+            .args(argv.split_whitespace())
+            .env("RAYON_NUM_THREADS", threads)
+            .output()
+            .expect("run");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args} with {threads}: {err}");
+        assert!(
+            one_line_with_excerpt(&err) && err.contains(want),
+            "{args}: {err}"
+        );
         assert_eq!(listing(&d), before, "{args} left a file behind");
         tried += 1;
     }

@@ -285,6 +285,41 @@ fn freq_and_plots_produce_figures_with_their_series() {
         6,
         "one cell per configuration"
     );
+    // A column asked for twice (the x axis fixed by --where too) is read once: it had
+    // doubled, and the rows past the status column's end panicked.
+    let o = hvrs(&[
+        "plot",
+        "heatmap",
+        s(&sw),
+        "--x",
+        "k_h",
+        "--y",
+        "c_h",
+        "--where",
+        "k_h=30000",
+        "--out",
+        s(&heat),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let svg = std::fs::read_to_string(&heat).expect("svg");
+    assert_eq!(
+        svg.matches("<title>").count(),
+        2,
+        "the two cells at k_h = 30000"
+    );
+    let same = d.join("same.svg");
+    let o = hvrs(&[
+        "plot",
+        "pareto",
+        s(&sw),
+        "--x",
+        "rms_body_acc",
+        "--y",
+        "rms_body_acc",
+        "--out",
+        s(&same),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let par = d.join("p.svg");
     assert!(hvrs(&["plot", "pareto", s(&sw), "--out", s(&par)])
         .status

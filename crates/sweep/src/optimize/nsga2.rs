@@ -62,39 +62,49 @@ pub fn dominates(a: &Point, b: &Point) -> bool {
     }
 }
 
-/// Fronts of non-dominated sorting (indices into `pts`), best first.
+/// Fronts of non-dominated sorting (indices into `pts`, ascending within a front), best
+/// first: a point's front is the length of the longest chain of points dominating it. The
+/// points are visited in an order no dominance goes against (feasible first, then by violation,
+/// then by objectives), so each point's front follows from those before it: O(n²) comparisons
+/// as Deb's fast sort, but O(n) memory where its lists of dominated points take O(n²).
 pub fn fronts(pts: &[Point]) -> Vec<Vec<usize>> {
-    let n = pts.len();
-    let mut dominated_by = vec![0usize; n];
-    let mut dominates_list: Vec<Vec<usize>> = vec![Vec::new(); n];
-    for i in 0..n {
-        for j in (i + 1)..n {
-            if dominates(&pts[i], &pts[j]) {
-                dominates_list[i].push(j);
-                dominated_by[j] += 1;
-            } else if dominates(&pts[j], &pts[i]) {
-                dominates_list[j].push(i);
-                dominated_by[i] += 1;
-            }
-        }
+    let mut order: Vec<usize> = (0..pts.len()).collect();
+    order.sort_by(|&a, &b| before(&pts[a], &pts[b]).then(a.cmp(&b)));
+    let mut rank = vec![0usize; pts.len()];
+    let mut most = 0;
+    for (p, &i) in order.iter().enumerate() {
+        let r = order[..p]
+            .iter()
+            .filter(|&&j| dominates(&pts[j], &pts[i]))
+            .map(|&j| rank[j] + 1)
+            .max()
+            .unwrap_or(0);
+        rank[i] = r;
+        most = most.max(r);
     }
-    let mut out = Vec::new();
-    let mut current: Vec<usize> = (0..n).filter(|&i| dominated_by[i] == 0).collect();
-    while !current.is_empty() {
-        let mut next = Vec::new();
-        for &i in &current {
-            for &j in &dominates_list[i] {
-                dominated_by[j] -= 1;
-                if dominated_by[j] == 0 {
-                    next.push(j);
-                }
-            }
-        }
-        next.sort_unstable();
-        out.push(std::mem::take(&mut current));
-        current = next;
+    let mut out = vec![Vec::new(); if pts.is_empty() { 0 } else { most + 1 }];
+    for (i, &r) in rank.iter().enumerate() {
+        out[r].push(i);
     }
     out
+}
+
+/// An order of points that puts every point after all that dominate it: feasible ones
+/// first, infeasible ones by their violation, feasible ones by their objectives in turn (−0
+/// taken as +0, so that equal values compare equal as in [`dominates`]).
+fn before(a: &Point, b: &Point) -> std::cmp::Ordering {
+    match (a.feasible(), b.feasible()) {
+        (true, false) => std::cmp::Ordering::Less,
+        (false, true) => std::cmp::Ordering::Greater,
+        (false, false) => (a.violation + 0.0).total_cmp(&(b.violation + 0.0)),
+        (true, true) => {
+            a.f.iter()
+                .zip(&b.f)
+                .map(|(x, y)| (x + 0.0).total_cmp(&(y + 0.0)))
+                .find(|o| o.is_ne())
+                .unwrap_or(std::cmp::Ordering::Equal)
+        }
+    }
 }
 
 /// Crowding distance of each member of one front (same order as `front`).
@@ -465,5 +475,64 @@ mod tests {
             violation: 0.2,
         };
         assert!(dominates(&a, &b) && dominates(&b, &c) && !dominates(&c, &b));
+    }
+
+    /// Deb's fast non-dominated sort with its lists of dominated points, as published: what
+    /// [`fronts`] must equal.
+    fn deb_fronts(pts: &[Point]) -> Vec<Vec<usize>> {
+        let n = pts.len();
+        let mut count = vec![0usize; n];
+        let mut dominated: Vec<Vec<usize>> = vec![Vec::new(); n];
+        for i in 0..n {
+            for j in 0..n {
+                if dominates(&pts[i], &pts[j]) {
+                    dominated[i].push(j);
+                    count[j] += 1;
+                }
+            }
+        }
+        let mut out = Vec::new();
+        let mut current: Vec<usize> = (0..n).filter(|&i| count[i] == 0).collect();
+        while !current.is_empty() {
+            let mut next = Vec::new();
+            for &i in &current {
+                for &j in &dominated[i] {
+                    count[j] -= 1;
+                    if count[j] == 0 {
+                        next.push(j);
+                    }
+                }
+            }
+            next.sort_unstable();
+            out.push(std::mem::take(&mut current));
+            current = next;
+        }
+        out
+    }
+
+    #[test]
+    fn fronts_are_debs_sort_with_ties_signed_zeros_nans_and_violations() {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
+        let values = [-1.0, -0.0, 0.0, 0.5, 1.0, 2.0, f64::NAN, f64::INFINITY];
+        let violations = [0.0, 0.0, 0.0, 0.1, 0.2, f64::INFINITY, f64::NAN];
+        let mut tried = 0;
+        for n in [0, 1, 2, 5, 17, 64, 200] {
+            for objectives in 1..=3 {
+                for _ in 0..20 {
+                    let pts: Vec<Point> = (0..n)
+                        .map(|_| Point {
+                            x: vec![],
+                            f: (0..objectives)
+                                .map(|_| values[rng.random_range(0..values.len())])
+                                .collect(),
+                            violation: violations[rng.random_range(0..violations.len())],
+                        })
+                        .collect();
+                    assert_eq!(fronts(&pts), deb_fronts(&pts), "{pts:?}");
+                    tried += 1;
+                }
+            }
+        }
+        assert_eq!(tried, 7 * 3 * 20);
     }
 }

@@ -278,6 +278,9 @@ pub struct Problem {
 pub const MAX_POPULATION: u64 = 100_000;
 /// Most generations.
 pub const MAX_GENERATIONS: u64 = 100_000;
+/// Most evaluations of one optimisation, the first population's included (about 3 GB of
+/// evaluations held in memory).
+pub const MAX_EVALUATIONS: u64 = 1_000_000;
 
 /// The embedded default problem: the default sweep's design space (k_h, c_h, L_h) and
 /// objectives, 600 evaluations.
@@ -383,6 +386,18 @@ impl Problem {
             MAX_GENERATIONS,
             "generations",
         )?;
+        // Every evaluation stays in memory (for the front and --resume): the total is bounded.
+        let evaluations = (population + population % 2) * (generations + 1);
+        if evaluations > MAX_EVALUATIONS {
+            return Err(SweepError::spec(
+                "generations",
+                format!(
+                    "= {generations}: {} candidates × {} generations = {evaluations} evaluations is out of range: at most {MAX_EVALUATIONS} (fewer candidates or generations)",
+                    population + population % 2,
+                    generations + 1
+                ),
+            ));
+        }
         if let Some(r) = &raw.reference_point {
             if r.len() != objectives.len() || r.iter().any(|v| !v.is_finite()) {
                 return Err(SweepError::spec(

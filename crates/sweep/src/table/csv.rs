@@ -15,10 +15,21 @@ pub const MAX_LINE: usize = 1 << 20;
 /// Longest first line (`# hvrs-sweep v1 spec=… configs=… inputs=…`), bytes.
 const MAX_FIRST_LINE: u64 = 64 << 10;
 
-/// Reads through `inner`, failing once a line grows past [`MAX_LINE`] bytes.
-struct Bounded<R> {
+/// Reads through `inner`, failing once a line grows past [`MAX_LINE`] bytes: what bounds the
+/// memory of a CSV parser on any file (it holds one record, and a record is at most a line).
+pub struct Bounded<R> {
     inner: R,
     since_newline: usize,
+}
+
+impl<R> Bounded<R> {
+    /// `inner`, read with the bound.
+    pub fn new(inner: R) -> Self {
+        Bounded {
+            inner,
+            since_newline: 0,
+        }
+    }
 }
 
 impl<R: Read> Read for Bounded<R> {
@@ -127,10 +138,7 @@ impl CsvRows {
         let mut reader = ::csv::ReaderBuilder::new()
             .has_headers(false)
             .flexible(true)
-            .from_reader(Bounded {
-                inner: buf,
-                since_newline: 0,
-            });
+            .from_reader(Bounded::new(buf));
         let mut record = ::csv::StringRecord::new();
         let has_header = reader
             .read_record(&mut record)

@@ -11,7 +11,7 @@ mod parquet;
 use std::fs::File;
 use std::path::Path;
 
-pub use self::csv::{encode_line, LineEncoder, SpanReader, MAX_LINE};
+pub use self::csv::{encode_line, Bounded, LineEncoder, SpanReader, MAX_LINE};
 pub use self::parquet::{csv_to_parquet, writing_path, ROW_GROUP};
 
 use crate::error::SweepError;
