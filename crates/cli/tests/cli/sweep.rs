@@ -265,21 +265,17 @@ fn freq_and_plots_produce_figures_with_their_series() {
         o.status.code() == Some(2)
             && String::from_utf8_lossy(&o.stderr).contains("no such configuration")
     );
-    let heat = d.join("h.svg");
-    assert!(hvrs(&[
-        "plot",
-        "heatmap",
-        s(&sw),
-        "--x",
-        "k_h",
-        "--y",
-        "c_h",
-        "--out",
-        s(&heat)
-    ])
-    .status
-    .success());
-    let svg = std::fs::read_to_string(&heat).expect("svg");
+    // A figure of `plot KIND args…` written to `name`, its SVG text.
+    let figure = |kind: &str, args: &[&str], name: &str| {
+        let out = d.join(name);
+        let mut argv = vec!["plot", kind, s(&sw)];
+        argv.extend(args);
+        argv.extend(["--out", s(&out)]);
+        let o = hvrs(&argv);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        std::fs::read_to_string(&out).expect("svg")
+    };
+    let svg = figure("heatmap", &["--x", "k_h", "--y", "c_h"], "h.svg");
     assert_eq!(
         svg.matches("<title>").count(),
         6,
@@ -287,46 +283,16 @@ fn freq_and_plots_produce_figures_with_their_series() {
     );
     // A column asked for twice (the x axis fixed by --where too) is read once: it had
     // doubled, and the rows past the status column's end panicked.
-    let o = hvrs(&[
-        "plot",
-        "heatmap",
-        s(&sw),
-        "--x",
-        "k_h",
-        "--y",
-        "c_h",
-        "--where",
-        "k_h=30000",
-        "--out",
-        s(&heat),
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let svg = std::fs::read_to_string(&heat).expect("svg");
+    let fixed = ["--x", "k_h", "--y", "c_h", "--where", "k_h=30000"];
+    let svg = figure("heatmap", &fixed, "h1.svg");
     assert_eq!(
         svg.matches("<title>").count(),
         2,
         "the two cells at k_h = 30000"
     );
-    let same = d.join("same.svg");
-    let o = hvrs(&[
-        "plot",
-        "pareto",
-        s(&sw),
-        "--x",
-        "rms_body_acc",
-        "--y",
-        "rms_body_acc",
-        "--out",
-        s(&same),
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let par = d.join("p.svg");
-    assert!(hvrs(&["plot", "pareto", s(&sw), "--out", s(&par)])
-        .status
-        .success());
-    assert!(std::fs::read_to_string(&par)
-        .expect("svg")
-        .contains("Pareto front"));
+    let same = ["--x", "rms_body_acc", "--y", "rms_body_acc"];
+    assert!(figure("pareto", &same, "same.svg").contains("Pareto front"));
+    assert!(figure("pareto", &[], "p.svg").contains("Pareto front"));
     let run = d.join("r.csv");
     assert!(hvrs(&["simulate", "--t-end", "1", "--out", s(&run)])
         .status
