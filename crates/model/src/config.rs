@@ -478,6 +478,7 @@ impl Config {
         let hvrs = validate_hvrs(&r, kind)?;
         let road = validate_road(&r)?;
         let sim = validate_sim(&r)?;
+        check_resolved(&road, sim.dt)?;
         let control = validate_control(&r, sim.dt)?;
         Ok(Config {
             kind,
@@ -818,6 +819,82 @@ fn validate_road(r: &Reader<'_>) -> Result<RoadSpec, ModelError> {
             seed,
         },
     })
+}
+
+/// Refuses a road the time step cannot sample: a sine or harmonic content at or above the
+/// Nyquist frequency 1/(2 dt) (its samples are those of a lower frequency: aliased), or a bump
+/// or pothole passed in less than two steps (it can fall between samples and be missed).
+fn check_resolved(road: &RoadSpec, dt: f64) -> Result<(), ModelError> {
+    let nyquist = 0.5 / dt;
+    let (num, short) = (crate::fmt::num, |v: f64| crate::fmt::significant(v, 4));
+    let lower = format!(
+        "the highest frequency steps of sim.dt = {} s resolve; lower sim.dt",
+        num(dt)
+    );
+    match road {
+        RoadSpec::Sine { frequency, .. } if *frequency >= nyquist => Err(ModelError::real(
+            "road.frequency",
+            *frequency,
+            &format!("below 1/(2 sim.dt) = {} Hz, {lower}", short(nyquist)),
+        )),
+        RoadSpec::IsoHarmonic { n_max, speed, .. } if n_max * speed >= nyquist => {
+            Err(ModelError::real(
+                "road.n_max",
+                *n_max,
+                &format!(
+                    "below 1/(2 sim.dt × speed) = {} cycle/m at {} km/h ({} Hz, {lower} or the speed)",
+                    short(nyquist / speed),
+                    short(speed * 3.6),
+                    short(nyquist)
+                ),
+            ))
+        }
+        RoadSpec::Obstacle {
+            shape,
+            length,
+            speed,
+            ..
+        } => obstacle_resolved(*shape, *length, *speed, dt, "road.length"),
+        RoadSpec::Sequence {
+            segments, speed, ..
+        } => segments.iter().try_for_each(|seg| match *seg {
+            RoadSegment::Obstacle(shape, _, length) => {
+                obstacle_resolved(shape, length, *speed, dt, "road.segments")
+            }
+            _ => Ok(()),
+        }),
+        _ => Ok(()),
+    }
+}
+
+/// A bump or pothole of `length` (m) at `speed` (m/s) spans at least two steps of `dt` (s). A
+/// step keeps its new height, so a rise shorter than a step is a sharp step, not a lost one.
+fn obstacle_resolved(
+    shape: Obstacle,
+    length: f64,
+    speed: f64,
+    dt: f64,
+    field: &str,
+) -> Result<(), ModelError> {
+    let shortest = 2.0 * dt * speed;
+    if shape == Obstacle::Step || length >= shortest {
+        return Ok(());
+    }
+    let short = |v: f64| crate::fmt::significant(v, 4);
+    Err(ModelError::real(
+        field,
+        length,
+        &format!(
+            "≥ 2 sim.dt × speed = {} m: a shorter {} can fall between the samples of dt = {} s at {} km/h; lower sim.dt",
+            short(shortest),
+            match shape {
+                Obstacle::Pothole => "pothole",
+                _ => "bump",
+            },
+            crate::fmt::num(dt),
+            short(speed * 3.6)
+        ),
+    ))
 }
 
 /// Most segments a sequence road may have.

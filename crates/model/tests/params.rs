@@ -111,3 +111,53 @@ fn recoverable_share_splits_power_between_load_and_winding() {
     assert!((Absorber::recoverable_share(60.0, 1.1) - 60.0 / 61.1).abs() < 1e-15);
     assert_eq!(Absorber::recoverable_share(f64::INFINITY, 1.1), 1.0);
 }
+
+/// The configuration of paper-bench with `road` (TOML lines of its [road] table) at step dt (s).
+fn road(lines: &str, dt: f64) -> Result<Config, ModelError> {
+    Config::from_toml(&format!(
+        "preset = \"paper-bench\"\n[sim]\ndt = {dt}\n[road]\n{lines}\n"
+    ))
+}
+
+#[test]
+fn a_road_the_step_cannot_sample_is_refused_and_one_just_inside_is_kept() {
+    let sine = |f: f64| format!("kind = \"sine\"\namplitude = 0.01\nfrequency = {f}");
+    // Nyquist at dt = 1 ms is 500 Hz: a sine there or above is aliased.
+    assert!(road(&sine(499.0), 1e-3).is_ok());
+    for f in [500.0, 1e9] {
+        let e = road(&sine(f), 1e-3).expect_err("aliased").to_string();
+        assert!(
+            e.starts_with("road.frequency = ") && e.contains("below 1/(2 sim.dt) = 500 Hz"),
+            "{e}"
+        );
+    }
+    assert!(road(&sine(500.0), 1e-4).is_ok(), "a finer step resolves it");
+    // Harmonic content up to n_max × v: 2.83 cycle/m at 100 km/h is 78.6 Hz.
+    let harmonic = "kind = \"iso-harmonic\"\nspeed_kmh = 100.0";
+    assert!(road(harmonic, 1e-3).is_ok());
+    let e = road(harmonic, 0.01).expect_err("aliased").to_string();
+    assert!(
+        e.starts_with("road.n_max = 2.83") && e.contains("1.800 cycle/m"),
+        "{e}"
+    );
+    // A bump or pothole spans two steps' travel (100 km/h, 1 ms: 55.6 mm); a step's rise may
+    // be shorter (it keeps its height), and a sequence's obstacles are held to the same rule.
+    let obstacle = |kind: &str, l: f64| {
+        format!("kind = \"{kind}\"\nheight = 0.05\nlength = {l}\nspeed_kmh = 100.0")
+    };
+    for kind in ["bump", "pothole"] {
+        assert!(road(&obstacle(kind, 0.06), 1e-3).is_ok());
+        let e = road(&obstacle(kind, 0.05), 1e-3)
+            .expect_err("between samples")
+            .to_string();
+        assert!(
+            e.starts_with("road.length = 0.05") && e.contains(kind),
+            "{e}"
+        );
+    }
+    assert!(road(&obstacle("step", 0.001), 1e-3).is_ok());
+    let seq =
+        "kind = \"sequence\"\nsegments = \"flat:10, bump:0.01\"\nheight = 0.05\nspeed_kmh = 100.0";
+    let e = road(seq, 1e-3).expect_err("between samples").to_string();
+    assert!(e.starts_with("road.segments = 0.01"), "{e}");
+}

@@ -148,6 +148,10 @@ const TABLE: &[(&str, &str)] = &[
         "extension must be .csv or .mcap",
     ),
     ("simulate --out {D}", "is a directory"),
+    (
+        "simulate --set road.kind=sine --set road.amplitude=0.01 --set road.frequency=1e9",
+        "road.frequency = 1000000000 is out of range: must be below 1/(2 sim.dt) = 500 Hz",
+    ),
     ("sweep {D}/empty_axis.toml --out {D}/o.csv", "is empty"),
     (
         "sweep {D}/huge.toml --out {D}/o.csv",
