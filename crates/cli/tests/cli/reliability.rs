@@ -48,6 +48,7 @@ fn fixtures(d: &Path) {
     w("ok.toml", b"[baseline]\npreset = \"paper-bench\"\n[baseline.sim]\nt_end = 0.5\n[[axis]]\nparam = \"k_h\"\nvalues = [20000.0, 30000.0]\n");
     w("not_sweep.csv", b"a,b\n1,2\n");
     w("evals.toml", b"population = 100000\ngenerations = 10\n[baseline]\npreset = \"paper-bench\"\n[[variable]]\nparam = \"k_h\"\nmin = 1e4\nmax = 1e5\n[[objective]]\nmetric = \"rms_body_acc\"\n");
+    w("sky_screen.toml", b"screen = \"stationary\"\n[baseline]\npreset = \"paper-bench-skyhook\"\n[[variable]]\nparam = \"k_h\"\nmin = 1e4\nmax = 1e5\n[[objective]]\nmetric = \"rms_body_acc\"\n[[objective]]\nmetric = \"rms_suspension_deflection\"\n");
     w("many.toml", b"[baseline]\npreset = \"paper-bench\"\n[[axis]]\nparam = \"k_h\"\nstart = 1e4\nstop = 1e5\ncount = 200\n");
     // Inputs named as what an output writes beside itself: its Pareto front, its lock file.
     w("y.pareto.csv", b"a,b\n1,2\n");
@@ -265,6 +266,10 @@ const PY_TABLE: &[(&str, &str)] = &[
     ("hvrs.sweep(None, shard=(3, 2))", "must be < n = 2"),
     ("hvrs.sweep(None, threads=0)", "threads = 0"),
     ("hvrs.sweep(None, threads=100000)", "threads = 100000"),
+    (
+        "hvrs.stationary_rms('paper-bench-skyhook')",
+        "control.law: 'skyhook' switches the damping",
+    ),
     (
         "__import__('os').environ.__setitem__('RAYON_NUM_THREADS', '100000') or hvrs.sweep(None)",
         "RAYON_NUM_THREADS = '100000'",

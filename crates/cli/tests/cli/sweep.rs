@@ -430,6 +430,35 @@ fn the_same_spec_gives_the_same_bytes_with_one_and_two_threads() {
     );
 }
 
+#[test]
+fn a_semi_active_row_has_no_stationary_numbers_and_a_passive_one_has_them() {
+    let d = tmpdir("semi_stat");
+    let spec = d.join("s.toml");
+    std::fs::write(
+        &spec,
+        "analysis = \"both\"\n[baseline]\npreset = \"paper-bench\"\n[baseline.sim]\nt_end = 0.5\n[[axis]]\nparam = \"control.law\"\nvalues = [\"passive\", \"skyhook\"]\n[[axis]]\nparam = \"control.c_sky\"\nvalues = [1000.0, 4000.0]\n",
+    )
+    .expect("spec");
+    let out = d.join("s.csv");
+    let o = hvrs(&["sweep", s(&spec), "--out", s(&out), "--quiet"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&out).expect("csv");
+    let mut lines = text.lines().skip(1);
+    let head: Vec<&str> = lines.next().expect("header").split(',').collect();
+    let col = |name: &str| head.iter().position(|h| *h == name).expect(name);
+    let (law, status, stat) = (col("control.law"), col("status"), col("stat_rms_body_acc"));
+    let mut seen = 0;
+    for line in lines {
+        let f: Vec<&str> = line.split(',').collect();
+        assert_eq!(f[status], "ok", "{line}");
+        // The skyhook's damping switches: no linear system, so no stationary RMS (it had been
+        // the passive setting's, the same for every c_sky).
+        assert_eq!(f[stat].is_empty(), f[law] == "skyhook", "{line}");
+        seen += 1;
+    }
+    assert_eq!(seen, 4);
+}
+
 /// A spec with word axes, an infinite stop, refused configurations (RK4 beyond its limit,
 /// with a comma in the reason) and both analyses.
 const MIXED: &str = "analysis = \"both\"\n[baseline]\npreset = \"paper-bench\"\n[baseline.sim]\nt_end = 1.0\n[reference]\nkind = \"traditional\"\n[[axis]]\nparam = \"sim.method\"\nvalues = [\"exact\", \"rk4\"]\n[[axis]]\nparam = \"sim.dt\"\nvalues = [0.001, 0.05]\n[[axis]]\nparam = \"l_h\"\nvalues = [\"inf\", 0.008]\n[[axis]]\nparam = \"control.law\"\nvalues = [\"passive\", \"skyhook\"]\n";

@@ -4,6 +4,7 @@
 
 use hvrs_integrator::metrics::{STAT, TIME};
 use hvrs_integrator::{Metric, Metrics, METRICS};
+use hvrs_model::config::ControlLaw;
 use hvrs_model::fmt::num;
 use hvrs_model::{Param, RawConfig};
 use serde::{Deserialize, Serialize};
@@ -433,6 +434,10 @@ impl Problem {
     /// The configurations at every variable's bounds must be valid: a bound outside a
     /// parameter's range is refused now, naming it, rather than as rows of failures.
     fn check_bounds(&self) -> Result<(), SweepError> {
+        let stat = self.screen == Screen::Stationary
+            || self.analysis == Analysis::Stationary
+            || self.objectives.iter().any(|g| g.quantity.stat)
+            || self.constraints.iter().any(|c| c.quantity.stat);
         for (i, v) in self.variables.iter().enumerate() {
             for (end, u) in [("min", 0.0), ("max", 1.0)] {
                 let value = v.value(u);
@@ -443,16 +448,38 @@ impl Problem {
                     vec![(v.name.clone(), vec![value.clone()])],
                     Analysis::Time,
                 )?;
-                if let Err(e) = pts.config_at(0) {
-                    let field = if matches!(v.kind, VarKind::Choice(_)) {
+                let field = || {
+                    if matches!(v.kind, VarKind::Choice(_)) {
                         format!("variable[{i}].values")
                     } else {
                         format!("variable[{i}].{end}")
-                    };
-                    return Err(SweepError::spec(
-                        field,
-                        format!("{} = {value}: {e}", v.name),
-                    ));
+                    }
+                };
+                match pts.config_at(0) {
+                    Err(e) => {
+                        return Err(SweepError::spec(
+                            field(),
+                            format!("{} = {value}: {e}", v.name),
+                        ))
+                    }
+                    // A semi-active damper switches: it has no stationary RMS to rank or
+                    // screen by (every candidate would tie).
+                    Ok(cfg) if stat && cfg.control.law != ControlLaw::Passive => {
+                        // The law is this variable's, or the baseline's.
+                        let field = if v.name.ends_with("law") {
+                            field()
+                        } else {
+                            "baseline.control.law".into()
+                        };
+                        return Err(SweepError::spec(
+                            field,
+                            format!(
+                                "= {}: a semi-active law has no exact stationary RMS, which screen = \"stationary\" and stat_* objectives or constraints need; use time-domain ones",
+                                cfg.control.law.word()
+                            ),
+                        ));
+                    }
+                    Ok(_) => {}
                 }
             }
         }
