@@ -182,6 +182,10 @@ const TABLE: &[(&str, &str)] = &[
         "optimize --threads 4097 --out {D}/o.csv",
         "--threads = 4097",
     ),
+    (
+        "optimize {D}/sky_screen.toml --out {D}/o.csv",
+        "baseline.control.law = skyhook: a semi-active law has no exact stationary RMS",
+    ),
     ("bench --threads 5000", "--threads = 5000"),
     ("sweep --out {D}/o.txt", "use .csv or .parquet"),
     ("merge {D}/y.pareto.csv --out {D}/y.csv", "its Pareto front"),
