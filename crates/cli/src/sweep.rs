@@ -161,7 +161,7 @@ pub fn run(args: &SweepArgs) -> Result<(), CliError> {
         hvrs_integrator::kernel::instruction_set(),
         args.out.display()
     );
-    hvrs_sweep::sink::check_target_and_front(&args.out, &opts.reads)?;
+    hvrs_sweep::sink::check_front(&args.out, &opts.reads)?;
     let mut progress = progress_printer(args.quiet, banner);
     let report = run_to_file(&sweep, &args.out, &opts, &pool, &cancel, &mut progress)?;
     let mut out = std::io::stdout().lock();
@@ -295,7 +295,7 @@ fn objective_values(m: &hvrs_integrator::Metrics, objectives: &[Objective]) -> S
 
 /// Runs `hvrs merge`.
 pub fn merge(args: &MergeArgs) -> Result<(), CliError> {
-    hvrs_sweep::sink::check_target_and_front(&args.out, &args.inputs)?;
+    hvrs_sweep::sink::check_front(&args.out, &args.inputs)?;
     let n = hvrs_sweep::merge::merge(&args.inputs, &args.out)?;
     let mut out = std::io::stdout().lock();
     let _ = writeln!(

@@ -119,10 +119,10 @@ pub fn check_target(out: &Path, reads: &[PathBuf]) -> Result<(), SweepError> {
     }
 }
 
-/// [`check_target`] for a sweep table and the Pareto front written beside it
-/// ([`crate::summary::pareto_path`], through its own working file).
-pub fn check_target_and_front(out: &Path, reads: &[PathBuf]) -> Result<(), SweepError> {
-    check_target(out, reads)?;
+/// Refuses a sweep table `out` whose Pareto front ([`crate::summary::pareto_path`], written
+/// through its own working file) would replace a file the command reads; the table itself is
+/// [`check_target`]'s.
+pub fn check_front(out: &Path, reads: &[PathBuf]) -> Result<(), SweepError> {
     let front = crate::summary::pareto_path(out);
     match overwritten(&[front.clone(), partial_path(&front)], reads) {
         Some(r) => Err(SweepError::table(
