@@ -466,7 +466,7 @@ impl Problem {
                     // screen by (every candidate would tie).
                     Ok(cfg) if stat && cfg.control.law != ControlLaw::Passive => {
                         // The law is this variable's, or the baseline's.
-                        let field = if v.name.ends_with("law") {
+                        let field = if RawConfig::resolve_key(&v.name).ok() == Some(Param::Law) {
                             field()
                         } else {
                             "baseline.control.law".into()
