@@ -127,12 +127,12 @@ pub fn run(args: &FreqArgs) -> Result<(), CliError> {
     if let Some(out) = &args.out {
         check_output(out, &args.cfg.reads(&cfg), &["csv"])?;
     }
-    let (lim, p) = stroke_limited(&cfg, &f, args.l_s);
+    let (lim, p) = stroke_limited(&cfg, &f, args.l_s)?;
     let lim = finite(lim, "stroke-limited HVRS")?;
-    let free = finite(response(&cfg, &f), "free HVRS")?;
+    let free = finite(response(&cfg, &f)?, "free HVRS")?;
     let mut trad_cfg = cfg.clone();
     trad_cfg.kind = Kind::Traditional;
-    let trad = finite(response(&trad_cfg, &f), "traditional layout")?;
+    let trad = finite(response(&trad_cfg, &f)?, "traditional layout")?;
     print_summary(&cfg, &trad, &free, &lim, &f);
     if let Some(out) = &args.out {
         let mut head = vec!["freq_hz".to_string()];
@@ -230,15 +230,19 @@ fn run_sweep(args: &FreqArgs, spec: &str, f: &[f64]) -> Result<(), CliError> {
     head.extend(CHANNELS.iter().map(|c| c.0.to_string()));
     head.push("p_h".into());
     let mut t = Table::create(&out, &head)?;
-    let mut skipped = 0;
+    // Configurations left out: invalid, semi-active (no linear system), singular.
+    let mut skipped = [0u64; 3];
     for i in 0..sweep.count {
         let Ok(cfg) = sweep.config_at(i) else {
-            skipped += 1;
+            skipped[0] += 1;
             continue;
         };
-        let (r, p) = stroke_limited(&cfg, f, args.l_s);
+        let Ok((r, p)) = stroke_limited(&cfg, f, args.l_s) else {
+            skipped[1] += 1;
+            continue;
+        };
         if r.first_non_finite().is_some() {
-            skipped += 1;
+            skipped[2] += 1;
             continue;
         }
         for k in 0..f.len() {
@@ -249,15 +253,21 @@ fn run_sweep(args: &FreqArgs, spec: &str, f: &[f64]) -> Result<(), CliError> {
         }
     }
     t.commit()?;
+    let left_out: Vec<String> = skipped
+        .iter()
+        .zip(["invalid", "semi-active (no linear system)", "singular"])
+        .filter(|(n, _)| **n > 0)
+        .map(|(n, why)| format!("{n} {why}"))
+        .collect();
     let _ = writeln!(
         std::io::stdout(),
         "frequency responses of {} configurations -> {}{}",
-        sweep.count - skipped,
+        sweep.count - skipped.iter().sum::<u64>(),
         out.display(),
-        if skipped > 0 {
-            format!(" ({skipped} invalid or singular configurations left out)")
-        } else {
+        if left_out.is_empty() {
             String::new()
+        } else {
+            format!(" (left out: {})", left_out.join(", "))
         }
     );
     Ok(())

@@ -114,8 +114,8 @@ fn fig4(r: &mut Report, f: &[f64]) -> Result<(), CliError> {
     let t0 = response(
         &cfg("paper-ratios", &[("kind", "traditional"), ("m_r", "0")])?,
         f,
-    );
-    let t1 = response(&cfg("paper-ratios", &[("kind", "traditional")])?, f);
+    )?;
+    let t1 = response(&cfg("paper-ratios", &[("kind", "traditional")])?, f)?;
     let f1 = peaks(f, t0.channel("body_acc").unwrap_or(&[]))
         .first()
         .map_or(1.0, |p| p.0);
@@ -143,8 +143,8 @@ fn fig4(r: &mut Report, f: &[f64]) -> Result<(), CliError> {
 
 /// Figs. 6 and 7: traditional against the stroke-limited HVRS (P(H) weighted).
 fn fig6_7(r: &mut Report, f: &[f64]) -> Result<(), CliError> {
-    let trad = response(&cfg("paper-ratios", &[("kind", "traditional")])?, f);
-    let hv = stroke_limited(&cfg("paper-ratios", &[])?, f, 0.1).0;
+    let trad = response(&cfg("paper-ratios", &[("kind", "traditional")])?, f)?;
+    let hv = stroke_limited(&cfg("paper-ratios", &[])?, f, 0.1)?.0;
     for (ch, unit, name) in PANELS {
         let x = crossings(
             f,

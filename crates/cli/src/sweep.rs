@@ -175,7 +175,14 @@ pub fn run(args: &SweepArgs) -> Result<(), CliError> {
         );
         return Ok(());
     }
-    if opts.resume && (report.reused > 0 || report.dropped.is_some()) {
+    if opts.resume && report.reused == 0 && report.dropped.is_none() {
+        // A run started with --resume where nothing was interrupted: said, not silent.
+        let _ = writeln!(
+            out,
+            "resumed: no rows of an earlier run to reuse (no {} with rows), computed from the start",
+            hvrs_sweep::sink::partial_path(&args.out).display()
+        );
+    } else if opts.resume {
         let _ = writeln!(
             out,
             "resumed: {} rows of the earlier run reused{}",

@@ -11,6 +11,10 @@ use nalgebra::Complex;
 use serde::Serialize;
 
 use crate::complex_lu::{CLanes, ComplexLu};
+use crate::error::SimError;
+
+/// What a semi-active configuration is refused for ([`Config::check_linear`]).
+const ANALYSIS: &str = "the frequency response";
 
 /// Frequencies solved side by side by [`FreeSystem`]'s amplitudes.
 const FREQ_LANES: usize = 8;
@@ -217,8 +221,10 @@ fn amplitudes_lanes(
     out
 }
 
-/// Responses of the free (unlimited, passive) linear system of a configuration.
-pub fn response(cfg: &Config, freq: &[f64]) -> Response {
+/// Responses of the free (unlimited, passive) linear system of a configuration; a semi-active
+/// law is refused (it switches the damping, so there is no such linear system).
+pub fn response(cfg: &Config, freq: &[f64]) -> Result<Response, SimError> {
+    cfg.check_linear(ANALYSIS)?;
     let sys = FreeSystem::new(cfg);
     let (g_j, k_u, c_u, m_r, alpha, hvrs) =
         (sys.g_j, sys.k_u, sys.c_u, sys.m_r, sys.alpha, sys.hvrs);
@@ -244,17 +250,18 @@ pub fn response(cfg: &Config, freq: &[f64]) -> Response {
             m.push(v.norm());
         }
     }
-    Response {
+    Ok(Response {
         freq: freq.to_vec(),
         mag,
-    }
+    })
 }
 
 /// The stroke-limited |z̈_s/ż_r| (1/s) alone, with the bits of [`stroke_limited`]'s
 /// `body_acc` channel, for sweep rows: only the three channels it needs are computed, and
 /// the traditional layout's (the same for every HVRS design of one vehicle) is kept per
-/// thread for the next row.
-pub fn stroke_limited_body_acc(cfg: &Config, freq: &[f64], l_s: f64) -> Vec<f64> {
+/// thread for the next row. A semi-active law is refused, as by [`response`].
+pub fn stroke_limited_body_acc(cfg: &Config, freq: &[f64], l_s: f64) -> Result<Vec<f64>, SimError> {
+    cfg.check_linear(ANALYSIS)?;
     let free = FreeSystem::new(cfg);
     let limited = cfg.kind == Kind::Hvrs && cfg.hvrs.l_h.is_finite();
     let point = free.body_acc_and(
@@ -265,12 +272,12 @@ pub fn stroke_limited_body_acc(cfg: &Config, freq: &[f64], l_s: f64) -> Vec<f64>
         },
     );
     if !limited {
-        return point.iter().map(|p| p.0).collect();
+        return Ok(point.iter().map(|p| p.0).collect());
     }
     let mut trad_cfg = cfg.clone();
     trad_cfg.kind = Kind::Traditional;
     let trad = FreeSystem::new(&trad_cfg);
-    TRADITIONAL.with_borrow_mut(|last| {
+    Ok(TRADITIONAL.with_borrow_mut(|last| {
         let fresh = last
             .as_ref()
             .is_none_or(|(sys, f, _, _)| *sys != trad || f.as_slice() != freq);
@@ -294,7 +301,7 @@ pub fn stroke_limited_body_acc(cfg: &Config, freq: &[f64], l_s: f64) -> Vec<f64>
             .zip(t_acc)
             .map(|(&(h, _, s), &t)| weighted(h, t, p_h(s, m_h)))
             .collect()
-    })
+    }))
 }
 
 /// P(H), the probability that the HVRS works (SPEC §5, Eqs. 17–24): min(1, M_h/S_h), for
@@ -323,15 +330,20 @@ thread_local! {
 
 /// Stroke-limited HVRS responses (Eqs. 17–24) with suspension stroke `l_s` (m): the HVRS works
 /// with probability P(H) = min(1, M_h/S_h); the rest of the time the traditional layout acts.
-/// Returns the weighted response and P(H) per frequency.
-pub fn stroke_limited(cfg: &Config, freq: &[f64], l_s: f64) -> (Response, Vec<f64>) {
-    let free = response(cfg, freq);
+/// Returns the weighted response and P(H) per frequency; a semi-active law is refused, as by
+/// [`response`].
+pub fn stroke_limited(
+    cfg: &Config,
+    freq: &[f64],
+    l_s: f64,
+) -> Result<(Response, Vec<f64>), SimError> {
+    let free = response(cfg, freq)?;
     if cfg.kind != Kind::Hvrs || cfg.hvrs.l_h.is_infinite() {
-        return (free, vec![1.0; freq.len()]);
+        return Ok((free, vec![1.0; freq.len()]));
     }
     let mut trad_cfg = cfg.clone();
     trad_cfg.kind = Kind::Traditional;
-    let trad = response(&trad_cfg, freq);
+    let trad = response(&trad_cfg, freq)?;
     let at = |name: &str| CHANNELS.iter().position(|(n, _)| *n == name).unwrap_or(0);
     let m_peak = trad.mag[at("suspension_deflection")]
         .iter()
@@ -361,13 +373,13 @@ pub fn stroke_limited(cfg: &Config, freq: &[f64], l_s: f64) -> (Response, Vec<f6
                 .collect()
         })
         .collect();
-    (
+    Ok((
         Response {
             freq: freq.to_vec(),
             mag,
         },
         p,
-    )
+    ))
 }
 
 /// Local maxima of a magnitude curve: (frequency, value), in frequency order.

@@ -492,15 +492,7 @@ pub fn output_rms(p: &Cov, row: &Row9, var_w: f64) -> f64 {
 pub fn stationary_rms(cfg: &Config) -> Result<Metrics, SimError> {
     // A semi-active law switches the damping with the state: the system is not linear, and
     // the passive setting's RMS would be reported for every c_sky alike.
-    if cfg.control.law != hvrs_model::config::ControlLaw::Passive {
-        return Err(SimError::Model(hvrs_model::ModelError::Conflict {
-            field: "control.law".into(),
-            message: format!(
-                "'{}' switches the damping with the state: the exact stationary RMS needs the passive law (time-domain metrics only)",
-                cfg.control.law.word()
-            ),
-        }));
-    }
+    cfg.check_linear("the exact stationary RMS")?;
     let q = match cfg.road {
         RoadSpec::IsoFiltered { .. } => cfg.road.intensity(),
         _ => {

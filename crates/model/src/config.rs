@@ -492,6 +492,22 @@ impl Config {
         })
     }
 
+    /// Refuses a semi-active law for `analysis`, an analysis of the linear system ("the exact
+    /// stationary RMS", "the frequency response"): the law switches the damping with the state,
+    /// so the passive setting's numbers would describe no switched design.
+    pub fn check_linear(&self, analysis: &str) -> Result<(), ModelError> {
+        if self.control.law == ControlLaw::Passive {
+            return Ok(());
+        }
+        Err(ModelError::Conflict {
+            field: "control.law".into(),
+            message: format!(
+                "'{}' switches the damping with the state: {analysis} needs the passive law (time-domain metrics only)",
+                self.control.law.word()
+            ),
+        })
+    }
+
     /// Parses and validates TOML text.
     pub fn from_toml(text: &str) -> Result<Config, ModelError> {
         Config::from_raw(&RawConfig::from_toml(text)?)

@@ -253,13 +253,15 @@ fn freq_response<'py>(
         )));
     }
     let (_, cfg) = config(preset, toml, overrides)?;
-    let (r, p) = py.detach(|| {
-        if stroke_limited {
-            freq::stroke_limited(&cfg, &freqs, l_s)
-        } else {
-            (freq::response(&cfg, &freqs), vec![1.0; freqs.len()])
-        }
-    });
+    let (r, p) = py
+        .detach(|| {
+            if stroke_limited {
+                freq::stroke_limited(&cfg, &freqs, l_s)
+            } else {
+                freq::response(&cfg, &freqs).map(|r| (r, vec![1.0; freqs.len()]))
+            }
+        })
+        .map_err(|e| errors::sim(&e))?;
     if let Some(f) = r.first_non_finite() {
         return Err(errors::RunError::new_err(format!(
             "the response at {} Hz is not finite (the system is singular there)",

@@ -60,19 +60,21 @@ pub fn grid() -> Vec<f64> {
     log_grid(0.2, 40.0, 400)
 }
 
-/// |z̈_s/ż_r| (1/s) of a configuration on [`grid`].
-pub fn body_acc(cfg: &Config, f: &[f64]) -> Vec<f64> {
-    stroke_limited_body_acc(cfg, f, SUSPENSION_STROKE)
+/// |z̈_s/ż_r| (1/s) of a configuration on [`grid`]; none for a semi-active law, which has no
+/// linear system to respond (its passive setting's curve would describe another damper).
+pub fn body_acc(cfg: &Config, f: &[f64]) -> Option<Vec<f64>> {
+    stroke_limited_body_acc(cfg, f, SUSPENSION_STROKE).ok()
 }
 
-/// The summary of one response against the reference's.
-pub fn summary(f: &[f64], mag: &[f64], reference: &[f64]) -> [f64; 7] {
+/// The summary of one response, with its crossings of the reference's when there is one.
+pub fn summary(f: &[f64], mag: &[f64], reference: Option<&[f64]>) -> [f64; 7] {
     let mut out = [f64::NAN; 7];
     for (k, (fk, pk)) in peaks(f, mag).into_iter().take(2).enumerate() {
         out[2 * k] = fk;
         out[2 * k + 1] = pk;
     }
-    for (k, c) in crossings(f, mag, reference).into_iter().take(3).enumerate() {
+    let crossed = reference.map(|r| crossings(f, mag, r)).unwrap_or_default();
+    for (k, c) in crossed.into_iter().take(3).enumerate() {
         out[4 + k] = c;
     }
     out

@@ -137,8 +137,9 @@ pub fn compute_rows_into(
 ) {
     let time = matches!(sweep.analysis, Analysis::Time | Analysis::Both);
     let grid = crate::freqsum::grid();
+    // A semi-active reference has no response to cross: its rows' crossings stay empty.
     let reference_acc = match (sweep.frequencies, Config::from_raw(&sweep.reference)) {
-        (true, Ok(r)) => Some(crate::freqsum::body_acc(&r, &grid)),
+        (true, Ok(r)) => crate::freqsum::body_acc(&r, &grid),
         _ => None,
     };
     let mut batches = Batches::default();
@@ -190,12 +191,11 @@ fn analyse(
             return (row, None);
         }
     };
-    if let Some(r) = reference_acc {
-        row.freq = Some(crate::freqsum::summary(
-            grid,
-            &crate::freqsum::body_acc(&cfg, grid),
-            r,
-        ));
+    if sweep.frequencies {
+        // A semi-active row has no frequency summary: its cells stay empty, as its stationary
+        // ones do.
+        row.freq = crate::freqsum::body_acc(&cfg, grid)
+            .map(|acc| crate::freqsum::summary(grid, &acc, reference_acc));
     }
     if stat {
         match stationary_rms(&cfg) {

@@ -266,6 +266,15 @@ fn damaged_partials_and_shards_are_refused_or_repaired() {
     let whole = d.join("whole.csv");
     assert!(sweep(&whole, &[]).status.success());
     let text = std::fs::read_to_string(&whole).expect("whole");
+    // --resume with nothing to resume computes everything, and says so.
+    let fresh = d.join("fresh.csv");
+    let o = sweep(&fresh, &["--resume"]);
+    let said = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success() && said.contains("no rows of an earlier run to reuse"),
+        "{said}"
+    );
+    assert_eq!(std::fs::read_to_string(&fresh).expect("fresh"), text);
     let lines: Vec<&str> = text.lines().collect();
     let head = format!("{}\n{}\n", lines[0], lines[1]);
     let partial_of = |n: usize, tail: &str| {

@@ -210,6 +210,10 @@ const TABLE: &[(&str, &str)] = &[
     ("freq --f-min 0", "--f-min = 0"),
     ("freq --points 1", "--points = 1"),
     (
+        "freq --preset paper-bench-skyhook",
+        "control.law: 'skyhook' switches the damping with the state: the frequency response needs the passive law",
+    ),
+    (
         "freq --sweep {D}/many.toml --points 1000000 --out {D}/f.csv",
         "= 200000000 rows is out of range",
     ),
@@ -279,6 +283,10 @@ const PY_TABLE: &[(&str, &str)] = &[
         "RAYON_NUM_THREADS = '100000'",
     ),
     ("hvrs.freq_response(freqs=[0.0])", "every frequency"),
+    (
+        "hvrs.freq_response('paper-bench-skyhook', [1.0])",
+        "control.law: 'skyhook' switches the damping",
+    ),
     ("hvrs.stationary_rms(road__kind='sine', road__amplitude=0.01, road__frequency=1.0)", "needs the iso-filtered road"),
 ];
 

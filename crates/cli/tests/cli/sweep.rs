@@ -431,7 +431,7 @@ fn the_same_spec_gives_the_same_bytes_with_one_and_two_threads() {
 }
 
 #[test]
-fn a_semi_active_row_has_no_stationary_numbers_and_a_passive_one_has_them() {
+fn a_semi_active_row_has_no_stationary_or_frequency_numbers_and_a_passive_one_has_them() {
     let d = tmpdir("semi_stat");
     let spec = d.join("s.toml");
     std::fs::write(
@@ -447,6 +447,7 @@ fn a_semi_active_row_has_no_stationary_numbers_and_a_passive_one_has_them() {
     let head: Vec<&str> = lines.next().expect("header").split(',').collect();
     let col = |name: &str| head.iter().position(|h| *h == name).expect(name);
     let (law, status, stat) = (col("control.law"), col("status"), col("stat_rms_body_acc"));
+    let (f1, peak1) = (col("f1_body_acc_hz"), col("peak1_body_acc"));
     let mut seen = 0;
     for line in lines {
         let f: Vec<&str> = line.split(',').collect();
@@ -454,9 +455,32 @@ fn a_semi_active_row_has_no_stationary_numbers_and_a_passive_one_has_them() {
         // The skyhook's damping switches: no linear system, so no stationary RMS (it had been
         // the passive setting's, the same for every c_sky).
         assert_eq!(f[stat].is_empty(), f[law] == "skyhook", "{line}");
+        // Nor a frequency response: its main frequency had been the passive setting's too.
+        for c in [f1, peak1] {
+            assert_eq!(f[c].is_empty(), f[law] == "skyhook", "{line}");
+        }
         seen += 1;
     }
     assert_eq!(seen, 4);
+    // `hvrs freq --sweep` leaves the semi-active configurations out, and says so.
+    let fr = d.join("f.csv");
+    let o = hvrs(&[
+        "freq",
+        "--sweep",
+        s(&spec),
+        "--points",
+        "20",
+        "--out",
+        s(&fr),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let said = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        said.contains("of 2 configurations") && said.contains("left out: 2 semi-active"),
+        "{said}"
+    );
+    let text = std::fs::read_to_string(&fr).expect("csv");
+    assert_eq!(text.lines().count(), 1 + 2 * 20, "{text}");
 }
 
 /// A spec with word axes, an infinite stop, refused configurations (RK4 beyond its limit,

@@ -46,7 +46,7 @@ fn frequency_response_integrates_to_the_lyapunov_variance() {
         let c = cfg(preset, &[("l_h", "inf")]);
         let (a, b) = c.road.filter();
         let f = log_grid(1e-3, 2e3, 40_000);
-        let r = response(&c, &f);
+        let r = response(&c, &f).expect("passive");
         let sd = r.channel("suspension_deflection").expect("channel");
         // Unit two-sided intensity: one-sided PSD of b·w is 2 b²; the filter passes ω²/(ω²+a²).
         let mut var = 0.0;
@@ -75,16 +75,18 @@ fn stroke_limited_response_weights_between_hvrs_and_traditional() {
     use hvrs_integrator::freq::{crossings, log_grid, peaks, response, stroke_limited};
     let f = log_grid(0.1, 100.0, 2000);
     let h = cfg("paper-bench", &[]);
-    let (lim, p) = stroke_limited(&h, &f, 0.1);
-    let free = response(&h, &f);
-    let t = response(&cfg("paper-bench-traditional", &[]), &f);
+    let (lim, p) = stroke_limited(&h, &f, 0.1).expect("passive");
+    let free = response(&h, &f).expect("passive");
+    let t = response(&cfg("paper-bench-traditional", &[]), &f).expect("passive");
     assert!(p.iter().all(|&x| (0.0..=1.0).contains(&x)) && p.iter().any(|&x| x < 1.0));
     let acc = |r: &hvrs_integrator::freq::Response| r.channel("body_acc").expect("ch").to_vec();
     for i in 0..f.len() {
         let (lo, hi) = (acc(&free)[i].min(acc(&t)[i]), acc(&free)[i].max(acc(&t)[i]));
         assert!(acc(&lim)[i] >= lo * (1.0 - 1e-12) && acc(&lim)[i] <= hi * (1.0 + 1e-12));
     }
-    let unlimited = stroke_limited(&cfg("paper-bench", &[("l_h", "inf")]), &f, 0.1).0;
+    let unlimited = stroke_limited(&cfg("paper-bench", &[("l_h", "inf")]), &f, 0.1)
+        .expect("passive")
+        .0;
     assert_eq!(unlimited, free);
     // The traditional body-acceleration response peaks at its two main frequencies.
     let pk = peaks(&f, &acc(&t));
@@ -100,7 +102,7 @@ fn the_sweep_rows_body_acceleration_is_the_stroke_limited_channel_bit_for_bit() 
     use hvrs_integrator::freq::{log_grid, stroke_limited, stroke_limited_body_acc};
     let f = log_grid(0.2, 40.0, 400);
     let channel = |c: &hvrs_model::Config| {
-        let (r, _) = stroke_limited(c, &f, 0.1);
+        let (r, _) = stroke_limited(c, &f, 0.1).expect("passive");
         r.channel("body_acc").expect("ch").to_vec()
     };
     // Rows of one vehicle share the traditional response kept per thread; a new vehicle, a
@@ -115,7 +117,7 @@ fn the_sweep_rows_body_acceleration_is_the_stroke_limited_channel_bit_for_bit() 
         cfg("paper-bench", &[]),
     ];
     for c in &cases {
-        let got = stroke_limited_body_acc(c, &f, 0.1);
+        let got = stroke_limited_body_acc(c, &f, 0.1).expect("passive");
         let want = channel(c);
         assert!(
             got.iter()
@@ -128,9 +130,39 @@ fn the_sweep_rows_body_acceleration_is_the_stroke_limited_channel_bit_for_bit() 
     // Another grid after the cache was filled on this one.
     let g = log_grid(0.5, 20.0, 50);
     let c = &cases[2];
-    let (r, _) = stroke_limited(c, &g, 0.1);
+    let (r, _) = stroke_limited(c, &g, 0.1).expect("passive");
     assert_eq!(
-        stroke_limited_body_acc(c, &g, 0.1),
+        stroke_limited_body_acc(c, &g, 0.1).expect("passive"),
         r.channel("body_acc").expect("ch")
     );
+}
+
+#[test]
+fn a_semi_active_law_has_no_frequency_response() {
+    use hvrs_integrator::freq::{log_grid, response, stroke_limited, stroke_limited_body_acc};
+    let f = log_grid(0.2, 40.0, 40);
+    for law in ["skyhook", "groundhook", "hybrid"] {
+        // The passive setting's linear system describes another damper: refused by name, with
+        // and without a stroke limit, in every entry point.
+        for l_h in ["0.01", "inf"] {
+            let c = cfg("paper-bench", &[("control.law", law), ("l_h", l_h)]);
+            let messages = [
+                response(&c, &f).err(),
+                stroke_limited(&c, &f, 0.1).err(),
+                stroke_limited_body_acc(&c, &f, 0.1).err(),
+            ];
+            for m in messages {
+                let m = m.map(|e| e.to_string()).unwrap_or_default();
+                assert!(
+                    m.contains("control.law")
+                        && m.contains(law)
+                        && m.contains("frequency response"),
+                    "{law}, l_h = {l_h}: {m:?}"
+                );
+            }
+        }
+    }
+    // The passive law still has one.
+    let passive = cfg("paper-bench", &[("control.law", "passive")]);
+    assert!(response(&passive, &f).is_ok());
 }
