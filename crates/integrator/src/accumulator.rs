@@ -297,6 +297,9 @@ pub struct RunInfo {
     pub comfort: bool,
     /// Transient roads: (the first obstacle's time, the first counted sample's time), s.
     pub settle: Option<(f64, f64)>,
+    /// Start of the first counted step, s (the warm-up's end): events of earlier steps are left
+    /// out of the metrics, as their samples are.
+    pub counted_from: f64,
 }
 
 impl RunInfo {
@@ -313,6 +316,7 @@ impl RunInfo {
                 .road
                 .obstacle_time()
                 .map(|t| (t, cfg.sim.warmup_steps as f64 * dt)),
+            counted_from: cfg.sim.warmup_steps as f64 * dt,
         }
     }
 
@@ -342,9 +346,12 @@ pub struct Accumulator {
     pub(crate) duty: f64,
     pub(crate) duty2: f64,
     pub(crate) c_s: f64,
+    /// Impacts after the warm-up: count, Σ|impulse| (N·s), kinetic energy lost (J).
     pub(crate) impacts: u64,
     pub(crate) impulse: f64,
     pub(crate) impact_energy: f64,
+    /// Kinetic energy lost in every impact of the run, warm-up included (the audit's), J.
+    pub(crate) impact_loss_all: f64,
     /// Stored energy left at regime switches (the audit's contact loss), J.
     pub(crate) switch_energy: f64,
     pub(crate) switches: u64,
@@ -379,6 +386,7 @@ impl Accumulator {
             impacts: 0,
             impulse: 0.0,
             impact_energy: 0.0,
+            impact_loss_all: 0.0,
             switch_energy: 0.0,
             switches: 0,
             liftoffs: 0,
@@ -438,26 +446,33 @@ impl Accumulator {
         }
     }
 
-    /// A regime change at time t (s): counts lift-offs and bump hits and times flights.
-    pub(crate) fn add_switch(&mut self, from: Mode, to: Mode, t: f64) {
+    /// A regime change at time t (s) in a step that is `counted` (past the warm-up): counts
+    /// lift-offs and bump hits there, and times flights from the warm-up's end on.
+    pub(crate) fn add_switch(&mut self, from: Mode, to: Mode, t: f64, counted: bool) {
         if to.airborne() && !from.airborne() {
-            self.liftoffs += 1;
+            self.liftoffs += counted as u64;
             self.flight_start = Some(t);
         }
         if from.airborne() && !to.airborne() {
-            if let Some(t0) = self.flight_start.take() {
-                self.longest_flight = self.longest_flight.max(t - t0);
+            if let (Some(t0), true) = (self.flight_start.take(), counted) {
+                self.add_flight(t0, t);
             }
         }
         if to.bump_side() != 0.0 && from.bump_side() == 0.0 {
-            self.bump_hits += 1;
+            self.bump_hits += counted as u64;
         }
+    }
+
+    /// A flight from t0 to t (s), its part after the warm-up counted.
+    fn add_flight(&mut self, t0: f64, t: f64) {
+        let from = t0.max(self.info.counted_from);
+        self.longest_flight = self.longest_flight.max(t - from);
     }
 
     /// The run ends at t (s): a flight still going counts to here.
     pub(crate) fn end(&mut self, t: f64) {
         if let Some(t0) = self.flight_start.take() {
-            self.longest_flight = self.longest_flight.max(t - t0);
+            self.add_flight(t0, t);
         }
     }
 

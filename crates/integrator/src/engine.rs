@@ -229,7 +229,7 @@ impl Engine {
         let mut audit = sim.energy_audit.then(EnergyAudit::default);
         let lower = self.plant().damper_lower_end();
         let lower_v = 3 + lower;
-        let mut clock = ControlClock::new(self.modes.controller.period_steps());
+        let mut clock = ControlClock::new(self.modes.controller.period_steps(), sim.warmup_steps);
         // Duty levels of a semi-active run without stops, taken out of the cache for the loop
         // (put back at the end; a failed run only loses the cache).
         let mut levels = self.take_levels();
@@ -373,7 +373,7 @@ impl Engine {
         let sim = self.cfg.sim;
         if let Some(a) = audit.as_mut() {
             a.stored_change = self.modes.stored(&x, mode, slot) - stored0;
-            a.impact_loss = acc.impact_energy;
+            a.impact_loss = acc.impact_loss_all;
             a.contact_loss = acc.switch_energy;
             a.residual =
                 a.road_work - a.stored_change - a.dissipated - a.impact_loss - a.contact_loss;

@@ -71,7 +71,10 @@ fn switch(
     at: At,
     acc: &mut Accumulator,
 ) {
-    acc.add_switch(from, ev.next, at.t + at.tau);
+    // Events of a warm-up step are left out of the metrics, as its samples are (`at.t` is
+    // the step's start, n·dt, and so is `counted_from`).
+    let counted = at.t >= acc.info.counted_from;
+    acc.add_switch(from, ev.next, at.t + at.tau, counted);
     if modes.audit() {
         // A regime whose stored energy differs where it is entered (the tyre leaving or
         // meeting the road with δ ≠ 0: ½ k_u δ²) exchanges that energy at the switch.
@@ -88,9 +91,12 @@ fn switch(
         x[VS] = v2[0];
         x[VH] = v2[1];
         x[VU] = v2[2];
-        acc.impacts += 1;
-        acc.impulse += p.abs();
-        acc.impact_energy += loss;
+        acc.impact_loss_all += loss;
+        if counted {
+            acc.impacts += 1;
+            acc.impulse += p.abs();
+            acc.impact_energy += loss;
+        }
     }
     modes.plant.snap(x, ev.next);
     if let Some(wk) = acc.wk.as_deref_mut() {

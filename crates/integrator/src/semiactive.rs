@@ -61,7 +61,7 @@ impl Run {
         Run {
             x,
             slot: 0,
-            clock: ControlClock::new(engine.controller().period_steps()),
+            clock: ControlClock::new(engine.controller().period_steps(), sim.warmup_steps),
             warmup: sim.warmup_steps,
             lower: engine.plant().damper_lower_end(),
             has_node: engine.plant().has_node(),

@@ -18,20 +18,26 @@ pub(crate) fn shared_input(w: &[f64], n: u64) -> f64 {
 pub(crate) struct ControlClock {
     until: u64,
     period: u64,
+    /// The first step whose duty change is counted: the warm-up's end, and never step 0 (the
+    /// first decision is no switch).
+    counted_from: u64,
 }
 
 impl ControlClock {
-    /// A clock that decides at step 0 and then every `period_steps` steps.
-    pub(crate) fn new(period_steps: u32) -> Self {
+    /// A clock that decides at step 0 and then every `period_steps` steps, counting duty
+    /// changes from step `warmup_steps` on (as the samples are counted).
+    pub(crate) fn new(period_steps: u32, warmup_steps: u64) -> Self {
         ControlClock {
             until: 0,
             period: period_steps.max(1) as u64,
+            counted_from: warmup_steps.max(1),
         }
     }
 
     /// The duty slot in force at step n: at each period start the controller's level for the
     /// sprung-mass and damper-lower-end velocities (m/s), counted in `switches` when it
-    /// changes after the first step; otherwise `slot` as it was.
+    /// changes at a counted step (past the warm-up, after the first); otherwise `slot` as it
+    /// was.
     #[inline(always)]
     pub(crate) fn slot(
         &mut self,
@@ -47,7 +53,7 @@ impl ControlClock {
             self.until = self.period;
             now = controller.level(v_s, v_lower) as usize + 1;
             // Counted without a branch: a switch happens on about a third of the steps.
-            *switches += (now != slot && n > 0) as u64;
+            *switches += (now != slot && n >= self.counted_from) as u64;
         }
         self.until -= 1;
         now

@@ -357,7 +357,8 @@ parameters! {
     Dt = Sim.dt ["s"] Real(Positive), B(0.001);
     /// Duration of a run.
     TEnd = Sim.t_end ["s"] Real(Positive), B(20.0);
-    /// Samples before this time are left out of the metrics.
+    /// Samples and events (impacts, lift-offs, bump-stop hits, duty switches) before this
+    /// time are left out of the metrics; the energy audit still accounts the whole run.
     TWarmup = Sim.t_warmup ["s"] Real(NonNegative), B(0.0);
     /// Time-stepping method: exact discretisation or RK4.
     Method = Sim.method [""] Word(words::Method::WORDS), W("exact");

@@ -14,3 +14,4 @@ mod roads;
 mod semiactive;
 mod stops;
 mod tyre;
+mod warmup;
