@@ -264,8 +264,16 @@ pub fn accumulate_wk_at<L: Lane, const HELD: bool>(s: &mut Sums<L>, a: L, slot: 
 
 /// The comfort metrics from the sums over `n` samples of `dt` s (ISO 2631-1): a_w, VDV =
 /// (Σ a_w⁴ dt)^¼, MTVV = √(max running mean square), crest factor = max |a_w| / a_w. Not
-/// computed (`on` false): NaN, never a number that looks measured.
-pub fn comfort_metrics(s: &Sums<f64>, n: u64, dt: f64, on: bool, m: &mut Metrics) {
+/// computed (`on` false): NaN, never a number that looks measured. After a warm-up
+/// (`warmed`), the window's zeros before the first sample stand for vibration that happened,
+/// so a run counted for less than the window (τ = 1 s) has no MTVV; from rest they are exact.
+pub fn comfort_metrics(
+    s: &Sums<f64>,
+    n: u64,
+    dt: f64,
+    (on, warmed): (bool, bool),
+    m: &mut Metrics,
+) {
     if !on {
         m.rms_body_acc_wk = f64::NAN;
         m.vdv_wk = f64::NAN;
@@ -276,7 +284,12 @@ pub fn comfort_metrics(s: &Sums<f64>, n: u64, dt: f64, on: bool, m: &mut Metrics
     let nf = n.max(1) as f64;
     m.rms_body_acc_wk = (s.wk2 / nf).sqrt();
     m.vdv_wk = (s.wk4 * dt).sqrt().sqrt();
-    m.mtvv_wk = (s.wk_run_max / window_samples(dt) as f64).sqrt();
+    let window = window_samples(dt);
+    m.mtvv_wk = if warmed && n < window as u64 {
+        f64::NAN
+    } else {
+        (s.wk_run_max / window as f64).sqrt()
+    };
     m.crest_factor_wk = if m.rms_body_acc_wk > 0.0 {
         s.wk_peak2.sqrt() / m.rms_body_acc_wk
     } else {
@@ -571,7 +584,7 @@ pub fn passive_metrics(
         c_s_mean: setting.1,
         ..Metrics::default()
     };
-    comfort_metrics(s, n, dt, info.comfort, &mut m);
+    comfort_metrics(s, n, dt, (info.comfort, info.counted_from > 0.0), &mut m);
     let counted = n > 0;
     m.peak_body_acc = s.acc_peak;
     m.peak_tyre_load = if counted { info.f_st + s.load_max } else { 0.0 };

@@ -174,7 +174,8 @@ metrics! {
     /// Vibration dose value (∫ a_w⁴ dt)^¼ (ISO 2631-1).
     vdv_wk: f64 ["m/s^1.75"] "vibration dose value VDV", TIME | OPTIONAL;
     /// Maximum transient vibration value: the largest running RMS of a_w over τ = 1 s (the
-    /// standard's linear integration, zero before the first sample).
+    /// standard's linear integration, zero before the first sample; none for a run counted for
+    /// less than τ after a warm-up, whose zeros would stand for vibration that happened).
     mtvv_wk: f64 ["m/s²"] "maximum transient vibration value MTVV", TIME | OPTIONAL;
     /// Crest factor max |a_w| / a_w.
     crest_factor_wk: f64 ["–"] "crest factor of a_w", TIME | OPTIONAL;

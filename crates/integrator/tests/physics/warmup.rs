@@ -120,3 +120,19 @@ fn the_audit_accounts_the_warm_up_impacts() {
         "{a:?}"
     );
 }
+
+#[test]
+fn a_run_counted_for_less_than_the_mtvv_window_after_a_warm_up_has_no_mtvv() {
+    let mtvv = |t_end: &str, warmup: &str| {
+        simulate(&with("paper-bench", &[], t_end, warmup))
+            .expect("run")
+            .metrics
+            .mtvv_wk
+    };
+    // 0.8 s counted after 0.7 s of warm-up: the window's zeros would stand for 0.2 s of
+    // vibration that happened, so there is no MTVV (it had been 0.8 s of squares over 1 s).
+    assert!(mtvv("1.5", WARMUP).is_nan());
+    assert!(mtvv(T_END, WARMUP) > 0.0);
+    // From rest the zeros before the first sample are exact: a short run keeps its MTVV.
+    assert!(mtvv("0.5", "0") > 0.0);
+}
