@@ -5,7 +5,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use hvrs_integrator::dyno::{run as run_rig, DynoLoop, DynoSpec};
-use hvrs_model::config::Config;
+use hvrs_model::config::{Config, ControlLaw};
 
 use crate::atomic::{check_output, AtomicFile};
 use crate::settings::ConfigArgs;
@@ -119,6 +119,18 @@ pub fn figures(title: &str, trad: &DynoLoop, hvrs: &DynoLoop) -> (String, String
     )
 }
 
+/// What the header says of a semi-active law: the rig holds the passive setting, since the law
+/// switches on the vehicle's velocities, which a rig has not (empty for a passive damper).
+fn semi_active_note(cfg: &Config) -> String {
+    match cfg.control.law {
+        ControlLaw::Passive => String::new(),
+        law => format!(
+            " (the passive setting: '{}' switches on the vehicle's velocities, which the rig has not)",
+            law.word()
+        ),
+    }
+}
+
 /// What the rig uses of a configuration: the absorber and the HVRS node, nothing else.
 fn check_used(cfg: &ConfigArgs) -> Result<(), CliError> {
     for (flag, given) in [
@@ -209,7 +221,7 @@ pub fn run(args: &DynoArgs) -> Result<(), CliError> {
     let mut o = std::io::stdout().lock();
     let _ = writeln!(
         o,
-        "dyno {} Hz × {} mm, c_s = {:.1} N·s/m, m_r = {:.2} kg, backlash {} mm",
+        "dyno {} Hz × {} mm, c_s = {:.1} N·s/m{}, m_r = {:.2} kg, backlash {} mm",
         args.frequency,
         args.amplitude * 1e3,
         if args.open_circuit {
@@ -217,6 +229,7 @@ pub fn run(args: &DynoArgs) -> Result<(), CliError> {
         } else {
             cfg.absorber.c_s()
         },
+        semi_active_note(&cfg),
         cfg.absorber.m_r,
         args.backlash * 1e3
     );

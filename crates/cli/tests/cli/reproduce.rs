@@ -156,4 +156,13 @@ fn dyno_reports_loops_and_the_hvrs_damps_the_backlash_oscillation() {
     let o = hvrs(&["dyno", "--backlash", "0.2"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--backlash = 0.2"));
+    // A semi-active configuration's damper is tested at its passive setting, and the header
+    // says so; a passive one's says nothing of it.
+    let o = hvrs(&["dyno", "--preset", "paper-bench-skyhook"]);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success() && text.contains("(the passive setting: 'skyhook' switches"),
+        "{text}"
+    );
+    assert!(!hvrs(&["dyno"]).stdout.windows(7).any(|w| w == b"passive"));
 }
