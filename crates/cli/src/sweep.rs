@@ -243,8 +243,16 @@ fn print_summary(
     let failed: Vec<String> = s.failed.iter().map(|(k, n)| format!("{n} {k}")).collect();
     let _ = writeln!(
         out,
-        "{} ok{}",
+        "{} ok{}{}",
         s.ok,
+        if s.unranked > 0 {
+            format!(
+                " ({} without a value for every objective: not on the Pareto front)",
+                s.unranked
+            )
+        } else {
+            String::new()
+        },
         if failed.is_empty() {
             String::new()
         } else {

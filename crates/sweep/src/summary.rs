@@ -19,6 +19,9 @@ pub struct Summary {
     pub prefix: String,
     /// Rows with status ok.
     pub ok: u64,
+    /// Rows with status ok but not every objective's value (an optional metric that does not
+    /// apply): ranked by the objectives they have, left out of the Pareto front.
+    pub unranked: u64,
     /// Rows by failing status kind (invalid, refused, diverged, failed).
     pub failed: Vec<(String, u64)>,
     /// Per objective: (column, index, value, the row's fields).
@@ -57,6 +60,7 @@ pub fn summarise(path: &Path, objectives: &[Objective]) -> Result<Summary, Sweep
     let status_pos = cols.iter().position(|c| *c == "status").unwrap_or(1);
     let k_obj = objectives.len();
     let mut ok = 0;
+    let mut unranked = 0;
     let mut failed: Vec<(String, u64)> = Vec::new();
     // The best rows' fields are copied only when a best moves, once per row however many
     // objectives it leads, and shared between those.
@@ -93,9 +97,6 @@ pub fn summarise(path: &Path, objectives: &[Objective]) -> Result<Summary, Sweep
                 .iter()
                 .map(|&p| f.get(p).and_then(|v| v.parse().ok()).unwrap_or(f64::NAN)),
         );
-        if vals.iter().any(|v| !v.is_finite()) {
-            return Ok(());
-        }
         ok += 1;
         key.clear();
         key.extend(
@@ -106,6 +107,10 @@ pub fn summarise(path: &Path, objectives: &[Objective]) -> Result<Summary, Sweep
         );
         let mut fields: Option<Rc<Vec<String>>> = None;
         for k in 0..k_obj {
+            // Each objective ranks the rows that have its value.
+            if !vals[k].is_finite() {
+                continue;
+            }
             if best[k].as_ref().is_none_or(|b| {
                 let bk = if objectives[k].1 { -b.1 } else { b.1 };
                 key[k] < bk
@@ -113,6 +118,11 @@ pub fn summarise(path: &Path, objectives: &[Objective]) -> Result<Summary, Sweep
                 let shared = fields.get_or_insert_with(|| Rc::new(f.to_vec()));
                 best[k] = Some((idx, vals[k], Rc::clone(shared)));
             }
+        }
+        // The front compares rows on every objective: only rows that have them all.
+        if vals.iter().any(|v| !v.is_finite()) {
+            unranked += 1;
+            return Ok(());
         }
         indices.push(idx);
         if csv {
@@ -135,6 +145,7 @@ pub fn summarise(path: &Path, objectives: &[Objective]) -> Result<Summary, Sweep
     Ok(Summary {
         prefix: prefix.to_string(),
         ok,
+        unranked,
         failed,
         best: objectives
             .iter()
@@ -292,6 +303,24 @@ mod tests {
             .expect("the spans hold their rows");
         let by_scan = front_by_scan(&s).expect("scan");
         assert_eq!(by_spans.finish(), by_scan.finish());
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn an_ok_row_without_an_objective_is_counted_and_ranked_by_the_others() {
+        let d = dir("unranked");
+        let path = table(&d);
+        // An ok row with the lowest σ z̈_s but an empty recoverable power (an optional metric
+        // that does not apply): it had been counted nowhere and ranked by nothing.
+        let mut text = std::fs::read_to_string(&path).expect("read");
+        text.push_str("6,ok,no power,0.05,5,5,\n");
+        std::fs::write(&path, text).expect("rewrite");
+        let s = summarise(&path, &crate::objectives::defaults()).expect("summary");
+        assert_eq!((s.ok, s.unranked), (6, 1));
+        let body = s.best.iter().find(|b| b.0 == "rms_body_acc").expect("best");
+        assert_eq!((body.1, body.2), (6, 0.05));
+        // The front needs every objective: it stays that of the complete rows.
+        assert_eq!(s.front, vec![2, 3, 4]);
         let _ = std::fs::remove_dir_all(&d);
     }
 
