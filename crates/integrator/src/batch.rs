@@ -92,8 +92,7 @@ fn run_batch_impl<K: WkLanes + PaddedStep>(
             }
         }
     }
-    let mut x0 = [0.0; 7];
-    x0[6] = z0;
+    let x0 = hvrs_model::plant::rest_state(z0);
     for l in 0..LANES {
         let k = pick(l);
         lanes.c_s.0[l] = k.c_s;
@@ -174,8 +173,8 @@ impl BatchLanes {
             neg_fst: self.neg_fst,
             settle: self.settle,
         };
-        let mut x = [Lanes::<LANES>::splat(0.0); 7];
-        x[6] = Lanes::splat(z0);
+        let x0 = hvrs_model::plant::rest_state(z0);
+        let mut x: [Lanes<LANES>; 7] = std::array::from_fn(|i| Lanes::splat(x0[i]));
         let mut sums = Sums::<Lanes<LANES>>::zero();
         let free = lanes_need_free(&self.g);
         let mut filter = FilterPass {

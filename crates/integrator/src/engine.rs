@@ -215,8 +215,7 @@ impl Engine {
     ) -> Result<RunReport, SimError> {
         let sim = self.cfg.sim;
         let dt = sim.dt;
-        let mut x = State::zeros();
-        x[ZR] = road.initial_height();
+        let x = State::from(hvrs_model::plant::rest_state(road.initial_height()));
         let stored0 = self.modes.stored(&x, Mode::Free, 0);
         let mut mode = Mode::Free;
         let mut slot = 0usize;

@@ -8,7 +8,7 @@
 //! or recorded.
 
 use hvrs_model::control::Controller;
-use hvrs_model::plant::{Mode, VS, ZR};
+use hvrs_model::plant::{Mode, VS};
 use hvrs_model::road::RoadSource;
 
 use crate::accumulator::Accumulator;
@@ -43,8 +43,9 @@ struct Run {
 impl Run {
     fn new(engine: &mut Engine, z0: f64, seat: Seat) -> Run {
         let sim = engine.config().sim;
+        let rest = hvrs_model::plant::rest_state(z0);
         let mut x = [0.0; 8];
-        x[ZR] = z0;
+        x[..7].copy_from_slice(&rest);
         let mut acc = engine.accumulator(None);
         if engine.modes.comfort() {
             let passive = engine.modes.current(Mode::Free, 0).wk;

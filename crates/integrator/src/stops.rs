@@ -8,7 +8,7 @@
 // Index loops over lanes and rows are the clearest way to show the element-wise structure.
 #![allow(clippy::needless_range_loop)]
 
-use hvrs_model::plant::{Mode, State, VH, VU, ZH, ZR, ZU};
+use hvrs_model::plant::{Mode, State, VH, VU, ZH, ZU};
 
 use hvrs_model::comfort::NF;
 
@@ -202,7 +202,9 @@ fn run_batch_impl<K: WkLanes + ScreenLanes + PaddedStep>(
     // The state and the step's start state, two buffers swapped each step (a copy of eight
     // lanes' state is a libc call per step).
     let (mut now, mut then) = ([zero; 7], [zero; 7]);
-    now[ZR] = Lanes::splat(z0);
+    for (lane, v) in now.iter_mut().zip(hvrs_model::plant::rest_state(z0)) {
+        *lane = Lanes::splat(v);
+    }
     let (mut x, mut before) = (&mut now, &mut then);
     let mut sums = Sums::<Lanes<LANES>>::zero();
     let l_h: Vec<f64> = engines.iter().map(|e| e.plant().l_h).collect();
@@ -437,8 +439,7 @@ fn lane_accumulators(
     z0: f64,
     (dt, method): (f64, hvrs_model::config::Method),
 ) -> Vec<Accumulator> {
-    let mut x0 = [0.0; 7];
-    x0[ZR] = z0;
+    let x0 = hvrs_model::plant::rest_state(z0);
     engines
         .iter_mut()
         .zip(comfort)

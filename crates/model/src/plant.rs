@@ -40,6 +40,14 @@ pub const ONE: usize = 8;
 /// State dimension.
 pub const NX: usize = 7;
 
+/// The vehicle at rest in its static equilibrium on a road at height `z0` (m): every position
+/// z0, every velocity 0. Every force depends on differences of positions, so a road's datum
+/// (a measured profile's first height, a harmonic road's phase) moves the vehicle with it
+/// instead of starting it with the tyre deflected by z0.
+pub fn rest_state(z0: f64) -> [f64; NX] {
+    [z0, z0, z0, 0.0, 0.0, 0.0, z0]
+}
+
 /// The HVRS node's regime at its stroke limit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum StopMode {

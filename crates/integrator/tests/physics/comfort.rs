@@ -231,9 +231,10 @@ fn comfort_off_reports_no_number() {
 #[test]
 fn a_w_by_superposition_follows_the_direct_form_from_a_raised_road_and_batches_to_its_bits() {
     // A linear run's a_w is the superposition of the road's unit responses: R through the
-    // input column and, from a road that starts off zero (g₀ ≠ 0), Q from the rest state. The
-    // direct form of the augmented system (f at rest, driven by the recorded state) checks
-    // both; dropping Q would miss the start's transient by far more than the bound.
+    // input column and, from a road that starts off zero, Q from the rest state g₀ = −X z₀
+    // (the vehicle starts at rest on the raised road, so g₀ is rounding: the filter sees no
+    // motion from the start itself). The direct form of the augmented system (f at rest,
+    // driven by the recorded state) checks the sum, the raised start's first steps included.
     let c = cfg(
         "paper-bench",
         &[("l_h", "inf"), ("t_end", "3"), ("t_warmup", "0")],
@@ -255,7 +256,7 @@ fn a_w_by_superposition_follows_the_direct_form_from_a_raised_road_and_batches_t
     assert!(worst <= 1e-10 * size, "a_w: {worst:e} of {size:e}");
     assert!(
         early > 1e-3 * size,
-        "the raised start must excite the filter: {early:e}"
+        "the first 0.2 s must carry a_w to check: {early:e}"
     );
     // The batch takes the same superposition, with the road's shared series or its own.
     // Lane 0 is the run above; the others differ in k_h.

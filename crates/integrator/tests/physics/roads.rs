@@ -69,3 +69,90 @@ fn same_seed_same_bits_other_seed_other_road() {
     assert_eq!(a, b);
     assert_ne!(a.metrics.rms_body_acc, c.metrics.rms_body_acc);
 }
+
+/// Every metric of two runs, equal within rounding of the road's datum (counts exactly).
+fn same_run(a: &hvrs_integrator::Metrics, b: &hvrs_integrator::Metrics, what: &str) {
+    for d in hvrs_integrator::METRICS.iter() {
+        let (x, y) = (a.get(d.id), b.get(d.id));
+        let close = (x - y).abs() <= 1e-9 * x.abs().max(y.abs()) + 1e-12;
+        assert!(
+            close || (x.is_nan() && y.is_nan()),
+            "{what}: {} {x} vs {y}",
+            d.name
+        );
+    }
+}
+
+#[test]
+fn a_road_raised_by_a_constant_gives_the_same_run_in_every_loop() {
+    use hvrs_integrator::SliceRoad;
+    // A road's datum (a measured profile's first height, a harmonic road's phase) must move the
+    // vehicle with it: it had started with the tyre deflected by the whole height, so a flat
+    // profile at 0.15 m gave σ z̈_s = 3.6 m/s², six impacts and a 30 kN tyre force.
+    let z0 = 0.15;
+    // Prescribed roads (ż_r = w): the filtered road's z_r is a state of its own filter and
+    // starts at 0.
+    let given = [("road.kind", "iso-harmonic"), ("t_end", "3")];
+    let with = |preset: &str, extra: &[(&'static str, &'static str)]| {
+        let mut s = given.to_vec();
+        s.extend_from_slice(extra);
+        cfg(preset, &s)
+    };
+    let configs = [
+        with("paper-bench", &[("l_h", "inf")]),
+        with("paper-bench", &[]),
+        with(
+            "paper-bench",
+            &[
+                ("class", "E"),
+                ("speed_kmh", "100"),
+                ("tyre", "unilateral"),
+                ("bump_stops", "true"),
+                ("l_s", "0.03"),
+            ],
+        ),
+        with("paper-bench-skyhook", &[("l_h", "inf")]),
+    ];
+    let w = road_inputs(&configs[2]);
+    let single = |c: &Config, z: f64| {
+        let mut e = Engine::new(c).expect("engine");
+        e.run(&mut SliceRoad::new(&w, z), None, 1)
+            .expect("run")
+            .metrics
+    };
+    for c in &configs {
+        let (low, raised) = (single(c, 0.0), single(c, z0));
+        same_run(&low, &raised, &c.describe());
+        // A flat road at that height: nothing moves, the tyre carries the static load.
+        let flat = Engine::new(c)
+            .expect("engine")
+            .run(&mut SliceRoad::new(&vec![0.0; w.len()], z0), None, 1)
+            .expect("flat")
+            .metrics;
+        assert!(
+            flat.rms_body_acc < 1e-12 && flat.impacts == 0 && flat.liftoffs == 0,
+            "{flat:?}"
+        );
+        assert!((flat.min_tyre_load - flat.peak_tyre_load).abs() < 1e-9 * flat.peak_tyre_load);
+    }
+    assert!(single(&configs[2], z0).liftoffs > 0 && single(&configs[1], z0).impacts > 0);
+    // The batched loops start from the same rest state: the bits of single runs.
+    let mut engines: Vec<Engine> = configs[1..3]
+        .iter()
+        .map(|c| Engine::new(c).expect("e"))
+        .collect();
+    for (b, c) in hvrs_integrator::stops::run_batch(&mut engines, &w, z0, &[])
+        .iter()
+        .zip(&configs[1..3])
+    {
+        assert_eq!(b.as_ref().expect("lanes"), &single(c, z0));
+    }
+    let mut e = Engine::new(&configs[0]).expect("engine");
+    let kernel = e.linear_kernel().expect("linear");
+    let dt = configs[0].sim.dt;
+    let batch = hvrs_integrator::batch::run_batch(&[kernel], &w, z0, 0, dt, &[]);
+    assert_eq!(batch[0].expect("finite").0, single(&configs[0], z0));
+    let mut group = vec![Engine::new(&configs[3]).expect("engine")];
+    let m = hvrs_integrator::semiactive::run_group(&mut group, &w, z0).remove(0);
+    assert_eq!(m.expect("group"), single(&configs[3], z0));
+}
