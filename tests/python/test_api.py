@@ -80,9 +80,18 @@ def test_energy_audit_and_array_road():
     r = hvrs.simulate(t_end=2, energy_audit=True)
     assert abs(r.audit["residual"]) < 1e-8 * r.audit["road_work"]
     t, z = hvrs.road_profile("paper-bench", t_end=2)
-    a = hvrs.simulate(t_end=2, road=0.5 * z)
-    b = hvrs.simulate(t_end=2)
-    assert a.metrics["rms_body_acc"] < b.metrics["rms_body_acc"]
+    # Given heights are the road the run sees, whatever road the configuration names (they had
+    # gone in as the filtered road's noise: its z_r peaked at 3 % of theirs).
+    given = hvrs.simulate(t_end=2, l_h=float("inf"), road=z)
+    n = min(len(z), len(given.series["z_r"]))
+    np.testing.assert_allclose(given.series["z_r"][:n], z[:n], rtol=0, atol=1e-12)
+    # The same heights as the filtered run's own: the same deflections (they differ between
+    # the steps only), and half the heights half of every linear response.
+    own = hvrs.simulate(t_end=2, l_h=float("inf"))
+    key = "rms_suspension_deflection"
+    assert given.metrics[key] == pytest.approx(own.metrics[key], rel=0.02)
+    half = hvrs.simulate(t_end=2, l_h=float("inf"), road=0.5 * z)
+    assert half.metrics[key] == pytest.approx(0.5 * given.metrics[key], rel=1e-9)
 
 
 def test_bad_input_raises_value_error_with_the_cli_message():

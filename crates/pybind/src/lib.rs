@@ -172,6 +172,13 @@ fn simulate<'py>(
         }
         None => None,
     };
+    // Given heights are the road: the run takes them as a prescribed road (ż_r = w, the mean
+    // road velocity over each step), not as the noise of the road the configuration names,
+    // whose filter would have scaled and smoothed them.
+    let mut cfg = cfg;
+    if heights.is_some() {
+        cfg.road = hvrs_model::config::RoadSpec::Flat;
+    }
     let g_j = cfg.vehicle.static_wheel_load();
     let n_rec = if record {
         (steps / decimate + 1) as usize
