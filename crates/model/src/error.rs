@@ -67,14 +67,29 @@ pub enum ModelError {
         /// What is wrong, with line number where known.
         message: String,
     },
-    /// A file that cannot be read.
-    #[error("cannot read {}: {source}", path.display())]
+    /// A file that cannot be read (a relative path that is not there says where it was looked
+    /// for: the current folder, not the folder of the file that names it).
+    #[error("cannot read {}: {source}{}", path.display(), looked_in(path, source))]
     Io {
         /// The path.
         path: PathBuf,
         /// What the system said.
         source: Arc<std::io::Error>,
     },
+}
+
+/// Where a relative path that was not found was looked for, as a clause for the message.
+fn looked_in(path: &std::path::Path, e: &std::io::Error) -> String {
+    if path.is_absolute() || e.kind() != std::io::ErrorKind::NotFound {
+        return String::new();
+    }
+    match std::env::current_dir() {
+        Ok(d) => format!(
+            " (a relative path is read from the current folder, {}; give it from there or absolute)",
+            d.display()
+        ),
+        Err(_) => String::new(),
+    }
 }
 
 impl ModelError {

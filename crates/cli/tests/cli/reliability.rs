@@ -143,6 +143,10 @@ const TABLE: &[(&str, &str)] = &[
         "simulate --set road.kind=csv --set road.file={D}/none.csv",
         "cannot read",
     ),
+    (
+        "simulate --set road.kind=csv --set road.file=hvrs-no-such-profile.csv",
+        "a relative path is read from the current folder",
+    ),
     ("simulate --out {D}/nofolder/run.csv", "does not exist"),
     (
         "simulate --out {D}/run.txt",
