@@ -51,6 +51,7 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
     let (_, cfg) = cfg_args.config()?;
     if let Some(p) = &args.out {
         check_output(p, &cfg_args.reads(&cfg), &["csv", "mcap"])?;
+        timeseries::check_size(p, cfg.sim.steps, args.decimate)?;
     }
     let mut engine = Engine::new(&cfg)?;
     let mut road = hvrs_model::road::source(&cfg.road, cfg.sim.dt, cfg.sim.steps)?;

@@ -32,7 +32,40 @@ pub trait SeriesWriter {
     fn finish(self: Box<Self>) -> Result<(), CliError>;
 }
 
-/// Opens the writer for a path by its extension (.csv or .mcap).
+/// Largest time series a run writes, bytes (estimated before the run): a typo in t_end must
+/// not fill the disk (2·10⁹ steps would be about 900 GB of CSV).
+pub const MAX_SERIES_BYTES: u64 = 20_000_000_000;
+
+/// Bytes one sample takes in the file at `path`, about (measured on the paper bench: 444 per
+/// CSV row, 1 012 per MCAP sample, its messages' framing and index included).
+fn bytes_per_sample(path: &Path) -> u64 {
+    match path.extension().and_then(|e| e.to_str()) {
+        Some(e) if e.eq_ignore_ascii_case("mcap") => 1_000,
+        _ => 450,
+    }
+}
+
+/// Refuses the series of a run of `steps` steps kept every `decimate`-th (samples at steps 0,
+/// N, 2N, … below `steps`) that would take more than [`MAX_SERIES_BYTES`] in the file at
+/// `path`, naming the smallest decimation that fits.
+pub fn check_size(path: &Path, steps: u64, decimate: u64) -> Result<(), CliError> {
+    let each = bytes_per_sample(path);
+    let max_samples = MAX_SERIES_BYTES / each;
+    let samples = steps.div_ceil(decimate.max(1));
+    if samples <= max_samples {
+        return Ok(());
+    }
+    let fits = steps.div_ceil(max_samples);
+    Err(CliError::input(format!(
+        "--out {}: the time series would have {samples} samples, about {:.0} GB; at most {} GB ({max_samples} samples): pass --decimate {fits} or more, or a shorter sim.t_end",
+        path.display(),
+        samples as f64 * each as f64 / 1e9,
+        MAX_SERIES_BYTES / 1_000_000_000
+    )))
+}
+
+/// Opens the writer for a path by its extension (.csv or .mcap), the tyre load normalised by
+/// G_j (N).
 pub fn open(path: &Path, g_j: f64) -> Result<Box<dyn SeriesWriter>, CliError> {
     let ext = path
         .extension()

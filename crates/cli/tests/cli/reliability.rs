@@ -149,6 +149,14 @@ const TABLE: &[(&str, &str)] = &[
     ),
     ("simulate --out {D}/nofolder/run.csv", "does not exist"),
     (
+        "simulate --t-end 1e5 --out {D}/long.csv",
+        "about 45 GB; at most 20 GB (44444444 samples): pass --decimate 3 or more",
+    ),
+    (
+        "simulate --t-end 1e5 --decimate 2 --out {D}/long.mcap",
+        "50000000 samples, about 50 GB; at most 20 GB (20000000 samples): pass --decimate 5 or more",
+    ),
+    (
         "simulate --out {D}/run.txt",
         "extension must be .csv or .mcap",
     ),
