@@ -344,3 +344,30 @@ fn bad_problems_name_the_field_the_value_and_the_range() {
         assert!(!out.exists(), "case {i} wrote {}", out.display());
     }
 }
+
+#[test]
+fn a_variable_the_stationary_objectives_do_not_depend_on_is_refused() {
+    let d = tmpdir("opt-tie");
+    let spec = |param: &str, lo: &str, hi: &str| {
+        let p = d.join(format!("{param}.toml"));
+        std::fs::write(
+            &p,
+            format!("analysis = \"stationary\"\npopulation = 8\ngenerations = 2\n[baseline]\npreset = \"paper-bench\"\n[[variable]]\nparam = \"{param}\"\nmin = {lo}\nmax = {hi}\n[[objective]]\nmetric = \"stat_rms_body_acc\"\n[[objective]]\nmetric = \"stat_rms_suspension_deflection\"\n"),
+        )
+        .expect("spec");
+        p
+    };
+    // The stroke limit is not in the free linear system: every candidate would tie.
+    let lh = spec("l_h", "0.005", "0.02");
+    let o = hvrs(&["optimize", s(&lh), "--out", s(&d.join("a.csv")), "--quiet"]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("variable[0]: l_h changes no objective between 0.005 and 0.02"),
+        "{err}"
+    );
+    // k_h is in it: the problem runs.
+    let kh = spec("k_h", "1e4", "1e5");
+    let o = hvrs(&["optimize", s(&kh), "--out", s(&d.join("b.csv")), "--quiet"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}

@@ -438,7 +438,12 @@ impl Problem {
             || self.analysis == Analysis::Stationary
             || self.objectives.iter().any(|g| g.quantity.stat)
             || self.constraints.iter().any(|c| c.quantity.stat);
+        // With stationary objectives alone, a variable the free linear system does not
+        // depend on (a stroke limit, a stop, the tyre model) would tie every candidate.
+        let all_stat =
+            !self.objectives.is_empty() && self.objectives.iter().all(|g| g.quantity.stat);
         for (i, v) in self.variables.iter().enumerate() {
+            let mut at_bounds: Vec<Vec<u64>> = Vec::new();
             for (end, u) in [("min", 0.0), ("max", 1.0)] {
                 let value = v.value(u);
                 let pts = Sweep::points(
@@ -479,7 +484,30 @@ impl Problem {
                             ),
                         ));
                     }
+                    Ok(cfg) if all_stat => {
+                        if let Ok(m) = hvrs_integrator::lyapunov::stationary_rms(&cfg) {
+                            at_bounds.push(
+                                self.objectives
+                                    .iter()
+                                    .map(|g| m.get(g.quantity.metric).to_bits())
+                                    .collect(),
+                            );
+                        }
+                    }
                     Ok(_) => {}
+                }
+            }
+            if let [lo, hi] = at_bounds.as_slice() {
+                if lo == hi {
+                    return Err(SweepError::spec(
+                        format!("variable[{i}]"),
+                        format!(
+                            "{} changes no objective between {} and {}: the stationary RMS is the free linear system's (no stroke limit, stops or tyre lift-off), which does not depend on it, so every candidate would tie; use time-domain objectives, or leave the variable out",
+                            v.name,
+                            v.value(0.0),
+                            v.value(1.0)
+                        ),
+                    ));
                 }
             }
         }
