@@ -346,7 +346,7 @@ fn bad_problems_name_the_field_the_value_and_the_range() {
 }
 
 #[test]
-fn a_variable_the_stationary_objectives_do_not_depend_on_is_refused() {
+fn a_variable_no_objective_depends_on_is_refused() {
     let d = tmpdir("opt-tie");
     let spec = |param: &str, lo: &str, hi: &str| {
         let p = d.join(format!("{param}.toml"));
@@ -370,4 +370,24 @@ fn a_variable_the_stationary_objectives_do_not_depend_on_is_refused() {
     let kh = spec("k_h", "1e4", "1e5");
     let o = hvrs(&["optimize", s(&kh), "--out", s(&d.join("b.csv")), "--quiet"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // Time-domain objectives and a bump stop's stiffness without bump stops: refused too.
+    let bump = d.join("bump.toml");
+    std::fs::write(
+        &bump,
+        "population = 8\ngenerations = 2\n[baseline]\npreset = \"paper-bench\"\n[baseline.sim]\nt_end = 1.0\n[[variable]]\nparam = \"k_bump\"\nmin = 1e5\nmax = 1e6\n[[objective]]\nmetric = \"rms_body_acc\"\n[[objective]]\nmetric = \"peak_tyre_load\"\n",
+    )
+    .expect("spec");
+    let o = hvrs(&[
+        "optimize",
+        s(&bump),
+        "--out",
+        s(&d.join("c.csv")),
+        "--quiet",
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        o.status.code() == Some(2)
+            && err.contains("k_bump changes no objective between 100000 and 1000000: the objectives have the same bits at both"),
+        "{err}"
+    );
 }

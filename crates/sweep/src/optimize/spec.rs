@@ -438,12 +438,7 @@ impl Problem {
             || self.analysis == Analysis::Stationary
             || self.objectives.iter().any(|g| g.quantity.stat)
             || self.constraints.iter().any(|c| c.quantity.stat);
-        // With stationary objectives alone, a variable the free linear system does not
-        // depend on (a stroke limit, a stop, the tyre model) would tie every candidate.
-        let all_stat =
-            !self.objectives.is_empty() && self.objectives.iter().all(|g| g.quantity.stat);
         for (i, v) in self.variables.iter().enumerate() {
-            let mut at_bounds: Vec<Vec<u64>> = Vec::new();
             for (end, u) in [("min", 0.0), ("max", 1.0)] {
                 let value = v.value(u);
                 let pts = Sweep::points(
@@ -484,34 +479,55 @@ impl Problem {
                             ),
                         ));
                     }
-                    Ok(cfg) if all_stat => {
-                        if let Ok(m) = hvrs_integrator::lyapunov::stationary_rms(&cfg) {
-                            at_bounds.push(
-                                self.objectives
-                                    .iter()
-                                    .map(|g| m.get(g.quantity.metric).to_bits())
-                                    .collect(),
-                            );
-                        }
-                    }
                     Ok(_) => {}
                 }
             }
-            if let [lo, hi] = at_bounds.as_slice() {
-                if lo == hi {
-                    return Err(SweepError::spec(
-                        format!("variable[{i}]"),
-                        format!(
-                            "{} changes no objective between {} and {}: the stationary RMS is the free linear system's (no stroke limit, stops or tyre lift-off), which does not depend on it, so every candidate would tie; use time-domain objectives, or leave the variable out",
-                            v.name,
-                            v.value(0.0),
-                            v.value(1.0)
-                        ),
-                    ));
-                }
-            }
+            self.check_matters(i)?;
         }
         Ok(())
+    }
+
+    /// Variable i must change some objective between its bounds (the others at the baseline):
+    /// one whose objectives have the same bits at both (a stroke limit under stationary
+    /// objectives, a bump stop's stiffness with no bump stops) would tie every candidate.
+    /// Two evaluations per variable; bounds where a run fails are not compared.
+    fn check_matters(&self, i: usize) -> Result<(), SweepError> {
+        let v = &self.variables[i];
+        let (lo, hi) = (v.value(0.0), v.value(1.0));
+        // A choice of one value is a constant: nothing to compare.
+        if lo == hi {
+            return Ok(());
+        }
+        let pts = Sweep::points(
+            "ties",
+            &self.baseline,
+            self.reference.as_ref(),
+            vec![(v.name.clone(), vec![lo.clone(), hi.clone()])],
+            self.analysis,
+        )?;
+        let values: Vec<Vec<f64>> = crate::rows::compute_rows(&pts, None, 0..2)
+            .iter()
+            .map(|r| self.minimised(r))
+            .collect();
+        let bits = |f: &[f64]| f.iter().map(|x| x.to_bits()).collect::<Vec<u64>>();
+        let [a, b] = values.as_slice() else {
+            return Ok(());
+        };
+        if a.iter().chain(b).any(|x| !x.is_finite()) || bits(a) != bits(b) {
+            return Ok(());
+        }
+        let why = if self.objectives.iter().all(|g| g.quantity.stat) {
+            "the stationary RMS is the free linear system's (no stroke limit, stops or tyre lift-off)"
+        } else {
+            "the objectives have the same bits at both"
+        };
+        Err(SweepError::spec(
+            format!("variable[{i}]"),
+            format!(
+                "{} changes no objective between {lo} and {hi}: {why}, so every candidate would tie; choose objectives it changes, or leave the variable out",
+                v.name
+            ),
+        ))
     }
 
     /// A row's objectives as minimised values (a maximised one negated); +∞ where the row
