@@ -178,6 +178,23 @@ fn summary(
         names.join(", "),
         args.out.display()
     );
+    if outcome.front.is_empty() {
+        // An empty front says why, and where to look.
+        let n = &outcome.infeasible;
+        let least = n.least.map_or(String::new(), |(i, v)| {
+            format!(
+                " (nearest: evaluation #{i}, Σ excess/|bound| = {})",
+                hvrs_model::fmt::significant(v, 3)
+            )
+        });
+        let _ = writeln!(
+            out,
+            "  no design is feasible: {} violate a constraint{least}, {} failed or lack an objective's or constraint's value; see {}",
+            n.violating,
+            n.unusable,
+            evals.display()
+        );
+    }
     let rp: Vec<String> = outcome
         .reference_point
         .iter()

@@ -391,3 +391,31 @@ fn a_variable_no_objective_depends_on_is_refused() {
         "{err}"
     );
 }
+
+#[test]
+fn an_empty_front_says_why() {
+    let d = tmpdir("opt-empty");
+    let spec = d.join("tight.toml");
+    // A deflection no design reaches: every evaluation violates the constraint.
+    std::fs::write(
+        &spec,
+        "population = 8\ngenerations = 1\n[baseline]\npreset = \"paper-bench\"\n[baseline.sim]\nt_end = 1.0\n[[variable]]\nparam = \"k_h\"\nmin = 1e4\nmax = 1e5\n[[objective]]\nmetric = \"rms_body_acc\"\n[[constraint]]\nexpr = \"rms_suspension_deflection <= 0.0001\"\n",
+    )
+    .expect("spec");
+    let o = hvrs(&[
+        "optimize",
+        s(&spec),
+        "--out",
+        s(&d.join("t.csv")),
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let said = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        said.contains("front: 0 feasible designs")
+            && said
+                .contains("no design is feasible: 16 violate a constraint (nearest: evaluation #")
+            && said.contains("0 failed or lack"),
+        "{said}"
+    );
+}

@@ -58,8 +58,43 @@ pub struct Outcome {
     pub front: Vec<usize>,
     /// Per objective: (column, best value, evaluation index).
     pub best: Vec<(String, f64, usize)>,
+    /// Why evaluations are not feasible, so that an empty front says why.
+    pub infeasible: Infeasible,
     /// The files written.
     pub files: [PathBuf; 3],
+}
+
+/// The evaluations that are not feasible, by reason.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Infeasible {
+    /// Failed runs, or runs without a value of some objective or constrained metric.
+    pub unusable: usize,
+    /// Runs that violate a constraint.
+    pub violating: usize,
+    /// The violating run with the least violation: (evaluation index, Σ violation relative to
+    /// each bound's size).
+    pub least: Option<(usize, f64)>,
+}
+
+impl Infeasible {
+    /// Counts the reasons over points.
+    fn of<'a>(points: impl Iterator<Item = &'a Point>) -> Infeasible {
+        let mut n = Infeasible::default();
+        for (i, p) in points.enumerate() {
+            if p.feasible() {
+                continue;
+            }
+            if !p.violation.is_finite() {
+                n.unusable += 1;
+                continue;
+            }
+            n.violating += 1;
+            if n.least.is_none_or(|(_, v)| p.violation < v) {
+                n.least = Some((i, p.violation));
+            }
+        }
+        n
+    }
 }
 
 /// `FRONT.evals.csv` and `FRONT.history.csv` beside the front file.
@@ -170,6 +205,7 @@ pub fn run(
                 })
         })
         .collect();
+    let infeasible = Infeasible::of(evals.records.iter().map(|r| &r.point));
     Ok(Outcome {
         evaluations: evals.records.len(),
         reused: reused_before.min(evals.records.len()),
@@ -178,6 +214,7 @@ pub fn run(
         reference_point,
         front,
         best,
+        infeasible,
         files: [out.to_path_buf(), evals_path, history_path],
     })
 }
