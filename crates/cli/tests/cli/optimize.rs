@@ -345,70 +345,72 @@ fn bad_problems_name_the_field_the_value_and_the_range() {
     }
 }
 
+/// Writes `problem` as NAME.toml in `dir` and runs `hvrs optimize` on it into NAME.csv.
+fn optimise_problem(dir: &Path, name: &str, problem: &str) -> std::process::Output {
+    let spec = dir.join(format!("{name}.toml"));
+    std::fs::write(&spec, problem).expect("spec");
+    let out = dir.join(format!("{name}.csv"));
+    hvrs(&["optimize", s(&spec), "--out", s(&out), "--quiet"])
+}
+
+/// A problem of 8 candidates × 2 generations over one variable of the paper bench, 1 s runs.
+fn one_variable(analysis: &str, param: &str, (lo, hi): (&str, &str), goals: &str) -> String {
+    format!(
+        "analysis = \"{analysis}\"\npopulation = 8\ngenerations = 1\n[baseline]\npreset = \"paper-bench\"\n[baseline.sim]\nt_end = 1.0\n[[variable]]\nparam = \"{param}\"\nmin = {lo}\nmax = {hi}\n{goals}"
+    )
+}
+
 #[test]
 fn a_variable_no_objective_depends_on_is_refused() {
     let d = tmpdir("opt-tie");
-    let spec = |param: &str, lo: &str, hi: &str| {
-        let p = d.join(format!("{param}.toml"));
-        std::fs::write(
-            &p,
-            format!("analysis = \"stationary\"\npopulation = 8\ngenerations = 2\n[baseline]\npreset = \"paper-bench\"\n[[variable]]\nparam = \"{param}\"\nmin = {lo}\nmax = {hi}\n[[objective]]\nmetric = \"stat_rms_body_acc\"\n[[objective]]\nmetric = \"stat_rms_suspension_deflection\"\n"),
-        )
-        .expect("spec");
-        p
+    let stat = "[[objective]]\nmetric = \"stat_rms_body_acc\"\n[[objective]]\nmetric = \"stat_rms_suspension_deflection\"\n";
+    let time =
+        "[[objective]]\nmetric = \"rms_body_acc\"\n[[objective]]\nmetric = \"peak_tyre_load\"\n";
+    let refused = |name: &str, problem: String, want: &str| {
+        let o = optimise_problem(&d, name, &problem);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            o.status.code() == Some(2) && err.contains(want),
+            "{name}: {err}"
+        );
     };
     // The stroke limit is not in the free linear system: every candidate would tie.
-    let lh = spec("l_h", "0.005", "0.02");
-    let o = hvrs(&["optimize", s(&lh), "--out", s(&d.join("a.csv")), "--quiet"]);
-    assert_eq!(o.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(
-        err.contains("variable[0]: l_h changes no objective between 0.005 and 0.02"),
-        "{err}"
+    refused(
+        "lh",
+        one_variable("stationary", "l_h", ("0.005", "0.02"), stat),
+        "variable[0]: l_h changes no objective between 0.005 and 0.02: the stationary RMS is the free linear system's",
     );
-    // k_h is in it: the problem runs.
-    let kh = spec("k_h", "1e4", "1e5");
-    let o = hvrs(&["optimize", s(&kh), "--out", s(&d.join("b.csv")), "--quiet"]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     // Time-domain objectives and a bump stop's stiffness without bump stops: refused too.
-    let bump = d.join("bump.toml");
-    std::fs::write(
-        &bump,
-        "population = 8\ngenerations = 2\n[baseline]\npreset = \"paper-bench\"\n[baseline.sim]\nt_end = 1.0\n[[variable]]\nparam = \"k_bump\"\nmin = 1e5\nmax = 1e6\n[[objective]]\nmetric = \"rms_body_acc\"\n[[objective]]\nmetric = \"peak_tyre_load\"\n",
-    )
-    .expect("spec");
-    let o = hvrs(&[
-        "optimize",
-        s(&bump),
-        "--out",
-        s(&d.join("c.csv")),
-        "--quiet",
-    ]);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(
-        o.status.code() == Some(2)
-            && err.contains("k_bump changes no objective between 100000 and 1000000: the objectives have the same bits at both"),
-        "{err}"
+    refused(
+        "bump",
+        one_variable("time", "k_bump", ("1e5", "1e6"), time),
+        "k_bump changes no objective between 100000 and 1000000: the objectives have the same bits at both",
     );
+    // k_h is in both: the problems run.
+    for (name, analysis, goals) in [("kh_stat", "stationary", stat), ("kh_time", "time", time)] {
+        let o = optimise_problem(
+            &d,
+            name,
+            &one_variable(analysis, "k_h", ("1e4", "1e5"), goals),
+        );
+        assert!(
+            o.status.success(),
+            "{name}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    }
 }
 
 #[test]
 fn an_empty_front_says_why() {
     let d = tmpdir("opt-empty");
-    let spec = d.join("tight.toml");
     // A deflection no design reaches: every evaluation violates the constraint.
-    std::fs::write(
-        &spec,
-        "population = 8\ngenerations = 1\n[baseline]\npreset = \"paper-bench\"\n[baseline.sim]\nt_end = 1.0\n[[variable]]\nparam = \"k_h\"\nmin = 1e4\nmax = 1e5\n[[objective]]\nmetric = \"rms_body_acc\"\n[[constraint]]\nexpr = \"rms_suspension_deflection <= 0.0001\"\n",
-    )
-    .expect("spec");
-    let o = hvrs(&[
-        "optimize",
-        s(&spec),
-        "--out",
-        s(&d.join("t.csv")),
-        "--quiet",
-    ]);
+    let tight = "[[objective]]\nmetric = \"rms_body_acc\"\n[[constraint]]\nexpr = \"rms_suspension_deflection <= 0.0001\"\n";
+    let o = optimise_problem(
+        &d,
+        "tight",
+        &one_variable("time", "k_h", ("1e4", "1e5"), tight),
+    );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let said = String::from_utf8_lossy(&o.stdout);
     assert!(
