@@ -117,6 +117,9 @@ fn problem(spec: Option<&str>) -> PyResult<Problem> {
 #[pyo3(signature = (spec=None))]
 fn problem_info<'py>(py: Python<'py>, spec: Option<&str>) -> PyResult<Bound<'py, PyDict>> {
     let p = problem(spec)?;
+    // Once, when an outside optimiser sets the problem up (its evaluations read it each time).
+    py.detach(|| p.check_variables_matter())
+        .map_err(|e| errors::sweep(&e))?;
     let out = PyDict::new(py);
     let vars = PyList::empty(py);
     for v in &p.variables {

@@ -373,6 +373,12 @@ fn a_variable_no_objective_depends_on_is_refused() {
             o.status.code() == Some(2) && err.contains(want),
             "{name}: {err}"
         );
+        // Refused before anything is written.
+        let left: Vec<String> = listing(&d)
+            .into_iter()
+            .filter(|f| f.starts_with(name) && !f.ends_with(".toml"))
+            .collect();
+        assert!(left.is_empty(), "{name}: {left:?}");
     };
     // The stroke limit is not in the free linear system: every candidate would tie.
     refused(

@@ -142,6 +142,8 @@ pub fn run(
     cancel: &AtomicBool,
     progress: &mut dyn FnMut(&Progress),
 ) -> Result<Outcome, SweepError> {
+    // Before anything is written: a variable no objective depends on would tie every candidate.
+    problem.check_variables_matter()?;
     let _lock = OutputLock::acquire(out)?;
     let (evals_path, history_path) = side_files(out);
     // The table's layout: that of a generation's sweep (the same for every generation).

@@ -482,15 +482,20 @@ impl Problem {
                     Ok(_) => {}
                 }
             }
-            self.check_matters(i)?;
         }
         Ok(())
     }
 
-    /// Variable i must change some objective between its bounds (the others at the baseline):
-    /// one whose objectives have the same bits at both (a stroke limit under stationary
-    /// objectives, a bump stop's stiffness with no bump stops) would tie every candidate.
-    /// Two evaluations per variable; bounds where a run fails are not compared.
+    /// Every variable must change some objective between its bounds (the others at the
+    /// baseline): one whose objectives have the same bits at both (a stroke limit under
+    /// stationary objectives, a bump stop's stiffness with no bump stops) would tie every
+    /// candidate. Two evaluations per variable, so it is checked once per optimisation (and
+    /// by an outside optimiser's set-up), not each time a problem is read.
+    pub fn check_variables_matter(&self) -> Result<(), SweepError> {
+        (0..self.variables.len()).try_for_each(|i| self.check_matters(i))
+    }
+
+    /// [`Problem::check_variables_matter`] for variable i.
     fn check_matters(&self, i: usize) -> Result<(), SweepError> {
         let v = &self.variables[i];
         let (lo, hi) = (v.value(0.0), v.value(1.0));
