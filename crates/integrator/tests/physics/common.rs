@@ -22,6 +22,15 @@ pub fn cfg(preset: &str, sets: &[(&str, &str)]) -> Config {
     Config::from_raw(&raw).expect("valid config")
 }
 
+/// A configuration's metrics run alone over held road inputs `w` (zero past their end) from road
+/// height `z0` (m): what every batched loop's lane must equal.
+pub fn run_alone(c: &Config, w: &[f64], z0: f64) -> hvrs_integrator::Metrics {
+    let mut e = Engine::new(c).expect("engine");
+    e.run(&mut hvrs_integrator::SliceRoad::new(w, z0), None, 1)
+        .expect("run")
+        .metrics
+}
+
 /// The held road inputs w_n of a configuration's whole run, to share between runs.
 pub fn road_inputs(c: &Config) -> Vec<f64> {
     let mut r = hvrs_model::road::source(&c.road, c.sim.dt, c.sim.steps).expect("road");

@@ -85,7 +85,6 @@ fn same_run(a: &hvrs_integrator::Metrics, b: &hvrs_integrator::Metrics, what: &s
 
 #[test]
 fn a_road_raised_by_a_constant_gives_the_same_run_in_every_loop() {
-    use hvrs_integrator::SliceRoad;
     // A road's datum (a measured profile's first height, a harmonic road's phase) must move the
     // vehicle with it: it had started with the tyre deflected by the whole height, so a flat
     // profile at 0.15 m gave σ z̈_s = 3.6 m/s², six impacts and a 30 kN tyre force.
@@ -114,21 +113,12 @@ fn a_road_raised_by_a_constant_gives_the_same_run_in_every_loop() {
         with("paper-bench-skyhook", &[("l_h", "inf")]),
     ];
     let w = road_inputs(&configs[2]);
-    let single = |c: &Config, z: f64| {
-        let mut e = Engine::new(c).expect("engine");
-        e.run(&mut SliceRoad::new(&w, z), None, 1)
-            .expect("run")
-            .metrics
-    };
+    let single = |c: &Config, z: f64| run_alone(c, &w, z);
     for c in &configs {
         let (low, raised) = (single(c, 0.0), single(c, z0));
         same_run(&low, &raised, &c.describe());
         // A flat road at that height: nothing moves, the tyre carries the static load.
-        let flat = Engine::new(c)
-            .expect("engine")
-            .run(&mut SliceRoad::new(&vec![0.0; w.len()], z0), None, 1)
-            .expect("flat")
-            .metrics;
+        let flat = run_alone(c, &vec![0.0; w.len()], z0);
         assert!(
             flat.rms_body_acc < 1e-12 && flat.impacts == 0 && flat.liftoffs == 0,
             "{flat:?}"

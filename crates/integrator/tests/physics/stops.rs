@@ -124,7 +124,6 @@ fn series_event_location_agrees_with_dyadic_bisection() {
 #[test]
 fn stop_event_batches_give_the_bits_of_single_runs() {
     use hvrs_integrator::stops::run_batch;
-    use hvrs_integrator::SliceRoad;
     // Rigid stops of several widths and stiffnesses, a compliant stop, side by side; and a
     // partial batch.
     let sets: Vec<Vec<(&str, &str)>> = vec![
@@ -141,15 +140,7 @@ fn stop_event_batches_give_the_bits_of_single_runs() {
     let configs: Vec<_> = sets.iter().map(|s| cfg("paper-bench", s)).collect();
     let c0 = &configs[0];
     let w = road_inputs(c0);
-    let single: Vec<_> = configs
-        .iter()
-        .map(|c| {
-            let mut e = Engine::new(c).expect("engine");
-            e.run(&mut SliceRoad::new(&w, 0.0), None, 1)
-                .expect("run")
-                .metrics
-        })
-        .collect();
+    let single: Vec<_> = configs.iter().map(|c| run_alone(c, &w, 0.0)).collect();
     assert!(single[0].impacts > 100 && single[1].impacts > single[0].impacts);
     for take in [configs.len(), 2] {
         let mut engines: Vec<Engine> = configs[..take]

@@ -5,7 +5,6 @@
 
 use crate::common::*;
 use hvrs_integrator::stops::run_batch;
-use hvrs_integrator::SliceRoad;
 use hvrs_model::config::Method;
 
 const HARSH: [(&str, &str); 4] = [
@@ -149,15 +148,7 @@ fn lift_off_runs_are_batched_to_the_bits_of_single_runs() {
         .collect();
     let w = road_inputs(&configs[0]);
     for z0 in [0.0, 0.03] {
-        let single: Vec<_> = configs
-            .iter()
-            .map(|c| {
-                let mut e = Engine::new(c).expect("engine");
-                e.run(&mut SliceRoad::new(&w, z0), None, 1)
-                    .expect("run")
-                    .metrics
-            })
-            .collect();
+        let single: Vec<_> = configs.iter().map(|c| run_alone(c, &w, z0)).collect();
         assert!(single[0].liftoffs > 10);
         assert_eq!(single[3].liftoffs, 0);
         let dt = configs[0].sim.dt;
@@ -202,12 +193,7 @@ fn batches_of_every_event_row_count_give_the_bits_of_single_runs() {
     let bump4 = with(&[("bump_stops", "true"), ("l_h", "inf")]);
     let tyre_stop4 = with(&[("tyre", "unilateral")]);
     let w = road_inputs(&stop2);
-    let single = |c: &hvrs_model::config::Config| {
-        let mut e = Engine::new(c).expect("engine");
-        e.run(&mut SliceRoad::new(&w, 0.0), None, 1)
-            .expect("run")
-            .metrics
-    };
+    let single = |c: &hvrs_model::config::Config| run_alone(c, &w, 0.0);
     let m8 = single(&all8);
     assert!(
         m8.bump_hits > 0 && m8.liftoffs > 0 && m8.impacts > 0,

@@ -5,7 +5,6 @@
 
 use crate::common::*;
 use hvrs_integrator::metrics::Metrics;
-use hvrs_integrator::SliceRoad;
 
 /// 2 s runs split at 0.7 s (700 steps of 1 ms).
 const T_END: &str = "2";
@@ -19,10 +18,7 @@ fn with(preset: &str, sets: &[(&str, &str)], t_end: &str, warmup: &str) -> Confi
 }
 
 fn single(c: &Config, w: &[f64]) -> Metrics {
-    let mut e = Engine::new(c).expect("engine");
-    e.run(&mut SliceRoad::new(w, 0.0), None, 1)
-        .expect("run")
-        .metrics
+    run_alone(c, w, 0.0)
 }
 
 /// The cases: rigid HVRS stops; a rough road with the unilateral tyre and bump stops (all
