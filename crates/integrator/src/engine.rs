@@ -13,7 +13,10 @@ use hvrs_model::road::RoadSource;
 use crate::accumulator::{Accumulator, RunInfo};
 use crate::comfort::{WkMode, WkTrack};
 use crate::error::{RecordError, SimError};
-use crate::events::{advance_dyadic, advance_series, near_event, settle, z_of, At};
+use crate::events::{
+    advance_dyadic, advance_series, check_level, near_event, settle, z_of, At, CHECK_ANGLE,
+    MAX_CHECK_LEVEL,
+};
 use crate::kernel::{self, Cols, Outputs};
 use crate::levels::LevelTable;
 use crate::metrics::{EnergyAudit, Metrics};
@@ -74,7 +77,8 @@ pub struct Engine {
 }
 
 impl Engine {
-    /// Prepares a configuration; refuses an RK4 step beyond the stability limit of any mode.
+    /// Prepares a configuration; refuses an RK4 step beyond the stability limit of any mode,
+    /// and a step too long to check the events of a mode that rings faster than it can follow.
     pub fn new(cfg: &Config) -> Result<Engine, SimError> {
         let modes = ModeCache::new(cfg);
         let has_events = modes.plant.modes().len() > 1;
@@ -92,17 +96,22 @@ impl Engine {
         if cfg.sim.method == Method::Rk4 {
             engine.check_rk4()?;
         }
+        if has_events {
+            engine.check_event_rates()?;
+        }
         Ok(engine)
     }
 
     /// True when [`crate::stops::run_batch`] can run this configuration: passive, with stop
-    /// events, exact method, no audit, and a converged in-step series in every mode.
+    /// events, exact method, no audit, a converged in-step series in every mode, and no mode
+    /// ringing too fast for the lanes' end-of-step screen.
     pub fn stops_batchable(&mut self) -> bool {
         self.has_events
             && !self.modes.controller.is_active()
             && self.cfg.sim.method == Method::Exact
             && !self.cfg.sim.energy_audit
             && self.modes.series_ready(0)
+            && self.modes.checked_at_step_ends(0)
     }
 
     /// True when [`crate::semiactive::run_group`] can run this configuration: semi-active,
@@ -180,14 +189,47 @@ impl Engine {
         })
     }
 
-    fn check_rk4(&self) -> Result<(), SimError> {
-        let dt = self.cfg.sim.dt;
-        let dampings = if self.modes.controller.is_active() {
+    /// The dampings a configuration's limits are checked at, N·s/m: the passive setting, or
+    /// both ends of the controller's range.
+    fn checked_dampings(&self) -> Vec<f64> {
+        if self.modes.controller.is_active() {
             let (lo, hi) = self.modes.controller.c_range();
             vec![lo, hi]
         } else {
             vec![self.cfg.absorber.c_s()]
-        };
+        }
+    }
+
+    /// Refuses a mode with events that rings too fast for them to be checked within a step
+    /// ([`MAX_CHECK_LEVEL`] halvings), naming the step that would do.
+    fn check_event_rates(&self) -> Result<(), SimError> {
+        let dt = self.cfg.sim.dt;
+        for mode in self.plant().modes() {
+            for c in self.checked_dampings() {
+                if self.plant().mode_system(mode, c).events.is_empty() {
+                    continue;
+                }
+                let omega = stability::ringing(&self.plant().matrix_form(mode, c));
+                if check_level(omega, dt) > MAX_CHECK_LEVEL {
+                    let limit = CHECK_ANGLE * (1u64 << MAX_CHECK_LEVEL) as f64 / omega;
+                    // Rounded down so that the step the message names is one that runs.
+                    let unit = 10f64.powf(limit.log10().floor() - 3.0);
+                    let limit = (limit / unit).floor() * unit;
+                    return Err(SimError::TooFastForStep {
+                        dt,
+                        limit,
+                        hz: omega / std::f64::consts::TAU,
+                        mode: mode.to_string(),
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn check_rk4(&self) -> Result<(), SimError> {
+        let dt = self.cfg.sim.dt;
+        let dampings = self.checked_dampings();
         for mode in self.plant().modes() {
             for &c in &dampings {
                 let sys = self.plant().mode_system(mode, c);
@@ -301,9 +343,12 @@ impl Engine {
                     rec(&sample).map_err(|e| SimError::Record(e.into()))?;
                 }
             }
-            // The full step is taken unless an event fires inside it, or another method or the
-            // audit needs the dyadic machinery.
-            if audit.is_some() || near_event(&cur.events, &xa, w, true) {
+            // The full step is taken unless an event fires inside it, the mode rings too fast
+            // for the step's end alone to be checked, or the audit needs the dyadic machinery.
+            if audit.is_some()
+                || (self.has_events && cur.checked_within)
+                || near_event(&cur.events, &xa, w, true)
+            {
                 let mut x = State::from(before);
                 let step = (w, t, dt);
                 switches +=

@@ -26,6 +26,21 @@ pub enum SimError {
         /// Mode where it occurs.
         mode: String,
     },
+    /// A mode with events rings too fast for them to be checked within the step.
+    #[error(
+        "sim.dt = {} s is too long to follow the {mode} mode, which rings at {hz:.4e} Hz: its contacts would be checked more than 65536 times per step; use dt ≤ {limit:.3e} s",
+        hvrs_model::fmt::num(*dt)
+    )]
+    TooFastForStep {
+        /// Step asked for, s.
+        dt: f64,
+        /// Longest step that would do, s, rounded down to four significant digits.
+        limit: f64,
+        /// The mode's fastest oscillation, Hz.
+        hz: f64,
+        /// Mode where it occurs.
+        mode: String,
+    },
     /// The state became non-finite or absurdly large.
     #[error("diverged at t = {} s: the state is no longer finite (|x| > 1e6)", hvrs_model::fmt::num(*t))]
     Diverged {

@@ -18,6 +18,31 @@ use crate::propagator::{augment, LEVELS};
 /// Most stop events accepted inside one step before the run is declared chattering.
 pub const MAX_EVENTS_PER_STEP: u32 = 64;
 
+/// Largest angle, rad, that a mode's fastest oscillation may turn between two checks of its
+/// events. A contact left and re-entered between two checks is missed (the contact mode's
+/// spring would hold the node as if glued); at half a radian only a graze of under 3 % of the
+/// oscillation's amplitude fits between checks (1 − cos ¼).
+pub const CHECK_ANGLE: f64 = 0.5;
+
+/// Most halvings of a step that events are checked at (2^16 checks per step); a mode that
+/// rings faster needs a smaller step.
+pub const MAX_CHECK_LEVEL: u32 = 16;
+
+/// How finely events of a mode whose fastest oscillation is `omega` (rad/s) are checked over
+/// a step of `dt` (s): the smallest level whose chunks dt/2^level it turns through at most
+/// [`CHECK_ANGLE`]; 0 when the step's end alone is check enough.
+pub fn check_level(omega: f64, dt: f64) -> u32 {
+    let turns = omega * dt / CHECK_ANGLE;
+    if turns <= 1.0 {
+        0
+    } else if turns.is_finite() {
+        turns.log2().ceil() as u32
+    } else {
+        // Infinite or not a number: no level is fine enough.
+        u32::MAX
+    }
+}
+
 /// An event function r·z at z = (x, w, 1), for one run or for lanes side by side: the single
 /// and the batched screens share this, so they decide on the same bits.
 #[inline(always)]
@@ -299,10 +324,11 @@ pub(crate) fn advance_dyadic(
         } else {
             LEVELS - p.trailing_zeros()
         };
-        let lvl = align.max(refine);
-        let chunk = total >> lvl;
         let z = augment(x, w);
         let e = modes.with_table(*mode, slot);
+        // Chunks no longer than the mode's oscillation allows between checks.
+        let lvl = align.max(refine).max(e.check_level.min(LEVELS));
+        let chunk = total >> lvl;
         let xn = *x + e.table[lvl as usize] * z;
         let fired = if e.sys.events.is_empty() {
             None

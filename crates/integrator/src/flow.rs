@@ -22,6 +22,10 @@ pub const TOLERANCE: f64 = 1e-13;
 /// Sample points per segment used to bracket the first crossing.
 const SAMPLES: usize = 8;
 
+/// The samples are a dyadic level's chunks apart, dt/2^SAMPLE_LEVEL at most: the series
+/// serves modes whose [`check_level`](crate::events::check_level) is no finer.
+pub(crate) const SAMPLE_LEVEL: u32 = SAMPLES.ilog2();
+
 /// Coefficients of a polynomial in blocks of eight (c_0..c_{MAX_TERMS}, padded).
 const BLOCKS: usize = (MAX_TERMS + 1).div_ceil(8);
 

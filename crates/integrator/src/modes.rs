@@ -12,12 +12,14 @@ use hvrs_model::plant::{Mat9, Mode, ModeSystem, Plant, State};
 
 use crate::comfort::{WkDamping, WkLevel, WkMode};
 use crate::damping::DampingFamily;
-use crate::flow::Flow;
+use crate::events::check_level;
+use crate::flow::{Flow, SAMPLE_LEVEL};
 use crate::kernel::{Cols, KR};
 use crate::levels::{LevelChunk, LevelTable, CHUNK};
 use crate::propagator::{
     augment, dyadic_expm1, dyadic_quadrature, dyadic_rk4, expm1, rk4_matrix, tops, Top,
 };
+use crate::stability::ringing;
 
 /// Event rows over z = (x, w, 1) with their impact flags.
 pub(crate) type EventRows = Arc<[([f64; 9], bool)]>;
@@ -41,6 +43,9 @@ pub(crate) struct ModeEntry {
     /// The in-step series for event location: None until first needed, then Some(None) when
     /// it does not converge for this mode (the dyadic bisection is used instead).
     pub(crate) flow: Option<Option<Flow>>,
+    /// Events are checked every dt/2^check_level ([`check_level`]): 0 when the step's end
+    /// alone is enough (no events, or an oscillation slow against the step).
+    pub(crate) check_level: u32,
 }
 
 /// The current mode's kernel and event rows, kept in a step loop's locals.
@@ -53,6 +58,9 @@ pub(crate) struct Current {
     pub(crate) c_s: f64,
     pub(crate) share: f64,
     pub(crate) duty: f64,
+    /// The step's end alone cannot be checked for events: the mode rings too fast for it
+    /// ([`ModeEntry::check_level`] > 0), so every step goes through the event path.
+    pub(crate) checked_within: bool,
 }
 
 /// The mode kernels of one configuration.
@@ -224,6 +232,11 @@ impl ModeCache {
             .iter()
             .map(|ev| (ev.row.into(), ev.impact))
             .collect();
+        let check_level = if sys.events.is_empty() {
+            0
+        } else {
+            check_level(ringing(&self.plant.matrix_form(mode, c_s)), dt)
+        };
         ModeEntry {
             sys,
             table,
@@ -234,6 +247,7 @@ impl ModeCache {
             share: Absorber::recoverable_share(r_d, self.absorber.r_m),
             duty,
             flow: None,
+            check_level,
         }
     }
 
@@ -276,11 +290,21 @@ impl ModeCache {
                         &e.sys.events,
                     ));
                 }
-                ready &= matches!(e.flow, Some(Some(_)));
+                // The series' samples must also be close enough for the mode's oscillation.
+                ready &= matches!(e.flow, Some(Some(_))) && e.check_level <= SAMPLE_LEVEL;
             }
         }
         self.series[slot] = Some(ready);
         ready
+    }
+
+    /// True when no mode of this duty slot rings too fast for its events to be checked at the
+    /// step's end alone (every [`ModeEntry::check_level`] is 0).
+    pub(crate) fn checked_at_step_ends(&mut self, slot: usize) -> bool {
+        self.plant
+            .modes()
+            .into_iter()
+            .all(|mode| self.entry(mode, slot).check_level == 0)
     }
 
     /// What a step loop needs of a mode at a duty slot (shared, not copied).
@@ -295,6 +319,7 @@ impl ModeCache {
             c_s: e.sys.c_s,
             share: e.share,
             duty: e.duty,
+            checked_within: e.check_level > 0,
         }
     }
 

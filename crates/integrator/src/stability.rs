@@ -1,13 +1,33 @@
 //! Stability limit of RK4 for a linear mode: every eigenvalue λ of A must keep
 //! |R(λh)| ≤ 1 with R(z) = 1 + z + z²/2 + z³/6 + z⁴/24.
 
-use hvrs_model::plant::Mat9;
+use hvrs_model::plant::{Mat9, MatrixForm};
 use nalgebra::{Complex, SMatrix};
 
 /// Eigenvalues of the 7×7 state block of Ā, 1/s.
 pub fn eigenvalues(abar: &Mat9) -> Vec<Complex<f64>> {
     let a: SMatrix<f64, 7, 7> = abar.fixed_view::<7, 7>(0, 0).into_owned();
     a.complex_eigenvalues().iter().copied().collect()
+}
+
+/// The fastest a mode can ring, rad/s: the largest undamped natural frequency √λ_max(M⁻¹K)
+/// of its second-order form. With M, C and K symmetric and M positive definite, every
+/// eigenvalue's |Im λ| is at most this (λ² m + λ c + k = 0 along its eigenvector u, with
+/// m = u*Mu, c = u*Cu, k = u*Ku: |Im λ| = √(4mk − c²)/2m ≤ √(k/m)), and a lock only narrows
+/// the Rayleigh quotient. Unlike a general eigensolver it stays accurate for a stop a
+/// thousand million times stiffer than the suspension. Infinite when M is not positive
+/// definite (never, for valid masses).
+pub fn ringing(form: &MatrixForm) -> f64 {
+    let Some(chol) = form.m.cholesky() else {
+        return f64::INFINITY;
+    };
+    let Some(l_inv) = chol.l().try_inverse() else {
+        return f64::INFINITY;
+    };
+    let s = l_inv * form.k * l_inv.transpose();
+    let s = (s + s.transpose()) * 0.5;
+    let top = s.symmetric_eigenvalues().max();
+    top.max(0.0).sqrt()
 }
 
 fn amplification(z: Complex<f64>) -> f64 {
@@ -66,8 +86,61 @@ pub fn rk4_limit(eigs: &[Complex<f64>]) -> (f64, Complex<f64>) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use hvrs_model::plant::Plant;
+    use hvrs_model::plant::{Mode, Plant};
     use hvrs_model::{presets, Config};
+
+    fn with(sets: &[(&str, &str)]) -> Config {
+        let mut raw = presets::preset("paper-bench").expect("preset");
+        for (k, v) in sets {
+            raw.set_str(k, v).expect("override");
+        }
+        Config::from_raw(&raw).expect("cfg")
+    }
+
+    #[test]
+    fn ringing_bounds_every_eigenvalues_oscillation_and_is_tight_for_a_stiff_stop() {
+        let cases: [&[(&str, &str)]; 5] = [
+            &[],
+            &[("end_stop", "compliant")],
+            &[("end_stop", "compliant"), ("k_stop", "2e10")],
+            &[
+                ("tyre", "unilateral"),
+                ("bump_stops", "true"),
+                ("k_bump", "5e9"),
+            ],
+            &[("m_r", "0"), ("c_h", "2000")],
+        ];
+        for sets in cases {
+            let cfg = with(sets);
+            let plant = Plant::new(&cfg);
+            for mode in plant.modes() {
+                let c = cfg.absorber.c_s();
+                let omega = ringing(&plant.matrix_form(mode, c));
+                let eigs = eigenvalues(&plant.mode_system(mode, c).abar);
+                let im = eigs.iter().map(|l| l.im.abs()).fold(0.0, f64::max);
+                assert!(
+                    im <= omega * (1.0 + 1e-9),
+                    "{sets:?} {mode}: {im} > {omega}"
+                );
+                // Lightly damped: the bound is the ringing itself, to the damping's share.
+                if sets.contains(&("k_stop", "2e10")) && mode.at_stop() {
+                    assert!(omega < 1.01 * im, "{sets:?} {mode}: {omega} vs {im}");
+                }
+            }
+        }
+        // A stop 1e20 N/m stiff: the general eigensolver loses the oscillation (it returns
+        // ±7e9 real); the bound keeps √(k/m) of the node against the wheel and body.
+        let cfg = with(&[("end_stop", "compliant"), ("k_stop", "1e20")]);
+        let plant = Plant::new(&cfg);
+        let omega = ringing(&plant.matrix_form(Mode::ContactUpper, cfg.absorber.c_s()));
+        let soft = with(&[("end_stop", "compliant"), ("k_stop", "1e10")]);
+        let base = ringing(&Plant::new(&soft).matrix_form(Mode::ContactUpper, soft.absorber.c_s()));
+        let ratio = omega / base;
+        assert!(
+            (ratio / 1e5 - 1.0).abs() < 1e-3,
+            "√(1e20/1e10) = 1e5, got {ratio}"
+        );
+    }
 
     #[test]
     fn the_limit_of_every_mode_is_set_by_a_physical_eigenvalue() {

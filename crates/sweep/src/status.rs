@@ -80,7 +80,7 @@ impl From<&hvrs_integrator::SimError> for Status {
         let r = e.to_string().replace('\n', " ");
         match e {
             E::Model(_) => Status::Invalid(r),
-            E::UnstableStep { .. } => Status::Refused(r),
+            E::UnstableStep { .. } | E::TooFastForStep { .. } => Status::Refused(r),
             E::Diverged { .. } | E::Chatter { .. } => Status::Diverged(r),
             E::Unstable { .. } => Status::Unstable(r),
             E::IllConditioned { .. } => Status::IllConditioned(r),

@@ -83,6 +83,14 @@ const TABLE: &[(&str, &str)] = &[
     ("simulate --t-end 1e12", "sim.t_end = 1000000000000"),
     ("simulate --method rk4 --set m_r=0", "RK4 stability limit"),
     ("simulate --method rk4 --dt 0.05", "RK4 stability limit"),
+    (
+        "simulate --set end_stop=compliant --set k_stop=1e25",
+        "sim.dt = 0.001 s is too long to follow the contact-",
+    ),
+    (
+        "simulate --set bump_stops=true --set k_bump=1e300",
+        "sim.dt = 0.001 s is too long to follow the ",
+    ),
     ("simulate --set period=0.0015", "control.period = 0.0015"),
     ("simulate --set pwm_levels=0", "control.pwm_levels = 0"),
     (
@@ -278,6 +286,10 @@ const PY_TABLE: &[(&str, &str)] = &[
     ("hvrs.simulate(dt=0)", "sim.dt = 0"),
     ("hvrs.simulate(t_end=1e-5)", "sim.t_end = 0.00001"),
     ("hvrs.simulate(method='rk4', m_r=0)", "RK4 stability limit"),
+    (
+        "hvrs.simulate(end_stop='compliant', k_stop=1e25)",
+        "sim.dt = 0.001 s is too long to follow",
+    ),
     ("hvrs.simulate(nonsense=1)", "unknown parameter 'nonsense'"),
     ("hvrs.simulate('nope')", "preset = 'nope'"),
     ("hvrs.simulate(road=__import__('numpy').zeros(3))", "road: 3 heights given"),

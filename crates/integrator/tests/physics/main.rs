@@ -4,6 +4,7 @@
 
 mod comfort;
 mod common;
+mod contacts;
 mod dyno;
 mod limits;
 mod lyapunov;

@@ -157,11 +157,13 @@ fn stop_event_batches_give_the_bits_of_single_runs() {
             );
         }
     }
-    // RK4, the audit and a free HVRS are not batched here.
+    // RK4, the audit, a free HVRS and a buffer ringing faster than the lanes' end-of-step
+    // screen can follow are not batched here.
     for sets in [
         vec![("method", "rk4")],
         vec![("energy_audit", "true")],
         vec![("l_h", "inf")],
+        vec![("end_stop", "compliant"), ("k_stop", "1e8")],
     ] {
         let mut e = Engine::new(&cfg("paper-bench", &sets)).expect("engine");
         assert!(!e.stops_batchable(), "{sets:?}");
