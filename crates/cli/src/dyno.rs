@@ -38,14 +38,15 @@ pub struct DynoArgs {
     pub figure: Option<PathBuf>,
 }
 
-/// The two rig runs (without, with HVRS) of a configuration.
+/// The two rig runs (without, with HVRS) of a configuration; a rig that cannot run it (a mass
+/// too light to step through a cycle with backlash) is an input error naming the mass.
 pub fn loops(
     cfg: &Config,
     amplitude: f64,
     frequency: f64,
     backlash: f64,
     open: bool,
-) -> (DynoLoop, DynoLoop) {
+) -> Result<(DynoLoop, DynoLoop), CliError> {
     let base = DynoSpec {
         c_s: if open { 0.0 } else { cfg.absorber.c_s() },
         m_r: cfg.absorber.m_r,
@@ -58,13 +59,14 @@ pub fn loops(
         settle_cycles: 3,
     };
     let h = &cfg.hvrs;
-    (
-        run_rig(&base),
-        run_rig(&DynoSpec {
+    let rig = |spec: &DynoSpec| run_rig(spec).map_err(|e| CliError::input(e.to_string()));
+    Ok((
+        rig(&base)?,
+        rig(&DynoSpec {
             hvrs: Some((h.m_h, h.k_h, h.c_h)),
             ..base
-        }),
-    )
+        })?,
+    ))
 }
 
 /// Force–displacement and force–velocity loop figures.
@@ -166,8 +168,8 @@ fn check_used(cfg: &ConfigArgs) -> Result<(), CliError> {
 /// Largest rig displacement amplitude, m, and frequency, Hz.
 const MAX_AMPLITUDE: f64 = 1.0;
 const MAX_FREQUENCY: f64 = 1000.0;
-/// Lowest rig frequency, Hz: the rig steps at most 20 µs, so a cycle of 1/f takes 50 000/f
-/// steps, held in memory (0.05 Hz: about 2 s and 120 MB).
+/// Lowest rig frequency, Hz: the rig records a cycle every 20 µs at most, so a cycle of 1/f
+/// holds 50 000/f samples in memory (0.05 Hz: 10⁶ samples, 40 MB).
 const MIN_FREQUENCY: f64 = 0.05;
 
 /// Runs the command.
@@ -212,31 +214,33 @@ pub fn run(args: &DynoArgs) -> Result<(), CliError> {
         args.frequency,
         args.backlash,
         args.open_circuit,
-    );
-    if !(t.peak_force().is_finite() && h.peak_force().is_finite()) {
-        return Err(CliError::input(
-            "the rig run did not stay finite; lower the backlash contact stiffness",
-        ));
-    }
+    )?;
     let mut o = std::io::stdout().lock();
     let _ = writeln!(
         o,
-        "dyno {} Hz × {} mm, c_s = {:.1} N·s/m{}, m_r = {:.2} kg, backlash {} mm",
+        "dyno {} Hz × {} mm, c_s = {} N·s/m{}, m_r = {} kg, backlash {} mm",
         args.frequency,
         args.amplitude * 1e3,
-        if args.open_circuit {
-            0.0
-        } else {
-            cfg.absorber.c_s()
-        },
+        hvrs_model::fmt::significant(
+            if args.open_circuit {
+                0.0
+            } else {
+                cfg.absorber.c_s()
+            },
+            5
+        ),
         semi_active_note(&cfg),
-        cfg.absorber.m_r,
+        hvrs_model::fmt::significant(cfg.absorber.m_r, 4),
         args.backlash * 1e3
     );
     for (name, l) in [("without HVRS", &t), ("with HVRS", &h)] {
+        let settled = match l.cycles {
+            0 => "settled exactly".to_string(),
+            n => format!("settled after {n} cycles"),
+        };
         let _ = writeln!(
             o,
-            "  {name:<14} peak force {:>9.1} N   peak inertial force {:>9.1} N",
+            "  {name:<14} peak force {:>9.1} N   peak inertial force {:>9.1} N   ({settled})",
             l.peak_force(),
             l.peak_inertial()
         );
@@ -254,6 +258,11 @@ pub fn run(args: &DynoArgs) -> Result<(), CliError> {
             "inertial_with",
         ])
         .map_err(e)?;
+        if t.t != h.t {
+            return Err(CliError::internal(
+                "the rig's two runs were recorded on different time grids",
+            ));
+        }
         for k in 0..t.t.len() {
             let row = [
                 t.t[k],

@@ -209,7 +209,7 @@ fn fig9(r: &mut Report) -> Result<(), CliError> {
 /// Figs. 12–13: the damper rig, with a gear dead band, loaded and open.
 fn fig12_13(r: &mut Report) -> Result<(), CliError> {
     let bench = cfg("paper-bench", &[])?;
-    let (l0, l1) = crate::dyno::loops(&bench, 0.05, 1.0, 0.0005, false);
+    let (l0, l1) = crate::dyno::loops(&bench, 0.05, 1.0, 0.0005, false)?;
     let (d12, v12) = crate::dyno::figures(
         "Fig. 12, 1 Hz × 50 mm, R_d = 60 Ω, 0.5 mm backlash",
         &l0,
@@ -230,7 +230,7 @@ fn fig12_13(r: &mut Report) -> Result<(), CliError> {
             .into(),
         svg: v12,
     });
-    let (m0, m1) = crate::dyno::loops(&bench, 0.01, 10.0, 0.0005, true);
+    let (m0, m1) = crate::dyno::loops(&bench, 0.01, 10.0, 0.0005, true)?;
     let (d13, v13) = crate::dyno::figures("Fig. 13, 10 Hz × 10 mm, load open", &m0, &m1);
     r.figs.push(Fig {
         file: "fig13a-inertial-displacement.svg".into(),

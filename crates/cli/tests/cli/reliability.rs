@@ -254,6 +254,18 @@ const TABLE: &[(&str, &str)] = &[
         "/dev/zero: a line longer than 1 MiB",
     ),
     ("dyno --backlash 1", "--backlash = 1"),
+    (
+        "dyno --backlash 0.001 --set m_r=1e-6",
+        "absorber.m_r = 0.000001 kg is too light for the rig with backlash at 1 Hz",
+    ),
+    (
+        "dyno --backlash 0.001 --set m_r=0",
+        "absorber.m_r = 0 kg is too light for the rig",
+    ),
+    (
+        "dyno --backlash 0.001 --set m_h=1e-7",
+        "hvrs.m_h = 0.0000001 kg is too light for the rig",
+    ),
     ("dyno --figure {D}/nofolder/x", "output folder"),
     (
         "dyno --frequency 1e-9",
