@@ -128,17 +128,17 @@ mod tests {
                 }
             }
         }
-        // A stop 1e20 N/m stiff: the general eigensolver loses the oscillation (it returns
-        // ±7e9 real); the bound keeps √(k/m) of the node against the wheel and body.
-        let cfg = with(&[("end_stop", "compliant"), ("k_stop", "1e20")]);
+        // A stop 1e15 N/m stiff, the stiffest a configuration may have: the bound keeps
+        // √(k/m) of the node against the wheel and body.
+        let cfg = with(&[("end_stop", "compliant"), ("k_stop", "1e15")]);
         let plant = Plant::new(&cfg);
         let omega = ringing(&plant.matrix_form(Mode::ContactUpper, cfg.absorber.c_s()));
         let soft = with(&[("end_stop", "compliant"), ("k_stop", "1e10")]);
         let base = ringing(&Plant::new(&soft).matrix_form(Mode::ContactUpper, soft.absorber.c_s()));
         let ratio = omega / base;
         assert!(
-            (ratio / 1e5 - 1.0).abs() < 1e-3,
-            "√(1e20/1e10) = 1e5, got {ratio}"
+            (ratio / 1e5f64.sqrt() - 1.0).abs() < 1e-3,
+            "√(1e15/1e10) = 316.2, got {ratio}"
         );
     }
 

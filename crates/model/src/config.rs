@@ -476,6 +476,7 @@ impl Config {
         let tyre = TyreModel::parse(r.word(Param::Tyre)?).unwrap_or(TyreModel::Linear);
         let absorber = validate_absorber(&r)?;
         let hvrs = validate_hvrs(&r, kind)?;
+        crate::stiffness::check_spread(&vehicle, kind, &hvrs)?;
         let road = validate_road(&r)?;
         let sim = validate_sim(&r)?;
         check_resolved(&road, sim.dt)?;

@@ -16,6 +16,7 @@ pub mod plant;
 pub mod presets;
 pub mod raw;
 pub mod road;
+pub mod stiffness;
 pub mod words;
 
 pub use config::{Config, Kind, Method};

@@ -84,12 +84,20 @@ const TABLE: &[(&str, &str)] = &[
     ("simulate --method rk4 --set m_r=0", "RK4 stability limit"),
     ("simulate --method rk4 --dt 0.05", "RK4 stability limit"),
     (
-        "simulate --set end_stop=compliant --set k_stop=1e25",
-        "sim.dt = 0.001 s is too long to follow the contact-",
+        "simulate --dt 0.005 --set end_stop=compliant --set k_stop=2e15",
+        "sim.dt = 0.005 s is too long to follow the contact-",
     ),
     (
         "simulate --set bump_stops=true --set k_bump=1e300",
-        "sim.dt = 0.001 s is too long to follow the ",
+        "vehicle.k_bump = 1e300 is out of range: must be ≤ 2000000000000000 N/m",
+    ),
+    (
+        "simulate --set k_h=1e18",
+        "hvrs.k_h = 1000000000000000000 is out of range: must be ≤",
+    ),
+    (
+        "freq --set k_s=1e-9",
+        "vehicle.k_s = 0.000000001 is out of range: must be ≥",
     ),
     ("simulate --set period=0.0015", "control.period = 0.0015"),
     ("simulate --set pwm_levels=0", "control.pwm_levels = 0"),
@@ -299,8 +307,8 @@ const PY_TABLE: &[(&str, &str)] = &[
     ("hvrs.simulate(t_end=1e-5)", "sim.t_end = 0.00001"),
     ("hvrs.simulate(method='rk4', m_r=0)", "RK4 stability limit"),
     (
-        "hvrs.simulate(end_stop='compliant', k_stop=1e25)",
-        "sim.dt = 0.001 s is too long to follow",
+        "hvrs.simulate(end_stop='compliant', k_stop=2e15, dt=0.005)",
+        "sim.dt = 0.005 s is too long to follow",
     ),
     ("hvrs.simulate(nonsense=1)", "unknown parameter 'nonsense'"),
     ("hvrs.simulate('nope')", "preset = 'nope'"),

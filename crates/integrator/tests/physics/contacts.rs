@@ -104,12 +104,14 @@ fn contacts_shorter_than_a_step_are_left_where_they_end() {
 
 #[test]
 fn a_contact_too_fast_for_any_check_names_the_step_that_follows_it() {
-    // 1e25 N/m rings at about 1e11 Hz: more than 2^16 checks per 1 ms step.
+    // 2e15 N/m (the stiffest spring a configuration may have) rings at about 1.5e6 Hz: more
+    // than 2^16 checks per 5 ms step.
     let c = cfg(
         "paper-bench",
         &[
             ("end_stop", "compliant"),
-            ("k_stop", "1e25"),
+            ("k_stop", "2e15"),
+            ("dt", "0.005"),
             ("t_end", "0.01"),
         ],
     );
@@ -120,14 +122,14 @@ fn a_contact_too_fast_for_any_check_names_the_step_that_follows_it() {
             mode,
             dt,
         }) => {
-            assert_eq!(dt, 1e-3);
+            assert_eq!(dt, 5e-3);
             assert!(mode.starts_with("contact-"), "{mode}");
-            assert!(hz > 1e10 && hz < 1e12, "{hz} Hz");
+            assert!(hz > 1e6 && hz < 1e8, "{hz} Hz");
             let msg = Engine::new(&c)
                 .err()
                 .map(|e| e.to_string())
                 .unwrap_or_default();
-            assert!(msg.starts_with("sim.dt = 0.001 s is too long"), "{msg}");
+            assert!(msg.starts_with("sim.dt = 0.005 s is too long"), "{msg}");
             limit
         }
         other => panic!("{:?}", other.map(|_| ())),
