@@ -27,17 +27,7 @@ const NODE: Option<(f64, f64, f64)> = Some((0.261, 30000.0, 268.0));
 
 #[test]
 fn dyno_without_backlash_gives_the_linear_damper_force() {
-    let sp = DynoSpec {
-        c_s: 1274.7,
-        m_r: 58.78,
-        hvrs: None,
-        amplitude: 0.05,
-        frequency: 1.0,
-        backlash: 0.0,
-        contact_stiffness: 1e8,
-        dt: 2e-5,
-        settle_cycles: 3,
-    };
+    let sp = bench();
     let l = run(&sp);
     // F = c_s v + m_r a: peak inertial force m_r A ω², peak force √((c_s A ω)² + (m_r A ω²)²).
     let w = 2.0 * std::f64::consts::PI;
@@ -55,10 +45,7 @@ fn dyno_without_backlash_gives_the_linear_damper_force() {
         c_s: 0.0,
         ..sp
     };
-    let with = run(&DynoSpec {
-        hvrs: Some((0.261, 30000.0, 268.0)),
-        ..fast
-    });
+    let with = run(&DynoSpec { hvrs: NODE, ..fast });
     let without = run(&fast);
     assert!(
         with.peak_inertial() < 0.5 * without.peak_inertial(),
@@ -79,10 +66,7 @@ fn dyno_without_backlash_gives_the_linear_damper_force() {
         "impacts in the dead band raise the peak force"
     );
     // At 1 Hz the HVRS barely changes the damping force (c_s v dominates), with or without backlash.
-    let slow = run(&DynoSpec {
-        hvrs: Some((0.261, 30000.0, 268.0)),
-        ..sp
-    });
+    let slow = run(&DynoSpec { hvrs: NODE, ..sp });
     assert!(
         (slow.peak_force() - l.peak_force()).abs() < 0.15 * l.peak_force(),
         "{} vs {}",
