@@ -79,6 +79,10 @@ def test_simulate_matches_cli_json(hvrs_bin):
 def test_energy_audit_and_array_road():
     r = hvrs.simulate(t_end=2, energy_audit=True)
     assert abs(r.audit["residual"]) < 1e-8 * r.audit["road_work"]
+    assert r.audit["balanced"] is True and r.audit["relative_residual"] < 1e-8
+    # An audit that rounding breaks (a 1e15 N·s/m node damper) says so.
+    broken = hvrs.simulate(t_end=2, energy_audit=True, l_h=float("inf"), c_h=1e15)
+    assert broken.audit["balanced"] is False and broken.audit["relative_residual"] > 1e-3
     t, z = hvrs.road_profile("paper-bench", t_end=2)
     # Given heights are the road the run sees, whatever road the configuration names (they had
     # gone in as the filtered road's noise: its z_r peaked at 3 % of theirs).

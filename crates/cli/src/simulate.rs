@@ -86,8 +86,16 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
     let m = &report.metrics;
     let mut out = std::io::stdout().lock();
     if args.json {
-        let v =
-            json!({ "configuration": describe(&cfg), "metrics": m, "energy_audit": report.audit });
+        let v = json!({
+            "configuration": describe(&cfg),
+            "metrics": m,
+            "energy_audit": report.audit.map(|a| {
+                let mut j = json!(a);
+                j["relative_residual"] = json!(a.relative_residual());
+                j["balanced"] = json!(a.balanced());
+                j
+            }),
+        });
         let _ = writeln!(
             out,
             "{}",
@@ -120,9 +128,21 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
         let _ = writeln!(out, "  {:<width$} {band}", "comfort (ISO 2631-1 Annex C)");
     }
     if let Some(a) = report.audit {
+        let verdict = if a.balanced() {
+            format!(
+                "balanced to {:.1e} of its largest term",
+                a.relative_residual()
+            )
+        } else {
+            format!(
+                "NOT balanced: the residual is {:.1e} of its largest term (above {:.0e}); its terms cannot be trusted (with the exact method rounding dominates: dampers or springs too far apart; with RK4, its step error)",
+                a.relative_residual(),
+                hvrs_integrator::metrics::BALANCE_TOLERANCE
+            )
+        };
         let _ = writeln!(
             out,
-            "  energy audit (J): road {:.3} = Δstored {:.3} + dissipated {:.3} + impacts {:.3} + contact {:.3} + residual {:.3e}",
+            "  energy audit (J): road {:.3} = Δstored {:.3} + dissipated {:.3} + impacts {:.3} + contact {:.3} + residual {:.3e}; {verdict}",
             a.road_work, a.stored_change, a.dissipated, a.impact_loss, a.contact_loss, a.residual
         );
     }

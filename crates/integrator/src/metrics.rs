@@ -247,7 +247,36 @@ pub struct EnergyAudit {
     pub residual: f64,
 }
 
+/// Largest |residual|, relative to the largest term, at which an audit counts as balanced. The
+/// exact method closes the balance to rounding (1e-12 to 1e-9 of the road's work on the paper's
+/// cases), so more means rounding dominates the configuration (dampers or springs too far
+/// apart), or, with RK4, its step error.
+pub const BALANCE_TOLERANCE: f64 = 1e-6;
+
 impl EnergyAudit {
+    /// |residual| relative to the largest term of the balance (0 for a run with no energy).
+    pub fn relative_residual(&self) -> f64 {
+        let largest = [
+            self.road_work,
+            self.stored_change,
+            self.dissipated,
+            self.impact_loss,
+            self.contact_loss,
+        ]
+        .iter()
+        .fold(0.0, |m: f64, v| m.max(v.abs()));
+        if largest > 0.0 {
+            self.residual.abs() / largest
+        } else {
+            self.residual.abs()
+        }
+    }
+
+    /// True when the balance closes within [`BALANCE_TOLERANCE`]: its terms can be trusted.
+    pub fn balanced(&self) -> bool {
+        self.relative_residual() <= BALANCE_TOLERANCE
+    }
+
     /// (name, joules) of every term, in declaration order.
     pub fn fields(&self) -> [(&'static str, f64); 7] {
         [

@@ -90,6 +90,8 @@ fn audit_dict<'py>(py: Python<'py>, a: &EnergyAudit) -> PyResult<Bound<'py, PyDi
     for (k, v) in a.fields() {
         d.set_item(k, v)?;
     }
+    d.set_item("relative_residual", a.relative_residual())?;
+    d.set_item("balanced", a.balanced())?;
     Ok(d)
 }
 

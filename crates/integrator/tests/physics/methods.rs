@@ -85,6 +85,7 @@ fn energy_balance_closes_to_rounding_for_the_exact_method() {
             "{preset} l_h={lh}: {a:?}"
         );
         assert!(a.dissipated > 0.5 * a.road_work, "{a:?}");
+        assert!(a.balanced(), "{a:?}");
         if lh != "inf" {
             assert!(a.impact_loss > 0.0 && (a.impact_loss - r.metrics.impact_energy).abs() < 1e-9);
         }
@@ -126,4 +127,26 @@ fn rk4_energy_residual_shrinks_at_fourth_order() {
         let order = (w[0] / w[1]).log2();
         assert!(order > 3.5, "energy residual order {order:.2} from {res:?}");
     }
+}
+
+#[test]
+fn an_audit_that_rounding_breaks_says_it_is_not_balanced() {
+    // A node damper 1e15 N·s/m: the motion is that of a locked node, but the exact accounting
+    // of its dissipation loses every digit (residual ~1e3 × the road's work).
+    let r = simulate(&cfg(
+        "paper-bench",
+        &[
+            ("l_h", "inf"),
+            ("c_h", "1e15"),
+            ("energy_audit", "true"),
+            ("t_end", "2"),
+        ],
+    ))
+    .expect("run");
+    let a = r.audit.expect("audit");
+    assert!(!a.balanced(), "{a:?}");
+    assert!(a.relative_residual() > 1e-3, "{a:?}");
+    // And a run without energy has a zero relative residual, balanced.
+    let none = hvrs_integrator::metrics::EnergyAudit::default();
+    assert!(none.balanced() && none.relative_residual() == 0.0);
 }
