@@ -212,9 +212,7 @@ impl Engine {
                 let omega = stability::ringing(&self.plant().matrix_form(mode, c));
                 if check_level(omega, dt) > MAX_CHECK_LEVEL {
                     let limit = CHECK_ANGLE * (1u64 << MAX_CHECK_LEVEL) as f64 / omega;
-                    // Rounded down so that the step the message names is one that runs.
-                    let unit = 10f64.powf(limit.log10().floor() - 3.0);
-                    let limit = (limit / unit).floor() * unit;
+                    let limit = hvrs_model::fmt::round_bound(limit, 4, false);
                     return Err(SimError::TooFastForStep {
                         dt,
                         limit,

@@ -23,6 +23,17 @@ pub fn significant(v: f64, digits: i32) -> String {
     format!("{v:.*}", decimals.max(0) as usize)
 }
 
+/// `v` rounded down (`up` false) or up to `digits` significant digits, for a bound a message
+/// names: rounded towards the side that is allowed, the printed bound is one that runs.
+pub fn round_bound(v: f64, digits: i32, up: bool) -> f64 {
+    if !(v.is_finite() && v > 0.0) {
+        return v;
+    }
+    let unit = 10f64.powf(v.log10().floor() - f64::from(digits - 1));
+    let q = v / unit;
+    (if up { q.ceil() } else { q.floor() }) * unit
+}
+
 /// A value with its unit ("–" and "" mean none).
 pub fn with_unit(v: f64, digits: i32, unit: &str) -> String {
     match unit {
@@ -61,5 +72,27 @@ mod tests {
         assert_eq!(super::significant(830.934, 5), "830.93");
         assert_eq!(super::significant(29.0, 5), "29");
         assert_eq!(super::with_unit(0.5, 3, "–"), "0.500");
+    }
+
+    #[test]
+    fn a_bound_is_rounded_towards_its_allowed_side() {
+        use super::round_bound;
+        // A longest step rounds down, a lightest mass up: the printed value is inside.
+        for (v, up) in [(4.9916006e-8, false), (2.54999e-4, true), (123456.7, false)] {
+            let r = round_bound(v, 4, up);
+            assert!(if up { r >= v } else { r <= v }, "{v} → {r}");
+            assert!((r - v).abs() <= 1e-3 * v, "{v} → {r}");
+            let shown: f64 = format!("{r:.3e}").parse().expect("printed");
+            assert!(if up { shown >= v } else { shown <= v }, "{v} → {shown}");
+        }
+        assert_eq!(
+            format!("{:.3e}", round_bound(4.9916006e-8, 4, false)),
+            "4.991e-8"
+        );
+        assert_eq!(
+            format!("{:.3e}", round_bound(2.54999e-4, 4, true)),
+            "2.550e-4"
+        );
+        assert!(round_bound(f64::INFINITY, 4, true).is_infinite());
     }
 }

@@ -160,15 +160,6 @@ fn rates(sp: &DynoSpec, min_step: f64) -> Vec<Rate> {
     out
 }
 
-/// Rounds up to four significant digits, so that the value a message names runs.
-fn round_up(v: f64) -> f64 {
-    if !(v.is_finite() && v > 0.0) {
-        return v;
-    }
-    let unit = 10f64.powf(v.log10().floor() - 3.0);
-    (v / unit).ceil() * unit
-}
-
 /// The RK4 step count per recorded interval (`stride`), refusing a mass too light for any.
 pub(super) fn plan(sp: &DynoSpec) -> Result<usize, DynoError> {
     let period = 1.0 / sp.frequency;
@@ -191,7 +182,7 @@ pub(super) fn plan(sp: &DynoSpec) -> Result<usize, DynoError> {
             return Err(DynoError::TooLight {
                 param: r.param,
                 value: r.value,
-                min: round_up(min),
+                min: hvrs_model::fmt::round_bound(min, 4, true),
                 why: r.why.clone(),
                 steps: period / r.step,
                 frequency: sp.frequency,
