@@ -162,7 +162,8 @@ impl DynoLoop {
 
 /// Runs the rig and returns the last, settled cycle, sampled every `dt` (at least 8 samples).
 pub fn run(sp: &DynoSpec) -> Result<DynoLoop, DynoError> {
-    check(sp)?;
+    check_settings(sp)?;
+    // A backlash run plans its step itself, refusing a mass too light to step.
     let out = if sp.backlash == 0.0 {
         steady::run(sp)
     } else {
@@ -173,6 +174,15 @@ pub fn run(sp: &DynoSpec) -> Result<DynoLoop, DynoError> {
 
 /// Refuses, without running it, a rig setting out of range or a mass too light to step.
 pub fn check(sp: &DynoSpec) -> Result<(), DynoError> {
+    check_settings(sp)?;
+    if sp.backlash > 0.0 {
+        backlash::plan(sp)?;
+    }
+    Ok(())
+}
+
+/// Refuses a frequency, amplitude, sampling interval or backlash out of range.
+fn check_settings(sp: &DynoSpec) -> Result<(), DynoError> {
     let finite_pos = |v: f64| v.is_finite() && v > 0.0;
     if !finite_pos(sp.frequency) {
         return Err(DynoError::OutOfRange {
@@ -201,9 +211,6 @@ pub fn check(sp: &DynoSpec) -> Result<(), DynoError> {
             value: sp.backlash,
             range: "must be finite and ≥ 0 m",
         });
-    }
-    if sp.backlash > 0.0 {
-        backlash::plan(sp)?;
     }
     Ok(())
 }
