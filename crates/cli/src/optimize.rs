@@ -152,6 +152,13 @@ fn summary(
         evals.display(),
         outcome.screened
     );
+    if let Some((n, why)) = &outcome.dropped {
+        let _ = writeln!(
+            out,
+            "{n} damaged rows of {} dropped and computed again (first: {why})",
+            evals.display()
+        );
+    }
     let names: Vec<String> = problem
         .objectives
         .iter()

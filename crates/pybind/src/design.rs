@@ -326,6 +326,10 @@ fn optimize<'py>(
     let d = PyDict::new(py);
     d.set_item("evaluations", o.evaluations)?;
     d.set_item("reused", o.reused)?;
+    d.set_item(
+        "dropped",
+        o.dropped.as_ref().map(|(n, why)| (*n, why.clone())),
+    )?;
     d.set_item("screened", o.screened)?;
     let hist: Vec<(usize, usize, usize, Option<f64>)> = o
         .history

@@ -153,7 +153,6 @@ impl Column {
     /// Checks a cell read back from a file against what this column holds for `row_index`
     /// and the row's status; the message says what is wrong.
     pub fn check(&self, sweep: &Sweep, row_index: u64, text: &str, ok: bool) -> Result<(), String> {
-        let number = |t: &str| t.parse::<f64>().ok().filter(|v| num(*v) == t);
         match *self {
             Column::Index => (text == row_index.to_string())
                 .then_some(())
@@ -173,24 +172,68 @@ impl Column {
             Column::Status => Status::parse(text)
                 .map(|_| ())
                 .ok_or_else(|| format!("status '{text}' is none of ok, invalid: …, diverged: …")),
-            Column::Time(m)
-                if ok && number(text).is_none() && !(text.is_empty() && m.def().has(OPTIONAL)) =>
-            {
-                Err(format!("{} = '{text}' is not a number", self.name(sweep)))
-            }
-            Column::Comfort | Column::StatComfort => (text.is_empty()
-                || COMFORT_WORDS.contains(&text))
-            .then_some(())
-            .ok_or_else(|| {
-                format!(
-                    "{} = '{text}' is not a comfort band of ISO 2631-1",
-                    self.name(sweep)
-                )
-            }),
-            _ if text.is_empty() || number(text).is_some() => Ok(()),
-            _ => Err(format!("{} = '{text}' is not a number", self.name(sweep))),
+            _ => check_value(&self.name(sweep), text, ok),
         }
     }
+}
+
+/// Why a row read back from a table is not one hvrs writes under `header`: its field count,
+/// its status, or a cell after the status ([`check_value`]). Its index and axis values are
+/// for the caller, who knows which row it should be.
+pub fn row_problem(header: &[String], fields: &[String]) -> Option<String> {
+    if fields.len() != header.len() {
+        return Some(format!(
+            "{} fields where the header has {}",
+            fields.len(),
+            header.len()
+        ));
+    }
+    let at = header.iter().position(|h| h == "status")?;
+    if Status::parse(&fields[at]).is_none() {
+        return Some(format!("status '{}' is not one hvrs writes", fields[at]));
+    }
+    let ok = fields[at] == "ok";
+    header
+        .iter()
+        .zip(fields)
+        .skip(at + 1)
+        .find_map(|(h, f)| check_value(h, f, ok).err())
+}
+
+/// A cell's number as hvrs writes it ([`num`]: the shortest text that gives back its bits);
+/// None for any other text, and for NaN, which hvrs never writes (a value not computed is an
+/// empty cell).
+pub fn written_number(text: &str) -> Option<f64> {
+    text.parse::<f64>()
+        .ok()
+        .filter(|v| !v.is_nan() && num(*v) == text)
+}
+
+/// Checks a cell after the status column, by its column's name, read back from a table (a
+/// resumed sweep, shards to merge, a replayed optimisation): a word of its column, or a
+/// number as [`written_number`] reads it, or empty, but never empty in an `ok` row for a
+/// time-domain metric every run computes. The message names the column and the cell.
+pub fn check_value(name: &str, text: &str, ok: bool) -> Result<(), String> {
+    if let Some(words) = words_of(name) {
+        return (text.is_empty() || words.contains(&text))
+            .then_some(())
+            .ok_or_else(|| format!("{name} = '{text}' is none of the words this column holds"));
+    }
+    if written_number(text).is_some() {
+        return Ok(());
+    }
+    if !text.is_empty() {
+        return Err(format!(
+            "{name} = '{text}' is not a number as hvrs writes it"
+        ));
+    }
+    let always = Metric::lookup(name).is_some_and(|m| m.def().has(TIME) && !m.def().has(OPTIONAL));
+    if ok && always {
+        return Err(format!(
+            "{name} is empty in an ok row, where every run writes a number"
+        ));
+    }
+    Ok(())
 }
 
 fn change(v: f64, r: f64) -> Cell {

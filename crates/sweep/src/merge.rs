@@ -5,11 +5,8 @@
 
 use std::path::{Path, PathBuf};
 
-use hvrs_model::fmt::num;
-
 use crate::error::SweepError;
 use crate::sink::{check_target, partial_path};
-use crate::status::Status;
 use crate::table::{finish_table, LineEncoder, Record, TableReader};
 
 /// One input's rows.
@@ -25,36 +22,11 @@ fn malformed(header: &[String], r: &Record) -> Option<String> {
     if !r.complete {
         return at("cut short (no line break after it)".into());
     }
-    if r.fields.len() != header.len() {
-        return at(format!(
-            "{} fields where the header has {}",
-            r.fields.len(),
-            header.len()
-        ));
+    if let Some(why) = crate::columns::row_problem(header, &r.fields) {
+        return at(why);
     }
     if r.fields[0].parse::<u64>().is_err() {
         return at(format!("index '{}' is not a whole number", r.fields[0]));
-    }
-    let status = header.iter().position(|h| h == "status")?;
-    if Status::parse(&r.fields[status]).is_none() {
-        return at(format!(
-            "status '{}' is not one hvrs writes",
-            r.fields[status]
-        ));
-    }
-    for (h, f) in header.iter().zip(&r.fields).skip(status + 1) {
-        if let Some(words) = crate::columns::words_of(h) {
-            if !f.is_empty() && !words.contains(&f.as_str()) {
-                return at(format!(
-                    "{h} = '{f}' is none of the words this column holds"
-                ));
-            }
-            continue;
-        }
-        let number = f.parse::<f64>().ok().filter(|v| num(*v) == *f);
-        if !f.is_empty() && number.is_none() {
-            return at(format!("{h} = '{f}' is not a number"));
-        }
     }
     None
 }

@@ -138,6 +138,11 @@ fn shards_merged_give_the_single_run_file_byte_for_byte() {
             text.trim_end_matches('\n')[..text.trim_end().len() - 3].to_string(),
         ),
         ("field", text.replacen(",ok,", ",ok,1,", 1)),
+        ("nan", {
+            let at = text.find(",ok,").expect("an ok row") + 4;
+            let end = at + text[at..].find(',').expect("more fields");
+            format!("{}NaN{}", &text[..at], &text[end..])
+        }),
         ("word", {
             let mut lines: Vec<String> = text.lines().map(String::from).collect();
             let last = lines.len() - 1;
@@ -201,16 +206,24 @@ fn resume_after_interruption_gives_the_uninterrupted_file() {
         ..opts.clone()
     };
     // Damage of every kind is dropped and recomputed, never copied: a torn last line, a stray
-    // quote, a changed value, a row out of order.
+    // quote, a changed value, a row out of order, a NaN (hvrs writes a value it did not
+    // compute as an empty cell) and an empty metric in an ok row.
     let text = String::from_utf8(kept.clone()).expect("utf8");
     let rows = text.lines().count() - 2;
     assert!(rows >= 1, "{text}");
     let last = text.lines().last().expect("row").to_string();
+    let first_metric = |with: &str| {
+        let at = text.find(",ok,").expect("an ok row") + 4;
+        let end = at + text[at..].find(',').expect("more fields");
+        format!("{}{with}{}", &text[..at], &text[end..]).into_bytes()
+    };
     for (what, damaged) in [
         ("torn", [kept.clone(), b"17,2000".to_vec()].concat()),
         ("quote", [kept.clone(), b"\"1,2\n".to_vec()].concat()),
         ("value", text.replacen(",ok,", ",ok,9", 1).into_bytes()),
         ("order", format!("{text}{last}\n").into_bytes()),
+        ("nan", first_metric("NaN")),
+        ("empty", first_metric("")),
     ] {
         std::fs::write(&partial, &damaged).expect("damaged");
         let rep = to_file(&sweep, &cut, &resumed, 2, &no, &mut |_, _| {}).expect(what);

@@ -204,6 +204,79 @@ fn a_killed_or_truncated_run_resumes_to_the_same_bytes() {
 }
 
 #[test]
+fn damaged_evaluations_are_computed_again_never_replayed() {
+    let d = tmpdir("opt-damaged");
+    let whole = optimise(&d, "whole", "2", &[]);
+    let text = String::from_utf8(whole[1].clone()).expect("utf8");
+    let lines: Vec<&str> = text.lines().collect();
+    // Row `k` (0-based after the two header lines) with its first metric replaced by `with`,
+    // or its status, or a field added.
+    let edit = |k: usize, f: &dyn Fn(&str) -> String| {
+        let mut l: Vec<String> = lines.iter().map(|s| s.to_string()).collect();
+        l[2 + k] = f(&l[2 + k]);
+        l.join("\n") + "\n"
+    };
+    let metric = |with: &'static str| {
+        move |row: &str| {
+            let at = row.find(",ok,").expect("an ok row") + 4;
+            let end = at + row[at..].find(',').expect("more fields");
+            format!("{}{with}{}", &row[..at], &row[end..])
+        }
+    };
+    let cases: [(&str, String, &str); 4] = [
+        (
+            "nan",
+            edit(3, &metric("NaN")),
+            "= 'NaN' is not a number as hvrs writes it",
+        ),
+        ("empty", edit(3, &metric("")), "is empty in an ok row"),
+        (
+            "status",
+            edit(5, &|r| r.replacen(",ok,", ",fine,", 1)),
+            "status 'fine'",
+        ),
+        (
+            "field",
+            edit(7, &|r| r.replacen(",ok,", ",ok,1,", 1)),
+            "fields where the header has",
+        ),
+    ];
+    for (what, damaged, why) in cases {
+        assert_ne!(damaged.as_bytes(), &whole[1][..], "{what}: nothing damaged");
+        std::fs::write(d.join(format!("{what}.evals.csv")), &damaged).expect("write");
+        let spec = d.join("small.toml");
+        let out = d.join(format!("{what}.csv"));
+        let o = hvrs(&[
+            "optimize",
+            s(&spec),
+            "--out",
+            s(&out),
+            "--quiet",
+            "--resume",
+        ]);
+        assert!(
+            o.status.success(),
+            "{what}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let said = String::from_utf8_lossy(&o.stdout);
+        assert!(
+            said.contains("damaged rows of") && said.contains(why),
+            "{what}: {said}"
+        );
+        let again = [
+            read(&out),
+            read(&d.join(format!("{what}.evals.csv"))),
+            read(&d.join(format!("{what}.history.csv"))),
+        ];
+        assert!(
+            again == whole,
+            "{what}: the files differ from the undamaged run's"
+        );
+    }
+}
+
+#[test]
 fn existing_evaluations_are_never_overwritten_and_a_changed_problem_is_refused() {
     let d = tmpdir("opt-refuse");
     let first = optimise(&d, "f", "2", &[]);

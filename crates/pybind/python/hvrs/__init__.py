@@ -418,6 +418,9 @@ class Optimization:
     best: Dict[str, Tuple[float, int]]
     files: List[str]
     reused: int = 0
+    #: Damaged rows of the resumed evaluations file, dropped and computed again, with the
+    #: reason for the first: ``(count, reason)``, or None.
+    dropped: Optional[Tuple[int, str]] = None
 
 
 def _read_table(path: str) -> Any:
@@ -479,6 +482,7 @@ def optimize(
         best={c: (v, i) for c, v, i in r["best"]},
         files=files if out is not None else [],
         reused=r["reused"],
+        dropped=r["dropped"],
     )
 
 

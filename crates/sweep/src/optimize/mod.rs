@@ -48,6 +48,8 @@ pub struct Outcome {
     pub evaluations: usize,
     /// Of which replayed from an earlier run's file.
     pub reused: usize,
+    /// Damaged rows of that file dropped and computed again, with the reason for the first.
+    pub dropped: Option<(usize, String)>,
     /// Candidates screened out by their stationary RMS.
     pub screened: usize,
     /// Per generation.
@@ -122,6 +124,9 @@ struct Evals {
     header: Vec<String>,
     /// Rows recorded by an earlier run, not yet replayed.
     replay: Vec<Vec<String>>,
+    /// Damaged rows of the earlier run's file, dropped to be computed again, with the reason
+    /// for the first.
+    dropped: Option<(usize, String)>,
     records: Vec<Record>,
 }
 
@@ -211,6 +216,7 @@ pub fn run(
     Ok(Outcome {
         evaluations: evals.records.len(),
         reused: reused_before.min(evals.records.len()),
+        dropped: evals.dropped.clone(),
         screened,
         history,
         reference_point,
@@ -400,6 +406,7 @@ impl Evals {
             ));
         }
         let mut keep_bytes: Option<u64> = None;
+        let mut dropped: Option<(usize, String)> = None;
         if exists {
             let reader = TableReader::open(path)?;
             if reader.magic != first || reader.header != header {
@@ -414,6 +421,10 @@ impl Evals {
             let mut end = reader.header_end;
             for rec in reader {
                 let rec = rec?;
+                if dropped.is_some() {
+                    dropped = dropped.map(|(n, why)| (n + 1, why));
+                    continue;
+                }
                 if !rec.complete {
                     break;
                 }
@@ -423,6 +434,11 @@ impl Evals {
                         path,
                         format!("line {}: rows out of order", rec.line),
                     ));
+                }
+                // A damaged row and the rows after it are computed again (the same rows).
+                if let Some(why) = crate::columns::row_problem(&header, &rec.fields) {
+                    dropped = Some((1, format!("line {}: {why}", rec.line)));
+                    continue;
                 }
                 end = rec.end;
                 replay.push(rec.fields);
@@ -454,6 +470,7 @@ impl Evals {
             file,
             header,
             replay,
+            dropped,
             records: Vec::new(),
         })
     }
