@@ -5,7 +5,7 @@
 // Index loops over lanes are the clearest way to show the element-wise structure.
 #![allow(clippy::needless_range_loop)]
 
-pub use crate::window::{window_samples, Window};
+pub use crate::window::{window_fits, window_samples, Window};
 use hvrs_model::plant::Mode;
 
 use crate::comfort::WkTrack;
@@ -267,6 +267,7 @@ pub fn accumulate_wk_at<L: Lane, const HELD: bool>(s: &mut Sums<L>, a: L, slot: 
 /// computed (`on` false): NaN, never a number that looks measured. After a warm-up
 /// (`warmed`), the window's zeros before the first sample stand for vibration that happened,
 /// so a run counted for less than the window (τ = 1 s) has no MTVV; from rest they are exact.
+/// At a step too fine for the whole window ([`window_fits`]) there is no MTVV either.
 pub fn comfort_metrics(
     s: &Sums<f64>,
     n: u64,
@@ -285,7 +286,7 @@ pub fn comfort_metrics(
     m.rms_body_acc_wk = (s.wk2 / nf).sqrt();
     m.vdv_wk = (s.wk4 * dt).sqrt().sqrt();
     let window = window_samples(dt);
-    m.mtvv_wk = if warmed && n < window as u64 {
+    m.mtvv_wk = if !window_fits(dt) || (warmed && n < window as u64) {
         f64::NAN
     } else {
         (s.wk_run_max / window as f64).sqrt()

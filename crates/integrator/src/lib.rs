@@ -55,4 +55,5 @@ pub use error::{RecordError, SimError};
 pub use events::MAX_EVENTS_PER_STEP;
 pub use metrics::{EnergyAudit, Metric, MetricDef, Metrics, METRICS};
 pub use sample::{Sample, SeriesDef, SERIES, SERIES_COLUMNS};
+pub use window::window_fits;
 pub use wk_basis::WkBasis;

@@ -40,7 +40,16 @@ impl<L: Lane> Window<L> {
     }
 }
 
-/// Samples in the MTVV's window (τ = 1 s) at step dt, at most 10⁷.
+/// Most samples a window holds: 10⁷ (80 MB per run, 640 MB per eight lanes).
+const MAX_SAMPLES: f64 = 1e7;
+
+/// Samples in the MTVV's window (τ = 1 s) at step dt, at most 10⁷ (see [`window_fits`]).
 pub fn window_samples(dt: f64) -> usize {
-    ((MTVV_TAU / dt).round().clamp(1.0, 1e7)) as usize
+    ((MTVV_TAU / dt).round().clamp(1.0, MAX_SAMPLES)) as usize
+}
+
+/// True when the whole τ = 1 s fits the window at step dt (dt ≥ 10⁻⁷ s); below, the window
+/// would be shorter than the standard's, and a run has no MTVV rather than another quantity's.
+pub fn window_fits(dt: f64) -> bool {
+    (MTVV_TAU / dt).round() <= MAX_SAMPLES
 }

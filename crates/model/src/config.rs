@@ -1022,10 +1022,28 @@ fn validate_sim(r: &Reader<'_>) -> Result<SimSpec, ModelError> {
             &format!("< sim.t_end = {} s", crate::fmt::num(t_end)),
         ));
     }
+    // The warm-up is whole steps: one that rounds to every step would leave no sample, and
+    // every metric would be a statistic of nothing.
+    let warmup_steps = (t_warmup / dt).round();
+    if warmup_steps >= steps_f {
+        let last = crate::fmt::round_bound((steps_f - 0.5) * dt, 6, false);
+        return Err(ModelError::real(
+            "sim.t_warmup",
+            t_warmup,
+            &format!(
+                "< {} s, to leave a sample after the warm-up (it rounds to {} steps of dt = {} s, and sim.t_end = {} s is {} steps)",
+                crate::fmt::num(last),
+                warmup_steps,
+                crate::fmt::num(dt),
+                crate::fmt::num(t_end),
+                steps_f
+            ),
+        ));
+    }
     Ok(SimSpec {
         dt,
         steps: steps_f as u64,
-        warmup_steps: (t_warmup / dt).round() as u64,
+        warmup_steps: warmup_steps as u64,
         method: Method::parse(r.word(Param::Method)?).unwrap_or(Method::Exact),
         energy_audit: r.flag(Param::EnergyAudit).unwrap_or(false),
         comfort: r.flag(Param::Comfort).unwrap_or(true),

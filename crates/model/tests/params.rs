@@ -161,3 +161,29 @@ fn a_road_the_step_cannot_sample_is_refused_and_one_just_inside_is_kept() {
     let e = road(seq, 1e-3).expect_err("between samples").to_string();
     assert!(e.starts_with("road.segments = 0.01"), "{e}");
 }
+
+#[test]
+fn a_warm_up_that_leaves_no_sample_is_refused_at_the_bound_it_names() {
+    let sim = |t_end: f64, t_warmup: f64| {
+        Config::from_toml(&format!(
+            "preset = \"paper-bench\"\n[sim]\ndt = 0.001\nt_end = {t_end}\nt_warmup = {t_warmup}\n"
+        ))
+    };
+    // 2000 steps: a warm-up of 1999.4 steps rounds to 1999 and leaves one sample; 1999.5
+    // rounds to 2000 and would leave none (every metric a statistic of nothing).
+    let kept = sim(2.0, 1.9994).expect("one sample left");
+    assert_eq!((kept.sim.steps, kept.sim.warmup_steps), (2000, 1999));
+    for t_warmup in [1.9995, 1.9999] {
+        let e = sim(2.0, t_warmup).expect_err("no sample").to_string();
+        assert!(
+            e.starts_with(&format!(
+                "sim.t_warmup = {t_warmup} is out of range: must be < 1.9995 s"
+            )),
+            "{e}"
+        );
+    }
+    // Two steps (2.4 ms): 1.6 ms rounds to both.
+    assert_eq!(sim(0.0024, 0.0014).expect("kept").sim.warmup_steps, 1);
+    let e = sim(0.0024, 0.0016).expect_err("no sample").to_string();
+    assert!(e.contains("must be < 0.0015 s"), "{e}");
+}

@@ -81,6 +81,10 @@ const TABLE: &[(&str, &str)] = &[
     ("simulate --dt -1e-3", "sim.dt = -0.001"),
     ("simulate --t-end 0.0001", "sim.t_end = 0.0001"),
     ("simulate --t-end 1e12", "sim.t_end = 1000000000000"),
+    (
+        "simulate --t-end 2 --set t_warmup=1.9999",
+        "sim.t_warmup = 1.9999 is out of range: must be < 1.9995 s, to leave a sample",
+    ),
     ("simulate --method rk4 --set m_r=0", "RK4 stability limit"),
     ("simulate --method rk4 --dt 0.05", "RK4 stability limit"),
     (
@@ -305,6 +309,7 @@ const PY_TABLE: &[(&str, &str)] = &[
     ("hvrs.simulate(l_h=0)", "hvrs.l_h = 0"),
     ("hvrs.simulate(dt=0)", "sim.dt = 0"),
     ("hvrs.simulate(t_end=1e-5)", "sim.t_end = 0.00001"),
+    ("hvrs.simulate(t_end=0.0024, t_warmup=0.0023)", "sim.t_warmup = 0.0023"),
     ("hvrs.simulate(method='rk4', m_r=0)", "RK4 stability limit"),
     (
         "hvrs.simulate(end_stop='compliant', k_stop=2e15, dt=0.005)",

@@ -132,3 +132,22 @@ fn a_run_counted_for_less_than_the_mtvv_window_after_a_warm_up_has_no_mtvv() {
     // From rest the zeros before the first sample are exact: a short run keeps its MTVV.
     assert!(mtvv("0.5", "0") > 0.0);
 }
+
+#[test]
+fn a_step_too_fine_for_the_whole_mtvv_window_gives_no_mtvv() {
+    // The window holds at most 10⁷ samples: τ = 1 s fits at dt = 1e-7 s, not at 5e-8 s, where
+    // it had been a 0.5 s window's running RMS reported as the MTVV.
+    let mtvv = |dt: &str| {
+        let c = cfg("paper-bench", &[("dt", dt), ("t_end", "0.0002")]);
+        let m = simulate(&c).expect("run").metrics;
+        assert!(
+            m.rms_body_acc_wk > 0.0,
+            "a_w is still computed at dt = {dt}"
+        );
+        m.mtvv_wk
+    };
+    assert!(mtvv("1e-7") > 0.0);
+    assert!(mtvv("5e-8").is_nan());
+    assert!(hvrs_integrator::window_fits(1e-7));
+    assert!(!hvrs_integrator::window_fits(9.9e-8));
+}
