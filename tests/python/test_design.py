@@ -134,8 +134,20 @@ def test_optimize_writes_the_cli_bytes_on_any_thread_count(hvrs_bin, tmp_path):
     with pytest.raises(hvrs.HvrsError, match="--resume|resume"):
         hvrs.optimize(PROBLEM, out=str(tmp_path / "py.csv"))
     again = hvrs.optimize(PROBLEM, out=str(tmp_path / "py.csv"), resume=True)
-    assert again.reused == 48
+    assert again.reused == 48 and again.dropped is None
     pd.testing.assert_frame_equal(again.front, res.front)
+    # A damaged evaluation (NaN, which hvrs never writes) is computed again, never replayed.
+    evals = tmp_path / "py.evals.csv"
+    lines = evals.read_text().splitlines(keepends=True)
+    k = next(i for i in range(12, len(lines)) if ",ok," in lines[i])
+    head, tail = lines[k].split(",ok,", 1)
+    lines[k] = head + ",ok,NaN," + tail.split(",", 1)[1]
+    evals.write_text("".join(lines))
+    mended = hvrs.optimize(PROBLEM, out=str(tmp_path / "py.csv"), resume=True)
+    assert mended.reused == k - 2 and mended.dropped[0] == 48 - (k - 2), mended.dropped
+    assert "'NaN'" in mended.dropped[1]
+    assert evals.read_bytes() == (tmp_path / "cli.evals.csv").read_bytes()
+    pd.testing.assert_frame_equal(mended.front, res.front)
 
 
 def test_optimize_rejects_a_bad_problem_naming_the_field():

@@ -89,6 +89,14 @@ fn check_args(args: &FreqArgs) -> Result<Vec<f64>, CliError> {
             num(args.f_max)
         )));
     }
+    let top = hvrs_integrator::freq::MAX_FREQUENCY;
+    if args.f_max > top {
+        return Err(CliError::input(format!(
+            "--f-max = {} is out of range: must be ≤ {} Hz",
+            num(args.f_max),
+            num(top)
+        )));
+    }
     if !(2..=1_000_000).contains(&args.points) {
         return Err(CliError::input(format!(
             "--points = {} is out of range: 2..=1000000",

@@ -517,6 +517,9 @@ fn plot_pareto(
         return plot_optimize_front(file, x, y, out);
     }
     let t = Columns::read_sweep(file, &[x, y, "status", "index"])?;
+    // No ok row at all is said as such (their metric cells are empty, not a word column).
+    let ok = t.text("status").iter().filter(|s| *s == "ok").count();
+    nothing_to_draw(file, x, y, t.text("status"), ok)?;
     let (vx, vy) = (t.numeric(x)?, t.numeric(y)?);
     let front_file = hvrs_sweep::summary::pareto_path(file);
     // The sweep's own front (its spec's objectives) unless others are asked for.
@@ -534,17 +537,48 @@ fn plot_pareto(
     let idx = t.numbers("index");
     let status = t.text("status");
     let (mut all, mut fr) = (vec![], vec![]);
-    for k in 0..vx.len() {
-        if status[k] != "ok" {
-            continue;
-        }
+    for k in drawable(status, &vx, &vy) {
         all.push((vx[k], vy[k]));
         if front.contains(&(idx[k] as u64)) {
             fr.push((vx[k], vy[k]));
         }
     }
+    nothing_to_draw(file, x, y, status, all.len())?;
     let title = format!("{} configurations, Pareto front highlighted", all.len());
     save(out, &scatter(&title, x, y, all, fr, "all ok"), file)
+}
+
+/// The rows a scatter draws: ok, with a finite value on both axes.
+fn drawable<'a>(
+    status: &'a [String],
+    vx: &'a [f64],
+    vy: &'a [f64],
+) -> impl Iterator<Item = usize> + 'a {
+    (0..vx.len().min(vy.len())).filter(|&k| {
+        status.get(k).is_some_and(|s| s == "ok") && vx[k].is_finite() && vy[k].is_finite()
+    })
+}
+
+/// An error when a scatter would draw no point (every row failed, or none has both values),
+/// rather than an empty figure.
+fn nothing_to_draw(
+    file: &Path,
+    x: &str,
+    y: &str,
+    status: &[String],
+    drawn: usize,
+) -> Result<(), CliError> {
+    if drawn > 0 {
+        return Ok(());
+    }
+    let ok = status.iter().filter(|s| *s == "ok").count();
+    let first = status.iter().find(|s| *s != "ok");
+    Err(CliError::input(format!(
+        "{}: no row to plot: none of its {} rows is ok with a finite {x} and {y} ({ok} ok{})",
+        file.display(),
+        status.len(),
+        first.map_or(String::new(), |s| format!("; the first that is not: '{s}'"))
+    )))
 }
 
 /// Whether a table is the front written by `hvrs optimize` (its first line says so).
@@ -561,18 +595,19 @@ fn plot_optimize_front(file: &Path, x: &str, y: &str, out: &Path) -> Result<(), 
     let ok_points = |t: &Columns| -> Result<Vec<(f64, f64)>, CliError> {
         let (vx, vy) = (t.numeric(x)?, t.numeric(y)?);
         let status = t.text("status");
-        Ok((0..vx.len())
-            .filter(|&k| status[k] == "ok")
-            .map(|k| (vx[k], vy[k]))
-            .collect())
+        Ok(drawable(status, &vx, &vy).map(|k| (vx[k], vy[k])).collect())
     };
-    let front = ok_points(&Columns::read_sweep(file, &[x, y, "status"])?)?;
+    let table = Columns::read_sweep(file, &[x, y, "status"])?;
+    let front = ok_points(&table)?;
     let (evals_file, _) = hvrs_sweep::optimize::side_files(file);
     let all = if evals_file.is_file() {
         ok_points(&Columns::read_sweep(&evals_file, &[x, y, "status"])?)?
     } else {
         Vec::new()
     };
+    if all.is_empty() {
+        nothing_to_draw(file, x, y, table.text("status"), front.len())?;
+    }
     let title = format!(
         "{} evaluations, the optimiser's front of {} designs highlighted",
         all.len(),

@@ -537,7 +537,7 @@ fn nonsense_is_refused_or_marked_never_reported_ok() {
         ),
         (
             args(&["freq", "--f-max", "1e300"]),
-            "every frequency must be in (0, 1000000] Hz",
+            "--f-max = 1e300 is out of range: must be ≤ 1000000 Hz",
         ),
     ];
     let n = cases.len();

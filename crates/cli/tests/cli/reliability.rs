@@ -318,6 +318,7 @@ const PY_TABLE: &[(&str, &str)] = &[
     ("hvrs.simulate(nonsense=1)", "unknown parameter 'nonsense'"),
     ("hvrs.simulate('nope')", "preset = 'nope'"),
     ("hvrs.simulate(road=__import__('numpy').zeros(3))", "road: 3 heights given"),
+    ("hvrs.simulate(road='abc')", "road: expected a dict of road parameters or a 1-D array"),
     ("hvrs.simulate(decimate=0)", "decimate = 0"),
     ("hvrs.sweep('[baseline]\\npreset = \"paper-bench\"\\n[[axis]]\\nparam = \"k_h\"\\nvalues = []\\n')", "is empty"),
     ("hvrs.sweep(None, shard=(3, 2))", "must be < n = 2"),

@@ -293,6 +293,35 @@ fn freq_and_plots_produce_figures_with_their_series() {
     let same = ["--x", "rms_body_acc", "--y", "rms_body_acc"];
     assert!(figure("pareto", &same, "same.svg").contains("Pareto front"));
     assert!(figure("pareto", &[], "p.svg").contains("Pareto front"));
+    // A table whose every row failed has nothing to draw: said, no empty figure.
+    let text = std::fs::read_to_string(&sw).expect("sweep");
+    let failed: String = text
+        .lines()
+        .enumerate()
+        .map(|(i, l)| {
+            // The status and, as a failed row has them, empty metric cells.
+            let l = if i >= 2 {
+                let (head, tail) = l.split_once(",ok,").expect("ok row");
+                let empty = vec![""; tail.split(',').count()].join(",");
+                format!("{head},diverged: at t = 1 s,{empty}")
+            } else {
+                l.to_string()
+            };
+            l + "\n"
+        })
+        .collect();
+    let all_failed = d.join("failed.csv");
+    std::fs::write(&all_failed, failed).expect("failed");
+    let none = d.join("none.svg");
+    let o = hvrs(&["plot", "pareto", s(&all_failed), "--out", s(&none)]);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        o.status.code() == Some(2)
+            && e.contains("no row to plot")
+            && e.contains("'diverged: at t = 1 s'"),
+        "{e}"
+    );
+    assert!(!none.exists(), "no empty figure");
     let run = d.join("r.csv");
     assert!(hvrs(&["simulate", "--t-end", "1", "--out", s(&run)])
         .status

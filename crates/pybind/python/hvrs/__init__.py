@@ -203,9 +203,12 @@ def simulate(
     if isinstance(road, Mapping):
         extra.update({f"road__{k}": v for k, v in road.items()})
     elif road is not None:
-        heights = np.ascontiguousarray(road, dtype=np.float64)
+        try:
+            heights = np.ascontiguousarray(road, dtype=np.float64)
+        except (TypeError, ValueError) as e:
+            raise ArgumentError(f"road: expected a dict of road parameters or a 1-D array of heights in m ({e})") from None
         if heights.ndim != 1:
-            raise ValueError(f"road: expected a 1-D array of heights, got shape {heights.shape}")
+            raise ArgumentError(f"road: expected a 1-D array of heights, got shape {heights.shape}")
     cfg = _config(config, extra)
     out = _core.simulate(*_args(cfg), road=heights, record=record, decimate=decimate)
     return Run(metrics=out["metrics"], audit=out["audit"], series=out["series"], rust_seconds=out["rust_seconds"])
