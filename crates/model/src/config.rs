@@ -866,6 +866,7 @@ fn check_resolved(road: &RoadSpec, dt: f64) -> Result<(), ModelError> {
                 ),
             ))
         }
+        RoadSpec::IsoFiltered { n00, speed, .. } => noise_resolved(*n00, *speed, dt),
         RoadSpec::Obstacle {
             shape,
             length,
@@ -873,15 +874,46 @@ fn check_resolved(road: &RoadSpec, dt: f64) -> Result<(), ModelError> {
             ..
         } => obstacle_resolved(*shape, *length, *speed, dt, "road.length"),
         RoadSpec::Sequence {
-            segments, speed, ..
+            segments,
+            speed,
+            n00,
+            ..
         } => segments.iter().try_for_each(|seg| match *seg {
             RoadSegment::Obstacle(shape, _, length) => {
                 obstacle_resolved(shape, length, *speed, dt, "road.segments")
             }
-            _ => Ok(()),
+            RoadSegment::Random(..) => noise_resolved(*n00, *speed, dt),
+            RoadSegment::Flat(_) => Ok(()),
         }),
         _ => Ok(()),
     }
+}
+
+/// The filtered-noise road's corner n00·v (Hz, `n00` cycle/m at `speed` m/s) is below the
+/// Nyquist frequency of `dt` (s): the noise is held over each step (SPEC §4), which stands for
+/// white noise only below it; a corner above it puts the road's content where the steps
+/// cannot follow it, and the tyre-load and body-acceleration figures then depend on dt.
+fn noise_resolved(n00: f64, speed: f64, dt: f64) -> Result<(), ModelError> {
+    let nyquist = 0.5 / dt;
+    if n00 * speed < nyquist {
+        return Ok(());
+    }
+    let short = |v: f64| crate::fmt::significant(v, 4);
+    // The km/h as given: m/s × 3.6 to 12 digits undoes the conversion's last-bit change.
+    let kmh = format!("{:.11e}", speed * 3.6)
+        .parse()
+        .unwrap_or(speed * 3.6);
+    Err(ModelError::real(
+        "road.speed_kmh",
+        kmh,
+        &format!(
+            "below {} km/h: the filtered road's corner road.n00 × speed = {} Hz must be below 1/(2 sim.dt) = {} Hz, the highest frequency steps of sim.dt = {} s resolve; lower the speed, road.n00 or sim.dt",
+            short(crate::fmt::round_bound(nyquist / n00 * 3.6, 4, false)),
+            short(n00 * speed),
+            short(nyquist),
+            crate::fmt::num(dt)
+        ),
+    ))
 }
 
 /// A bump or pothole of `length` (m) at `speed` (m/s) spans at least two steps of `dt` (s). A

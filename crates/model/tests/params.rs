@@ -132,6 +132,20 @@ fn a_road_the_step_cannot_sample_is_refused_and_one_just_inside_is_kept() {
         );
     }
     assert!(road(&sine(500.0), 1e-4).is_ok(), "a finer step resolves it");
+    // The filtered-noise road's corner n00·v: 0.011 cycle/m × 45 455 m/s = 500 Hz at
+    // 163 636 km/h; above it held noise no longer stands for the ISO spectrum.
+    let noise = |kmh: f64| format!("kind = \"iso-filtered\"\nspeed_kmh = {kmh}");
+    assert!(road(&noise(163_000.0), 1e-3).is_ok());
+    let e = road(&noise(1e9), 1e-3)
+        .expect_err("above Nyquist")
+        .to_string();
+    assert!(
+        e.starts_with("road.speed_kmh = 1000000000 is out of range: must be below 163600 km/h"),
+        "{e}"
+    );
+    assert!(road(&noise(1e6), 1e-3).is_err() && road(&noise(1e6), 1e-4).is_ok());
+    let random = "kind = \"sequence\"\nsegments = \"C:100\"\nheight = 0.05\nspeed_kmh = 1e6";
+    assert!(road(random, 1e-3).is_err() && road(random, 1e-4).is_ok());
     // Harmonic content up to n_max × v: 2.83 cycle/m at 100 km/h is 78.6 Hz.
     let harmonic = "kind = \"iso-harmonic\"\nspeed_kmh = 100.0";
     assert!(road(harmonic, 1e-3).is_ok());

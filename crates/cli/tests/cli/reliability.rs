@@ -118,6 +118,10 @@ const TABLE: &[(&str, &str)] = &[
     ("simulate --set seed=-4", "road.seed = '-4'"),
     ("simulate --set road.class=Z", "road.class = 'Z'"),
     ("simulate --set speed_kmh=0", "road.speed_kmh = 0"),
+    (
+        "simulate --set speed_kmh=1e9",
+        "road.speed_kmh = 1000000000 is out of range: must be below 163600 km/h",
+    ),
     ("simulate --method euler", "sim.method = 'euler'"),
     ("simulate --preset nope", "preset = 'nope'"),
     ("simulate --decimate 0", "--decimate = 0"),
