@@ -190,7 +190,10 @@ pub fn row_problem(header: &[String], fields: &[String]) -> Option<String> {
     }
     let at = header.iter().position(|h| h == "status")?;
     if Status::parse(&fields[at]).is_none() {
-        return Some(format!("status '{}' is not one hvrs writes", fields[at]));
+        return Some(format!(
+            "status '{}' is not one hvrs writes",
+            shown(&fields[at])
+        ));
     }
     let ok = fields[at] == "ok";
     header
@@ -198,6 +201,15 @@ pub fn row_problem(header: &[String], fields: &[String]) -> Option<String> {
         .zip(fields)
         .skip(at + 1)
         .find_map(|(h, f)| check_value(h, f, ok).err())
+}
+
+/// A cell's text for a message: at most 40 characters, cut with "…" (a damaged row can hold a
+/// field as long as the rest of its file).
+pub fn shown(text: &str) -> String {
+    match text.char_indices().nth(40) {
+        Some((at, _)) => format!("{}…", &text[..at]),
+        None => text.to_string(),
+    }
 }
 
 /// A cell's number as hvrs writes it ([`num`]: the shortest text that gives back its bits);
@@ -217,14 +229,20 @@ pub fn check_value(name: &str, text: &str, ok: bool) -> Result<(), String> {
     if let Some(words) = words_of(name) {
         return (text.is_empty() || words.contains(&text))
             .then_some(())
-            .ok_or_else(|| format!("{name} = '{text}' is none of the words this column holds"));
+            .ok_or_else(|| {
+                format!(
+                    "{name} = '{}' is none of the words this column holds",
+                    shown(text)
+                )
+            });
     }
     if written_number(text).is_some() {
         return Ok(());
     }
     if !text.is_empty() {
         return Err(format!(
-            "{name} = '{text}' is not a number as hvrs writes it"
+            "{name} = '{}' is not a number as hvrs writes it",
+            shown(text)
         ));
     }
     let always = Metric::lookup(name).is_some_and(|m| m.def().has(TIME) && !m.def().has(OPTIONAL));

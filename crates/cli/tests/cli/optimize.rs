@@ -223,7 +223,13 @@ fn damaged_evaluations_are_computed_again_never_replayed() {
             format!("{}{with}{}", &row[..at], &row[end..])
         }
     };
-    let cases: [(&str, String, &str); 4] = [
+    let without_row_4 = {
+        let mut l: Vec<&str> = lines.clone();
+        l.remove(2 + 4);
+        l.join("\n") + "\n"
+    };
+    let cases: [(&str, String, &str); 5] = [
+        ("order", without_row_4, "index '5' where 4 belongs"),
         (
             "nan",
             edit(3, &metric("NaN")),
@@ -274,6 +280,31 @@ fn damaged_evaluations_are_computed_again_never_replayed() {
             "{what}: the files differ from the undamaged run's"
         );
     }
+    // A changed variable (or an earlier value that changed the optimiser's later candidates)
+    // cannot be told from a damaged row: refused, the file left as it is.
+    let changed = edit(4, &|r| {
+        let f: Vec<&str> = r.splitn(4, ',').collect();
+        format!("{},{},{}1,{}", f[0], f[1], f[2], f[3])
+    });
+    let evals = d.join("changed.evals.csv");
+    std::fs::write(&evals, &changed).expect("write");
+    let spec = d.join("small.toml");
+    let out = d.join("changed.csv");
+    let o = hvrs(&[
+        "optimize",
+        s(&spec),
+        "--out",
+        s(&out),
+        "--quiet",
+        "--resume",
+    ]);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        o.status.code() == Some(2) && e.contains("evaluation 4 is not the candidate"),
+        "{e}"
+    );
+    assert_eq!(std::fs::read_to_string(&evals).expect("kept"), changed);
+    assert!(!out.exists());
 }
 
 #[test]

@@ -127,6 +127,8 @@ struct Evals {
     /// Damaged rows of the earlier run's file, dropped to be computed again, with the reason
     /// for the first.
     dropped: Option<(usize, String)>,
+    /// Rows replayed so far.
+    replayed: usize,
     records: Vec<Record>,
 }
 
@@ -161,7 +163,6 @@ pub fn run(
     let mut history: Vec<Progress> = Vec::new();
     let mut reference: Option<Vec<f64>> = problem.reference_point.clone();
     let total = problem.generations + 1;
-    let reused_before = evals.replay.len();
     let mut screened = 0usize;
     for generation in 0..total {
         if cancel.load(Ordering::Relaxed) {
@@ -215,7 +216,7 @@ pub fn run(
     let infeasible = Infeasible::of(evals.records.iter().map(|r| &r.point));
     Ok(Outcome {
         evaluations: evals.records.len(),
-        reused: reused_before.min(evals.records.len()),
+        reused: evals.replayed,
         dropped: evals.dropped.clone(),
         screened,
         history,
@@ -419,24 +420,33 @@ impl Evals {
                 ));
             }
             let mut end = reader.header_end;
+            // A damaged row (unreadable, out of order, or not what a run writes) and the rows
+            // after it are computed again: the same rows, as a resumed sweep's damaged tail.
             for rec in reader {
-                let rec = rec?;
-                if dropped.is_some() {
-                    dropped = dropped.map(|(n, why)| (n + 1, why));
+                if let Some((n, _)) = dropped.as_mut() {
+                    *n += 1;
                     continue;
                 }
+                let rec = match rec {
+                    Ok(rec) => rec,
+                    Err(e) => {
+                        dropped = Some((1, e.to_string()));
+                        continue;
+                    }
+                };
                 if !rec.complete {
                     break;
                 }
-                if rec.fields.first().map(String::as_str) != Some(replay.len().to_string().as_str())
-                {
-                    return Err(SweepError::table(
-                        path,
-                        format!("line {}: rows out of order", rec.line),
-                    ));
-                }
-                // A damaged row and the rows after it are computed again (the same rows).
-                if let Some(why) = crate::columns::row_problem(&header, &rec.fields) {
+                let index = replay.len().to_string();
+                let why = if rec.fields.first() != Some(&index) {
+                    Some(format!(
+                        "index '{}' where {index} belongs",
+                        crate::columns::shown(rec.fields.first().map_or("", String::as_str))
+                    ))
+                } else {
+                    crate::columns::row_problem(&header, &rec.fields)
+                };
+                if let Some(why) = why {
                     dropped = Some((1, format!("line {}: {why}", rec.line)));
                     continue;
                 }
@@ -471,6 +481,7 @@ impl Evals {
             header,
             replay,
             dropped,
+            replayed: 0,
             records: Vec::new(),
         })
     }
@@ -504,12 +515,16 @@ impl Evals {
                     if rec.get(1).map(String::as_str) != Some(generation.to_string().as_str())
                         || rec.get(2..2 + nv) != Some(&want[..])
                     {
+                        // The problem's hash matched, so an earlier row's values were changed
+                        // (the optimiser then asks for other candidates) or this row's were:
+                        // which, only computing them all again can tell.
                         return Err(SweepError::table(
                             &self.path,
-                            format!("evaluation {i} was not made by this problem and seed (its values differ); remove the file to start again"),
+                            format!("evaluation {i} is not the candidate this problem and seed ask for: a recorded value was changed (here or in an earlier row); remove the file to compute every evaluation again"),
                         ));
                     }
                     cells_of[k] = Some(rec.clone());
+                    self.replayed += 1;
                 }
                 None => fresh.push(k),
             }
