@@ -247,11 +247,11 @@ fn damaged_evaluations_are_computed_again_never_replayed() {
             "fields where the header has",
         ),
     ];
-    for (what, damaged, why) in cases {
-        assert_ne!(damaged.as_bytes(), &whole[1][..], "{what}: nothing damaged");
-        std::fs::write(d.join(format!("{what}.evals.csv")), &damaged).expect("write");
+    // `--resume` of the small problem into `name`.csv with `evals` as its evaluations file.
+    let resume = |name: &str, evals: &str| {
+        std::fs::write(d.join(format!("{name}.evals.csv")), evals).expect("write");
+        let out = d.join(format!("{name}.csv"));
         let spec = d.join("small.toml");
-        let out = d.join(format!("{what}.csv"));
         let o = hvrs(&[
             "optimize",
             s(&spec),
@@ -260,6 +260,11 @@ fn damaged_evaluations_are_computed_again_never_replayed() {
             "--quiet",
             "--resume",
         ]);
+        (o, out)
+    };
+    for (what, damaged, why) in cases {
+        assert_ne!(damaged.as_bytes(), &whole[1][..], "{what}: nothing damaged");
+        let (o, out) = resume(what, &damaged);
         assert!(
             o.status.success(),
             "{what}: {}",
@@ -286,18 +291,8 @@ fn damaged_evaluations_are_computed_again_never_replayed() {
         let f: Vec<&str> = r.splitn(4, ',').collect();
         format!("{},{},{}1,{}", f[0], f[1], f[2], f[3])
     });
+    let (o, out) = resume("changed", &changed);
     let evals = d.join("changed.evals.csv");
-    std::fs::write(&evals, &changed).expect("write");
-    let spec = d.join("small.toml");
-    let out = d.join("changed.csv");
-    let o = hvrs(&[
-        "optimize",
-        s(&spec),
-        "--out",
-        s(&out),
-        "--quiet",
-        "--resume",
-    ]);
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(
         o.status.code() == Some(2) && e.contains("evaluation 4 is not the candidate"),
