@@ -188,6 +188,14 @@ impl Columns {
                 )));
             }
             let row = row?;
+            // A sweep table's row as hvrs wrote it, as resume and merge check it: a figure of
+            // a damaged table would show what no run computed.
+            if let Some(why) = sweep
+                .then(|| hvrs_sweep::columns::row_problem(&header, &row))
+                .flatten()
+            {
+                return Err(CliError::input(format!("{p}: data row {}: {why}", n + 1)));
+            }
             for (w, k) in &at {
                 if let Some(c) = cols.get_mut(w) {
                     c.push(row.get(*k).cloned().unwrap_or_default());

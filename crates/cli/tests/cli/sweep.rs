@@ -322,6 +322,18 @@ fn freq_and_plots_produce_figures_with_their_series() {
         "{e}"
     );
     assert!(!none.exists(), "no empty figure");
+    // A damaged table (a NaN, which hvrs never writes) is refused as resume and merge refuse it.
+    let at = text.find(",ok,").expect("an ok row") + 4;
+    let end = at + text[at..].find(',').expect("more fields");
+    let damaged = d.join("nan.csv");
+    std::fs::write(&damaged, format!("{}NaN{}", &text[..at], &text[end..])).expect("nan");
+    let o = hvrs(&["plot", "pareto", s(&damaged), "--out", s(&none)]);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        o.status.code() == Some(2) && e.contains("data row 1:") && e.contains("'NaN'"),
+        "{e}"
+    );
+    assert!(!none.exists(), "no figure of a damaged table");
     let run = d.join("r.csv");
     assert!(hvrs(&["simulate", "--t-end", "1", "--out", s(&run)])
         .status
