@@ -150,9 +150,10 @@ impl Column {
         }
     }
 
-    /// Checks a cell read back from a file against what this column holds for `row_index`
-    /// and the row's status; the message says what is wrong.
-    pub fn check(&self, sweep: &Sweep, row_index: u64, text: &str, ok: bool) -> Result<(), String> {
+    /// Checks a cell read back from a file for the row's place in the sweep: the index and
+    /// each axis value against what the spec gives for `row_index` (the other cells are
+    /// [`row_problem`]'s); the message says what is wrong.
+    pub fn check_place(&self, sweep: &Sweep, row_index: u64, text: &str) -> Result<(), String> {
         match *self {
             Column::Index => (text == row_index.to_string())
                 .then_some(())
@@ -169,10 +170,7 @@ impl Column {
                     )
                 })
             }
-            Column::Status => Status::parse(text)
-                .map(|_| ())
-                .ok_or_else(|| format!("status '{text}' is none of ok, invalid: …, diverged: …")),
-            _ => check_value(&self.name(sweep), text, ok),
+            _ => Ok(()),
         }
     }
 }

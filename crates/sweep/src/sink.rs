@@ -14,7 +14,6 @@ use std::time::{Duration, Instant};
 use crate::columns::{layout, Column};
 use crate::error::SweepError;
 use crate::spec::Sweep;
-use crate::status::Status;
 use crate::table::{encode_line, finish_table, Format, Record, TableReader};
 
 /// Longest time a finished row waits in memory before it is written.
@@ -171,6 +170,7 @@ fn check_rows(
         first_bad: None,
         rest: 0,
     };
+    let names: Vec<String> = columns.iter().map(|c| c.name(sweep)).collect();
     for rec in reader {
         if c.first_bad.is_some() {
             c.rest += 1;
@@ -178,7 +178,7 @@ fn check_rows(
         }
         let checked = rec
             .map_err(|e| e.to_string())
-            .and_then(|r| row_end(sweep, columns, &r, range.start + c.good, range));
+            .and_then(|r| row_end(sweep, (columns, &names), &r, range.start + c.good, range));
         match checked {
             Ok(end) => {
                 c.good += 1;
@@ -193,10 +193,11 @@ fn check_rows(
     c
 }
 
-/// The end offset of a record that is row `want` of the sweep, or why it is not.
+/// The end offset of a record that is row `want` of the sweep (its columns and their names),
+/// or why it is not.
 fn row_end(
     sweep: &Sweep,
-    columns: &[Column],
+    (columns, names): (&[Column], &[String]),
     r: &Record,
     want: u64,
     range: &Range<u64>,
@@ -211,20 +212,11 @@ fn row_end(
             range.start, range.end
         )));
     }
-    if r.fields.len() != columns.len() {
-        return Err(at(format!(
-            "{} fields where the header has {}",
-            r.fields.len(),
-            columns.len()
-        )));
+    if let Some(why) = crate::columns::row_problem(names, &r.fields) {
+        return Err(at(why));
     }
-    let ok = columns
-        .iter()
-        .position(|c| *c == Column::Status)
-        .and_then(|k| Status::parse(&r.fields[k]))
-        .is_some_and(|s| s.is_ok());
     for (c, text) in columns.iter().zip(&r.fields) {
-        c.check(sweep, want, text, ok).map_err(at)?;
+        c.check_place(sweep, want, text).map_err(at)?;
     }
     Ok(r.end)
 }
