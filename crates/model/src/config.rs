@@ -341,25 +341,58 @@ impl RoadSegment {
     }
 }
 
+/// What a transient road lays out along its length: where its first obstacle begins and which
+/// it is, and where the road's last feature ends (past it the road is flat), m, at `speed` m/s.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Course {
+    /// The first obstacle: its shape and the distance to its start, m.
+    pub first: Option<(Obstacle, f64)>,
+    /// Distance to the end of the road's last feature, m.
+    pub end: f64,
+    /// Vehicle speed, m/s.
+    pub speed: f64,
+}
+
 impl RoadSpec {
-    /// The time the first obstacle begins, s (transient roads); None for stationary roads.
-    pub fn obstacle_time(&self) -> Option<f64> {
+    /// The layout of a transient road (an obstacle or a sequence); None for the stationary
+    /// roads, which run on for as long as the run does.
+    pub fn course(&self) -> Option<Course> {
         match self {
-            RoadSpec::Obstacle { start, speed, .. } => Some(start / speed),
+            RoadSpec::Obstacle {
+                shape,
+                length,
+                start,
+                speed,
+                ..
+            } => Some(Course {
+                first: Some((*shape, *start)),
+                end: start + length,
+                speed: *speed,
+            }),
             RoadSpec::Sequence {
                 segments, speed, ..
             } => {
-                let mut x = 0.0;
+                let (mut x, mut first) = (0.0, None);
                 for s in segments {
-                    if matches!(s, RoadSegment::Obstacle(..)) {
-                        return Some(x / speed);
+                    if let (None, RoadSegment::Obstacle(shape, ..)) = (first, s) {
+                        first = Some((*shape, x));
                     }
                     x += s.length();
                 }
-                None
+                Some(Course {
+                    first,
+                    end: x,
+                    speed: *speed,
+                })
             }
             _ => None,
         }
+    }
+
+    /// The time the first obstacle begins, s (transient roads); None for stationary roads.
+    pub fn obstacle_time(&self) -> Option<f64> {
+        let course = self.course()?;
+        course.first.map(|(_, x)| x / course.speed)
     }
 
     /// Filter coefficients (a, b) in `ż_r = −a z_r + b w`; prescribed roads use (0, 1) with w
@@ -480,6 +513,7 @@ impl Config {
         let road = validate_road(&r)?;
         let sim = validate_sim(&r)?;
         check_resolved(&road, sim.dt)?;
+        check_driven(&r, &road, &sim)?;
         let control = validate_control(&r, sim.dt)?;
         Ok(Config {
             kind,
@@ -889,6 +923,54 @@ fn check_resolved(road: &RoadSpec, dt: f64) -> Result<(), ModelError> {
     }
 }
 
+/// Refuses a run that does not drive the transient road it is given: one that ends before the
+/// road's last feature is passed (a bump the car never reaches gave no response at all, every
+/// metric zero and `ok`, and so a sweep's best comfort), or whose warm-up ends after the first
+/// obstacle begins (its response would fall in the samples the metrics leave out, and the
+/// settling time be measured from a later sample).
+fn check_driven(r: &Reader<'_>, road: &RoadSpec, sim: &SimSpec) -> Result<(), ModelError> {
+    let Some(course) = road.course() else {
+        return Ok(());
+    };
+    let (dt, v) = (sim.dt, course.speed);
+    let short = |x: f64| crate::fmt::significant(x, 4);
+    let kmh = short(v * 3.6);
+    let what = match (road, course.first) {
+        (RoadSpec::Obstacle { .. }, Some((shape, _))) => format!("the {}", shape.word()),
+        _ => "the whole sequence (road.segments)".into(),
+    };
+    // Steps the run needs (a tolerance of 1e−9 of a step for the division's rounding).
+    let needed = (course.end / v / dt - 1e-9).ceil().max(1.0);
+    if (sim.steps as f64) < needed {
+        return Err(ModelError::real(
+            "sim.t_end",
+            r.0.real(Param::TEnd).unwrap_or(sim.steps as f64 * dt),
+            &format!(
+                "≥ {} s, to drive {what}: it ends {} m along the road, {} s at {kmh} km/h, and its peaks and settling time would describe a road the run never met",
+                crate::fmt::bound(needed * dt, 6, true),
+                short(course.end),
+                short(course.end / v)
+            ),
+        ));
+    }
+    if let Some((shape, start)) = course.first {
+        let latest = (start / v / dt + 1e-9).floor();
+        if sim.warmup_steps as f64 > latest {
+            return Err(ModelError::real(
+                "sim.t_warmup",
+                r.real_or(Param::TWarmup, 0.0)?,
+                &format!(
+                    "≤ {} s, when the first {} begins ({} m along the road at {kmh} km/h): its response would fall in the warm-up, which the metrics leave out",
+                    crate::fmt::bound(latest * dt, 6, false),
+                    shape.word(),
+                    short(start)
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// The filtered-noise road's corner n00·v (Hz, `n00` cycle/m at `speed` m/s) is below the
 /// Nyquist frequency of `dt` (s): the noise is held over each step (SPEC §4), which stands for
 /// white noise only below it; a corner above it puts the road's content where the steps
@@ -1058,13 +1140,13 @@ fn validate_sim(r: &Reader<'_>) -> Result<SimSpec, ModelError> {
     // every metric would be a statistic of nothing.
     let warmup_steps = (t_warmup / dt).round();
     if warmup_steps >= steps_f {
-        let last = crate::fmt::round_bound((steps_f - 0.5) * dt, 6, false);
+        let last = crate::fmt::bound((steps_f - 0.5) * dt, 6, false);
         return Err(ModelError::real(
             "sim.t_warmup",
             t_warmup,
             &format!(
                 "< {} s, to leave a sample after the warm-up (it rounds to {} steps of dt = {} s, and sim.t_end = {} s is {} steps)",
-                crate::fmt::num(last),
+                last,
                 warmup_steps,
                 crate::fmt::num(dt),
                 crate::fmt::num(t_end),

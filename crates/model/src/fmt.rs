@@ -34,6 +34,14 @@ pub fn round_bound(v: f64, digits: i32, up: bool) -> f64 {
     (if up { q.ceil() } else { q.floor() }) * unit
 }
 
+/// [`round_bound`] as a message prints it: the rounded digits only (1.89, not the
+/// 1.8900000000000001 that the rounding's multiplication leaves).
+pub fn bound(v: f64, digits: i32, up: bool) -> String {
+    let r = round_bound(v, digits, up);
+    let text = format!("{:.*e}", (digits.max(1) - 1) as usize, r);
+    text.parse::<f64>().map(num).unwrap_or(text)
+}
+
 /// A value with its unit ("–" and "" mean none).
 pub fn with_unit(v: f64, digits: i32, unit: &str) -> String {
     match unit {

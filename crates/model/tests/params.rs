@@ -201,3 +201,67 @@ fn a_warm_up_that_leaves_no_sample_is_refused_at_the_bound_it_names() {
     let e = sim(0.0024, 0.0016).expect_err("no sample").to_string();
     assert!(e.contains("must be < 0.0015 s"), "{e}");
 }
+
+#[test]
+fn a_run_that_does_not_drive_its_transient_road_is_refused_at_the_bounds_it_names() {
+    let run = |road: &str, t_end: f64, t_warmup: f64| {
+        Config::from_toml(&format!(
+            "preset = \"paper-bench\"\n[sim]\ndt = 0.001\nt_end = {t_end}\nt_warmup = {t_warmup}\n[road]\n{road}\n"
+        ))
+    };
+    // A 0.5 m bump 10 m along the road at 60 km/h (16.67 m/s): from 0.6 s to 0.63 s. A run
+    // that stops short of it saw a flat road: every metric zero and `ok`, a settling time of
+    // 0 s; one that stops inside it misses part of the bump.
+    let bump = "kind = \"bump\"\nheight = 0.05\nlength = 0.5\nspeed_kmh = 60.0";
+    for t_end in [0.2, 0.615, 0.6294] {
+        let e = run(bump, t_end, 0.0).expect_err("short").to_string();
+        assert!(
+            e.starts_with(&format!(
+                "sim.t_end = {t_end} is out of range: must be ≥ 0.63 s, to drive the bump: it ends 10.50 m along the road"
+            )),
+            "{e}"
+        );
+    }
+    assert_eq!(
+        run(bump, 0.63, 0.0).expect("the named bound").sim.steps,
+        630
+    );
+    // The warm-up must end by the bump's start, 600 steps in.
+    assert_eq!(
+        run(bump, 3.0, 0.6)
+            .expect("the named bound")
+            .sim
+            .warmup_steps,
+        600
+    );
+    for t_warmup in [0.6006, 0.7, 2.0] {
+        let e = run(bump, 3.0, t_warmup).expect_err("warm-up").to_string();
+        assert!(
+            e.starts_with(&format!(
+                "sim.t_warmup = {t_warmup} is out of range: must be ≤ 0.6 s, when the first bump begins (10 m along"
+            )),
+            "{e}"
+        );
+    }
+    // A sequence is driven to its end (200.5 m: 12.03 s), and its warm-up ends by its first
+    // obstacle (200 m: 12 s); one without an obstacle may warm up for as long as it likes.
+    let seq =
+        "kind = \"sequence\"\nsegments = \"C:200, bump:0.5\"\nheight = 0.05\nspeed_kmh = 60.0";
+    let e = run(seq, 5.0, 0.0).expect_err("short").to_string();
+    assert!(
+        e.starts_with(
+            "sim.t_end = 5 is out of range: must be ≥ 12.03 s, to drive the whole sequence"
+        ),
+        "{e}"
+    );
+    assert!(run(seq, 12.03, 12.0).is_ok());
+    assert!(run(seq, 20.0, 12.1)
+        .expect_err("warm-up")
+        .to_string()
+        .starts_with("sim.t_warmup = 12.1 is out of range: must be ≤ 12 s"));
+    let noise_only = "kind = \"sequence\"\nsegments = \"C:100, flat:10\"\nspeed_kmh = 60.0";
+    assert!(run(noise_only, 20.0, 15.0).is_ok());
+    assert!(run(noise_only, 6.0, 0.0).is_err());
+    // The stationary roads run on for as long as the run does.
+    assert!(run("kind = \"iso-filtered\"", 0.2, 0.1).is_ok());
+}

@@ -356,6 +356,46 @@ values = ["iso-filtered", "csv"]
 }
 
 #[test]
+fn a_row_that_never_reaches_its_obstacle_is_invalid_not_the_best_comfort() {
+    // A bump 10 m along the road in a 1 s run: at 20 km/h the car stops 5.6 m short of it.
+    // That row had every metric zero and `ok`, and the summary named it the best comfort.
+    let spec = r#"
+[baseline]
+preset = "paper-bench"
+[baseline.road]
+kind = "bump"
+height = 0.05
+length = 0.5
+[baseline.sim]
+t_end = 1.0
+[[axis]]
+param = "speed_kmh"
+values = [20.0, 40.0, 60.0]
+"#;
+    let sweep = Sweep::from_toml(spec).expect("spec");
+    let rows = collect(&sweep, 2, 64);
+    let status: Vec<&str> = rows.iter().map(|r| r.status.kind()).collect();
+    assert_eq!(status, vec!["invalid", "ok", "ok"], "{rows:?}");
+    assert!(
+        matches!(&rows[0].status, Status::Invalid(r) if r.starts_with("sim.t_end = 1 is out of range: must be ≥ 1.89 s, to drive the bump")),
+        "{:?}",
+        rows[0].status
+    );
+    let d = tmp("unreached");
+    let out = d.join("u.csv");
+    let no = AtomicBool::new(false);
+    to_file(&sweep, &out, &Options::default(), 2, &no, &mut |_, _| {}).expect("file");
+    let s = summarise(&out, &sweep.objectives).expect("summary");
+    assert_eq!(
+        (s.ok, s.failed.clone()),
+        (2, vec![("invalid".to_string(), 1)])
+    );
+    for (column, index, value, _) in &s.best {
+        assert!(*index > 0 && *value > 0.0, "{column}: #{index} = {value}");
+    }
+}
+
+#[test]
 fn bad_specs_are_refused_naming_the_field() {
     let base = "[baseline]\npreset = \"paper-bench\"\n";
     let cases = [

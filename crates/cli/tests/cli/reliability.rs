@@ -85,6 +85,18 @@ const TABLE: &[(&str, &str)] = &[
         "simulate --t-end 2 --set t_warmup=1.9999",
         "sim.t_warmup = 1.9999 is out of range: must be < 1.9995 s, to leave a sample",
     ),
+    (
+        "simulate --set road.kind=bump --set road.height=0.05 --set road.length=0.5 --t-end 0.2",
+        "sim.t_end = 0.2 is out of range: must be ≥ 0.63 s, to drive the bump",
+    ),
+    (
+        "simulate --set road.kind=pothole --set road.height=0.05 --set road.length=0.5 --set t_warmup=1",
+        "sim.t_warmup = 1 is out of range: must be ≤ 0.6 s, when the first pothole begins",
+    ),
+    (
+        "simulate --set road.kind=sequence --set road.segments=C:200,step:1 --set road.height=0.02 --t-end 5",
+        "sim.t_end = 5 is out of range: must be ≥ 12.06 s, to drive the whole sequence",
+    ),
     ("simulate --method rk4 --set m_r=0", "RK4 stability limit"),
     ("simulate --method rk4 --dt 0.05", "RK4 stability limit"),
     (
@@ -314,6 +326,10 @@ const PY_TABLE: &[(&str, &str)] = &[
     ("hvrs.simulate(dt=0)", "sim.dt = 0"),
     ("hvrs.simulate(t_end=1e-5)", "sim.t_end = 0.00001"),
     ("hvrs.simulate(t_end=0.0024, t_warmup=0.0023)", "sim.t_warmup = 0.0023"),
+    (
+        "hvrs.simulate(road__kind='bump', road__height=0.05, road__length=0.5, t_end=0.5)",
+        "sim.t_end = 0.5 is out of range: must be ≥ 0.63 s",
+    ),
     ("hvrs.simulate(method='rk4', m_r=0)", "RK4 stability limit"),
     (
         "hvrs.simulate(end_stop='compliant', k_stop=2e15, dt=0.005)",
