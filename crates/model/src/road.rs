@@ -200,10 +200,11 @@ impl Profile {
         Profile::parse_bytes(text.as_bytes())
     }
 
-    /// Parses a profile: two numeric columns (distance m, height m), or columns named
-    /// `distance` and `height` by a header line; separated by commas, semicolons or tabs (one
-    /// of them, the first that the first line uses); `#` lines are comments. A decimal comma is
-    /// refused with a hint rather than read as a separator.
+    /// Parses a profile: two numeric columns (distance m, height m), or columns named by a
+    /// header line (`distance` or `x`, `s`, `station`…; `height` or `z`, `h`, `elevation`…),
+    /// separated by commas, semicolons or tabs (one of them, the first that the first line
+    /// uses); `#` lines are comments. A decimal comma is refused with a hint rather than read
+    /// as a separator.
     fn parse_bytes(bytes: &[u8]) -> Result<Profile, String> {
         let text = std::str::from_utf8(bytes)
             .map_err(|_| "is not a text file (invalid UTF-8)".to_string())?;
@@ -341,17 +342,35 @@ fn looks_like_decimal_comma(f: &str) -> bool {
     f.contains(',') && f.replacen(',', ".", 1).parse::<f64>().is_ok()
 }
 
-/// The (distance, height) columns a header names, and no fixed width.
+/// Header names of the distance column (also with a unit: `x_m`, `x (m)`).
+const DISTANCE_NAMES: [&str; 6] = ["distance", "x", "s", "station", "chainage", "position"];
+
+/// Header names of the height column.
+const HEIGHT_NAMES: [&str; 6] = ["height", "z", "h", "elevation", "y", "profile"];
+
+/// The (distance, height) columns a header names, and no fixed width. Columns are found by
+/// name in any order (a `z,x` header had been read as distance then height: a road of the
+/// heights' ups and downs as distances); two columns named otherwise are taken in order.
 fn header_columns(fields: &[&str]) -> Option<(usize, usize, Option<usize>)> {
-    let find = |name: &str| {
+    let find = |names: &[&str]| {
         fields.iter().position(|f| {
             let f = f.to_ascii_lowercase();
-            f == name || f.starts_with(&format!("{name}_")) || f.starts_with(&format!("{name} ("))
+            names.iter().any(|name| {
+                f == *name
+                    || f.starts_with(&format!("{name}_"))
+                    || f.starts_with(&format!("{name} ("))
+                    || f.starts_with(&format!("{name}["))
+                    || f.starts_with(&format!("{name} ["))
+            })
         })
     };
-    match (find("distance"), find("height")) {
-        (Some(d), Some(h)) => Some((d, h, None)),
-        _ if fields.len() == 2 => Some((0, 1, Some(2))),
+    let two = fields.len() == 2;
+    match (find(&DISTANCE_NAMES), find(&HEIGHT_NAMES)) {
+        (Some(d), Some(h)) if d != h => Some((d, h, None)),
+        // Two columns, one of them named: the other is the other quantity.
+        (Some(d), _) if two => Some((d, 1 - d, Some(2))),
+        (None, Some(h)) if two => Some((1 - h, h, Some(2))),
+        _ if two => Some((0, 1, Some(2))),
         _ => None,
     }
 }

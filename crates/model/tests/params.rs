@@ -265,3 +265,30 @@ fn a_run_that_does_not_drive_its_transient_road_is_refused_at_the_bounds_it_name
     // The stationary roads run on for as long as the run does.
     assert!(run("kind = \"iso-filtered\"", 0.2, 0.1).is_ok());
 }
+
+#[test]
+fn a_profile_header_names_its_columns_in_any_order() {
+    use hvrs_model::road::Profile;
+    let want = Profile {
+        distance: vec![0.0, 0.5, 1.0],
+        height: vec![0.0, 0.002, -0.001],
+    };
+    // A `z,x` header had been read as distance, height: here the heights 0, 0.002, −0.001
+    // would have been refused as distances, and increasing ones taken as the road.
+    for text in [
+        "distance,height\n0,0\n0.5,0.002\n1,-0.001\n",
+        "height,distance\n0,0\n0.002,0.5\n-0.001,1\n",
+        "z,x\n0,0\n0.002,0.5\n-0.001,1\n",
+        "elevation (m);station (m)\n0;0\n0.002;0.5\n-0.001;1\n",
+        "z_m,offset\n0,0\n0.002,0.5\n-0.001,1\n",
+        "t,x,z\n9,0,0\n9,0.5,0.002\n9,1,-0.001\n",
+        "x [m],flag,h [m]\n0,1,0\n0.5,1,0.002\n1,1,-0.001\n",
+        "a,b\n0,0\n0.5,0.002\n1,-0.001\n",
+        "0,0\n0.5,0.002\n1,-0.001\n",
+    ] {
+        assert_eq!(Profile::parse(text).as_ref(), Ok(&want), "{text}");
+    }
+    // Three columns none of which says which is which: refused, not guessed.
+    let e = Profile::parse("a,b,c\n0,0,1\n1,0,1\n").expect_err("unnamed");
+    assert!(e.contains("does not name the columns"), "{e}");
+}
