@@ -225,8 +225,7 @@ impl Profile {
             .delimiter(delimiter)
             .from_reader(bytes);
         let (mut distance, mut height) = (Vec::new(), Vec::new());
-        // (distance column, height column, columns a row must have)
-        let mut cols: Option<(usize, usize, Option<usize>)> = None;
+        let mut cols: Option<Columns> = None;
         let mut record = csv::StringRecord::new();
         loop {
             let line = reader.position().line();
@@ -247,13 +246,20 @@ impl Profile {
                     ));
                 }
             }
-            let (dc, hc, want) = match cols {
+            let Columns {
+                distance: dc,
+                height: hc,
+                width: want,
+                scale,
+            } = match cols {
                 Some(c) => c,
                 None => {
                     let c = if fields.iter().all(|f| f.parse::<f64>().is_ok()) {
-                        (0, 1, Some(2))
+                        Columns::PLAIN
                     } else {
-                        let c = header_columns(&fields).ok_or_else(|| {
+                        let named =
+                            header_columns(&fields).map_err(|e| format!("line {line}: {e}"))?;
+                        let c = named.ok_or_else(|| {
                             format!(
                                 "line {line}: header '{}' does not name the columns: give two numeric columns (distance m, height m) or a header with distance and height",
                                 fields.join(",")
@@ -275,7 +281,8 @@ impl Profile {
                 }
             }
             let num = |k: usize| fields.get(k).and_then(|f| f.parse::<f64>().ok());
-            let (Some(x), Some(z)) = (num(dc), num(hc)) else {
+            let (Some(x), Some(z)) = (num(dc).map(|v| v * scale.0), num(hc).map(|v| v * scale.1))
+            else {
                 return Err(format!(
                     "line {line}: '{}' is not two numbers",
                     fields.join(",")
@@ -348,30 +355,85 @@ const DISTANCE_NAMES: [&str; 6] = ["distance", "x", "s", "station", "chainage", 
 /// Header names of the height column.
 const HEIGHT_NAMES: [&str; 6] = ["height", "z", "h", "elevation", "y", "profile"];
 
-/// The (distance, height) columns a header names, and no fixed width. Columns are found by
-/// name in any order (a `z,x` header had been read as distance then height: a road of the
-/// heights' ups and downs as distances); two columns named otherwise are taken in order.
-fn header_columns(fields: &[&str]) -> Option<(usize, usize, Option<usize>)> {
-    let find = |names: &[&str]| {
-        fields.iter().position(|f| {
-            let f = f.to_ascii_lowercase();
-            names.iter().any(|name| {
-                f == *name
-                    || f.starts_with(&format!("{name}_"))
-                    || f.starts_with(&format!("{name} ("))
-                    || f.starts_with(&format!("{name}["))
-                    || f.starts_with(&format!("{name} ["))
-            })
+/// Which fields of a profile's rows are the distance and the height, how many fields a row
+/// must have (None: any, the columns being named), and the factors to metres of each.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Columns {
+    distance: usize,
+    height: usize,
+    width: Option<usize>,
+    scale: (f64, f64),
+}
+
+impl Columns {
+    /// Two unnamed columns: distance then height, in metres.
+    const PLAIN: Columns = Columns {
+        distance: 0,
+        height: 1,
+        width: Some(2),
+        scale: (1.0, 1.0),
+    };
+}
+
+/// The columns a header names. Columns are found by name in any order (a `z,x` header had
+/// been read as distance then height); two columns named otherwise are taken in order. A
+/// unit in the header, `x (mm)`, `z [cm]`, `h_mm`, scales the column to metres (a header in
+/// millimetres had been read as metres); a bracketed unit hvrs does not know is refused.
+fn header_columns(fields: &[&str]) -> Result<Option<Columns>, String> {
+    let named = |f: &str, names: &[&str]| {
+        let f = f.trim().to_ascii_lowercase();
+        names.iter().any(|name| {
+            f == *name
+                || f.strip_prefix(name)
+                    .is_some_and(|rest| rest.starts_with(['_', '(', '[', ' ']))
         })
     };
+    let find = |names: &[&str]| fields.iter().position(|f| named(f, names));
     let two = fields.len() == 2;
-    match (find(&DISTANCE_NAMES), find(&HEIGHT_NAMES)) {
-        (Some(d), Some(h)) if d != h => Some((d, h, None)),
+    let (distance, height, width) = match (find(&DISTANCE_NAMES), find(&HEIGHT_NAMES)) {
+        (Some(d), Some(h)) if d != h => (d, h, None),
         // Two columns, one of them named: the other is the other quantity.
-        (Some(d), _) if two => Some((d, 1 - d, Some(2))),
-        (None, Some(h)) if two => Some((1 - h, h, Some(2))),
-        _ if two => Some((0, 1, Some(2))),
+        (Some(d), _) if two => (d, 1 - d, Some(2)),
+        (None, Some(h)) if two => (1 - h, h, Some(2)),
+        _ if two => (0, 1, Some(2)),
+        _ => return Ok(None),
+    };
+    Ok(Some(Columns {
+        distance,
+        height,
+        width,
+        scale: (to_metres(fields[distance])?, to_metres(fields[height])?),
+    }))
+}
+
+/// The factor to metres of a header field's unit: `(mm)`, `[cm]`, or ` mm` / `_mm` after the
+/// name; none is metres. A bracketed unit that is not a length hvrs knows is an error; a
+/// suffix that is not one is part of the name (`z_r`).
+fn to_metres(field: &str) -> Result<f64, String> {
+    let f = field.trim().to_ascii_lowercase();
+    let inside = |open: char, close: char| {
+        let start = f.find(open)? + open.len_utf8();
+        let end = f[start..].find(close)? + start;
+        Some(f[start..end].trim().to_string())
+    };
+    let factor = |unit: &str| match unit {
+        "m" => Some(1.0),
+        "mm" => Some(1e-3),
+        "cm" => Some(1e-2),
+        "km" => Some(1e3),
+        "um" | "µm" => Some(1e-6),
         _ => None,
+    };
+    match inside('(', ')').or_else(|| inside('[', ']')) {
+        Some(unit) => factor(&unit).ok_or_else(|| {
+            format!(
+                "header field '{field}': unit '{unit}' is not one hvrs reads: give m, cm, mm, µm or km"
+            )
+        }),
+        None => Ok(f
+            .rsplit_once(['_', ' '])
+            .and_then(|(_, unit)| factor(unit.trim()))
+            .unwrap_or(1.0)),
     }
 }
 

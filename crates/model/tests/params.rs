@@ -291,4 +291,24 @@ fn a_profile_header_names_its_columns_in_any_order() {
     // Three columns none of which says which is which: refused, not guessed.
     let e = Profile::parse("a,b,c\n0,0,1\n1,0,1\n").expect_err("unnamed");
     assert!(e.contains("does not name the columns"), "{e}");
+    // A unit in the header scales its column to metres (millimetres had been read as metres:
+    // a road a thousand times rougher); one hvrs does not know is refused, not ignored.
+    let mm = Profile::parse("x (m),z (mm)\n0,0\n0.5,2\n1,-1\n").expect("mm");
+    let cm = Profile::parse("distance [cm];height_mm\n0;0\n50;2\n100;-1\n").expect("cm");
+    for p in [&mm, &cm] {
+        assert_eq!(p.distance, want.distance);
+        for (a, b) in p.height.iter().zip(&want.height) {
+            assert!((a - b).abs() <= 1e-18, "{a} vs {b}");
+        }
+    }
+    let e = Profile::parse("x (ft),z (in)\n0,0\n1,1\n").expect_err("feet");
+    assert!(
+        e.starts_with("line 1: header field 'x (ft)': unit 'ft' is not one hvrs reads"),
+        "{e}"
+    );
+    // A suffix that is not a unit is part of the name.
+    assert_eq!(
+        Profile::parse("x,z_r\n0,0\n0.5,0.002\n1,-0.001\n").as_ref(),
+        Ok(&want)
+    );
 }

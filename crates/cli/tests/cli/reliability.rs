@@ -30,6 +30,7 @@ fn fixtures(d: &Path) {
     w("short.csv", b"0,0\n1,0.001\n");
     w("nan.csv", b"0,0\n1,nan\n");
     w("words.csv", b"distance,height\n0,0\nten,1\n");
+    w("feet.csv", b"x (ft),z (in)\n0,0\n1000,0.1\n");
     w(
         "empty_axis.toml",
         b"[baseline]\npreset = \"paper-bench\"\n[[axis]]\nparam = \"k_h\"\nvalues = []\n",
@@ -150,6 +151,10 @@ const TABLE: &[(&str, &str)] = &[
     (
         "simulate --set road.kind=csv --set road.file={D}/binary.csv",
         "not a text file",
+    ),
+    (
+        "simulate --set road.kind=csv --set road.file={D}/feet.csv",
+        "header field 'x (ft)': unit 'ft' is not one hvrs reads",
     ),
     (
         "simulate --set road.kind=csv --set road.file={D}/back.csv",
