@@ -54,6 +54,22 @@ def test_config_forms_agree():
     assert "k_h" in hvrs.Config("paper-bench").to_toml()
 
 
+def test_numpy_scalars_are_the_numbers_they_hold():
+    """A value of np.linspace or a DataFrame cell is a numpy scalar: it had been sent as
+    'np.float64(40000.0)' and refused."""
+    want = hvrs.simulate("paper-bench", t_end=1, k_h=40000.0, comfort=False).metrics
+    for k_h, t_end, comfort in [
+        (np.float64(4e4), np.float64(1.0), np.False_),
+        (np.linspace(2e4, 4e4, 3)[-1], np.int64(1), np.bool_(False)),
+        (np.array(4e4), np.float32(1.0), False),
+        (np.int32(40000), 1, np.array(False)),
+    ]:
+        got = hvrs.simulate("paper-bench", t_end=t_end, k_h=k_h, comfort=comfort).metrics
+        assert got == want, (type(k_h), type(t_end), type(comfort))
+    # float32 is its own value, not its shortest decimal: 0.1f is 0.10000000149011612.
+    assert ("c_h", "0.10000000149011612") in hvrs.Config().with_(c_h=np.float32(0.1)).overrides
+
+
 def test_simulate_series_are_numpy_and_consistent():
     r = hvrs.simulate(t_end=2, decimate=4)
     s = r.series

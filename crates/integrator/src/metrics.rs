@@ -217,6 +217,56 @@ impl Metric {
     }
 }
 
+impl Metric {
+    /// Why no run of `cfg` has this metric (an analysis the configuration switches off, a
+    /// quantity its road or its counted time does not define), None when a run may: a sweep or
+    /// an optimisation refuses an objective that no configuration can have instead of ranking
+    /// empty cells. [`Metric::decided_by`] names the parameters this reads.
+    pub fn never_in(self, cfg: &hvrs_model::Config) -> Option<String> {
+        use crate::window::{window_fits, window_samples};
+        let weighted = matches!(
+            self,
+            Metric::rms_body_acc_wk | Metric::vdv_wk | Metric::mtvv_wk | Metric::crest_factor_wk
+        );
+        let sim = &cfg.sim;
+        if weighted && !sim.comfort {
+            return Some("the comfort metrics are off (sim.comfort = false)".into());
+        }
+        match self {
+            Metric::mtvv_wk if !window_fits(sim.dt) => Some(format!(
+                "sim.dt = {} s is too short for MTVV's 1 s window (at least 1e-7 s)",
+                hvrs_model::fmt::num(sim.dt)
+            )),
+            Metric::mtvv_wk
+                if sim.warmup_steps > 0
+                    && sim.steps - sim.warmup_steps < window_samples(sim.dt) as u64 =>
+            {
+                Some(format!(
+                    "the run is counted for {} s after its warm-up, less than MTVV's 1 s window",
+                    hvrs_model::fmt::num((sim.steps - sim.warmup_steps) as f64 * sim.dt)
+                ))
+            }
+            Metric::settling_time if cfg.road.obstacle_time().is_none() => Some(format!(
+                "the road (road.kind = {}) has no obstacle, and a settling time is measured after one",
+                cfg.road.kind_word()
+            )),
+            _ => None,
+        }
+    }
+
+    /// The parameters [`Metric::never_in`] reads: an axis or variable over one of them may
+    /// make the metric appear in some configurations.
+    pub fn decided_by(self) -> &'static [hvrs_model::Param] {
+        use hvrs_model::Param;
+        match self {
+            Metric::rms_body_acc_wk | Metric::vdv_wk | Metric::crest_factor_wk => &[Param::Comfort],
+            Metric::mtvv_wk => &[Param::Comfort, Param::Dt, Param::TEnd, Param::TWarmup],
+            Metric::settling_time => &[Param::RoadKind, Param::Segments],
+            _ => &[],
+        }
+    }
+}
+
 impl Metrics {
     /// (name, value) of every metric with all of `flags`, in column order.
     pub fn fields(&self, flags: u8) -> impl Iterator<Item = (&'static str, f64)> + '_ {

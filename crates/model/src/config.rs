@@ -347,7 +347,8 @@ impl RoadSegment {
 pub struct Course {
     /// The first obstacle: its shape and the distance to its start, m.
     pub first: Option<(Obstacle, f64)>,
-    /// Distance to the end of the road's last feature, m.
+    /// Distance to the end of the road's last feature, m (a trailing flat segment is the
+    /// flat road that follows anyway).
     pub end: f64,
     /// Vehicle speed, m/s.
     pub speed: f64,
@@ -372,20 +373,37 @@ impl RoadSpec {
             RoadSpec::Sequence {
                 segments, speed, ..
             } => {
-                let (mut x, mut first) = (0.0, None);
+                let (mut x, mut first, mut end) = (0.0, None, 0.0);
                 for s in segments {
                     if let (None, RoadSegment::Obstacle(shape, ..)) = (first, s) {
                         first = Some((*shape, x));
                     }
                     x += s.length();
+                    if !matches!(s, RoadSegment::Flat(_)) {
+                        end = x;
+                    }
                 }
                 Some(Course {
                     first,
-                    end: x,
+                    end,
                     speed: *speed,
                 })
             }
             _ => None,
+        }
+    }
+
+    /// Its `road.kind` word.
+    pub fn kind_word(&self) -> &'static str {
+        use crate::words::RoadKind as K;
+        match self {
+            RoadSpec::IsoFiltered { .. } => K::IsoFiltered.word(),
+            RoadSpec::IsoHarmonic { .. } => K::IsoHarmonic.word(),
+            RoadSpec::Sine { .. } => K::Sine.word(),
+            RoadSpec::Csv { .. } => K::Csv.word(),
+            RoadSpec::Flat => K::Flat.word(),
+            RoadSpec::Obstacle { shape, .. } => shape.word(),
+            RoadSpec::Sequence { .. } => K::Sequence.word(),
         }
     }
 
@@ -937,7 +955,7 @@ fn check_driven(r: &Reader<'_>, road: &RoadSpec, sim: &SimSpec) -> Result<(), Mo
     let kmh = short(v * 3.6);
     let what = match (road, course.first) {
         (RoadSpec::Obstacle { .. }, Some((shape, _))) => format!("the {}", shape.word()),
-        _ => "the whole sequence (road.segments)".into(),
+        _ => "the whole sequence (road.segments) to its last segment that is not flat".into(),
     };
     // Steps the run needs (a tolerance of 1e−9 of a step for the division's rounding).
     let needed = (course.end / v / dt - 1e-9).ceil().max(1.0);

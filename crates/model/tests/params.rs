@@ -261,7 +261,9 @@ fn a_run_that_does_not_drive_its_transient_road_is_refused_at_the_bounds_it_name
         .starts_with("sim.t_warmup = 12.1 is out of range: must be ≤ 12 s"));
     let noise_only = "kind = \"sequence\"\nsegments = \"C:100, flat:10\"\nspeed_kmh = 60.0";
     assert!(run(noise_only, 20.0, 15.0).is_ok());
-    assert!(run(noise_only, 6.0, 0.0).is_err());
+    assert!(run(noise_only, 5.0, 0.0).is_err());
+    // A trailing flat segment is the flat road that follows anyway: 100 m of class C is 6 s.
+    assert!(run(noise_only, 6.0, 0.0).is_ok());
     // The stationary roads run on for as long as the run does.
     assert!(run("kind = \"iso-filtered\"", 0.2, 0.1).is_ok());
 }

@@ -281,7 +281,7 @@ impl Sweep {
             ));
         }
         let inputs = input_files(&baseline, &reference, &axes);
-        Ok(Sweep {
+        let sweep = Sweep {
             inputs,
             name: raw.name.clone().unwrap_or_else(|| "sweep".into()),
             baseline,
@@ -299,7 +299,33 @@ impl Sweep {
             },
             count,
             hash,
-        })
+        };
+        sweep.check_measured()?;
+        Ok(sweep)
+    }
+
+    /// Every objective must be measured in some row: one that no configuration of this sweep
+    /// has (a_w with the comfort metrics off, a settling time on a road without an obstacle)
+    /// gave every row without it and an empty front. The first configuration answers for all
+    /// unless an axis is over a parameter that decides it (or that one is invalid: its row
+    /// says why).
+    fn check_measured(&self) -> Result<(), SweepError> {
+        let Ok(cfg) = self.config_at(0) else {
+            return Ok(());
+        };
+        for (i, o) in self.objectives.iter().enumerate() {
+            let decided = o.metric.decided_by();
+            if self.axes.iter().any(|a| decided.contains(&a.param)) {
+                continue;
+            }
+            if let Some(why) = o.metric.never_in(&cfg) {
+                return Err(SweepError::spec(
+                    format!("objectives[{i}]"),
+                    format!("{} is never measured in this sweep: {why}", o.name()),
+                ));
+            }
+        }
+        Ok(())
     }
 
     /// The first line of every output of this sweep: the spec's hash, its size, and when it

@@ -396,6 +396,37 @@ values = [20.0, 40.0, 60.0]
 }
 
 #[test]
+fn an_objective_no_row_has_is_refused_unless_an_axis_decides_it() {
+    let spec = |objective: &str, sim: &str, axis: &str| {
+        Sweep::from_toml(&format!(
+            "objectives = [\"{objective}\", \"rms_body_acc\"]\n[baseline]\npreset = \"paper-bench\"\n[baseline.sim]\n{sim}\n[[axis]]\n{axis}\n"
+        ))
+    };
+    let k_h = "param = \"k_h\"\nvalues = [2e4, 3e4]";
+    // Every row had been computed and none ranked: an empty front, exit 0.
+    let e = spec("settling_time", "t_end = 2.0", k_h)
+        .expect_err("no obstacle")
+        .to_string();
+    assert!(
+        e.contains("objectives[0]: settling_time is never measured in this sweep: the road (road.kind = iso-filtered) has no obstacle"),
+        "{e}"
+    );
+    let e = spec("max:vdv_wk", "comfort = false", k_h)
+        .expect_err("comfort off")
+        .to_string();
+    assert!(
+        e.contains(
+            "objectives[0]: vdv_wk is never measured in this sweep: the comfort metrics are off"
+        ),
+        "{e}"
+    );
+    // An axis over what decides it: some rows may have it.
+    let kinds = "param = \"road.kind\"\nvalues = [\"iso-filtered\", \"flat\"]";
+    assert!(spec("settling_time", "t_end = 2.0", kinds).is_ok());
+    assert!(spec("vdv_wk", "t_end = 2.0", k_h).is_ok());
+}
+
+#[test]
 fn bad_specs_are_refused_naming_the_field() {
     let base = "[baseline]\npreset = \"paper-bench\"\n";
     let cases = [

@@ -31,6 +31,8 @@ fn fixtures(d: &Path) {
     w("nan.csv", b"0,0\n1,nan\n");
     w("words.csv", b"distance,height\n0,0\nten,1\n");
     w("feet.csv", b"x (ft),z (in)\n0,0\n1000,0.1\n");
+    w("unmeasured.toml", b"objectives = [\"settling_time\", \"rms_body_acc\"]\n[baseline]\npreset = \"paper-bench\"\n[[axis]]\nparam = \"k_h\"\nvalues = [2e4, 3e4]\n");
+    w("unmeasured_opt.toml", b"[baseline]\npreset = \"paper-bench\"\n[baseline.sim]\ncomfort = false\n[[variable]]\nparam = \"k_h\"\nmin = 1e4\nmax = 1e5\n[[objective]]\nmetric = \"rms_body_acc\"\n[[constraint]]\nexpr = \"vdv_wk <= 5\"\n");
     w(
         "empty_axis.toml",
         b"[baseline]\npreset = \"paper-bench\"\n[[axis]]\nparam = \"k_h\"\nvalues = []\n",
@@ -212,6 +214,14 @@ const TABLE: &[(&str, &str)] = &[
         "1000000000 configurations",
     ),
     ("sweep {D}/zero_count.toml --out {D}/o.csv", "count = 0"),
+    (
+        "sweep {D}/unmeasured.toml --out {D}/o.csv",
+        "objectives[0]: settling_time is never measured in this sweep: the road (road.kind = iso-filtered) has no obstacle",
+    ),
+    (
+        "optimize {D}/unmeasured_opt.toml --out {D}/f.csv",
+        "constraint[0].expr: vdv_wk is never measured in this problem: the comfort metrics are off",
+    ),
     (
         "sweep {D}/bad_axis.toml --out {D}/o.csv",
         "unknown parameter 'k_q'",

@@ -68,12 +68,17 @@ DEFAULT_PROBLEM: str = _core.DEFAULT_PROBLEM
 
 
 def _text(v: Any) -> str:
+    # A numpy scalar (a value of np.linspace, a DataFrame cell) or 0-d array as the Python
+    # number it holds: repr(np.float64(2e4)) is 'np.float64(20000.0)', which had been sent
+    # as the value and refused, and str(np.True_) is 'True'.
+    if isinstance(v, np.generic) or (isinstance(v, np.ndarray) and v.ndim == 0):
+        v = v.item()
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, float):
         if math.isinf(v):
             return "inf" if v > 0 else "-inf"
-        return repr(v)
+        return repr(float(v))
     return str(v)
 
 

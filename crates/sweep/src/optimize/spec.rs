@@ -479,8 +479,42 @@ impl Problem {
                             ),
                         ));
                     }
-                    Ok(_) => {}
+                    Ok(cfg) => {
+                        if (i, end) == (0, "min") {
+                            self.check_measured(&cfg)?;
+                        }
+                    }
                 }
+            }
+        }
+        Ok(())
+    }
+
+    /// Every objective and constraint must be measured in some candidate: one that no
+    /// configuration of this problem has (a_w with the comfort metrics off, a settling time on
+    /// a road without an obstacle) had every evaluation computed and none ranked. `cfg` is a
+    /// candidate; a variable over a parameter that decides it leaves the question open.
+    fn check_measured(&self, cfg: &hvrs_model::Config) -> Result<(), SweepError> {
+        let goals = self
+            .objectives
+            .iter()
+            .enumerate()
+            .map(|(i, g)| (format!("objective[{i}].metric"), g.quantity));
+        let limits = self
+            .constraints
+            .iter()
+            .enumerate()
+            .map(|(i, c)| (format!("constraint[{i}].expr"), c.quantity));
+        for (field, q) in goals.chain(limits) {
+            let decided = q.metric.decided_by();
+            if self.variables.iter().any(|v| decided.contains(&v.param)) {
+                continue;
+            }
+            if let Some(why) = q.metric.never_in(cfg) {
+                return Err(SweepError::spec(
+                    field,
+                    format!("{} is never measured in this problem: {why}", q.column()),
+                ));
             }
         }
         Ok(())
@@ -888,5 +922,53 @@ mod tests {
         };
         assert_eq!(c.violation(5.0), 0.0);
         assert!((c.violation(15.0) - 0.5).abs() < 1e-15);
+    }
+
+    #[test]
+    fn a_quantity_no_candidate_has_is_refused_unless_a_variable_decides_it() {
+        let problem = |sim: &str, variable: &str, metric: &str| {
+            Problem::from_toml(&format!(
+                "[baseline]\npreset = \"paper-bench\"\n[baseline.sim]\n{sim}\n[[variable]]\n{variable}\n[[objective]]\nmetric = \"{metric}\"\n[[objective]]\nmetric = \"rms_body_acc\"\n"
+            ))
+        };
+        let k_h = "param = \"k_h\"\nmin = 1e4\nmax = 1e5";
+        for (sim, metric, why) in [
+            (
+                "comfort = false",
+                "rms_body_acc_wk",
+                "the comfort metrics are off",
+            ),
+            (
+                "comfort = false",
+                "crest_factor_wk",
+                "the comfort metrics are off",
+            ),
+            (
+                "t_end = 1.5\nt_warmup = 1.0",
+                "mtvv_wk",
+                "counted for 0.5 s after its warm-up",
+            ),
+            (
+                "t_end = 5.0",
+                "settling_time",
+                "(road.kind = iso-filtered) has no obstacle",
+            ),
+        ] {
+            let e = problem(sim, k_h, metric).expect_err(metric).to_string();
+            assert!(
+                e.starts_with(&format!(
+                    "objective[0].metric: {metric} is never measured in this problem: "
+                )) && e.contains(why),
+                "{e}"
+            );
+        }
+        // Measured in some candidates: the warm-up or the comfort switch is a variable, or
+        // the run is long enough.
+        let t_end = "param = \"t_end\"\nmin = 1.5\nmax = 3.0";
+        assert!(problem("t_end = 1.5\nt_warmup = 1.0", t_end, "mtvv_wk").is_ok());
+        let comfort = "param = \"comfort\"\nvalues = [false, true]";
+        assert!(problem("comfort = false", comfort, "vdv_wk").is_ok());
+        assert!(problem("t_end = 2.5\nt_warmup = 1.0", k_h, "mtvv_wk").is_ok());
+        assert!(problem("t_end = 5.0", k_h, "vdv_wk").is_ok());
     }
 }
