@@ -116,7 +116,8 @@ fn temporary_name(path: &Path) -> Result<(PathBuf, PathBuf), CliError> {
 }
 
 /// Refuses an output path that names a file the command reads (by device and inode, after
-/// symbolic links) or a directory, or whose extension is not one of `extensions`.
+/// symbolic links), a directory, a file hvrs did not write (a user's data would be replaced),
+/// or whose extension is not one of `extensions`.
 pub fn check_output(path: &Path, reads: &[PathBuf], extensions: &[&str]) -> Result<(), CliError> {
     if path.is_dir() {
         return Err(CliError::input(format!(
@@ -147,7 +148,8 @@ pub fn check_output(path: &Path, reads: &[PathBuf], extensions: &[&str]) -> Resu
             )));
         }
     }
-    Ok(())
+    hvrs_model::files::check_replaceable(path)
+        .map_err(|e| CliError::input(format!("--out {}: {e}", path.display())))
 }
 
 /// The folder `path` goes in, if it exists (a clear error before any work if not).

@@ -394,7 +394,40 @@ pub fn to_png(svg: &str) -> Result<Vec<u8>, String> {
         tiny_skia::Transform::from_scale(2.0, 2.0),
         &mut pixmap.as_mut(),
     );
-    pixmap
+    let png = pixmap
         .encode_png()
-        .map_err(|e| format!("cannot encode PNG: {e}"))
+        .map_err(|e| format!("cannot encode PNG: {e}"))?;
+    Ok(marked(png))
+}
+
+/// The PNG with hvrs's `Software` text chunk after its header chunk, so that a later run
+/// knows the file as its own figure (and may replace it) rather than a user's picture.
+fn marked(mut png: Vec<u8>) -> Vec<u8> {
+    // The 8-byte signature, then IHDR: length, type, 13 bytes of data, CRC.
+    const AFTER_HEADER: usize = 8 + 4 + 4 + 13 + 4;
+    let mark = hvrs_model::files::PNG_MARK;
+    if png.len() < AFTER_HEADER || &png[12..16] != b"IHDR" {
+        return png;
+    }
+    let mut chunk = ((mark.len() - 4) as u32).to_be_bytes().to_vec();
+    chunk.extend_from_slice(mark);
+    chunk.extend_from_slice(&crc32(mark).to_be_bytes());
+    png.splice(AFTER_HEADER..AFTER_HEADER, chunk);
+    png
+}
+
+/// CRC-32 (ISO 3309, the PNG chunk checksum) of `bytes`.
+fn crc32(bytes: &[u8]) -> u32 {
+    let mut c = !0u32;
+    for &b in bytes {
+        c ^= u32::from(b);
+        for _ in 0..8 {
+            c = if c & 1 != 0 {
+                0xEDB8_8320 ^ (c >> 1)
+            } else {
+                c >> 1
+            };
+        }
+    }
+    !c
 }

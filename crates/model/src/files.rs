@@ -121,9 +121,107 @@ impl Drop for ScratchDir {
     }
 }
 
+/// How an optimisation's hypervolume history begins (its first line goes on with the
+/// objectives and the reference point).
+pub const HISTORY_FIRST_LINE: &str = "# hypervolume of the front";
+
+/// How much of an existing output is read to tell whether hvrs wrote it.
+const SIGNATURE_BYTES: u64 = 512;
+
+/// The beginnings of the files hvrs writes: sweep tables and optimisation files, time series
+/// (CSV and MCAP), frequency responses, damper-rig loops, hypervolume histories, figures (SVG
+/// as its writer starts them, PNG with its `Software: hvrs` text chunk) and Parquet tables.
+const SIGNATURES: [&[u8]; 10] = [
+    b"# hvrs-sweep ",
+    HISTORY_FIRST_LINE.as_bytes(),
+    b"t,z_s,",
+    b"freq_hz,",
+    b"index,freq_hz,",
+    b"t,displacement,",
+    b"\x89MCAP0\r\n",
+    b"<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"",
+    b"\x89PNG\r\n\x1a\n\0\0\0\rIHDR",
+    b"PAR1",
+];
+
+/// The PNG text chunk hvrs puts in its figures (after the header chunk), to know them again.
+pub const PNG_MARK: &[u8] = b"tEXtSoftware\0hvrs";
+
+/// True when `head`, the first bytes of a file, is how a file hvrs writes begins.
+pub fn written_by_hvrs(head: &[u8]) -> bool {
+    SIGNATURES.iter().any(|s| head.starts_with(s))
+        && (!head.starts_with(b"\x89PNG") || head.windows(PNG_MARK.len()).any(|w| w == PNG_MARK))
+        && (!head.starts_with(b"<svg") || head.windows(11).any(|w| w == b"DejaVu Sans"))
+}
+
+/// True when the file at `path` begins with `prefix` (false when it cannot be read).
+pub fn begins_with(path: &Path, prefix: &[u8]) -> bool {
+    let mut head = Vec::new();
+    File::open(path)
+        .and_then(|f| f.take(prefix.len() as u64).read_to_end(&mut head))
+        .is_ok()
+        && head == prefix
+}
+
+/// Refuses to replace an existing file that hvrs did not write (a user's own data named as an
+/// output by mistake would be lost without a word); an empty file holds nothing to lose. The
+/// message says how the file begins (the caller names the file).
+pub fn check_replaceable(path: &Path) -> Result<(), String> {
+    let Ok(meta) = std::fs::metadata(path) else {
+        return Ok(());
+    };
+    if !meta.is_file() || meta.len() == 0 {
+        return Ok(());
+    }
+    let mut head = Vec::new();
+    let read = File::open(path).and_then(|f| f.take(SIGNATURE_BYTES).read_to_end(&mut head));
+    if read.is_err() {
+        return Err(
+            "exists and cannot be read to check that hvrs wrote it; it would be replaced: choose another name, or remove it first".into(),
+        );
+    }
+    if written_by_hvrs(&head) {
+        return Ok(());
+    }
+    let text: String = String::from_utf8_lossy(&head[..head.len().min(40)])
+        .chars()
+        .map(|c| if c.is_control() { '·' } else { c })
+        .collect();
+    Err(format!(
+        "exists and is not a file hvrs wrote (it begins '{text}'); it would be replaced: choose another name, or remove it first"
+    ))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn hvrs_files_are_known_by_their_first_bytes_and_others_are_not() {
+        for ours in [
+            &b"# hvrs-sweep v1 spec=0123 configs=2\nindex"[..],
+            b"t,z_s,z_h,z_u",
+            b"freq_hz,trad_body_acc",
+            b"\x89MCAP0\r\n\x01",
+            b"<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"760\" font-family=\"DejaVu Sans\">",
+            b"\x89PNG\r\n\x1a\n\0\0\0\rIHDR0123456789abcdefg\0\0\0\rtEXtSoftware\0hvrs",
+        ] {
+            assert!(written_by_hvrs(ours), "{}", String::from_utf8_lossy(ours));
+        }
+        for theirs in [
+            &b"time,value\n"[..],
+            b"<?xml version=\"1.0\"?><svg",
+            b"<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"10\"><text>mine</text>",
+            b"\x89PNG\r\n\x1a\n\0\0\0\rIHDR0123456789abcdefg\0\0\0\x10tEXtSoftware\0gimp",
+            b"# hvrs notes",
+        ] {
+            assert!(
+                !written_by_hvrs(theirs),
+                "{}",
+                String::from_utf8_lossy(theirs)
+            );
+        }
+    }
 
     #[test]
     fn links_and_spellings_of_one_file_are_the_same_file() {

@@ -89,8 +89,8 @@ impl Drop for OutputLock {
 }
 
 /// Refuses an output that would replace a file the command reads (compared by device and
-/// inode, after symbolic links) through itself, its working file or its lock file, or that is
-/// not a place a table can be written.
+/// inode, after symbolic links) through itself, its working file or its lock file, that is
+/// not a place a table can be written, or that is a file hvrs did not write.
 pub fn check_target(out: &Path, reads: &[PathBuf]) -> Result<(), SweepError> {
     if out.is_dir() {
         return Err(SweepError::table(
@@ -114,7 +114,27 @@ pub fn check_target(out: &Path, reads: &[PathBuf]) -> Result<(), SweepError> {
                 r.display()
             ),
         )),
-        None => Ok(()),
+        None => replaceable_table(out),
+    }
+}
+
+/// An existing file at a table output must be a table hvrs wrote (a user's CSV or Parquet
+/// file would be lost); an empty one holds nothing to lose.
+fn replaceable_table(out: &Path) -> Result<(), SweepError> {
+    if std::fs::metadata(out).map_or(true, |m| !m.is_file() || m.len() == 0) {
+        return Ok(());
+    }
+    hvrs_model::files::check_replaceable(out).map_err(|e| SweepError::table(out, e))?;
+    // An optimisation's hypervolume history is the one table without a sweep's first line.
+    let history =
+        hvrs_model::files::begins_with(out, hvrs_model::files::HISTORY_FIRST_LINE.as_bytes());
+    match TableReader::open(out) {
+        Ok(_) => Ok(()),
+        Err(_) if history => Ok(()),
+        Err(_) => Err(SweepError::table(
+            out,
+            "exists and is not a table hvrs wrote (no sweep or optimisation table's first line); it would be replaced: choose another name, or remove it first",
+        )),
     }
 }
 
@@ -132,7 +152,7 @@ pub fn check_front(out: &Path, reads: &[PathBuf]) -> Result<(), SweepError> {
                 r.display()
             ),
         )),
-        None => Ok(()),
+        None => replaceable_table(&front),
     }
 }
 
@@ -261,6 +281,7 @@ impl Sink {
                 "holds the rows of an interrupted run: continue it with --resume, or delete it",
             ));
         }
+        check_replaced(out, sweep, range)?;
         let mut file = File::create(&partial).map_err(|e| SweepError::io("create", &partial, e))?;
         let mut head = sweep.magic().into_bytes();
         head.push(b'\n');
@@ -425,6 +446,36 @@ impl Sink {
 /// only the lock holder calls this, so no other process is writing it.
 fn remove_stale(out: &Path) {
     let _ = std::fs::remove_file(crate::table::writing_path(out));
+}
+
+/// An existing output is replaced only by the same rows: a file hvrs did not write, another
+/// sweep's table (hours of rows, lost to a quick run of another spec named alike) or another
+/// shard's rows of this sweep are refused, with the way out. The same sweep's table (the same
+/// first line and first row) is computed again to the same bytes.
+pub fn check_replaced(out: &Path, sweep: &Sweep, range: &Range<u64>) -> Result<(), SweepError> {
+    replaceable_table(out)?;
+    let Ok(reader) = TableReader::open(out) else {
+        return Ok(());
+    };
+    if reader.magic != sweep.magic() {
+        return Err(SweepError::table(
+            out,
+            format!(
+                "holds the rows of another sweep (its first line '{}'); it would be replaced: choose another --out, or remove it first",
+                crate::columns::shown(&reader.magic)
+            ),
+        ));
+    }
+    match first_index(out) {
+        Some(first) if first != range.start => Err(SweepError::table(
+            out,
+            format!(
+                "holds this sweep's rows from {first} on (another shard), not from {}; it would be replaced: choose another --out, or remove it first",
+                range.start
+            ),
+        )),
+        _ => Ok(()),
+    }
 }
 
 /// Opens a table and checks it is this sweep's (its first line), with the way out if not.

@@ -427,6 +427,68 @@ fn an_objective_no_row_has_is_refused_unless_an_axis_decides_it() {
 }
 
 #[test]
+fn an_output_is_replaced_only_by_the_same_rows() {
+    let spec = |k: &str| {
+        Sweep::from_toml(&format!(
+            "[baseline]\npreset = \"paper-bench\"\n[baseline.sim]\nt_end = 0.5\n[[axis]]\nparam = \"k_h\"\nvalues = [{k}]\n"
+        ))
+        .expect("spec")
+    };
+    let (a, b) = (spec("2e4, 3e4"), spec("2e4, 4e4"));
+    let d = tmp("replace");
+    let no = AtomicBool::new(false);
+    let run = |sweep: &Sweep, out: &std::path::Path, opts: &Options| {
+        to_file(sweep, out, opts, 2, &no, &mut |_, _| {}).map_err(|e| e.to_string())
+    };
+    for name in ["r.csv", "r.parquet"] {
+        let out = d.join(name);
+        run(&a, &out, &Options::default()).expect("first");
+        let first = std::fs::read(&out).expect("out");
+        // The same sweep again: the same bytes.
+        run(&a, &out, &Options::default()).expect("again");
+        assert_eq!(std::fs::read(&out).expect("out"), first);
+        // Another spec's rows, or another shard of this one: refused, the file untouched.
+        let e = run(&b, &out, &Options::default()).expect_err("another sweep");
+        assert!(e.contains("holds the rows of another sweep"), "{e}");
+        let shard = Options {
+            shard: Some((1, 2)),
+            ..Options::default()
+        };
+        let e = run(&a, &out, &shard).expect_err("another shard");
+        assert!(
+            e.contains("holds this sweep's rows from 0 on (another shard), not from 1"),
+            "{e}"
+        );
+        assert_eq!(std::fs::read(&out).expect("out"), first);
+    }
+    // A file hvrs did not write, as the output or as its Pareto front: refused, untouched.
+    let mine = d.join("mine.csv");
+    std::fs::write(&mine, "time,my measurement\n0,1\n").expect("mine");
+    let e = run(&a, &mine, &Options::default()).expect_err("a user's file");
+    assert!(
+        e.contains("mine.csv: exists and is not a file hvrs wrote (it begins 'time,my measurement"),
+        "{e}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(&mine).expect("mine"),
+        "time,my measurement\n0,1\n"
+    );
+    let front = d.join("f.pareto.csv");
+    std::fs::write(&front, "my notes\n").expect("notes");
+    let e = hvrs_sweep::sink::check_front(&d.join("f.csv"), &[])
+        .expect_err("front")
+        .to_string();
+    assert!(
+        e.contains("f.pareto.csv: exists and is not a file hvrs wrote"),
+        "{e}"
+    );
+    // An empty file holds nothing to lose.
+    let empty = d.join("empty.csv");
+    std::fs::write(&empty, "").expect("empty");
+    run(&a, &empty, &Options::default()).expect("empty file replaced");
+}
+
+#[test]
 fn bad_specs_are_refused_naming_the_field() {
     let base = "[baseline]\npreset = \"paper-bench\"\n";
     let cases = [

@@ -31,6 +31,15 @@ fn fixtures(d: &Path) {
     w("nan.csv", b"0,0\n1,nan\n");
     w("words.csv", b"distance,height\n0,0\nten,1\n");
     w("feet.csv", b"x (ft),z (in)\n0,0\n1000,0.1\n");
+    // A user's own files named as outputs, and another sweep's table.
+    w("mine.csv", b"time,my measurement\n0,1\n");
+    w("mine.png", b"\x89PNG\r\n\x1a\n\0\0\0\rIHDR a photograph");
+    w("opt.toml", b"population = 4\ngenerations = 0\n[baseline]\npreset = \"paper-bench\"\n[baseline.sim]\nt_end = 0.5\n[[variable]]\nparam = \"k_h\"\nmin = 1e4\nmax = 1e5\n[[objective]]\nmetric = \"rms_body_acc\"\n");
+    w("trace.csv", b"t,z_s\n0,0\n0.001,0.1\n0.002,0\n");
+    w(
+        "other.csv",
+        b"# hvrs-sweep v1 spec=0123456789abcdef configs=2\nindex,k_h,status\n0,1,ok\n",
+    );
     w("unmeasured.toml", b"objectives = [\"settling_time\", \"rms_body_acc\"]\n[baseline]\npreset = \"paper-bench\"\n[[axis]]\nparam = \"k_h\"\nvalues = [2e4, 3e4]\n");
     w("unmeasured_opt.toml", b"[baseline]\npreset = \"paper-bench\"\n[baseline.sim]\ncomfort = false\n[[variable]]\nparam = \"k_h\"\nmin = 1e4\nmax = 1e5\n[[objective]]\nmetric = \"rms_body_acc\"\n[[constraint]]\nexpr = \"vdv_wk <= 5\"\n");
     w(
@@ -205,6 +214,30 @@ const TABLE: &[(&str, &str)] = &[
     ),
     ("simulate --out {D}", "is a directory"),
     (
+        "simulate --t-end 1 --out {D}/mine.csv",
+        "/mine.csv: exists and is not a file hvrs wrote (it begins 'time,my measurement",
+    ),
+    (
+        "sweep {D}/ok.toml --out {D}/mine.csv",
+        "mine.csv: exists and is not a file hvrs wrote",
+    ),
+    (
+        "sweep {D}/ok.toml --out {D}/other.csv",
+        "other.csv: holds the rows of another sweep (its first line '# hvrs-sweep v1 spec=0123456789abcdef",
+    ),
+    (
+        "sweep {D}/ok.toml --out {D}/fake.parquet",
+        "fake.parquet: exists and is not a table hvrs wrote",
+    ),
+    (
+        "optimize {D}/opt.toml --out {D}/mine.csv",
+        "mine.csv: exists and is not a file hvrs wrote",
+    ),
+    (
+        "plot series {D}/trace.csv --columns z_s --out {D}/mine.svg",
+        "mine.png: exists and is not a file hvrs wrote (it begins '�PNG",
+    ),
+    (
         "simulate --set road.kind=sine --set road.amplitude=0.01 --set road.frequency=1e9",
         "road.frequency = 1000000000 is out of range: must be below 1/(2 sim.dt) = 500 Hz",
     ),
@@ -264,7 +297,7 @@ const TABLE: &[(&str, &str)] = &[
     ),
     (
         "sweep {D}/ok.toml --resume --out {D}/not_sweep.csv",
-        "not_sweep.csv: is not an hvrs sweep output",
+        "not_sweep.csv: exists and is not a file hvrs wrote",
     ),
     (
         "merge {D}/not_sweep.csv --out {D}/m.csv",

@@ -670,7 +670,8 @@ fn write_history(
         .collect();
     let reference: Vec<String> = reference.iter().map(|v| hvrs_model::fmt::num(*v)).collect();
     let head = format!(
-        "# hypervolume of the front below the reference point ({}) = ({})\n",
+        "{} below the reference point ({}) = ({})\n",
+        hvrs_model::files::HISTORY_FIRST_LINE,
         names.join(", "),
         reference.join(", ")
     );
