@@ -198,28 +198,20 @@ mod tests {
 
     #[test]
     fn hvrs_files_are_known_by_their_first_bytes_and_others_are_not() {
-        for ours in [
-            &b"# hvrs-sweep v1 spec=0123 configs=2\nindex"[..],
-            b"t,z_s,z_h,z_u",
-            b"freq_hz,trad_body_acc",
-            b"\x89MCAP0\r\n\x01",
-            b"<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"760\" font-family=\"DejaVu Sans\">",
-            b"\x89PNG\r\n\x1a\n\0\0\0\rIHDR0123456789abcdefg\0\0\0\rtEXtSoftware\0hvrs",
+        for (head, ours) in [
+            (&b"# hvrs-sweep v1 spec=0123 configs=2\nindex"[..], true),
+            (b"t,z_s,z_h,z_u", true),
+            (b"freq_hz,trad_body_acc", true),
+            (b"\x89MCAP0\r\n\x01", true),
+            (b"<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"760\" font-family=\"DejaVu Sans\">", true),
+            (b"\x89PNG\r\n\x1a\n\0\0\0\rIHDR0123456789abcdefg\0\0\0\rtEXtSoftware\0hvrs", true),
+            (b"time,value\n", false),
+            (b"<?xml version=\"1.0\"?><svg", false),
+            (b"<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"10\"><text>mine</text>", false),
+            (b"\x89PNG\r\n\x1a\n\0\0\0\rIHDR0123456789abcdefg\0\0\0\x10tEXtSoftware\0gimp", false),
+            (b"# hvrs notes", false),
         ] {
-            assert!(written_by_hvrs(ours), "{}", String::from_utf8_lossy(ours));
-        }
-        for theirs in [
-            &b"time,value\n"[..],
-            b"<?xml version=\"1.0\"?><svg",
-            b"<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"10\"><text>mine</text>",
-            b"\x89PNG\r\n\x1a\n\0\0\0\rIHDR0123456789abcdefg\0\0\0\x10tEXtSoftware\0gimp",
-            b"# hvrs notes",
-        ] {
-            assert!(
-                !written_by_hvrs(theirs),
-                "{}",
-                String::from_utf8_lossy(theirs)
-            );
+            assert_eq!(written_by_hvrs(head), ours, "{}", String::from_utf8_lossy(head));
         }
     }
 
