@@ -32,30 +32,10 @@ pub struct ConfigArgs {
     pub method: Option<String>,
 }
 
-/// Longest configuration or sweep-spec file read, bytes.
-pub const MAX_SPEC_FILE: u64 = 4 << 20;
-
-/// Reads a TOML file (at most [`MAX_SPEC_FILE`] bytes) with a one-line error naming the file.
+/// Reads a TOML file (at most [`hvrs_model::files::MAX_SPEC_FILE`] bytes) with a one-line
+/// error naming the file.
 pub fn read_toml_file(path: &str) -> Result<String, CliError> {
-    use std::io::Read;
-    let p = Path::new(path);
-    if p.is_dir() {
-        return Err(CliError::input(format!(
-            "{path} is a directory, expected a TOML file"
-        )));
-    }
-    let mut bytes = Vec::new();
-    std::fs::File::open(p)
-        .and_then(|f| f.take(MAX_SPEC_FILE + 1).read_to_end(&mut bytes))
-        .map_err(|e| CliError::input(format!("cannot read {path}: {e}")))?;
-    if bytes.len() as u64 > MAX_SPEC_FILE {
-        return Err(CliError::input(format!(
-            "{path} is larger than {} MB: not a configuration file",
-            MAX_SPEC_FILE >> 20
-        )));
-    }
-    String::from_utf8(bytes)
-        .map_err(|_| CliError::input(format!("{path} is not a text file (invalid UTF-8)")))
+    hvrs_model::files::read_spec_file(Path::new(path)).map_err(CliError::input)
 }
 
 impl ConfigArgs {

@@ -121,6 +121,30 @@ impl Drop for ScratchDir {
     }
 }
 
+/// Longest configuration, sweep-spec or problem file read (TOML), bytes.
+pub const MAX_SPEC_FILE: u64 = 4 << 20;
+
+/// Reads a TOML file (at most [`MAX_SPEC_FILE`] bytes) as text, with a one-line error naming
+/// the file: the CLI and the Python module read spec files through this (Python had read a
+/// path without a limit: `/dev/zero` filled the memory).
+pub fn read_spec_file(path: &Path) -> Result<String, String> {
+    let shown = path.display();
+    if path.is_dir() {
+        return Err(format!("{shown} is a directory, expected a TOML file"));
+    }
+    let mut bytes = Vec::new();
+    File::open(path)
+        .and_then(|f| f.take(MAX_SPEC_FILE + 1).read_to_end(&mut bytes))
+        .map_err(|e| format!("cannot read {shown}: {e}"))?;
+    if bytes.len() as u64 > MAX_SPEC_FILE {
+        return Err(format!(
+            "{shown} is larger than {} MB: not a configuration file",
+            MAX_SPEC_FILE >> 20
+        ));
+    }
+    String::from_utf8(bytes).map_err(|_| format!("{shown} is not a text file (invalid UTF-8)"))
+}
+
 /// How an optimisation's hypervolume history begins (its first line goes on with the
 /// objectives and the reference point).
 pub const HISTORY_FIRST_LINE: &str = "# hypervolume of the front";

@@ -483,6 +483,13 @@ pub(crate) fn pool(threads: Option<Bound<'_, PyAny>>) -> PyResult<rayon::ThreadP
     hvrs_sweep::threads::pool(threads.map(|t| t as usize), "threads").map_err(|e| errors::sweep(&e))
 }
 
+/// The text of a TOML spec file, read as the CLI reads one (at most 4 MB, UTF-8), or an
+/// `ArgumentError` naming the file.
+#[pyfunction]
+fn read_spec(path: &str) -> PyResult<String> {
+    hvrs_model::files::read_spec_file(std::path::Path::new(path)).map_err(errors::argument)
+}
+
 /// The instruction set the engine's run-time dispatch uses on this CPU.
 #[pyfunction]
 fn instruction_set() -> &'static str {
@@ -502,6 +509,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sweep_info, m)?)?;
     m.add_function(wrap_pyfunction!(sweep, m)?)?;
     m.add_function(wrap_pyfunction!(instruction_set, m)?)?;
+    m.add_function(wrap_pyfunction!(read_spec, m)?)?;
     design::register(m)?;
     m.add("DEFAULT_SWEEP", hvrs_sweep::spec::DEFAULT_SWEEP)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

@@ -390,6 +390,9 @@ const PY_TABLE: &[(&str, &str)] = &[
     ("hvrs.simulate(decimate=0)", "decimate = 0"),
     ("hvrs.sweep('[baseline]\\npreset = \"paper-bench\"\\n[[axis]]\\nparam = \"k_h\"\\nvalues = []\\n')", "is empty"),
     ("hvrs.sweep(None, shard=(3, 2))", "must be < n = 2"),
+    ("hvrs.sweep('/dev/zero')", "/dev/zero is larger than 4 MB: not a configuration file"),
+    ("hvrs.sweep('no_such_spec.toml')", "cannot read no_such_spec.toml"),
+    ("hvrs.sweep(3)", "spec: expected TOML text or a path to a .toml file, got int"),
     ("hvrs.sweep(None, threads=0)", "threads = 0"),
     ("hvrs.sweep(None, threads=100000)", "threads = 100000"),
     (

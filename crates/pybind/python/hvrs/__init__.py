@@ -16,6 +16,7 @@ bug in the engine raises :class:`InternalError`.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field
 from typing import Any, Dict, Iterable, List, Mapping, Optional, Tuple, Union
 
@@ -362,12 +363,18 @@ def to_xarray(df: Any) -> Any:
     return ds
 
 
-def _spec_text(spec: Optional[str]) -> Optional[str]:
-    """TOML text as given, or the text of a .toml file named by a path."""
-    if spec is not None and not ("\n" in spec or "=" in spec):
-        with open(spec, encoding="utf-8") as fh:
-            return fh.read()
-    return spec
+def _spec_text(spec: Any) -> Optional[str]:
+    """TOML text as given, or the text of a .toml file named by a path (read as the CLI reads
+    it: at most 4 MB, an ArgumentError naming the file otherwise)."""
+    if spec is None:
+        return None
+    if isinstance(spec, os.PathLike):
+        return _core.read_spec(os.fspath(spec))
+    if not isinstance(spec, str):
+        raise ArgumentError(f"spec: expected TOML text or a path to a .toml file, got {type(spec).__name__}")
+    if "\n" in spec or "=" in spec:
+        return spec
+    return _core.read_spec(spec)
 
 
 def _column(name: str, values: Any) -> Any:

@@ -26,6 +26,7 @@ __all__ = [
     "problem_decode",
     "problem_evaluate",
     "problem_info",
+    "read_spec",
     "road_heights",
     "simulate",
     "stationary",
@@ -73,6 +74,7 @@ def sweep(
     progress: Optional[Any] = None,
 ) -> Dict[str, Any]: ...
 def instruction_set() -> str: ...
+def read_spec(path: str) -> str: ...
 DEFAULT_PROBLEM: str
 def evaluate(
     names: List[str],
