@@ -156,6 +156,9 @@ def test_sweep_equals_cli_output_bit_for_bit(hvrs_bin, tmp_path):
     d = hvrs.sweep(SMALL, as_pandas=False)
     assert isinstance(d["rms_body_acc"], np.ndarray)
     assert hvrs.sweep_info(SMALL)["configs"] == 8
+    # The spec file itself, as a path string or a pathlib.Path, read as the CLI reads it.
+    assert hvrs.sweep_info(str(spec)) == hvrs.sweep_info(spec) == hvrs.sweep_info(SMALL)
+    pd.testing.assert_frame_equal(hvrs.sweep(spec), py)
 
 
 def test_parquet_output_reads_in_pandas_as_the_python_sweep(hvrs_bin, tmp_path):

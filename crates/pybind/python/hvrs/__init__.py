@@ -260,12 +260,13 @@ def road_profile(config: ConfigLike = None, **params: Any) -> Tuple[np.ndarray, 
 
 
 def sweep_info(spec: Optional[str] = None) -> Dict[str, Any]:
-    """Size, spec hash and columns of a sweep spec (TOML text; None: the embedded default).
+    """Size, spec hash and columns of a sweep spec (TOML text or a path to a .toml file, as
+    :func:`sweep` takes it; None: the embedded default).
 
     >>> hvrs.sweep_info()["configs"]
     1728
     """
-    n, h, cols = _core.sweep_info(spec)
+    n, h, cols = _core.sweep_info(_spec_text(spec))
     return {"configs": n, "hash": h, "columns": cols}
 
 
