@@ -62,6 +62,9 @@ pub fn run_cli(args: &OptimizeArgs) -> Result<(), CliError> {
     for target in [&args.out, &evals, &history] {
         hvrs_sweep::sink::check_target(target, &reads)?;
     }
+    if let Some(table) = &args.compare {
+        hvrs_sweep::optimize::check_comparable(&problem, table)?;
+    }
     let cancel = Arc::new(AtomicBool::new(false));
     crate::atomic::handle_signals(Some(Arc::clone(&cancel)));
     let pool = hvrs_sweep::threads::pool(args.threads, "--threads")?;

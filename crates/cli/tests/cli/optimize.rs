@@ -526,3 +526,68 @@ fn an_empty_front_says_why() {
         "{said}"
     );
 }
+
+#[test]
+fn a_table_to_compare_with_is_of_the_same_design_space() {
+    let d = tmpdir("opt-compare");
+    let w = |name: &str, text: &str| {
+        let p = d.join(name);
+        std::fs::write(&p, text).expect("fixture");
+        p
+    };
+    let grid = w(
+        "grid.toml",
+        "[baseline]\npreset = \"paper-bench\"\n[baseline.sim]\nt_end = 0.5\n[[axis]]\nparam = \"k_h\"\nstart = 2e4\nstop = 4e4\ncount = 5\n",
+    );
+    let table = d.join("grid.csv");
+    let o = hvrs(&["sweep", s(&grid), "--out", s(&table), "--quiet"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let problem = |name: &str, t_end: &str, param: &str| {
+        w(
+            name,
+            &format!("population = 4\ngenerations = 1\n[baseline]\npreset = \"paper-bench\"\n[baseline.sim]\nt_end = {t_end}\n[[variable]]\nparam = \"{param}\"\nmin = 2e2\nmax = 4e4\n[[objective]]\nmetric = \"rms_body_acc\"\n[[objective]]\nmetric = \"mean_recoverable_power\"\n"),
+        )
+    };
+    let run = |spec: &Path, out: &str| {
+        hvrs(&[
+            "optimize",
+            s(spec),
+            "--out",
+            s(&d.join(out)),
+            "--quiet",
+            "--compare",
+            s(&table),
+        ])
+    };
+    // The same baseline over the same variable: compared.
+    let o = run(&problem("same.toml", "0.5", "k_h"), "same.csv");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("grid.csv: 5 rows, front "),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    // Another run length (not in the table's rows), or another variable: refused before
+    // anything runs or is written.
+    let before = listing(&d);
+    for (spec, want) in [
+        (
+            problem("longer.toml", "1.0", "k_h"),
+            "grid.csv: row 0 is not what this problem computes for its parameters (rms_body_acc = ",
+        ),
+        (
+            problem("other.toml", "0.5", "c_h"),
+            "grid.csv: varies k_h, which is not a variable of this problem (c_h)",
+        ),
+    ] {
+        let o = run(&spec, "x.csv");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(err.contains(want), "{err}");
+        let mut now = listing(&d);
+        now.retain(|f| !f.ends_with(".toml"));
+        let mut was = before.clone();
+        was.retain(|f| !f.ends_with(".toml"));
+        assert_eq!(now, was, "nothing written");
+    }
+}

@@ -685,6 +685,126 @@ fn write_history(
     result
 }
 
+/// Refuses a table to compare with (`--compare`) that is not of this problem's design space:
+/// one without the objectives' columns, one over a parameter that is not a variable, or one
+/// whose first feasible row, computed again with this problem's baseline, does not give its
+/// objectives bit for bit. Checked before the optimisation runs, and again by [`table_front`].
+pub fn check_comparable(problem: &Problem, path: &Path) -> Result<(), SweepError> {
+    let reader = TableReader::open(path)?;
+    let header = reader.header.clone();
+    for g in &problem.objectives {
+        let col = g.quantity.column();
+        if !header.contains(&col) {
+            return Err(SweepError::table(path, format!("lacks column {col}")));
+        }
+    }
+    let params = same_design_space(problem, path, &header)?;
+    for rec in reader {
+        let cells = rec?.fields;
+        let point = point_of_cells(problem, &header, &cells, &[]);
+        if point.violation.is_finite() {
+            return same_rows(problem, path, &params, &Record { cells, point });
+        }
+    }
+    Ok(())
+}
+
+/// The parameter columns of a table to compare with (between `index`, or `generation`, and
+/// `status`), each a variable of the problem: a table over another parameter is of another
+/// design space, and its front is no yardstick. Returns (column, its index).
+fn same_design_space(
+    problem: &Problem,
+    path: &Path,
+    header: &[String],
+) -> Result<Vec<(String, usize)>, SweepError> {
+    let status = header
+        .iter()
+        .position(|h| h == "status")
+        .unwrap_or(header.len());
+    let mut params = Vec::new();
+    for (i, name) in header.iter().enumerate().take(status) {
+        if name == "index" || name == "generation" {
+            continue;
+        }
+        let known = hvrs_model::RawConfig::resolve_key(name)
+            .ok()
+            .is_some_and(|p| problem.variables.iter().any(|v| v.param == p));
+        if !known {
+            let vars: Vec<&str> = problem.variables.iter().map(|v| v.name.as_str()).collect();
+            return Err(SweepError::table(
+                path,
+                format!(
+                    "varies {name}, which is not a variable of this problem ({}): its rows are of another design space",
+                    vars.join(", ")
+                ),
+            ));
+        }
+        params.push((name.clone(), i));
+    }
+    Ok(params)
+}
+
+/// A table's ok row computed again with this problem's baseline must give its objectives
+/// bit for bit: a table made on another vehicle, road or run length (its fixed parameters are
+/// not in its rows) would be compared as if it were this design space's. One evaluation.
+fn same_rows(
+    problem: &Problem,
+    path: &Path,
+    params: &[(String, usize)],
+    row: &Record,
+) -> Result<(), SweepError> {
+    let value = |i: usize| {
+        let cell = row.cells.get(i).map(String::as_str).unwrap_or_default();
+        match cell.parse::<f64>() {
+            Ok(v) => crate::spec::AxisValue::Num(v),
+            Err(_) => crate::spec::AxisValue::Text(cell.to_string()),
+        }
+    };
+    let columns = params
+        .iter()
+        .map(|(name, i)| (name.clone(), vec![value(*i)]))
+        .collect();
+    let pts = crate::Sweep::points(
+        "compare",
+        &problem.baseline,
+        problem.reference.as_ref(),
+        columns,
+        problem.analysis,
+    )?;
+    let again = crate::rows::compute_rows(&pts, None, 0..1);
+    let ours = again
+        .first()
+        .map(|r| problem.minimised(r))
+        .unwrap_or_default();
+    let bits = |f: &[f64]| f.iter().map(|v| v.to_bits()).collect::<Vec<u64>>();
+    if bits(&ours) == bits(&row.point.f) {
+        return Ok(());
+    }
+    let index = row.cells.first().map(String::as_str).unwrap_or("?");
+    let (k, g) = problem
+        .objectives
+        .iter()
+        .enumerate()
+        .find(|(k, _)| {
+            ours.get(*k).map(|v| v.to_bits()) != row.point.f.get(*k).map(|v| v.to_bits())
+        })
+        .unwrap_or((0, &problem.objectives[0]));
+    let shown = |v: Option<&f64>| {
+        v.map_or("–".into(), |v| {
+            hvrs_model::fmt::num(if g.higher { -v } else { *v })
+        })
+    };
+    Err(SweepError::table(
+        path,
+        format!(
+            "row {index} is not what this problem computes for its parameters ({} = {} in the table, {} here): the table was made with another baseline (vehicle, road, run length or seed); compare a table of this problem's design space",
+            g.quantity.column(),
+            shown(row.point.f.get(k)),
+            shown(ours.get(k))
+        ),
+    ))
+}
+
 /// Why a status is not ok, for a summary.
 pub fn failed(status: &Status) -> bool {
     !status.is_ok()
@@ -698,14 +818,9 @@ pub fn table_front(
     path: &Path,
     reference: &[f64],
 ) -> Result<(usize, usize, Option<f64>), SweepError> {
+    check_comparable(problem, path)?;
     let reader = TableReader::open(path)?;
     let header = reader.header.clone();
-    for g in &problem.objectives {
-        let col = g.quantity.column();
-        if !header.contains(&col) {
-            return Err(SweepError::table(path, format!("lacks column {col}")));
-        }
-    }
     let mut records = Vec::new();
     for rec in reader {
         let cells = rec?.fields;
