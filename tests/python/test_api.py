@@ -258,3 +258,20 @@ def test_mcap_read_back_with_the_mcap_package(hvrs_bin, tmp_path):
             body = json.loads(message.data)
             assert set(json.loads(schema.data)["properties"]) == set(body)
             assert message.log_time == round(body["t"] * 1e9)
+
+
+def test_a_spec_file_reads_the_road_beside_it(tmp_path, monkeypatch):
+    """A spec file's relative road.file is read from the spec's folder, as the CLI reads it,
+    not from the working directory (which holds another road.csv here)."""
+    specs = tmp_path / "specs"
+    specs.mkdir()
+    x = np.arange(0, 100.0, 0.05)
+    pd.DataFrame({"x": x, "z": 0.005 * np.sin(2.1 * x)}).to_csv(specs / "road.csv", index=False)
+    pd.DataFrame({"x": x, "z": 0.0 * x}).to_csv(tmp_path / "road.csv", index=False)
+    spec = '[baseline]\npreset = "paper-bench"\n[baseline.road]\nkind = "csv"\nfile = "{}"\n[baseline.sim]\nt_end = 2.0\n[[axis]]\nparam = "k_h"\nvalues = [2e4, 3e4]\n'
+    (specs / "sweep.toml").write_text(spec.format("road.csv"))
+    monkeypatch.chdir(tmp_path)
+    got = hvrs.sweep("specs/sweep.toml")
+    want = hvrs.sweep(spec.format((specs / "road.csv").as_posix()))
+    np.testing.assert_array_equal(got["rms_body_acc"].to_numpy(), want["rms_body_acc"].to_numpy())
+    assert (got["rms_body_acc"] > 0.05).all()

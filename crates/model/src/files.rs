@@ -125,9 +125,16 @@ impl Drop for ScratchDir {
 pub const MAX_SPEC_FILE: u64 = 4 << 20;
 
 /// Reads a TOML file (at most [`MAX_SPEC_FILE`] bytes) as text, with a one-line error naming
-/// the file: the CLI and the Python module read spec files through this (Python had read a
-/// path without a limit: `/dev/zero` filled the memory).
+/// the file, its relative road profile paths taken from the file's folder
+/// ([`paths_from_folder`]): the CLI and the Python module read configuration, sweep and
+/// problem files through this (Python had read a path without a limit: `/dev/zero` filled
+/// the memory).
 pub fn read_spec_file(path: &Path) -> Result<String, String> {
+    read_limited_text(path).map(|text| paths_from_folder(&text, &folder_of(path)))
+}
+
+/// The text of a TOML file of at most [`MAX_SPEC_FILE`] bytes.
+fn read_limited_text(path: &Path) -> Result<String, String> {
     let shown = path.display();
     if path.is_dir() {
         return Err(format!("{shown} is a directory, expected a TOML file"));
@@ -143,6 +150,67 @@ pub fn read_spec_file(path: &Path) -> Result<String, String> {
         ));
     }
     String::from_utf8(bytes).map_err(|_| format!("{shown} is not a text file (invalid UTF-8)"))
+}
+
+/// A TOML configuration, sweep spec or optimisation problem found in folder `dir`, with every
+/// relative `road.file` it names (at its top, in `[baseline]` and `[reference]`, and the values
+/// of an axis or variable over it) made relative to `dir` instead of the working directory: a
+/// spec read the road beside it only when run from its own folder, and another file of the same
+/// name (or none) from anywhere else. The text is given back unchanged when nothing moves (or it
+/// does not parse: its own errors then name its own lines).
+pub fn paths_from_folder(text: &str, dir: &Path) -> String {
+    if dir.as_os_str().is_empty() || dir == Path::new(".") {
+        return text.to_string();
+    }
+    let Ok(mut doc) = text.parse::<toml::Table>() else {
+        return text.to_string();
+    };
+    let mut moved = false;
+    let mut rebase = |v: &mut toml::Value| {
+        if let toml::Value::String(s) = v {
+            if Path::new(s.as_str()).is_relative() {
+                *s = dir.join(s.as_str()).to_string_lossy().into_owned();
+                moved = true;
+            }
+        }
+    };
+    if let Some(v) = doc
+        .get_mut("road")
+        .and_then(|r| r.as_table_mut())
+        .and_then(|r| r.get_mut("file"))
+    {
+        rebase(v);
+    }
+    for section in ["baseline", "reference"] {
+        if let Some(v) = doc
+            .get_mut(section)
+            .and_then(|s| s.as_table_mut())
+            .and_then(|s| s.get_mut("road"))
+            .and_then(|r| r.as_table_mut())
+            .and_then(|r| r.get_mut("file"))
+        {
+            rebase(v);
+        }
+    }
+    for list in ["axis", "variable"] {
+        let Some(toml::Value::Array(items)) = doc.get_mut(list) else {
+            continue;
+        };
+        for item in items.iter_mut().filter_map(|i| i.as_table_mut()) {
+            let over_file = item
+                .get("param")
+                .and_then(|p| p.as_str())
+                .is_some_and(|p| crate::RawConfig::resolve_key(p).ok() == Some(crate::Param::File));
+            if let (true, Some(toml::Value::Array(values))) = (over_file, item.get_mut("values")) {
+                values.iter_mut().for_each(&mut rebase);
+            }
+        }
+    }
+    if moved {
+        toml::to_string(&doc).unwrap_or_else(|_| text.to_string())
+    } else {
+        text.to_string()
+    }
 }
 
 /// How an optimisation's hypervolume history begins (its first line goes on with the
@@ -237,6 +305,52 @@ mod tests {
         ] {
             assert_eq!(written_by_hvrs(head), ours, "{}", String::from_utf8_lossy(head));
         }
+    }
+
+    #[test]
+    fn a_file_s_relative_road_paths_are_read_from_its_folder() {
+        let dir = Path::new("specs");
+        let moved = |text: &str| paths_from_folder(text, dir);
+        let file_of = |text: &str, path: &[&str]| {
+            let doc: toml::Table = text.parse().expect("toml");
+            let mut v = &toml::Value::Table(doc);
+            for k in path {
+                v = &v[*k];
+            }
+            v.clone()
+        };
+        let joined = |p: &str| toml::Value::String(dir.join(p).to_string_lossy().into_owned());
+        // A configuration, a sweep's baseline and reference, an axis and a variable over it.
+        let config = moved("preset = \"paper-bench\"\n[road]\nkind = \"csv\"\nfile = \"r.csv\"\n");
+        assert_eq!(file_of(&config, &["road", "file"]), joined("r.csv"));
+        let sweep = moved("[baseline]\nroad.file = \"a.csv\"\n[reference]\nroad.file = \"b.csv\"\n[[axis]]\nparam = \"road.file\"\nvalues = [\"c.csv\", \"/abs/d.csv\"]\n[[axis]]\nparam = \"k_h\"\nvalues = [1.0]\n");
+        assert_eq!(
+            file_of(&sweep, &["baseline", "road", "file"]),
+            joined("a.csv")
+        );
+        assert_eq!(
+            file_of(&sweep, &["reference", "road", "file"]),
+            joined("b.csv")
+        );
+        let axis = file_of(&sweep, &["axis"]);
+        assert_eq!(axis[0]["values"][0], joined("c.csv"));
+        assert_eq!(axis[0]["values"][1].as_str(), Some("/abs/d.csv"));
+        assert_eq!(axis[1]["values"][0].as_float(), Some(1.0));
+        let problem = moved("[[variable]]\nparam = \"file\"\nvalues = [\"e.csv\"]\n");
+        assert_eq!(
+            file_of(&problem, &["variable"])[0]["values"][0],
+            joined("e.csv")
+        );
+        // Nothing to move, a file in the working directory, or text that does not parse: as given.
+        for text in [
+            "[road]\nfile = \"/abs/r.csv\"\n",
+            "[hvrs]\nk_h = 1e4\n",
+            "[road\nfile = \"r.csv\"",
+        ] {
+            assert_eq!(moved(text), text);
+        }
+        let here = "[road]\nfile = \"r.csv\"\n";
+        assert_eq!(paths_from_folder(here, Path::new(".")), here);
     }
 
     #[test]

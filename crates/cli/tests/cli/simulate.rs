@@ -123,6 +123,72 @@ fn measured_profile_drives_the_run() {
 }
 
 #[test]
+fn a_file_reads_the_road_beside_it_from_any_working_directory() {
+    // specs/run.toml names road.csv, a rough road beside it; the working directory above holds
+    // a flat road.csv. Run from above, the file had read the flat one: σ z̈_s = 0, `ok`.
+    let d = tmpdir("relative");
+    let specs = d.join("specs");
+    std::fs::create_dir_all(&specs).expect("specs");
+    let profile = |k: f64| {
+        let mut s = String::from("x,z\n");
+        for i in 0..=2000 {
+            let x = i as f64 * 0.05;
+            s.push_str(&format!("{x},{}\n", k * (x * 2.1).sin()));
+        }
+        s
+    };
+    std::fs::write(specs.join("road.csv"), profile(0.005)).expect("rough");
+    std::fs::write(d.join("road.csv"), profile(0.0)).expect("flat");
+    let config = "preset = \"paper-bench\"\n[road]\nkind = \"csv\"\nfile = \"road.csv\"\n[sim]\nt_end = 2.0\n";
+    std::fs::write(specs.join("run.toml"), config).expect("config");
+    let sweep = "[baseline]\npreset = \"paper-bench\"\n[baseline.road]\nkind = \"csv\"\nfile = \"road.csv\"\n[baseline.sim]\nt_end = 2.0\n[[axis]]\nparam = \"k_h\"\nvalues = [2e4, 3e4]\n";
+    std::fs::write(specs.join("sweep.toml"), sweep).expect("sweep");
+    let run = |cwd: &std::path::Path, args: &[&str]| {
+        let o = std::process::Command::new(crate::common::bin())
+            .args(args)
+            .current_dir(cwd)
+            .output()
+            .expect("run");
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        o.stdout
+    };
+    let acc = |out: Vec<u8>| {
+        let v: serde_json::Value = serde_json::from_slice(&out).expect("json");
+        v["metrics"]["rms_body_acc"].as_f64().expect("acc")
+    };
+    let inside = acc(run(&specs, &["simulate", "run.toml", "--json"]));
+    let above = acc(run(&d, &["simulate", "specs/run.toml", "--json"]));
+    assert!(inside > 0.05, "{inside}");
+    assert_eq!(inside.to_bits(), above.to_bits());
+    // A path given on the command line is the shell's: from the working directory.
+    let flat = acc(run(
+        &d,
+        &[
+            "simulate",
+            "specs/run.toml",
+            "--json",
+            "--set",
+            "road.file=road.csv",
+        ],
+    ));
+    assert_eq!(flat, 0.0);
+    // A sweep spec too: the same rows from either folder.
+    run(
+        &specs,
+        &["sweep", "sweep.toml", "--quiet", "--out", "../in.csv"],
+    );
+    run(
+        &d,
+        &["sweep", "specs/sweep.toml", "--quiet", "--out", "above.csv"],
+    );
+    let rows = |name: &str| {
+        let text = std::fs::read_to_string(d.join(name)).expect("table");
+        text.lines().skip(2).map(str::to_string).collect::<Vec<_>>()
+    };
+    assert_eq!(rows("in.csv"), rows("above.csv"));
+}
+
+#[test]
 fn unwritable_output_folder_is_refused_cleanly() {
     let d = tmpdir("ro");
     let ro = d.join("ro");
