@@ -174,20 +174,18 @@ pub fn paths_from_folder(text: &str, dir: &Path) -> String {
             }
         }
     };
-    if let Some(v) = doc
-        .get_mut("road")
-        .and_then(|r| r.as_table_mut())
-        .and_then(|r| r.get_mut("file"))
-    {
+    // `road.file` of a table (a configuration's top, a spec's baseline or reference).
+    fn road_file(t: &mut toml::Table) -> Option<&mut toml::Value> {
+        t.get_mut("road")?.as_table_mut()?.get_mut("file")
+    }
+    if let Some(v) = road_file(&mut doc) {
         rebase(v);
     }
     for section in ["baseline", "reference"] {
         if let Some(v) = doc
             .get_mut(section)
             .and_then(|s| s.as_table_mut())
-            .and_then(|s| s.get_mut("road"))
-            .and_then(|r| r.as_table_mut())
-            .and_then(|r| r.get_mut("file"))
+            .and_then(road_file)
         {
             rebase(v);
         }
