@@ -114,23 +114,24 @@ pub fn check_target(out: &Path, reads: &[PathBuf]) -> Result<(), SweepError> {
                 r.display()
             ),
         )),
-        None => replaceable_table(out),
+        None => existing_table(out).map(drop),
     }
 }
 
 /// An existing file at a table output must be a table hvrs wrote (a user's CSV or Parquet
-/// file would be lost); an empty one holds nothing to lose.
-fn replaceable_table(out: &Path) -> Result<(), SweepError> {
+/// file would be lost); an empty one holds nothing to lose. The table, opened, when there is
+/// one with a sweep's first line.
+fn existing_table(out: &Path) -> Result<Option<TableReader>, SweepError> {
     if std::fs::metadata(out).map_or(true, |m| !m.is_file() || m.len() == 0) {
-        return Ok(());
+        return Ok(None);
     }
     hvrs_model::files::check_replaceable(out).map_err(|e| SweepError::table(out, e))?;
     // An optimisation's hypervolume history is the one table without a sweep's first line.
     let history =
         hvrs_model::files::begins_with(out, hvrs_model::files::HISTORY_FIRST_LINE.as_bytes());
     match TableReader::open(out) {
-        Ok(_) => Ok(()),
-        Err(_) if history => Ok(()),
+        Ok(reader) => Ok(Some(reader)),
+        Err(_) if history => Ok(None),
         Err(_) => Err(SweepError::table(
             out,
             "exists and is not a table hvrs wrote (no sweep or optimisation table's first line); it would be replaced: choose another name, or remove it first",
@@ -152,7 +153,7 @@ pub fn check_front(out: &Path, reads: &[PathBuf]) -> Result<(), SweepError> {
                 r.display()
             ),
         )),
-        None => replaceable_table(&front),
+        None => existing_table(&front).map(drop),
     }
 }
 
@@ -453,8 +454,7 @@ fn remove_stale(out: &Path) {
 /// shard's rows of this sweep are refused, with the way out. The same sweep's table (the same
 /// first line and first row) is computed again to the same bytes.
 pub fn check_replaced(out: &Path, sweep: &Sweep, range: &Range<u64>) -> Result<(), SweepError> {
-    replaceable_table(out)?;
-    let Ok(reader) = TableReader::open(out) else {
+    let Some(mut reader) = existing_table(out)? else {
         return Ok(());
     };
     if reader.magic != sweep.magic() {
@@ -466,7 +466,7 @@ pub fn check_replaced(out: &Path, sweep: &Sweep, range: &Range<u64>) -> Result<(
             ),
         ));
     }
-    match first_index(out) {
+    match first_row_index(&mut reader) {
         Some(first) if first != range.start => Err(SweepError::table(
             out,
             format!(
@@ -506,6 +506,10 @@ fn open_ours(path: &Path, sweep: &Sweep) -> Result<TableReader, SweepError> {
 
 /// The index of a table's first row, if it has one that reads as a number.
 fn first_index(path: &Path) -> Option<u64> {
-    let mut r = TableReader::open(path).ok()?;
-    r.next()?.ok()?.fields.first()?.parse().ok()
+    first_row_index(&mut TableReader::open(path).ok()?)
+}
+
+/// The index of the next row of an open table, if it reads as a number.
+fn first_row_index(reader: &mut TableReader) -> Option<u64> {
+    reader.next()?.ok()?.fields.first()?.parse().ok()
 }
