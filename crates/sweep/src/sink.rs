@@ -457,11 +457,17 @@ pub fn check_replaced(out: &Path, sweep: &Sweep, range: &Range<u64>) -> Result<(
     let Some(mut reader) = existing_table(out)? else {
         return Ok(());
     };
-    if reader.magic != sweep.magic() {
+    let want = sweep.magic();
+    if reader.magic != want {
+        let what = if same_spec(&reader.magic, &want) {
+            "holds this sweep's rows made from road files that have changed since"
+        } else {
+            "holds the rows of another sweep"
+        };
         return Err(SweepError::table(
             out,
             format!(
-                "holds the rows of another sweep (its first line '{}'); it would be replaced: choose another --out, or remove it first",
+                "{what} (its first line '{}'); it would be replaced: choose another --out, or remove it first",
                 crate::columns::shown(&reader.magic)
             ),
         ));
@@ -483,12 +489,7 @@ fn open_ours(path: &Path, sweep: &Sweep) -> Result<TableReader, SweepError> {
     let reader = TableReader::open(path)?;
     let want = sweep.magic();
     if reader.magic != want {
-        let ours = |m: &str| {
-            m.split_whitespace()
-                .find(|w| w.starts_with("spec="))
-                .map(str::to_string)
-        };
-        let why = if ours(&reader.magic) == ours(&want) {
+        let why = if same_spec(&reader.magic, &want) {
             "the files it reads (road profiles) have changed since it was made"
         } else {
             "it was made by a different sweep spec"
@@ -502,6 +503,15 @@ fn open_ours(path: &Path, sweep: &Sweep) -> Result<TableReader, SweepError> {
         ));
     }
     Ok(reader)
+}
+
+/// True when two first lines name the same spec (`spec=`), whatever their input files' hash:
+/// a table of this sweep made from road files that have changed since.
+fn same_spec(found: &str, want: &str) -> bool {
+    fn spec(m: &str) -> Option<&str> {
+        m.split_whitespace().find(|w| w.starts_with("spec="))
+    }
+    spec(found) == spec(want)
 }
 
 /// The index of a table's first row, if it has one that reads as a number.
