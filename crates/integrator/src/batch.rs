@@ -121,12 +121,8 @@ fn run_batch_impl<K: WkLanes + PaddedStep>(
                 comfort: k.wk.is_some(),
                 ..k.info
             };
-            finite.then(|| {
-                (
-                    passive_metrics(&s, counted, k.share, (k.duty, k.c_s), &info),
-                    xf,
-                )
-            })
+            let m = passive_metrics(&s, counted, k.share, (k.duty, k.c_s), &info);
+            (finite && m.non_finite(info.comfort).is_none()).then_some((m, xf))
         })
         .collect()
 }

@@ -227,6 +227,24 @@ impl Engine {
 
     fn check_rk4(&self) -> Result<(), SimError> {
         let dt = self.cfg.sim.dt;
+        // RK4 also steps the W_k filter (the augmented system is block-triangular, so its
+        // eigenvalues are the vehicle's and the filter's): an unstable filter step would make
+        // every comfort metric NaN or infinite while the vehicle's own stay finite.
+        if self.cfg.sim.comfort {
+            let f = crate::comfort::filter();
+            let poles: Vec<_> = (0..hvrs_model::comfort::NF / 2)
+                .flat_map(|k| [f.pole(k), f.pole(k).conj()])
+                .collect();
+            if !stability::rk4_stable(&poles, dt) {
+                let (limit, lam) = stability::rk4_limit(&poles);
+                return Err(SimError::UnstableStep {
+                    dt,
+                    limit,
+                    lambda: format!("{:.1}{:+.1}i", lam.re, lam.im),
+                    mode: "ISO 2631-1 W_k filter".into(),
+                });
+            }
+        }
         let dampings = self.checked_dampings();
         for mode in self.plant().modes() {
             for &c in &dampings {
@@ -367,7 +385,9 @@ impl Engine {
         self.put_levels(levels);
         self.check_comfort()?;
         let end = (State::from(xa), mode, slot);
-        Ok(self.report(acc, audit, stored0, end, switches))
+        let mut report = self.report(acc, audit, stored0, end, switches);
+        report.metrics = report.metrics.checked(sim.comfort, sim.steps as f64 * dt)?;
+        Ok(report)
     }
 
     /// The W_k filter's track at the run's start (on the family's levels for a semi-active

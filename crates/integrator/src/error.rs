@@ -47,6 +47,17 @@ pub enum SimError {
         /// Time of detection, s.
         t: f64,
     },
+    /// A metric of a run came out infinite, or NaN where it is measured, though the state
+    /// stayed finite: its sums overflowed or a filter step was unstable.
+    #[error("{metric} came out {value} by t = {} s though the state stayed finite (a sum overflowed or a filter's step was unstable): no metric of this run can be trusted", hvrs_model::fmt::num(*t))]
+    NotFinite {
+        /// The metric's name.
+        metric: &'static str,
+        /// Its value (infinite or NaN).
+        value: f64,
+        /// End of the run, s.
+        t: f64,
+    },
     /// The linear system has no stationary statistics (a growing or undamped mode).
     #[error("{reason}")]
     Unstable {

@@ -277,6 +277,34 @@ impl Metrics {
     }
 }
 
+impl Metrics {
+    /// The first time-domain metric a run must not report, with its value: one that is
+    /// infinite, or NaN where the run measures it (NaN stands for "not measured" only in the
+    /// comfort metrics of a run without them, an MTVV without a whole window and a settling
+    /// time not reached). Such a value means the run's sums overflowed or a filter's step
+    /// was unstable, and none of its metrics can be trusted.
+    pub fn non_finite(&self, comfort: bool) -> Option<(&'static str, f64)> {
+        METRICS.iter().filter(|d| d.has(TIME)).find_map(|d| {
+            let v = self.get(d.id);
+            let absent = match d.id {
+                Metric::mtvv_wk | Metric::settling_time => true,
+                Metric::rms_body_acc_wk | Metric::vdv_wk | Metric::crest_factor_wk => !comfort,
+                _ => false,
+            };
+            (v.is_infinite() || (v.is_nan() && !absent)).then_some((d.name, v))
+        })
+    }
+
+    /// These metrics, or why a run must not report them ([`Metrics::non_finite`]); `t` is
+    /// the run's end, s.
+    pub fn checked(self, comfort: bool, t: f64) -> Result<Metrics, crate::SimError> {
+        match self.non_finite(comfort) {
+            None => Ok(self),
+            Some((metric, value)) => Err(crate::SimError::NotFinite { metric, value, t }),
+        }
+    }
+}
+
 /// Exact energy balance of a run, J: road work = Δ stored + dissipated + impact loss + residual.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
 pub struct EnergyAudit {
@@ -365,5 +393,93 @@ mod tests {
         };
         assert_eq!(m.get(Metric::impacts), 7.0);
         assert_eq!(m.fields(STAT).next(), Some(("rms_body_acc", 1.5)));
+    }
+
+    #[test]
+    fn a_run_reports_no_infinity_and_no_nan_where_it_measures() {
+        // What a run without comfort metrics and without an obstacle gives: NaN where nothing
+        // is measured.
+        let absent = Metrics {
+            rms_body_acc_wk: f64::NAN,
+            vdv_wk: f64::NAN,
+            mtvv_wk: f64::NAN,
+            crest_factor_wk: f64::NAN,
+            settling_time: f64::NAN,
+            ..Metrics::default()
+        };
+        assert_eq!(absent.non_finite(false), None);
+        assert!(absent.checked(false, 1.0).is_ok());
+        // With the comfort metrics on, a NaN a_w is a failed filter, not an absent one; an MTVV
+        // without a whole window and a settling time not reached stay absent.
+        assert_eq!(
+            absent.non_finite(true).map(|(n, _)| n),
+            Some("rms_body_acc_wk")
+        );
+        let measured = Metrics {
+            rms_body_acc_wk: 1.0,
+            vdv_wk: 2.0,
+            crest_factor_wk: 3.0,
+            ..absent
+        };
+        assert_eq!(measured.non_finite(true), None);
+        let cases = [
+            (
+                "rms_body_acc",
+                Metrics {
+                    rms_body_acc: f64::INFINITY,
+                    ..measured
+                },
+            ),
+            (
+                "peak_tyre_load",
+                Metrics {
+                    peak_tyre_load: f64::NAN,
+                    ..measured
+                },
+            ),
+            (
+                "vdv_wk",
+                Metrics {
+                    vdv_wk: f64::NAN,
+                    ..measured
+                },
+            ),
+            (
+                "mtvv_wk",
+                Metrics {
+                    mtvv_wk: f64::INFINITY,
+                    ..measured
+                },
+            ),
+            (
+                "crest_factor_wk",
+                Metrics {
+                    crest_factor_wk: f64::INFINITY,
+                    ..measured
+                },
+            ),
+            (
+                "settling_time",
+                Metrics {
+                    settling_time: f64::NEG_INFINITY,
+                    ..measured
+                },
+            ),
+            (
+                "mean_recoverable_power",
+                Metrics {
+                    mean_recoverable_power: f64::NAN,
+                    ..measured
+                },
+            ),
+        ];
+        for (name, m) in cases {
+            let e = m.checked(true, 2.0).expect_err(name);
+            assert!(
+                e.to_string().starts_with(&format!("{name} came out ")),
+                "{e}"
+            );
+            assert!(e.to_string().contains("t = 2 s"), "{e}");
+        }
     }
 }

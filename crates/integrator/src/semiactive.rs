@@ -240,7 +240,9 @@ fn finish(
                 None => {
                     let x = run.x;
                     let state = [x[0], x[1], x[2], x[3], x[4], x[5], x[6]];
-                    Ok((run.acc.finish(), state))
+                    let t = engine.config().sim.steps as f64 * engine.config().sim.dt;
+                    let m = run.acc.finish().checked(run.acc.wk.is_some(), t)?;
+                    Ok((m, state))
                 }
             }
         })

@@ -697,7 +697,7 @@ fn finish(
             a.n = counted;
             a.sums = sums.lane(l);
             a.end(t_end);
-            Ok(a.finish())
+            a.finish().checked(a.wk.is_some(), t_end)
         })
         .collect()
 }

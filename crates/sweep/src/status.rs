@@ -81,7 +81,7 @@ impl From<&hvrs_integrator::SimError> for Status {
         match e {
             E::Model(_) => Status::Invalid(r),
             E::UnstableStep { .. } | E::TooFastForStep { .. } => Status::Refused(r),
-            E::Diverged { .. } | E::Chatter { .. } => Status::Diverged(r),
+            E::Diverged { .. } | E::Chatter { .. } | E::NotFinite { .. } => Status::Diverged(r),
             E::Unstable { .. } => Status::Unstable(r),
             E::IllConditioned { .. } => Status::IllConditioned(r),
             E::Record(_) | E::Internal(_) => Status::Failed(r),

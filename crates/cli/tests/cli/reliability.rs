@@ -112,6 +112,10 @@ const TABLE: &[(&str, &str)] = &[
     ("simulate --method rk4 --set m_r=0", "RK4 stability limit"),
     ("simulate --method rk4 --dt 0.05", "RK4 stability limit"),
     (
+        "simulate --method rk4 --dt 0.005",
+        "sim.dt = 0.005 s is beyond the RK4 stability limit 4.3041e-3 s of this configuration (fastest mode λ = -444.3+444.3i 1/s, ISO 2631-1 W_k filter mode)",
+    ),
+    (
         "simulate --dt 0.005 --set end_stop=compliant --set k_stop=2e15",
         "sim.dt = 0.005 s is too long to follow the contact-",
     ),
@@ -379,6 +383,7 @@ const PY_TABLE: &[(&str, &str)] = &[
         "sim.t_end = 0.5 is out of range: must be ≥ 0.63 s",
     ),
     ("hvrs.simulate(method='rk4', m_r=0)", "RK4 stability limit"),
+    ("hvrs.simulate(method='rk4', dt=0.005)", "W_k filter mode"),
     (
         "hvrs.simulate(end_stop='compliant', k_stop=2e15, dt=0.005)",
         "sim.dt = 0.005 s is too long to follow",

@@ -71,6 +71,66 @@ fn stiff_case_is_refused_by_rk4_and_solved_by_the_exact_method() {
 }
 
 #[test]
+fn rk4_is_refused_where_it_cannot_step_the_wk_filter_and_its_comfort_metrics_are_finite_below() {
+    // RK4 steps the W_k filter with the vehicle: its fastest pole, the 100 Hz band limit
+    // (Q = 1/√2), is λ = 2π·100·e^{±3πi/4}. Its stability bound, independently: the largest h
+    // with |1 + z + z²/2 + z³/6 + z⁴/24| ≤ 1 at z = λh (bisection).
+    let lam = nalgebra::Complex::from_polar(
+        2.0 * std::f64::consts::PI * 100.0,
+        0.75 * std::f64::consts::PI,
+    );
+    let amp = |h: f64| {
+        let z = lam * h;
+        (1.0 + z + z * z / 2.0 + z * z * z / 6.0 + z * z * z * z / 24.0).norm()
+    };
+    let (mut lo, mut hi) = (1e-3, 1e-2);
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if amp(mid) <= 1.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let sets = |dt: &'static str, comfort: &'static str| {
+        cfg(
+            "paper-bench",
+            &[
+                ("method", "rk4"),
+                ("dt", dt),
+                ("comfort", comfort),
+                ("t_end", "5"),
+            ],
+        )
+    };
+    match Engine::new(&sets("0.005", "true")) {
+        Err(e @ SimError::UnstableStep { limit, .. }) => {
+            assert!((limit - lo).abs() < 1e-5 * lo, "limit {limit} against {lo}");
+            assert!(e.to_string().contains("W_k filter"), "{e}");
+        }
+        Err(e) => panic!("wrong error {e}"),
+        Ok(_) => panic!("RK4 at 5 ms cannot step the W_k filter's 100 Hz pole"),
+    }
+    // Without the filter the vehicle's own modes allow the step.
+    let off = simulate(&sets("0.005", "false"))
+        .expect("comfort off")
+        .metrics;
+    assert!(off.rms_body_acc.is_finite() && off.rms_body_acc_wk.is_nan());
+    // Just inside the bound every comfort metric is a number.
+    let on = simulate(&sets("0.004", "true"))
+        .expect("comfort on")
+        .metrics;
+    for v in [
+        on.rms_body_acc_wk,
+        on.vdv_wk,
+        on.mtvv_wk,
+        on.crest_factor_wk,
+    ] {
+        assert!(v.is_finite() && v > 0.0, "{on:?}");
+    }
+}
+
+#[test]
 fn energy_balance_closes_to_rounding_for_the_exact_method() {
     for (preset, lh) in [
         ("paper-bench-traditional", "inf"),
