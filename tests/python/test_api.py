@@ -275,3 +275,25 @@ def test_a_spec_file_reads_the_road_beside_it(tmp_path, monkeypatch):
     want = hvrs.sweep(spec.format((specs / "road.csv").as_posix()))
     np.testing.assert_array_equal(got["rms_body_acc"].to_numpy(), want["rms_body_acc"].to_numpy())
     assert (got["rms_body_acc"] > 0.05).all()
+
+
+def test_flags_and_counts_take_only_what_they_mean():
+    # Python counts True as 1 and "no" as true: such arguments are refused by name, where
+    # they had run one thread or switched the audit on.
+    for call in (
+        lambda: hvrs.simulate(t_end=0.5, energy_audit="no"),
+        lambda: hvrs.simulate(t_end=0.5, record=0),
+        lambda: hvrs.sweep(None, threads=True),
+        lambda: hvrs.sweep(None, as_xarray=1),
+        lambda: hvrs.freq_response(stroke_limited="no"),
+        lambda: hvrs.optimize(resume="yes"),
+    ):
+        with pytest.raises(hvrs.ArgumentError, match="expected"):
+            call()
+    # numpy's bools and integers are what they hold.
+    run = hvrs.simulate(t_end=0.5, energy_audit=np.bool_(True), record=np.bool_(False))
+    assert run.audit is not None and len(run.series) == 0
+    spec = '[baseline]\npreset = "paper-bench"\n[baseline.sim]\nt_end = 0.5\n[[axis]]\nparam = "k_h"\nvalues = [20000, 40000]\n'
+    a = hvrs.sweep(spec, threads=np.int64(1))
+    b = hvrs.sweep(spec, threads=2)
+    pd.testing.assert_frame_equal(a, b)

@@ -21,9 +21,16 @@ mod design;
 mod errors;
 
 /// A whole number argument ≥ `min`, from a Python int of any size (a negative or huge value is
-/// an `ArgumentError` naming the argument, never an `OverflowError`).
+/// an `ArgumentError` naming the argument, never an `OverflowError`). A bool is refused:
+/// Python counts True as 1, so `threads=True` would have run on one thread.
 fn whole(name: &str, v: &Bound<'_, PyAny>, min: i128, max: i128) -> PyResult<u64> {
+    let boolean = v.is_instance_of::<pyo3::types::PyBool>();
     let v: i128 = match v.extract::<i128>() {
+        Ok(_) if boolean => {
+            return Err(errors::argument(format!(
+                "{name}: expected a whole number in {min}..={max}, got bool"
+            )))
+        }
         Ok(v) => v,
         Err(_) if v.is_instance_of::<pyo3::types::PyInt>() => {
             let text = v.str().map(|s| s.to_string()).unwrap_or_default();

@@ -400,6 +400,16 @@ const PY_TABLE: &[(&str, &str)] = &[
     ("hvrs.sweep(3)", "spec: expected TOML text or a path to a .toml file, got int"),
     ("hvrs.sweep(None, threads=0)", "threads = 0"),
     ("hvrs.sweep(None, threads=100000)", "threads = 100000"),
+    ("hvrs.sweep(None, threads=True)", "threads: expected a whole number in 1..=4096, got bool"),
+    ("hvrs.sweep(None, shard=(True, 2))", "shard[0]: expected a whole number"),
+    (
+        "__import__('hvrs.distributed').distributed.sweep(None, None, shards=True)",
+        "shards: expected a whole number in 1..=4294967296, got bool",
+    ),
+    (
+        "__import__('hvrs.distributed').distributed.sweep('no_such_spec.toml', None, shards=2)",
+        "cannot read no_such_spec.toml",
+    ),
     (
         "hvrs.stationary_rms('paper-bench-skyhook')",
         "control.law: 'skyhook' switches the damping",
@@ -409,6 +419,15 @@ const PY_TABLE: &[(&str, &str)] = &[
         "RAYON_NUM_THREADS = '100000'",
     ),
     ("hvrs.freq_response(freqs=[0.0])", "every frequency"),
+    ("hvrs.freq_response(freqs=['a'])", "freqs: expected an iterable of frequencies in Hz"),
+    ("hvrs.freq_response(freqs=[[1.0, 2.0]])", "freqs: expected a 1-D list"),
+    ("hvrs.freq_response(l_s='x')", "l_s: expected a stroke in m, got str"),
+    ("hvrs.freq_response(stroke_limited='no')", "stroke_limited: expected True or False, got str"),
+    ("hvrs.simulate(energy_audit='no')", "energy_audit: expected True or False, got str 'no'"),
+    ("hvrs.simulate(record=0)", "record: expected True or False, got int"),
+    ("hvrs.sweep(None, as_pandas='no')", "as_pandas: expected True or False"),
+    ("hvrs.evaluate('paper-bench', {'k_h': [2e4]}, as_pandas=1)", "as_pandas: expected True or False"),
+    ("hvrs.optimize(resume='yes')", "resume: expected True or False, got str"),
     (
         "hvrs.freq_response('paper-bench-skyhook', [1.0])",
         "control.law: 'skyhook' switches the damping",

@@ -203,7 +203,7 @@ def simulate(
     for k, v in (("t_end", t_end), ("dt", dt), ("seed", seed), ("method", method)):
         if v is not None:
             extra[k] = v
-    if energy_audit:
+    if _flag("energy_audit", energy_audit):
         extra["energy_audit"] = True
     heights = None
     if isinstance(road, Mapping):
@@ -216,7 +216,7 @@ def simulate(
         if heights.ndim != 1:
             raise ArgumentError(f"road: expected a 1-D array of heights, got shape {heights.shape}")
     cfg = _config(config, extra)
-    out = _core.simulate(*_args(cfg), road=heights, record=record, decimate=decimate)
+    out = _core.simulate(*_args(cfg), road=heights, record=_flag("record", record), decimate=decimate)
     return Run(metrics=out["metrics"], audit=out["audit"], series=out["series"], rust_seconds=out["rust_seconds"])
 
 
@@ -245,8 +245,16 @@ def freq_response(
     >>> h = hvrs.freq_response("paper-bench", [1.0, 10.0])
     >>> sorted(h)[:3]
     """
-    f = np.geomspace(0.1, 100.0, 400) if freqs is None else np.asarray(list(freqs), dtype=float)
-    return _core.freq_response(list(map(float, f)), *_args(_config(config, params)), stroke_limited=stroke_limited, l_s=l_s)
+    try:
+        f = np.geomspace(0.1, 100.0, 400) if freqs is None else np.asarray(list(freqs), dtype=float)
+    except (TypeError, ValueError) as e:
+        raise ArgumentError(f"freqs: expected an iterable of frequencies in Hz ({e})") from None
+    if f.ndim != 1:
+        raise ArgumentError(f"freqs: expected a 1-D list of frequencies in Hz, got shape {f.shape}")
+    if isinstance(l_s, (bool, np.bool_)) or not isinstance(l_s, (int, float, np.integer, np.floating)):
+        raise ArgumentError(f"l_s: expected a stroke in m, got {type(l_s).__name__} {l_s!r}")
+    stroke = _flag("stroke_limited", stroke_limited)
+    return _core.freq_response(list(map(float, f)), *_args(_config(config, params)), stroke_limited=stroke, l_s=float(l_s))
 
 
 def road_profile(config: ConfigLike = None, **params: Any) -> Tuple[np.ndarray, np.ndarray]:
@@ -293,6 +301,7 @@ def sweep(
     >>> ds = hvrs.sweep(as_xarray=True)            # dims k_h × c_h × l_h
     """
     spec = _spec_text(spec)
+    as_pandas, as_xarray = _flag("as_pandas", as_pandas), _flag("as_xarray", as_xarray)
     callback = _progress(progress, "hvrs sweep", "config")
     try:
         out = _core.sweep(spec, shard=shard, threads=threads, progress=callback)
@@ -364,6 +373,26 @@ def to_xarray(df: Any) -> Any:
     return ds
 
 
+def _flag(name: str, v: Any) -> bool:
+    """A yes/no argument: True or False (a numpy bool too), or an ArgumentError naming it. Any
+    other object would count as its truth value: ``energy_audit="no"`` would switch it on."""
+    if isinstance(v, np.ndarray) and v.ndim == 0 and v.dtype == np.bool_:
+        v = v.item()
+    if not isinstance(v, (bool, np.bool_)):
+        raise ArgumentError(f"{name}: expected True or False, got {type(v).__name__} {v!r}")
+    return bool(v)
+
+
+def _whole(name: str, v: Any, lo: int, hi: int) -> int:
+    """A whole-number argument in lo..=hi (a Python or numpy integer, not a bool), or an
+    ArgumentError naming it."""
+    if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer)):
+        raise ArgumentError(f"{name}: expected a whole number in {lo}..={hi}, got {type(v).__name__}")
+    if not lo <= int(v) <= hi:
+        raise ArgumentError(f"{name} = {v} is out of range: must be in {lo}..={hi}")
+    return int(v)
+
+
 def _spec_text(spec: Any) -> Optional[str]:
     """TOML text as given, or the text of a .toml file named by a path (read as the CLI reads
     it: at most 4 MB, an ArgumentError naming the file otherwise)."""
@@ -418,6 +447,7 @@ def evaluate(
     columns = [_column(n, points[c]) for n, c in zip(names, points.keys())]
     cfg = _config(base, {})
     ref = None if reference is None else _args(_config(reference, {}))
+    as_pandas = _flag("as_pandas", as_pandas)
     out = _core.evaluate(names, columns, *_args(cfg), reference=ref, analysis_name=analysis, threads=threads)
     return _frame(out, as_pandas)
 
@@ -474,6 +504,7 @@ def optimize(
     import tempfile
 
     text = _spec_text(spec)
+    resume = _flag("resume", resume)
     user = _progress(progress, "hvrs optimize", "generation")
     callback = user
     if isinstance(user, _Bar):

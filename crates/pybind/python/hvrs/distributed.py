@@ -38,13 +38,14 @@ def sweep(spec: Optional[str], client: Any, shards: Optional[int] = None, thread
     """
     import pandas as pd
 
-    if spec is not None and not ("\n" in spec or "=" in spec):
-        with open(spec, encoding="utf-8") as fh:
-            spec = fh.read()
+    import hvrs
+
+    # Read here, as a local sweep reads it (a path or PathLike, at most 4 MB): the workers
+    # need not see the client's files.
+    spec = hvrs._spec_text(spec)
     if shards is None:
         shards = max(1, 4 * len(client.scheduler_info().get("workers", {})))
-    if shards < 1:
-        raise ValueError(f"shards = {shards} is out of range: must be ≥ 1")
+    shards = hvrs._whole("shards", shards, 1, 1 << 32)
     futures = [client.submit(_run_shard, spec, i, shards, threads, pure=False) for i in range(shards)]
     parts = client.gather(futures)
     attrs = dict(parts[0].attrs) if parts else {}
