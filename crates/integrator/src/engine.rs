@@ -227,41 +227,38 @@ impl Engine {
 
     fn check_rk4(&self) -> Result<(), SimError> {
         let dt = self.cfg.sim.dt;
+        let mut systems: Vec<(String, Vec<nalgebra::Complex<f64>>)> = Vec::new();
+        for mode in self.plant().modes() {
+            for c in self.checked_dampings() {
+                let sys = self.plant().mode_system(mode, c);
+                systems.push((mode.to_string(), stability::eigenvalues(&sys.abar)));
+            }
+        }
         // RK4 also steps the W_k filter (the augmented system is block-triangular, so its
         // eigenvalues are the vehicle's and the filter's): an unstable filter step would make
         // every comfort metric NaN or infinite while the vehicle's own stay finite.
         if self.cfg.sim.comfort {
             let f = crate::comfort::filter();
-            let poles: Vec<_> = (0..hvrs_model::comfort::NF / 2)
+            let poles = (0..hvrs_model::comfort::NF / 2)
                 .flat_map(|k| [f.pole(k), f.pole(k).conj()])
                 .collect();
-            if !stability::rk4_stable(&poles, dt) {
-                let (limit, lam) = stability::rk4_limit(&poles);
-                return Err(SimError::UnstableStep {
-                    dt,
-                    limit,
-                    lambda: format!("{:.1}{:+.1}i", lam.re, lam.im),
-                    mode: "ISO 2631-1 W_k filter".into(),
-                });
-            }
+            systems.push(("ISO 2631-1 W_k filter".into(), poles));
         }
-        let dampings = self.checked_dampings();
-        for mode in self.plant().modes() {
-            for &c in &dampings {
-                let sys = self.plant().mode_system(mode, c);
-                let eigs = stability::eigenvalues(&sys.abar);
-                if !stability::rk4_stable(&eigs, dt) {
-                    let (limit, lam) = stability::rk4_limit(&eigs);
-                    return Err(SimError::UnstableStep {
-                        dt,
-                        limit,
-                        lambda: format!("{:.1}{:+.1}i", lam.re, lam.im),
-                        mode: mode.to_string(),
-                    });
-                }
-            }
+        // The strictest limit of those the step breaks, so that the step it names is enough.
+        let worst = systems
+            .iter()
+            .filter(|(_, eigs)| !stability::rk4_stable(eigs, dt))
+            .map(|(name, eigs)| (stability::rk4_limit(eigs), name))
+            .min_by(|a, b| a.0 .0.total_cmp(&b.0 .0));
+        match worst {
+            None => Ok(()),
+            Some(((limit, lam), name)) => Err(SimError::UnstableStep {
+                dt,
+                limit,
+                lambda: format!("{:.1}{:+.1}i", lam.re, lam.im),
+                mode: name.clone(),
+            }),
         }
-        Ok(())
     }
 
     #[inline(always)]

@@ -401,14 +401,32 @@ pub fn peaks(freq: &[f64], mag: &[f64]) -> Vec<(f64, f64)> {
         .collect()
 }
 
-/// Frequencies where two curves on the same grid cross (log-linear interpolation).
+/// Relative difference of two responses below which its sign is rounding: |H| is computed to
+/// a few ulp (two runs 1 ulp of k_h apart differ by 2e-15 relative), so a smaller difference
+/// says nothing about which curve is above.
+pub const CROSSING_FLOOR: f64 = 1e-12;
+
+/// Frequencies where two curves on the same grid cross (log-linear interpolation between
+/// neighbouring points). Where they agree to [`CROSSING_FLOOR`] their order is rounding: a
+/// change of sign across such points is not located, and neither is any later crossing (they
+/// would be numbered wrongly), so the list stops there; two curves equal to rounding (a
+/// configuration a hair from the reference) have none.
 pub fn crossings(freq: &[f64], a: &[f64], b: &[f64]) -> Vec<f64> {
     let d: Vec<f64> = a.iter().zip(b).map(|(x, y)| x - y).collect();
-    (1..d.len())
-        .filter(|&i| d[i - 1] != 0.0 && d[i - 1].signum() != d[i].signum())
-        .map(|i| {
-            let t = d[i - 1] / (d[i - 1] - d[i]);
-            (freq[i - 1].ln() + t * (freq[i].ln() - freq[i - 1].ln())).exp()
-        })
-        .collect()
+    let determined = |i: usize| d[i].abs() > CROSSING_FLOOR * a[i].abs().max(b[i].abs());
+    let mut out = Vec::new();
+    let mut last: Option<usize> = None;
+    for i in (0..d.len()).filter(|&i| determined(i)) {
+        if let Some(j) = last {
+            if d[j].signum() != d[i].signum() {
+                if j + 1 != i {
+                    break;
+                }
+                let t = d[j] / (d[j] - d[i]);
+                out.push((freq[j].ln() + t * (freq[i].ln() - freq[j].ln())).exp());
+            }
+        }
+        last = Some(i);
+    }
+    out
 }

@@ -874,7 +874,7 @@ fn validate_road(r: &Reader<'_>) -> Result<RoadSpec, ModelError> {
                 RoadKind::Pothole => Obstacle::Pothole,
                 _ => Obstacle::Step,
             },
-            height: r.real(Param::Height)?,
+            height: obstacle_height(r)?,
             length: r.real(Param::Length)?,
             start: r.real_or(Param::Start, 10.0)?,
             speed: speed()?,
@@ -1046,6 +1046,20 @@ fn obstacle_resolved(
     ))
 }
 
+/// road.height of an obstacle, not zero: an obstacle of zero height is a flat road, and its
+/// peaks and settling time (all zero) would be a sweep's best row for an obstacle never met.
+fn obstacle_height(r: &Reader<'_>) -> Result<f64, ModelError> {
+    let h = r.real(Param::Height)?;
+    if h == 0.0 {
+        return Err(ModelError::real(
+            "road.height",
+            h,
+            "≠ 0 m: an obstacle of zero height is a flat road, and its peaks and settling time would describe no obstacle (road.kind = \"flat\" runs a flat road)",
+        ));
+    }
+    Ok(h)
+}
+
 /// Most segments a sequence road may have.
 pub const MAX_SEGMENTS: usize = 1000;
 
@@ -1101,7 +1115,7 @@ fn parse_segments(r: &Reader<'_>) -> Result<Vec<RoadSegment>, ModelError> {
                 Some(l) => l,
                 None => r.real(Param::Length)?,
             };
-            RoadSegment::Obstacle(o, r.real(Param::Height)?, l)
+            RoadSegment::Obstacle(o, obstacle_height(r)?, l)
         } else {
             let l = length.ok_or_else(|| bad(part, "needs a length: kind:metres".into()))?;
             if kind.eq_ignore_ascii_case("flat") {

@@ -203,6 +203,30 @@ fn a_warm_up_that_leaves_no_sample_is_refused_at_the_bound_it_names() {
 }
 
 #[test]
+fn an_obstacle_of_zero_height_is_refused_it_is_a_flat_road() {
+    // Every metric of such a run is zero (its settling time too): the best row of a sweep over
+    // road.height, for an obstacle the car never met.
+    let road = |kind: &str, height: &str| {
+        Config::from_toml(&format!(
+            "preset = \"paper-bench\"\n[road]\nkind = \"{kind}\"\nheight = {height}\nlength = 0.5\nsegments = \"C:20, bump, flat:5\"\n"
+        ))
+    };
+    for kind in ["bump", "pothole", "step", "sequence"] {
+        for zero in ["0", "0.0", "-0.0"] {
+            let e = road(kind, zero).expect_err(kind).to_string();
+            assert!(
+                e.starts_with("road.height = ")
+                    && e.contains("must be ≠ 0 m: an obstacle of zero height is a flat road"),
+                "{kind} {zero}: {e}"
+            );
+        }
+        for h in ["1e-6", "-0.05", "0.05"] {
+            assert!(road(kind, h).is_ok(), "{kind} {h}");
+        }
+    }
+}
+
+#[test]
 fn a_run_that_does_not_drive_its_transient_road_is_refused_at_the_bounds_it_names() {
     let run = |road: &str, t_end: f64, t_warmup: f64| {
         Config::from_toml(&format!(

@@ -274,6 +274,9 @@ impl Sweep {
                 n
             }
         };
+        if !raw.road_per_config.unwrap_or(false) {
+            check_distinct(&axes, combine)?;
+        }
         if count > MAX_CONFIGS {
             return Err(SweepError::spec(
                 "axis",
@@ -626,6 +629,56 @@ fn range_values(
         }
     };
     Ok(pts.into_iter().map(AxisValue::Num).collect())
+}
+
+/// An axis value as a key: numbers by value (−0 = 0), words as the parameters read them
+/// (case and surrounding blanks aside).
+fn value_key(v: &AxisValue) -> (u64, String) {
+    match v {
+        AxisValue::Num(x) => ((x + 0.0).to_bits(), String::new()),
+        AxisValue::Text(t) => (0, t.trim().to_ascii_lowercase()),
+    }
+}
+
+/// Refuses a sweep whose configurations repeat (an axis value given twice on a grid, a zipped
+/// tuple given twice): a repeated row only costs time, draws two cells at one place of a
+/// heatmap and ties the best. Rows of their own road each (`road_per_config`) are
+/// replicates, not repeats, and are not checked.
+fn check_distinct(axes: &[Axis], combine: Combine) -> Result<(), SweepError> {
+    use std::collections::HashMap;
+    match combine {
+        Combine::Grid => {
+            for (i, a) in axes.iter().enumerate() {
+                let mut seen = HashMap::with_capacity(a.values.len());
+                for (k, v) in a.values.iter().enumerate() {
+                    if let Some(j) = seen.insert(value_key(v), k) {
+                        return Err(SweepError::spec(
+                            format!("axis[{i}] ({})", a.name),
+                            format!("the value {v} is given twice (values #{j} and #{k}): every configuration with it would run twice; give each value once (or road_per_config = true for replicates on their own roads)"),
+                        ));
+                    }
+                }
+            }
+        }
+        Combine::Zip => {
+            let n = axes.first().map_or(0, |a| a.values.len());
+            let mut seen = HashMap::with_capacity(n);
+            for k in 0..n {
+                let key: Vec<_> = axes.iter().map(|a| value_key(&a.values[k])).collect();
+                if let Some(j) = seen.insert(key, k) {
+                    let at: Vec<String> = axes
+                        .iter()
+                        .map(|a| format!("{} = {}", a.name, a.values[k]))
+                        .collect();
+                    return Err(SweepError::spec(
+                        "axis",
+                        format!("zipped configurations #{j} and #{k} are the same ({}): it would run twice; give each point once (or road_per_config = true for replicates on their own roads)", at.join(", ")),
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Refuses axis values that leave the physical domain, naming the field and the value.

@@ -509,6 +509,22 @@ fn bad_specs_are_refused_naming_the_field() {
             "[[axis]]\nparam = \"k_h\"\nvalues = [1e4]\n[[axis]]\nparam = \"hvrs.k_h\"\nvalues = [2e4]\n",
             "hvrs.k_h is already swept by axis[0]",
         ),
+        (
+            "[[axis]]\nparam = \"k_h\"\nvalues = [2e4, 3e4, 20000]\n",
+            "axis[0] (k_h): the value 20000 is given twice (values #0 and #2)",
+        ),
+        (
+            "[[axis]]\nparam = \"road.class\"\nvalues = [\"C\", \"D\", \" c\"]\n",
+            "the value  c is given twice (values #0 and #2)",
+        ),
+        (
+            "[[axis]]\nparam = \"l_h\"\nvalues = [\"inf\", 0.01, inf]\n",
+            "the value inf is given twice",
+        ),
+        (
+            "combine = \"zip\"\n[[axis]]\nparam = \"k_h\"\nvalues = [2e4, 2e4, 3e4, 2e4]\n[[axis]]\nparam = \"c_h\"\nvalues = [300, 600, 300, 600.0]\n",
+            "zipped configurations #1 and #3 are the same (k_h = 20000, c_h = 600)",
+        ),
     ];
     for (extra, want) in cases {
         let text = if extra.starts_with("combine") || extra.starts_with("typo") {
@@ -522,6 +538,13 @@ fn bad_specs_are_refused_naming_the_field() {
             "{extra}: expected '{want}' in '{e}'"
         );
     }
+    // A zipped value may repeat where the points differ, and replicates on their own roads
+    // may repeat whole configurations.
+    let zip = format!("combine = \"zip\"\n{base}[[axis]]\nparam = \"k_h\"\nvalues = [2e4, 2e4]\n[[axis]]\nparam = \"c_h\"\nvalues = [300, 600]\n");
+    assert_eq!(Sweep::from_toml(&zip).expect("distinct points").count, 2);
+    let replicates =
+        format!("road_per_config = true\n{base}[[axis]]\nparam = \"k_h\"\nvalues = [2e4, 2e4]\n");
+    assert_eq!(Sweep::from_toml(&replicates).expect("replicates").count, 2);
     for bad in ["3/2", "1/0", "a/b", "2"] {
         assert!(hvrs_sweep::parse_shard(bad).is_err(), "{bad}");
     }

@@ -461,6 +461,7 @@ fn nonsense_is_refused_or_marked_never_reported_ok() {
         std::fs::write(&p, t).expect("fixture");
         s(&p)
     };
+    let repeated = w("repeated.toml", "[baseline]\npreset = \"paper-bench\"\n[[axis]]\nparam = \"k_h\"\nvalues = [1e4, 2e4, 10000]\n");
     let twice = w("twice.toml", "[baseline]\npreset = \"paper-bench\"\n[[axis]]\nparam = \"k_h\"\nvalues = [1e4, 2e4]\n[[axis]]\nparam = \"hvrs.k_h\"\nvalues = [3e4]\n");
     let comma = w(
         "comma.csv",
@@ -478,6 +479,22 @@ fn nonsense_is_refused_or_marked_never_reported_ok() {
         (
             args(&["sweep", &twice, "--out", &s(&d.join("o.csv"))]),
             "hvrs.k_h is already swept by axis[0]",
+        ),
+        (
+            args(&["sweep", &repeated, "--out", &s(&d.join("o.csv"))]),
+            "the value 10000 is given twice (values #0 and #2)",
+        ),
+        (
+            args(&[
+                "simulate",
+                "--set",
+                "road.kind=bump",
+                "--set",
+                "road.height=0",
+                "--set",
+                "road.length=0.5",
+            ]),
+            "road.height = 0 is out of range: must be ≠ 0 m",
         ),
         (
             args(&[
@@ -568,9 +585,51 @@ fn nonsense_is_refused_or_marked_never_reported_ok() {
             "no numbers beside the reason: {r}"
         );
     }
+    // A configuration a hair from the reference crosses its response nowhere (the signs of
+    // differences of a few ulp had been reported as three crossings), and an RK4 step the W_k
+    // filter cannot take is a refused row, not one with an empty a_w and MTVV = inf.
+    let hair = w("hair.toml", "[baseline]\npreset = \"paper-bench\"\n[baseline.sim]\nt_end = 0.5\nmethod = \"rk4\"\n[[axis]]\nparam = \"k_h\"\nvalues = [30000.000000001, 30001]\n[[axis]]\nparam = \"dt\"\nvalues = [0.0005, 0.005]\n");
+    let out = d.join("hair.csv");
+    let o = run(&args(&["sweep", &hair, "--out", &s(&out), "--quiet"]));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let csv = std::fs::read_to_string(&out).expect("csv");
+    let header: Vec<&str> = csv.lines().nth(1).expect("header").split(',').collect();
+    let cells = |i: usize| -> Vec<String> {
+        csv.lines()
+            .nth(2 + i)
+            .expect("row")
+            .split(',')
+            .map(str::to_string)
+            .collect()
+    };
+    let cross = |i: usize| -> Vec<String> {
+        let r = cells(i);
+        header
+            .iter()
+            .zip(r)
+            .filter(|(h, _)| h.starts_with("cross"))
+            .map(|(_, c)| c)
+            .collect()
+    };
+    assert_eq!(cells(0)[3], "ok");
+    assert_eq!(cross(0), ["", "", ""], "a hair from the reference");
+    assert!(
+        cross(2).iter().all(|c| c.parse::<f64>().is_ok()),
+        "{:?}",
+        cross(2)
+    );
+    for i in [1, 3] {
+        let line = csv.lines().nth(2 + i).expect("row");
+        assert!(
+            line.contains(
+                ",\"refused: sim.dt = 0.005 s is beyond the RK4 stability limit 4.3041e-3 s"
+            ),
+            "{line}"
+        );
+    }
     report(
         "nonsense",
-        &format!("silent nonsense refused: {n} (duplicate axes, decimal commas, extra road columns, word metrics, options dyno ignores, ranges stated as they are, frequencies without a finite response); stationary RMS without trustworthy digits marked unstable or ill-conditioned: 9 of 9 rows"),
+        &format!("silent nonsense refused: {n} (duplicate axes and values, zero-height obstacles, decimal commas, extra road columns, word metrics, options dyno ignores, ranges stated as they are, frequencies without a finite response); stationary RMS without trustworthy digits marked unstable or ill-conditioned: 9 of 9 rows; crossings of a response equal to rounding: none; RK4 beyond the W_k filter's limit: refused rows"),
     );
 }
 
@@ -812,10 +871,26 @@ fn messages_are_short_and_name_what_is_wrong() {
                 "rk4",
                 "--set",
                 "end_stop=compliant",
+                "--set",
+                "comfort=false",
                 "--dt",
                 "0.01",
             ]),
             "contact-upper mode",
+        ),
+        // With the comfort metrics on, the W_k filter's limit (4.3 ms) is the stricter one, and
+        // the step named is the one that does for both.
+        (
+            args(&[
+                "simulate",
+                "--method",
+                "rk4",
+                "--set",
+                "end_stop=compliant",
+                "--dt",
+                "0.01",
+            ]),
+            "dt ≤ 4.3041e-3 s",
         ),
         (
             args(&["simulate", "--set", "nonsense=1"]),

@@ -110,6 +110,10 @@ const TABLE: &[(&str, &str)] = &[
         "sim.t_end = 5 is out of range: must be ≥ 12.06 s, to drive the whole sequence",
     ),
     ("simulate --method rk4 --set m_r=0", "RK4 stability limit"),
+    (
+        "simulate --set road.kind=step --set road.height=0 --set road.length=0.5",
+        "road.height = 0 is out of range: must be ≠ 0 m: an obstacle of zero height is a flat road",
+    ),
     ("simulate --method rk4 --dt 0.05", "RK4 stability limit"),
     (
         "simulate --method rk4 --dt 0.005",
@@ -753,12 +757,24 @@ fn a_sweep_with_a_known_fraction_of_diverging_roads_completes_with_the_right_cou
         good.push_str(&format!("{x},{}\n", 0.002 * (x / 3.0).sin()));
         bad.push_str(&format!("{x},{}\n", if i > 50 { 1e300 } else { 0.0 }));
     }
-    std::fs::write(d.join("good.csv"), good).expect("w");
-    std::fs::write(d.join("bad.csv"), bad).expect("w");
+    // Copies under their own names: a sweep refuses a value given twice.
+    for (name, text) in [
+        ("good", &good),
+        ("bad", &bad),
+        ("good2", &good),
+        ("bad2", &bad),
+        ("good3", &good),
+    ] {
+        std::fs::write(d.join(format!("{name}.csv")), text).expect("w");
+    }
+    let file = |name: &str| d.join(format!("{name}.csv")).display().to_string();
     let spec = format!(
-        "[baseline]\npreset = \"paper-bench\"\n[baseline.road]\nkind = \"csv\"\nfile = \"{g}\"\n[baseline.sim]\nt_end = 10.0\n[[axis]]\nparam = \"road.file\"\nvalues = [\"{g}\", \"{b}\", \"{g}\", \"{b}\", \"{g}\"]\n[[axis]]\nparam = \"k_h\"\nvalues = [20000.0, 30000.0, 40000.0, 50000.0]\n",
-        g = d.join("good.csv").display(),
-        b = d.join("bad.csv").display()
+        "[baseline]\npreset = \"paper-bench\"\n[baseline.road]\nkind = \"csv\"\nfile = \"{g}\"\n[baseline.sim]\nt_end = 10.0\n[[axis]]\nparam = \"road.file\"\nvalues = [\"{g}\", \"{b}\", \"{g2}\", \"{b2}\", \"{g3}\"]\n[[axis]]\nparam = \"k_h\"\nvalues = [20000.0, 30000.0, 40000.0, 50000.0]\n",
+        g = file("good"),
+        b = file("bad"),
+        g2 = file("good2"),
+        b2 = file("bad2"),
+        g3 = file("good3"),
     );
     std::fs::write(d.join("s.toml"), spec).expect("w");
     let out = d.join("o.csv");

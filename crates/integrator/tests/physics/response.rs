@@ -166,3 +166,34 @@ fn a_semi_active_law_has_no_frequency_response() {
     let passive = cfg("paper-bench", &[("control.law", "passive")]);
     assert!(response(&passive, &f).is_ok());
 }
+
+#[test]
+fn a_configuration_a_hair_from_the_reference_crosses_it_nowhere_not_at_rounding() {
+    use hvrs_integrator::freq::{crossings, log_grid, response};
+    let f = log_grid(0.1, 100.0, 400);
+    let acc = |k_h: &str| {
+        response(&cfg("paper-bench", &[("k_h", k_h)]), &f)
+            .expect("response")
+            .channel("body_acc")
+            .expect("channel")
+            .to_vec()
+    };
+    let reference = acc("30000");
+    // 3e-14 relative: the curves differ by rounding alone (crossings at 0.20, 0.205 and 0.208
+    // Hz had been reported, from the signs of differences of a few ulp).
+    assert_eq!(crossings(&f, &reference, &reference), Vec::<f64>::new());
+    assert_eq!(
+        crossings(&f, &acc("30000.000000001"), &reference),
+        Vec::<f64>::new()
+    );
+    // 3e-8 relative: where d|H|/dk_h changes sign, as for a change a thousand times larger.
+    let near = crossings(&f, &acc("30000.001"), &reference);
+    let far = crossings(&f, &acc("30001"), &reference);
+    assert!(
+        near.len() >= 3 && near.len() == far.len(),
+        "{near:?} {far:?}"
+    );
+    for (a, b) in near.iter().zip(&far) {
+        assert!((a / b - 1.0).abs() < 1e-3, "{near:?} against {far:?}");
+    }
+}

@@ -732,6 +732,18 @@ fn variable(v: &RawVariable, i: usize) -> Result<Variable, SweepError> {
     let field = |f: &str| format!("variable[{i}].{f}");
     let param = RawConfig::resolve_key(&v.param)
         .map_err(|e| SweepError::spec(field("param"), e.to_string()))?;
+    // The run's own settings and the road's realisation: an optimum over them is the run that
+    // scores best (the shortest, the coarsest step, the luckiest road), not a design.
+    let def = param.def();
+    if def.section == hvrs_model::params::Section::Sim || param == Param::Seed {
+        return Err(SweepError::spec(
+            field("param"),
+            format!(
+                "{} is a setting of the run, not of the suspension: an optimum over it would be the run that scores best (the shortest, the coarsest step, the luckiest road), not a better design; fix it in [baseline]",
+                def.dotted()
+            ),
+        ));
+    }
     let kind = match (&v.values, v.min, v.max) {
         (Some(vs), None, None) => {
             if vs.is_empty() {
@@ -902,6 +914,31 @@ mod tests {
             let e = Problem::from_toml(&bad).expect_err(words).to_string();
             assert!(e.contains(words), "{e}");
         }
+        // The run's settings and the road's realisation are no design variables: the optimum
+        // over a seed is the luckiest road, over t_end or dt the run that scores best.
+        for (param, dotted) in [
+            ("seed", "road.seed"),
+            ("road.seed", "road.seed"),
+            ("t_end", "sim.t_end"),
+            ("dt", "sim.dt"),
+            ("sim.t_warmup", "sim.t_warmup"),
+        ] {
+            let bad = base
+                .replace("\"k_h\"", &format!("\"{param}\""))
+                .replace("min = 1e4\nmax = 1e5", "min = 1\nmax = 5");
+            let e = Problem::from_toml(&bad).expect_err(param).to_string();
+            assert!(
+                e.contains(&format!(
+                    "variable[0].param: {dotted} is a setting of the run, not of the suspension"
+                )),
+                "{e}"
+            );
+        }
+        // An operating condition stays a variable (the worst speed of a design, say).
+        let speed = base
+            .replace("\"k_h\"", "\"speed_kmh\"")
+            .replace("min = 1e4\nmax = 1e5", "min = 30\nmax = 90");
+        assert!(Problem::from_toml(&speed).is_ok());
         let v = Variable {
             name: "x".into(),
             param: Param::KH,
