@@ -35,6 +35,8 @@ fn fixtures(d: &Path) {
     w("mine.csv", b"time,my measurement\n0,1\n");
     w("mine.png", b"\x89PNG\r\n\x1a\n\0\0\0\rIHDR a photograph");
     w("opt.toml", b"population = 4\ngenerations = 0\n[baseline]\npreset = \"paper-bench\"\n[baseline.sim]\nt_end = 0.5\n[[variable]]\nparam = \"k_h\"\nmin = 1e4\nmax = 1e5\n[[objective]]\nmetric = \"rms_body_acc\"\n");
+    w("seed_opt.toml", b"population = 4\ngenerations = 0\n[baseline]\npreset = \"paper-bench\"\n[[variable]]\nparam = \"seed\"\nmin = 1\nmax = 50\nscale = \"integer\"\n[[objective]]\nmetric = \"rms_body_acc\"\n");
+    w("repeat.toml", b"combine = \"zip\"\n[baseline]\npreset = \"paper-bench\"\n[[axis]]\nparam = \"k_h\"\nvalues = [2e4, 3e4, 2e4]\n[[axis]]\nparam = \"c_h\"\nvalues = [300, 300, 300]\n");
     w("trace.csv", b"t,z_s\n0,0\n0.001,0.1\n0.002,0\n");
     w(
         "other.csv",
@@ -258,6 +260,14 @@ const TABLE: &[(&str, &str)] = &[
     (
         "sweep {D}/unmeasured.toml --out {D}/o.csv",
         "objectives[0]: settling_time is never measured in this sweep: the road (road.kind = iso-filtered) has no obstacle",
+    ),
+    (
+        "optimize {D}/seed_opt.toml --out {D}/f.csv",
+        "variable[0].param: road.seed is a setting of the run, not of the suspension",
+    ),
+    (
+        "sweep {D}/repeat.toml --out {D}/f.csv",
+        "zipped configurations #0 and #2 are the same (k_h = 20000, c_h = 300)",
     ),
     (
         "optimize {D}/unmeasured_opt.toml --out {D}/f.csv",
