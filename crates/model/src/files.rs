@@ -156,59 +156,86 @@ fn read_limited_text(path: &Path) -> Result<String, String> {
 /// relative `road.file` it names (at its top, in `[baseline]` and `[reference]`, and the values
 /// of an axis or variable over it) made relative to `dir` instead of the working directory: a
 /// spec read the road beside it only when run from its own folder, and another file of the same
-/// name (or none) from anywhere else. The text is given back unchanged when nothing moves (or it
-/// does not parse: its own errors then name its own lines).
+/// name (or none) from anywhere else. Only those strings change, in place: every other byte,
+/// and so the line an error names, stays as written. The text is given back unchanged when
+/// nothing moves (or it does not parse: its own errors then name its own lines).
 pub fn paths_from_folder(text: &str, dir: &Path) -> String {
+    use serde::Deserialize;
+    use toml::{Spanned, Value};
+
+    /// The parts of a file that can name a road file (every other key is ignored here).
+    #[derive(Deserialize, Default)]
+    #[serde(default)]
+    struct Doc {
+        road: Road,
+        baseline: Section,
+        reference: Section,
+        axis: Vec<Item>,
+        variable: Vec<Item>,
+    }
+    #[derive(Deserialize, Default)]
+    #[serde(default)]
+    struct Section {
+        road: Road,
+    }
+    #[derive(Deserialize, Default)]
+    #[serde(default)]
+    struct Road {
+        file: Option<Spanned<Value>>,
+    }
+    #[derive(Deserialize, Default)]
+    #[serde(default)]
+    struct Item {
+        param: Option<Value>,
+        values: Vec<Spanned<Value>>,
+    }
+
     if dir.as_os_str().is_empty() || dir == Path::new(".") {
         return text.to_string();
     }
-    let Ok(mut doc) = text.parse::<toml::Table>() else {
+    let Ok(doc) = toml::from_str::<Doc>(text) else {
         return text.to_string();
     };
-    let mut moved = false;
-    let mut rebase = |v: &mut toml::Value| {
-        if let toml::Value::String(s) = v {
-            if Path::new(s.as_str()).is_relative() {
-                *s = dir.join(s.as_str()).to_string_lossy().into_owned();
-                moved = true;
-            }
-        }
-    };
-    // `road.file` of a table (a configuration's top, a spec's baseline or reference).
-    fn road_file(t: &mut toml::Table) -> Option<&mut toml::Value> {
-        t.get_mut("road")?.as_table_mut()?.get_mut("file")
-    }
-    if let Some(v) = road_file(&mut doc) {
-        rebase(v);
-    }
-    for section in ["baseline", "reference"] {
-        if let Some(v) = doc
-            .get_mut(section)
-            .and_then(|s| s.as_table_mut())
-            .and_then(road_file)
-        {
-            rebase(v);
+    let mut paths: Vec<&Spanned<Value>> = [&doc.road, &doc.baseline.road, &doc.reference.road]
+        .into_iter()
+        .filter_map(|r| r.file.as_ref())
+        .collect();
+    for item in doc.axis.iter().chain(&doc.variable) {
+        let over_file = item
+            .param
+            .as_ref()
+            .and_then(Value::as_str)
+            .is_some_and(|p| crate::RawConfig::resolve_key(p).ok() == Some(crate::Param::File));
+        if over_file {
+            paths.extend(&item.values);
         }
     }
-    for list in ["axis", "variable"] {
-        let Some(toml::Value::Array(items)) = doc.get_mut(list) else {
-            continue;
-        };
-        for item in items.iter_mut().filter_map(|i| i.as_table_mut()) {
-            let over_file = item
-                .get("param")
-                .and_then(|p| p.as_str())
-                .is_some_and(|p| crate::RawConfig::resolve_key(p).ok() == Some(crate::Param::File));
-            if let (true, Some(toml::Value::Array(values))) = (over_file, item.get_mut("values")) {
-                values.iter_mut().for_each(&mut rebase);
-            }
-        }
+    // Each relative path's string, replaced from the last to the first so that the earlier
+    // spans stay where they are.
+    let mut edits: Vec<(std::ops::Range<usize>, String)> = paths
+        .into_iter()
+        .filter_map(|v| {
+            let s = v.get_ref().as_str()?;
+            let span = v.span();
+            // The span must be the string as written, or nothing is edited.
+            let written = text.get(span.clone())?;
+            let reads_back = format!("x = {written}")
+                .parse::<toml::Table>()
+                .ok()
+                .and_then(|t| t.get("x").and_then(|x| x.as_str().map(|x| x == s)))
+                == Some(true);
+            (Path::new(s).is_relative() && reads_back).then(|| {
+                let moved = dir.join(s).to_string_lossy().into_owned();
+                (span, Value::String(moved).to_string())
+            })
+        })
+        .collect();
+    edits.sort_by_key(|(span, _)| std::cmp::Reverse(span.start));
+    let mut out = text.to_string();
+    for (span, with) in edits {
+        out.replace_range(span, &with);
     }
-    if moved {
-        toml::to_string(&doc).unwrap_or_else(|_| text.to_string())
-    } else {
-        text.to_string()
-    }
+    out
 }
 
 /// How an optimisation's hypervolume history begins (its first line goes on with the
@@ -339,6 +366,22 @@ mod tests {
             file_of(&problem, &["variable"])[0]["values"][0],
             joined("e.csv")
         );
+        // Only the paths change, in place: comments, layout and so every line an error names
+        // stay as written (the file had been written out again, its lines renumbered). A
+        // literal string, an inline table and a quote in a name read back as given.
+        let written = "# my sweep\n\n[baseline]  # the bench\npreset = \"paper-bench\"\nroad = { kind = \"csv\", file = 'we\"ird.csv' }\n\n[[axis]]\nparam = \"road.file\"\nvalues = [\n  \"c.csv\",  # first\n  \"d.csv\",\n]\n";
+        let edited = moved(written);
+        assert_eq!(
+            file_of(&edited, &["baseline", "road", "file"]),
+            joined("we\"ird.csv")
+        );
+        assert_eq!(file_of(&edited, &["axis"])[0]["values"][1], joined("d.csv"));
+        let lines: Vec<(&str, &str)> = written.lines().zip(edited.lines()).collect();
+        assert_eq!(lines.len(), written.lines().count());
+        assert_eq!(edited.lines().count(), written.lines().count());
+        for (a, b) in lines {
+            assert!(a == b || a.contains(".csv"), "{a:?} became {b:?}");
+        }
         // Nothing to move, a file in the working directory, or text that does not parse: as given.
         for text in [
             "[road]\nfile = \"/abs/r.csv\"\n",

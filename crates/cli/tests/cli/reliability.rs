@@ -38,6 +38,9 @@ fn fixtures(d: &Path) {
     w("seed_opt.toml", b"population = 4\ngenerations = 0\n[baseline]\npreset = \"paper-bench\"\n[[variable]]\nparam = \"seed\"\nmin = 1\nmax = 50\nscale = \"integer\"\n[[objective]]\nmetric = \"rms_body_acc\"\n");
     w("repeat.toml", b"combine = \"zip\"\n[baseline]\npreset = \"paper-bench\"\n[[axis]]\nparam = \"k_h\"\nvalues = [2e4, 3e4, 2e4]\n[[axis]]\nparam = \"c_h\"\nvalues = [300, 300, 300]\n");
     w("trace.csv", b"t,z_s\n0,0\n0.001,0.1\n0.002,0\n");
+    // A spec in another folder naming the road beside it, with an error on its line 8.
+    std::fs::create_dir_all(d.join("sub")).expect("dir");
+    w("sub/lines.toml", b"# comment\n[baseline]\npreset = \"paper-bench\"\nroad = { kind = \"csv\", file = \"r.csv\" }\n\n[[axis]]\nparam = \"k_h\"\nvaluez = [2e4]\n");
     w(
         "other.csv",
         b"# hvrs-sweep v1 spec=0123456789abcdef configs=2\nindex,k_h,status\n0,1,ok\n",
@@ -266,6 +269,10 @@ const TABLE: &[(&str, &str)] = &[
         "variable[0].param: road.seed is a setting of the run, not of the suspension",
     ),
     (
+        "sweep {D}/sub/lines.toml --out {D}/f.csv",
+        "unknown field `valuez`, expected one of `param`, `values`, `start`, `stop`, `count`, `step`, `scale`, `sample` (line 8, column 1)",
+    ),
+    (
         "sweep {D}/repeat.toml --out {D}/f.csv",
         "zipped configurations #0 and #2 are the same (k_h = 20000, c_h = 300)",
     ),
@@ -406,6 +413,7 @@ const PY_TABLE: &[(&str, &str)] = &[
     ("hvrs.simulate('nope')", "preset = 'nope'"),
     ("hvrs.simulate(road=__import__('numpy').zeros(3))", "road: 3 heights given"),
     ("hvrs.simulate(road='abc')", "road: expected a dict of road parameters or a 1-D array"),
+    ("hvrs.simulate(t_end=2, road=__import__('numpy').zeros(2001, dtype=complex))", "road: heights must be real numbers in m, got complex values"),
     ("hvrs.simulate(decimate=0)", "decimate = 0"),
     ("hvrs.sweep('[baseline]\\npreset = \"paper-bench\"\\n[[axis]]\\nparam = \"k_h\"\\nvalues = []\\n')", "is empty"),
     ("hvrs.sweep(None, shard=(3, 2))", "must be < n = 2"),

@@ -209,6 +209,9 @@ def simulate(
     if isinstance(road, Mapping):
         extra.update({f"road__{k}": v for k, v in road.items()})
     elif road is not None:
+        if np.iscomplexobj(road):
+            # Casting would drop the imaginary parts with a warning and run what is left.
+            raise ArgumentError("road: heights must be real numbers in m, got complex values")
         try:
             heights = np.ascontiguousarray(road, dtype=np.float64)
         except (TypeError, ValueError) as e:
