@@ -275,7 +275,8 @@ impl Sweep {
             }
         };
         if !raw.road_per_config.unwrap_or(false) {
-            check_distinct(&axes, combine)?;
+            let listed: Vec<bool> = raw.axes.iter().map(|a| a.values.is_some()).collect();
+            check_distinct(&axes, &listed, combine)?;
         }
         if count > MAX_CONFIGS {
             return Err(SweepError::spec(
@@ -631,52 +632,73 @@ fn range_values(
     Ok(pts.into_iter().map(AxisValue::Num).collect())
 }
 
-/// An axis value as a key: numbers by value (−0 = 0), words as the parameters read them
-/// (case and surrounding blanks aside).
-fn value_key(v: &AxisValue) -> (u64, String) {
-    match v {
-        AxisValue::Num(x) => ((x + 0.0).to_bits(), String::new()),
-        AxisValue::Text(t) => (0, t.trim().to_ascii_lowercase()),
+/// Orders axis values so that the same value sorts together: numbers by value (−0 = 0),
+/// words as the parameters read them (case and surrounding blanks aside), without copying.
+fn value_order(a: &AxisValue, b: &AxisValue) -> std::cmp::Ordering {
+    match (a, b) {
+        (AxisValue::Num(x), AxisValue::Num(y)) => (x + 0.0).to_bits().cmp(&(y + 0.0).to_bits()),
+        (AxisValue::Num(_), AxisValue::Text(_)) => std::cmp::Ordering::Less,
+        (AxisValue::Text(_), AxisValue::Num(_)) => std::cmp::Ordering::Greater,
+        (AxisValue::Text(s), AxisValue::Text(t)) => {
+            let (s, t) = (s.trim().bytes(), t.trim().bytes());
+            let lower = |c: u8| c.to_ascii_lowercase();
+            s.map(lower).cmp(t.map(lower))
+        }
     }
 }
 
-/// Refuses a sweep whose configurations repeat (an axis value given twice on a grid, a zipped
-/// tuple given twice): a repeated row only costs time, draws two cells at one place of a
-/// heatmap and ties the best. Rows of their own road each (`road_per_config`) are
-/// replicates, not repeats, and are not checked.
-fn check_distinct(axes: &[Axis], combine: Combine) -> Result<(), SweepError> {
-    use std::collections::HashMap;
+/// The first repeat among `n` items ordered by `order`: (j, k), j < k, the earliest k.
+fn first_repeat(
+    n: usize,
+    order: impl Fn(usize, usize) -> std::cmp::Ordering,
+) -> Option<(usize, usize)> {
+    let mut idx: Vec<usize> = (0..n).collect();
+    idx.sort_by(|&a, &b| order(a, b).then(a.cmp(&b)));
+    idx.windows(2)
+        .filter(|w| order(w[0], w[1]).is_eq())
+        .map(|w| (w[0], w[1]))
+        .min_by_key(|&(_, k)| k)
+}
+
+/// Refuses a sweep whose configurations repeat (an axis value listed twice on a grid, a zipped
+/// point listed twice): a repeated row only costs time, draws two cells at one place of a
+/// heatmap and ties the best. Ranges and samples are strictly ordered or drawn, so only
+/// listed values are looked at (at most what a 4 MB file lists, sorted in place). Rows of
+/// their own road each (`road_per_config`) are replicates, not repeats, and are not checked.
+fn check_distinct(axes: &[Axis], listed: &[bool], combine: Combine) -> Result<(), SweepError> {
     match combine {
         Combine::Grid => {
-            for (i, a) in axes.iter().enumerate() {
-                let mut seen = HashMap::with_capacity(a.values.len());
-                for (k, v) in a.values.iter().enumerate() {
-                    if let Some(j) = seen.insert(value_key(v), k) {
-                        return Err(SweepError::spec(
-                            format!("axis[{i}] ({})", a.name),
-                            format!("the value {v} is given twice (values #{j} and #{k}): every configuration with it would run twice; give each value once (or road_per_config = true for replicates on their own roads)"),
-                        ));
-                    }
-                }
-            }
-        }
-        Combine::Zip => {
-            let n = axes.first().map_or(0, |a| a.values.len());
-            let mut seen = HashMap::with_capacity(n);
-            for k in 0..n {
-                let key: Vec<_> = axes.iter().map(|a| value_key(&a.values[k])).collect();
-                if let Some(j) = seen.insert(key, k) {
-                    let at: Vec<String> = axes
-                        .iter()
-                        .map(|a| format!("{} = {}", a.name, a.values[k]))
-                        .collect();
+            for (i, a) in axes.iter().enumerate().filter(|(i, _)| listed[*i]) {
+                let v = &a.values;
+                if let Some((j, k)) = first_repeat(v.len(), |p, q| value_order(&v[p], &v[q])) {
                     return Err(SweepError::spec(
-                        "axis",
-                        format!("zipped configurations #{j} and #{k} are the same ({}): it would run twice; give each point once (or road_per_config = true for replicates on their own roads)", at.join(", ")),
+                        format!("axis[{i}] ({})", a.name),
+                        format!("the value {} is given twice (values #{j} and #{k}): every configuration with it would run twice; give each value once (or road_per_config = true for replicates on their own roads)", v[k]),
                     ));
                 }
             }
         }
+        // A zipped range never repeats a point: only all-listed zips are looked at.
+        Combine::Zip if listed.iter().all(|&l| l) => {
+            let n = axes.first().map_or(0, |a| a.values.len());
+            let order = |p: usize, q: usize| {
+                axes.iter()
+                    .map(|a| value_order(&a.values[p], &a.values[q]))
+                    .find(|o| o.is_ne())
+                    .unwrap_or(std::cmp::Ordering::Equal)
+            };
+            if let Some((j, k)) = first_repeat(n, order) {
+                let at: Vec<String> = axes
+                    .iter()
+                    .map(|a| format!("{} = {}", a.name, a.values[k]))
+                    .collect();
+                return Err(SweepError::spec(
+                    "axis",
+                    format!("zipped configurations #{j} and #{k} are the same ({}): it would run twice; give each point once (or road_per_config = true for replicates on their own roads)", at.join(", ")),
+                ));
+            }
+        }
+        Combine::Zip => {}
     }
     Ok(())
 }
