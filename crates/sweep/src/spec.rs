@@ -275,8 +275,8 @@ impl Sweep {
             }
         };
         if !raw.road_per_config.unwrap_or(false) {
-            let listed: Vec<bool> = raw.axes.iter().map(|a| a.values.is_some()).collect();
-            check_distinct(&axes, &listed, combine)?;
+            let forms: Vec<Form> = raw.axes.iter().map(Form::of).collect();
+            check_distinct(&axes, &forms, combine)?;
         }
         if count > MAX_CONFIGS {
             return Err(SweepError::spec(
@@ -660,17 +660,46 @@ fn first_repeat(
         .min_by_key(|&(_, k)| k)
 }
 
-/// Refuses a sweep whose configurations repeat (an axis value listed twice on a grid, a zipped
-/// point listed twice): a repeated row only costs time, draws two cells at one place of a
-/// heatmap and ties the best. Ranges and samples are strictly ordered or drawn, so only
-/// listed values are looked at (at most what a 4 MB file lists, sorted in place). Rows of
-/// their own road each (`road_per_config`) are replicates, not repeats, and are not checked.
-fn check_distinct(axes: &[Axis], listed: &[bool], combine: Combine) -> Result<(), SweepError> {
+/// How an axis gives its values.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Form {
+    /// Listed (`values`): at most what a 4 MB file holds.
+    Listed,
+    /// A range: ordered, so a repeat (points closer than the numbers resolve) is adjacent.
+    Range,
+    /// Random draws.
+    Sample,
+}
+
+impl Form {
+    fn of(a: &RawAxis) -> Form {
+        match (&a.values, a.sample) {
+            (Some(_), _) => Form::Listed,
+            (None, None) => Form::Range,
+            (None, Some(_)) => Form::Sample,
+        }
+    }
+}
+
+/// Refuses a sweep whose configurations repeat (an axis value listed twice on a grid, a range
+/// finer than its numbers resolve, a zipped point listed twice): a repeated row only costs
+/// time, draws two cells at one place of a heatmap and ties the best. Listed values are
+/// sorted in place (at most what a 4 MB file lists), a range is scanned, random draws are not
+/// looked at. Rows of their own road each (`road_per_config`) are replicates, not repeats,
+/// and are not checked.
+fn check_distinct(axes: &[Axis], forms: &[Form], combine: Combine) -> Result<(), SweepError> {
     match combine {
         Combine::Grid => {
-            for (i, a) in axes.iter().enumerate().filter(|(i, _)| listed[*i]) {
+            for (i, a) in axes.iter().enumerate() {
                 let v = &a.values;
-                if let Some((j, k)) = first_repeat(v.len(), |p, q| value_order(&v[p], &v[q])) {
+                let repeat = match forms[i] {
+                    Form::Listed => first_repeat(v.len(), |p, q| value_order(&v[p], &v[q])),
+                    Form::Range => (1..v.len())
+                        .find(|&k| value_order(&v[k - 1], &v[k]).is_eq())
+                        .map(|k| (k - 1, k)),
+                    Form::Sample => None,
+                };
+                if let Some((j, k)) = repeat {
                     return Err(SweepError::spec(
                         format!("axis[{i}] ({})", a.name),
                         format!("the value {} is given twice (values #{j} and #{k}): every configuration with it would run twice; give each value once (or road_per_config = true for replicates on their own roads)", v[k]),
@@ -678,8 +707,8 @@ fn check_distinct(axes: &[Axis], listed: &[bool], combine: Combine) -> Result<()
                 }
             }
         }
-        // A zipped range never repeats a point: only all-listed zips are looked at.
-        Combine::Zip if listed.iter().all(|&l| l) => {
+        // A zip with a range or a sample in it repeats no point: only all-listed zips are looked at.
+        Combine::Zip if forms.iter().all(|&f| f == Form::Listed) => {
             let n = axes.first().map_or(0, |a| a.values.len());
             let order = |p: usize, q: usize| {
                 axes.iter()

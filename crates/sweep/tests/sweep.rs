@@ -522,6 +522,10 @@ fn bad_specs_are_refused_naming_the_field() {
             "the value inf is given twice",
         ),
         (
+            "[[axis]]\nparam = \"k_h\"\nstart = 1e4\nstop = 10000.00000000001\ncount = 100\n",
+            "axis[0] (k_h): the value 10000",
+        ),
+        (
             "combine = \"zip\"\n[[axis]]\nparam = \"k_h\"\nvalues = [2e4, 2e4, 3e4, 2e4]\n[[axis]]\nparam = \"c_h\"\nvalues = [300, 600, 300, 600.0]\n",
             "zipped configurations #1 and #3 are the same (k_h = 20000, c_h = 600)",
         ),
