@@ -896,25 +896,29 @@ fn validate_road(r: &Reader<'_>) -> Result<RoadSpec, ModelError> {
 fn check_resolved(road: &RoadSpec, dt: f64) -> Result<(), ModelError> {
     let nyquist = 0.5 / dt;
     let (num, short) = (crate::fmt::num, |v: f64| crate::fmt::significant(v, 4));
-    let lower = format!(
-        "the highest frequency steps of sim.dt = {} s resolve; lower sim.dt",
-        num(dt)
-    );
+    // Formatted only for a message: every configuration of a sweep passes here.
+    let lower = || {
+        format!(
+            "the highest frequency steps of sim.dt = {} s resolve; lower sim.dt",
+            num(dt)
+        )
+    };
     match road {
         RoadSpec::Sine { frequency, .. } if *frequency >= nyquist => Err(ModelError::real(
             "road.frequency",
             *frequency,
-            &format!("below 1/(2 sim.dt) = {} Hz, {lower}", short(nyquist)),
+            &format!("below 1/(2 sim.dt) = {} Hz, {}", short(nyquist), lower()),
         )),
         RoadSpec::IsoHarmonic { n_max, speed, .. } if n_max * speed >= nyquist => {
             Err(ModelError::real(
                 "road.n_max",
                 *n_max,
                 &format!(
-                    "below 1/(2 sim.dt × speed) = {} cycle/m at {} km/h ({} Hz, {lower} or the speed)",
+                    "below 1/(2 sim.dt × speed) = {} cycle/m at {} km/h ({} Hz, {} or the speed)",
                     short(nyquist / speed),
                     short(speed * 3.6),
-                    short(nyquist)
+                    short(nyquist),
+                    lower()
                 ),
             ))
         }
