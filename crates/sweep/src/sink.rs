@@ -454,12 +454,18 @@ fn remove_stale(out: &Path) {
 /// shard's rows of this sweep are refused, with the way out. The same sweep's table (the same
 /// first line and first row) is computed again to the same bytes.
 pub fn check_replaced(out: &Path, sweep: &Sweep, range: &Range<u64>) -> Result<(), SweepError> {
+    check_replaced_by(out, &sweep.magic(), Some(range.start))?;
+    check_front_replaced(out, &sweep.magic())
+}
+
+/// [`check_replaced`] for rows of the sweep whose first line is `want`, from row `first` on
+/// (None: a Pareto front, a selection of rows).
+pub fn check_replaced_by(out: &Path, want: &str, first: Option<u64>) -> Result<(), SweepError> {
     let Some(mut reader) = existing_table(out)? else {
         return Ok(());
     };
-    let want = sweep.magic();
     if reader.magic != want {
-        let what = if same_spec(&reader.magic, &want) {
+        let what = if same_spec(&reader.magic, want) {
             "holds this sweep's rows made from road files that have changed since"
         } else {
             "holds the rows of another sweep"
@@ -472,16 +478,21 @@ pub fn check_replaced(out: &Path, sweep: &Sweep, range: &Range<u64>) -> Result<(
             ),
         ));
     }
-    match first_row_index(&mut reader) {
-        Some(first) if first != range.start => Err(SweepError::table(
+    match (first_row_index(&mut reader), first) {
+        (Some(found), Some(start)) if found != start => Err(SweepError::table(
             out,
             format!(
-                "holds this sweep's rows from {first} on (another shard), not from {}; it would be replaced: choose another --out, or remove it first",
-                range.start
+                "holds this sweep's rows from {found} on (another shard), not from {start}; it would be replaced: choose another --out, or remove it first"
             ),
         )),
         _ => Ok(()),
     }
+}
+
+/// The Pareto front beside `out` is replaced only by this sweep's (first line `want`): the
+/// front of another sweep's table is refused as that table is.
+pub fn check_front_replaced(out: &Path, want: &str) -> Result<(), SweepError> {
+    check_replaced_by(&crate::summary::pareto_path(out), want, None)
 }
 
 /// Opens a table and checks it is this sweep's (its first line), with the way out if not.

@@ -129,6 +129,43 @@ fn shards_merged_give_the_single_run_file_byte_for_byte() {
     assert!(e.to_string().contains("hold the same rows"), "{e}");
     let e = merge(&[parts[0].clone(), whole.clone()], &d.join("bad.csv")).expect_err("overlap");
     assert!(e.to_string().contains("overlap"), "{e}");
+    // The merged table replaces only this sweep's: another sweep's table or front (its rows had
+    // been replaced without a word), and rows a run is still writing or may continue, stay.
+    let other =
+        Sweep::from_toml(&SMALL.replace("t_end = ", "t_warmup = 0.0\nt_end = ")).expect("spec");
+    assert_ne!(other.magic(), sweep.magic());
+    let theirs = d.join("theirs.csv");
+    to_file(&other, &theirs, &Options::default(), 2, &no, &mut |_, _| {}).expect("other");
+    let kept = std::fs::read(&theirs).expect("theirs");
+    let e = merge(&parts, &theirs).expect_err("another sweep's table");
+    assert!(
+        e.to_string().contains("holds the rows of another sweep"),
+        "{e}"
+    );
+    assert_eq!(std::fs::read(&theirs).expect("theirs"), kept);
+    let front = d.join("front_of_theirs.pareto.csv");
+    std::fs::copy(&theirs, &front).expect("copy");
+    let e = merge(&parts, &d.join("front_of_theirs.csv")).expect_err("another sweep's front");
+    assert!(
+        e.to_string()
+            .contains("front_of_theirs.pareto.csv: holds the rows of another sweep"),
+        "{e}"
+    );
+    let live = d.join("live.csv");
+    std::fs::write(d.join("live.csv.partial"), "# rows being written\n").expect("partial");
+    let e = merge(&parts, &live).expect_err("a partial file");
+    assert!(
+        e.to_string()
+            .contains("holds the rows of an interrupted run"),
+        "{e}"
+    );
+    assert!(!live.exists());
+    // The same sweep's table is made again, to the same bytes.
+    merge(&parts, &merged).expect("the same sweep's table");
+    assert_eq!(
+        std::fs::read(&whole).expect("w"),
+        std::fs::read(&merged).expect("m")
+    );
     // Every row is checked: a shard cut inside its last number, a row with a field more,
     // text in a metric.
     let text = std::fs::read_to_string(&parts[0]).expect("part");

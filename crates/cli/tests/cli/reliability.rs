@@ -38,6 +38,10 @@ fn fixtures(d: &Path) {
     w("seed_opt.toml", b"population = 4\ngenerations = 0\n[baseline]\npreset = \"paper-bench\"\n[[variable]]\nparam = \"seed\"\nmin = 1\nmax = 50\nscale = \"integer\"\n[[objective]]\nmetric = \"rms_body_acc\"\n");
     w("repeat.toml", b"combine = \"zip\"\n[baseline]\npreset = \"paper-bench\"\n[[axis]]\nparam = \"k_h\"\nvalues = [2e4, 3e4, 2e4]\n[[axis]]\nparam = \"c_h\"\nvalues = [300, 300, 300]\n");
     w("trace.csv", b"t,z_s\n0,0\n0.001,0.1\n0.002,0\n");
+    w(
+        "one_row.csv",
+        b"# hvrs-sweep v1 spec=00000000000000aa configs=1\nindex,k_h,status\n0,1,ok\n",
+    );
     // A spec in another folder naming the road beside it, with an error on its line 8.
     std::fs::create_dir_all(d.join("sub")).expect("dir");
     w("sub/lines.toml", b"# comment\n[baseline]\npreset = \"paper-bench\"\nroad = { kind = \"csv\", file = \"r.csv\" }\n\n[[axis]]\nparam = \"k_h\"\nvaluez = [2e4]\n");
@@ -310,6 +314,10 @@ const TABLE: &[(&str, &str)] = &[
     ("bench --threads 5000", "--threads = 5000"),
     ("sweep --out {D}/o.txt", "use .csv or .parquet"),
     ("merge {D}/y.pareto.csv --out {D}/y.csv", "its Pareto front"),
+    (
+        "merge {D}/one_row.csv --out {D}/other.csv",
+        "other.csv: holds the rows of another sweep (its first line '# hvrs-sweep v1 spec=0123456789abcdef",
+    ),
     ("sweep {D}/z.pareto.csv --out {D}/z.csv", "would write over"),
     (
         "sweep {D}/w.csv.lock --out {D}/w.csv",
