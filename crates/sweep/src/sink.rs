@@ -465,7 +465,12 @@ pub fn check_replaced_by(out: &Path, want: &str, first: Option<u64>) -> Result<(
         return Ok(());
     };
     if reader.magic != want {
-        let what = if same_spec(&reader.magic, want) {
+        let optimisation = |m: &str| m.contains(" optimize ");
+        let what = if optimisation(&reader.magic) {
+            "holds another optimisation's rows"
+        } else if optimisation(want) {
+            "holds the rows of a sweep"
+        } else if same_spec(&reader.magic, want) {
             "holds this sweep's rows made from road files that have changed since"
         } else {
             "holds the rows of another sweep"

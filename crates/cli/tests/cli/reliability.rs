@@ -315,6 +315,10 @@ const TABLE: &[(&str, &str)] = &[
     ("sweep --out {D}/o.txt", "use .csv or .parquet"),
     ("merge {D}/y.pareto.csv --out {D}/y.csv", "its Pareto front"),
     (
+        "optimize {D}/opt.toml --out {D}/other.csv",
+        "other.csv: holds the rows of a sweep (its first line '# hvrs-sweep v1 spec=0123456789abcdef",
+    ),
+    (
         "merge {D}/one_row.csv --out {D}/other.csv",
         "other.csv: holds the rows of another sweep (its first line '# hvrs-sweep v1 spec=0123456789abcdef",
     ),

@@ -152,6 +152,9 @@ pub fn run(
     // Before anything is written: a variable no objective depends on would tie every candidate.
     problem.check_variables_matter()?;
     let _lock = OutputLock::acquire(out)?;
+    // Only this problem's front is replaced: a sweep's table or another problem's front named
+    // as the output had been replaced without a word.
+    crate::sink::check_replaced_by(out, &magic(problem, "front"), None)?;
     let (evals_path, history_path) = side_files(out);
     // The table's layout: that of a generation's sweep (the same for every generation).
     let probe = problem.sweep_of(&[vec![0.5; problem.variables.len()]], problem.analysis)?;
