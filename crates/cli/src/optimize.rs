@@ -62,6 +62,7 @@ pub fn run_cli(args: &OptimizeArgs) -> Result<(), CliError> {
     for target in [&args.out, &evals, &history] {
         hvrs_sweep::sink::check_target(target, &reads)?;
     }
+    hvrs_sweep::optimize::check_front(&problem, &args.out)?;
     if let Some(table) = &args.compare {
         hvrs_sweep::optimize::check_comparable(&problem, table)?;
     }

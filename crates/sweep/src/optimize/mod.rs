@@ -141,6 +141,12 @@ fn magic(problem: &Problem, what: &str) -> String {
     )
 }
 
+/// Only this problem's front is replaced: a sweep's table or another problem's front named as
+/// the output had been replaced without a word.
+pub fn check_front(problem: &Problem, out: &Path) -> Result<(), SweepError> {
+    crate::sink::check_replaced_by(out, &magic(problem, "front"), None)
+}
+
 /// Runs an optimisation into `out` (the front file) with its side files.
 pub fn run(
     problem: &Problem,
@@ -152,9 +158,7 @@ pub fn run(
     // Before anything is written: a variable no objective depends on would tie every candidate.
     problem.check_variables_matter()?;
     let _lock = OutputLock::acquire(out)?;
-    // Only this problem's front is replaced: a sweep's table or another problem's front named
-    // as the output had been replaced without a word.
-    crate::sink::check_replaced_by(out, &magic(problem, "front"), None)?;
+    check_front(problem, out)?;
     let (evals_path, history_path) = side_files(out);
     // The table's layout: that of a generation's sweep (the same for every generation).
     let probe = problem.sweep_of(&[vec![0.5; problem.variables.len()]], problem.analysis)?;
