@@ -148,6 +148,20 @@ pub fn check_output(path: &Path, reads: &[PathBuf], extensions: &[&str]) -> Resu
             )));
         }
     }
+    // A sweep's or an optimisation's table is hvrs's but no output of these commands: hours
+    // of rows would be replaced by a time series or a figure's data.
+    let table = [
+        b"# hvrs-sweep ".as_slice(),
+        hvrs_model::files::HISTORY_FIRST_LINE.as_bytes(),
+    ]
+    .iter()
+    .any(|m| hvrs_model::files::begins_with(path, m));
+    if table {
+        return Err(CliError::input(format!(
+            "--out {}: holds the rows of a sweep or an optimisation, which this command's output would replace; choose another output name, or remove it first",
+            path.display()
+        )));
+    }
     hvrs_model::files::check_replaceable(path)
         .map_err(|e| CliError::input(format!("--out {}: {e}", path.display())))
 }

@@ -319,6 +319,18 @@ const TABLE: &[(&str, &str)] = &[
         "other.csv: holds the rows of a sweep (its first line '# hvrs-sweep v1 spec=0123456789abcdef",
     ),
     (
+        "simulate --t-end 1 --out {D}/other.csv",
+        "other.csv: holds the rows of a sweep or an optimisation, which this command's output would replace",
+    ),
+    (
+        "freq --out {D}/one_row.csv",
+        "holds the rows of a sweep or an optimisation",
+    ),
+    (
+        "dyno --out {D}/other.csv",
+        "holds the rows of a sweep or an optimisation",
+    ),
+    (
         "merge {D}/one_row.csv --out {D}/other.csv",
         "other.csv: holds the rows of another sweep (its first line '# hvrs-sweep v1 spec=0123456789abcdef",
     ),
