@@ -21,6 +21,11 @@ fn args(list: &[&str]) -> Vec<String> {
     list.iter().map(|a| a.to_string()).collect()
 }
 
+/// The arguments of a command line written as one string (no argument holds a blank).
+fn words(line: &str) -> Vec<String> {
+    line.split_whitespace().map(str::to_string).collect()
+}
+
 /// A road profile of `n` metres.
 fn profile(n: usize) -> String {
     let mut t = String::from("distance,height\n");
@@ -864,32 +869,14 @@ fn messages_are_short_and_name_what_is_wrong() {
             ]),
             "hvrs.k_stop = -1",
         ),
+        // Without the comfort metrics the contact mode limits RK4; with them the W_k filter's
+        // limit (4.3 ms) is the stricter one, and the step named is the one that does for both.
         (
-            args(&[
-                "simulate",
-                "--method",
-                "rk4",
-                "--set",
-                "end_stop=compliant",
-                "--set",
-                "comfort=false",
-                "--dt",
-                "0.01",
-            ]),
+            words("simulate --method rk4 --set end_stop=compliant --set comfort=false --dt 0.01"),
             "contact-upper mode",
         ),
-        // With the comfort metrics on, the W_k filter's limit (4.3 ms) is the stricter one, and
-        // the step named is the one that does for both.
         (
-            args(&[
-                "simulate",
-                "--method",
-                "rk4",
-                "--set",
-                "end_stop=compliant",
-                "--dt",
-                "0.01",
-            ]),
+            words("simulate --method rk4 --set end_stop=compliant --dt 0.01"),
             "dt ≤ 4.3041e-3 s",
         ),
         (
