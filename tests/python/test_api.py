@@ -297,3 +297,19 @@ def test_flags_and_counts_take_only_what_they_mean():
     a = hvrs.sweep(spec, threads=np.int64(1))
     b = hvrs.sweep(spec, threads=2)
     pd.testing.assert_frame_equal(a, b)
+
+
+def test_a_path_with_an_equals_sign_is_a_path_and_a_config_file_is_read(tmp_path, monkeypatch):
+    # 'runs/k=3/spec.toml' had been read as TOML text ("invalid float"), and a configuration
+    # file could not be given to simulate at all.
+    folder = tmp_path / "k=3"
+    folder.mkdir()
+    spec = '[baseline]\npreset = "paper-bench"\n[baseline.sim]\nt_end = 0.5\n[[axis]]\nparam = "k_h"\nvalues = [20000, 30000]\n'
+    (folder / "spec.toml").write_text(spec)
+    monkeypatch.chdir(tmp_path)
+    pd.testing.assert_frame_equal(hvrs.sweep("k=3/spec.toml"), hvrs.sweep(spec))
+    assert hvrs.sweep_info("k=3/spec.toml")["configs"] == 2
+    (folder / "car.toml").write_text('preset = "paper-bench"\n[hvrs]\nk_h = 40000\n[sim]\nt_end = 0.5\n')
+    want = hvrs.simulate("paper-bench", k_h=40000, t_end=0.5).metrics
+    assert hvrs.simulate("k=3/car.toml").metrics == want
+    assert hvrs.simulate(folder / "car.toml").metrics == want

@@ -105,7 +105,7 @@ class Config:
         return _core.describe(self.preset, self.toml, list(self.overrides))[1]
 
 
-ConfigLike = Union[None, str, Mapping[str, Any], Config]
+ConfigLike = Union[None, str, "os.PathLike[str]", Mapping[str, Any], Config]
 
 
 def _config(config: ConfigLike, params: Mapping[str, Any]) -> Config:
@@ -113,6 +113,8 @@ def _config(config: ConfigLike, params: Mapping[str, Any]) -> Config:
         base = Config()
     elif isinstance(config, Config):
         base = config
+    elif isinstance(config, os.PathLike) or (_names_file(config) and config.endswith(".toml")):
+        base = Config(toml=_core.read_spec(os.fspath(config)))
     elif isinstance(config, str):
         looks_toml = "=" in config or "[" in config or "\n" in config
         base = Config(toml=config) if looks_toml else Config(preset=config)
@@ -121,7 +123,7 @@ def _config(config: ConfigLike, params: Mapping[str, Any]) -> Config:
         preset = d.pop("preset", None)
         base = Config(preset=preset).with_(**{k.replace(".", "__"): v for k, v in d.items()})
     else:
-        raise ValueError(f"config: expected a preset name, TOML text, a dict or hvrs.Config, got {type(config).__name__}")
+        raise ValueError(f"config: expected a preset name, TOML text, a .toml file, a dict or hvrs.Config, got {type(config).__name__}")
     return base.with_(**params) if params else base
 
 
@@ -396,6 +398,12 @@ def _whole(name: str, v: Any, lo: int, hi: int) -> int:
     return int(v)
 
 
+def _names_file(v: Any) -> bool:
+    """True for a one-line string that names an existing file: a path, even one with '=' in it
+    (``runs/k=3/spec.toml`` had been read as TOML text)."""
+    return isinstance(v, str) and "\n" not in v and os.path.isfile(v)
+
+
 def _spec_text(spec: Any) -> Optional[str]:
     """TOML text as given, or the text of a .toml file named by a path (read as the CLI reads
     it: at most 4 MB, an ArgumentError naming the file otherwise)."""
@@ -405,7 +413,7 @@ def _spec_text(spec: Any) -> Optional[str]:
         return _core.read_spec(os.fspath(spec))
     if not isinstance(spec, str):
         raise ArgumentError(f"spec: expected TOML text or a path to a .toml file, got {type(spec).__name__}")
-    if "\n" in spec or "=" in spec:
+    if ("\n" in spec or "=" in spec) and not _names_file(spec):
         return spec
     return _core.read_spec(spec)
 
