@@ -1,8 +1,9 @@
 """hvrs: energy-regenerative quarter-car suspensions with a high-frequency vibration reduction
 structure (HVRS), simulated and swept by a Rust engine.
 
-Configurations use the CLI's names: a preset (``"paper-bench"``), TOML text, a dict of
-parameters (``{"k_h": 40000, "road.class": "D"}``) or a :class:`Config`; keyword arguments are
+Configurations use the CLI's names: a preset (``"paper-bench"``), TOML text, a ``.toml`` file
+(a path or PathLike, read as the CLI reads it), a dict of parameters (``{"k_h": 40000,
+"road.class": "D"}``) or a :class:`Config`; keyword arguments are
 further overrides. Bad input raises :class:`HvrsError` (a ``ValueError``; subclasses say
 what was wrong) with the CLI's one-line message naming the field, the value and the range; a
 bug in the engine raises :class:`InternalError`.
