@@ -999,12 +999,22 @@ mod tests {
                 "{e}"
             );
         }
-        // Measured in some candidates: the warm-up or the comfort switch is a variable, or
-        // the run is long enough.
+        // What decides those (the run's length, the comfort switch) is a setting of the run,
+        // no design variable; the run long enough, they are measured.
         let t_end = "param = \"t_end\"\nmin = 1.5\nmax = 3.0";
-        assert!(problem("t_end = 1.5\nt_warmup = 1.0", t_end, "mtvv_wk").is_ok());
         let comfort = "param = \"comfort\"\nvalues = [false, true]";
-        assert!(problem("comfort = false", comfort, "vdv_wk").is_ok());
+        for (sim, variable, metric) in [
+            ("t_end = 1.5\nt_warmup = 1.0", t_end, "mtvv_wk"),
+            ("comfort = false", comfort, "vdv_wk"),
+        ] {
+            let e = problem(sim, variable, metric)
+                .expect_err(metric)
+                .to_string();
+            assert!(
+                e.contains("is a setting of the run, not of the suspension"),
+                "{e}"
+            );
+        }
         assert!(problem("t_end = 2.5\nt_warmup = 1.0", k_h, "mtvv_wk").is_ok());
         assert!(problem("t_end = 5.0", k_h, "vdv_wk").is_ok());
     }
