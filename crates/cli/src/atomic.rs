@@ -151,7 +151,7 @@ pub fn check_output(path: &Path, reads: &[PathBuf], extensions: &[&str]) -> Resu
     // A sweep's or an optimisation's table is hvrs's but no output of these commands: hours
     // of rows would be replaced by a time series or a figure's data.
     let table = [
-        b"# hvrs-sweep ".as_slice(),
+        hvrs_sweep::table::MAGIC_PREFIX.as_bytes(),
         hvrs_model::files::HISTORY_FIRST_LINE.as_bytes(),
     ]
     .iter()

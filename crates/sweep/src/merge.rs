@@ -135,12 +135,7 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<u64, SweepError> {
     // over another sweep's table or front, or rows an interrupted run may still continue.
     let _lock = crate::sink::OutputLock::acquire(out)?;
     let partial = partial_path(out);
-    if partial.exists() {
-        return Err(SweepError::table(
-            &partial,
-            "holds the rows of an interrupted run: continue it with --resume, or delete it",
-        ));
-    }
+    crate::sink::check_no_partial(&partial)?;
     crate::sink::check_replaced_by(out, &magic, Some(0))?;
     crate::sink::check_front_replaced(out, &magic)?;
     let werr = |e| SweepError::io("write", &partial, e);

@@ -276,12 +276,7 @@ impl Sink {
         let lock = OutputLock::acquire(out)?;
         remove_stale(out);
         let partial = partial_path(out);
-        if partial.exists() {
-            return Err(SweepError::table(
-                &partial,
-                "holds the rows of an interrupted run: continue it with --resume, or delete it",
-            ));
-        }
+        check_no_partial(&partial)?;
         check_replaced(out, sweep, range)?;
         let mut file = File::create(&partial).map_err(|e| SweepError::io("create", &partial, e))?;
         let mut head = sweep.magic().into_bytes();
@@ -454,8 +449,21 @@ fn remove_stale(out: &Path) {
 /// shard's rows of this sweep are refused, with the way out. The same sweep's table (the same
 /// first line and first row) is computed again to the same bytes.
 pub fn check_replaced(out: &Path, sweep: &Sweep, range: &Range<u64>) -> Result<(), SweepError> {
-    check_replaced_by(out, &sweep.magic(), Some(range.start))?;
-    check_front_replaced(out, &sweep.magic())
+    let want = sweep.magic();
+    check_replaced_by(out, &want, Some(range.start))?;
+    check_front_replaced(out, &want)
+}
+
+/// Refuses to start an output whose partial file exists: an interrupted run left rows there
+/// that `--resume` may continue (or a live run is writing them).
+pub fn check_no_partial(partial: &Path) -> Result<(), SweepError> {
+    if partial.exists() {
+        return Err(SweepError::table(
+            partial,
+            "holds the rows of an interrupted run: continue it with --resume, or delete it",
+        ));
+    }
+    Ok(())
 }
 
 /// [`check_replaced`] for rows of the sweep whose first line is `want`, from row `first` on
