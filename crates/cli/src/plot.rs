@@ -235,12 +235,16 @@ impl Columns {
 }
 
 fn first_line_is_magic(path: &Path) -> bool {
+    first_line(path).starts_with(hvrs_sweep::table::MAGIC_PREFIX)
+}
+
+/// A file's first line without its line end (at most 4 KiB of it; empty if unreadable).
+fn first_line(path: &Path) -> String {
     use std::io::{BufRead, Read};
     let mut first = String::new();
-    std::fs::File::open(path)
-        .map(|f| std::io::BufReader::new(f.take(4096)).read_line(&mut first))
-        .is_ok()
-        && first.starts_with(hvrs_sweep::table::MAGIC_PREFIX)
+    let _ = std::fs::File::open(path)
+        .map(|f| std::io::BufReader::new(f.take(4096)).read_line(&mut first));
+    first.trim_end().to_string()
 }
 
 /// Writes a figure as `NAME.svg` and `NAME.png` (both atomically; nothing if either fails).
@@ -591,11 +595,43 @@ fn nothing_to_draw(
 
 /// Whether a table is the front written by `hvrs optimize` (its first line says so).
 fn is_optimize_front(path: &Path) -> bool {
-    use std::io::{BufRead, Read};
-    let mut first = String::new();
-    let _ = std::fs::File::open(path)
-        .map(|f| std::io::BufReader::new(f.take(4096)).read_line(&mut first));
-    first.starts_with("# hvrs-sweep v1 optimize ") && first.trim_end().ends_with(" front")
+    let first = first_line(path);
+    first.starts_with("# hvrs-sweep v1 optimize ") && first.ends_with(" front")
+}
+
+/// Refuses evaluations that are not those of this front's run: another optimisation's (its
+/// first line names another spec) or a file that lacks a front row, or has it with other
+/// values.
+fn check_front_evals(
+    front: (&Path, &Columns),
+    evals: (&Path, &Columns),
+    (x, y): (&str, &str),
+) -> Result<(), CliError> {
+    let ((front_path, front), (evals_path, evals)) = (front, evals);
+    let (mine, theirs) = (first_line(front_path), first_line(evals_path));
+    let want = format!("{} evals", mine.trim_end_matches(" front"));
+    if theirs != want {
+        return Err(CliError::input(format!(
+            "{}: not the evaluations of the run that wrote {} (its first line is '{theirs}', expected '{want}'): keep a front and its .evals.csv together",
+            evals_path.display(),
+            front_path.display()
+        )));
+    }
+    let key = |t: &Columns| -> Result<Vec<(u64, u64, u64)>, CliError> {
+        let (i, vx, vy) = (t.numeric("index")?, t.numeric(x)?, t.numeric(y)?);
+        Ok((0..i.len())
+            .map(|k| (i[k].to_bits(), vx[k].to_bits(), vy[k].to_bits()))
+            .collect())
+    };
+    let all: std::collections::HashSet<(u64, u64, u64)> = key(evals)?.into_iter().collect();
+    if let Some(missing) = key(front)?.into_iter().find(|k| !all.contains(k)) {
+        return Err(CliError::input(format!(
+            "{}: the front's evaluation #{} is not in it with the same {x} and {y}: keep a front and its .evals.csv together",
+            evals_path.display(),
+            f64::from_bits(missing.0)
+        )));
+    }
+    Ok(())
 }
 
 /// An optimiser's front over every evaluation it made (FRONT.evals.csv when it is there).
@@ -605,11 +641,14 @@ fn plot_optimize_front(file: &Path, x: &str, y: &str, out: &Path) -> Result<(), 
         let status = t.text("status");
         Ok(drawable(status, &vx, &vy).map(|k| (vx[k], vy[k])).collect())
     };
-    let table = Columns::read_sweep(file, &[x, y, "status"])?;
+    let wanted = [x, y, "status", "index"];
+    let table = Columns::read_sweep(file, &wanted)?;
     let front = ok_points(&table)?;
     let (evals_file, _) = hvrs_sweep::optimize::side_files(file);
     let all = if evals_file.is_file() {
-        ok_points(&Columns::read_sweep(&evals_file, &[x, y, "status"])?)?
+        let evals = Columns::read_sweep(&evals_file, &wanted)?;
+        check_front_evals((file, &table), (&evals_file, &evals), (x, y))?;
+        ok_points(&evals)?
     } else {
         Vec::new()
     };
@@ -672,14 +711,22 @@ fn plot_convergence(file: &Path, out: &Path) -> Result<(), CliError> {
             history.display()
         )));
     }
-    let t = Columns::read(&history, &["evaluations", "hypervolume"])?;
-    let points: Vec<(f64, f64)> = t
-        .numeric("evaluations")?
-        .into_iter()
-        .zip(t.numeric("hypervolume")?)
+    let generations = hvrs_sweep::optimize::history::read(&history)?;
+    let points: Vec<(f64, f64)> = generations
+        .iter()
+        .filter_map(|p| Some((p.evaluations as f64, p.hypervolume?)))
         .collect();
+    if points.is_empty() {
+        return Err(CliError::input(format!(
+            "{}: no generation has a hypervolume (it is left empty with more than four objectives and a large front): nothing to plot",
+            history.display()
+        )));
+    }
     let svg = line_plot(
-        &format!("hypervolume after each of {} generations", points.len()),
+        &format!(
+            "hypervolume after each of {} generations",
+            generations.len()
+        ),
         &Axis {
             label: "evaluations".into(),
             log: false,

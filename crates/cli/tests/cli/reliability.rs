@@ -76,6 +76,37 @@ fn fixtures(d: &Path) {
     w("z.pareto.csv", b"[baseline]\npreset = \"paper-bench\"\n");
     w("w.csv.lock", b"[baseline]\npreset = \"paper-bench\"\n");
     w("fake.parquet", b"PAR1 this is not a parquet file PAR1");
+    // Optimisation files edited or mixed up: a history with a hypervolume that cannot be, or
+    // whose evaluations go back; a front beside another run's evaluations, or beside its own
+    // with one of the front's rows gone.
+    let history = "# hypervolume of the front below the reference point (rms_body_acc) = (2)\ngeneration,evaluations,front_size,hypervolume\n";
+    w(
+        "nan.history.csv",
+        format!("{history}0,8,6,NaN\n").as_bytes(),
+    );
+    w(
+        "back.history.csv",
+        format!("{history}0,8,6,0.5\n1,4,3,0.6\n").as_bytes(),
+    );
+    let table = |spec: &str, what: &str, rows: &str| {
+        format!("# hvrs-sweep v1 optimize spec={spec} {what}\nindex,generation,k_h,status,rms_body_acc,rms_rel_dynamic_load\n{rows}")
+    };
+    for dir in ["mixed", "cut"] {
+        std::fs::create_dir_all(d.join(dir)).expect("dir");
+        w(
+            &format!("{dir}/f.csv"),
+            table("00000000000000aa", "front", "1,0,2e4,ok,1.5,0.3\n").as_bytes(),
+        );
+    }
+    let evals = "0,0,1e4,ok,1.7,0.2\n1,0,2e4,ok,1.5,0.3\n";
+    w(
+        "mixed/f.evals.csv",
+        table("00000000000000bb", "evals", evals).as_bytes(),
+    );
+    w(
+        "cut/f.evals.csv",
+        table("00000000000000aa", "evals", "0,0,1e4,ok,1.7,0.2\n").as_bytes(),
+    );
     std::fs::create_dir_all(d.join("ro")).expect("ro");
 }
 
@@ -377,6 +408,22 @@ const TABLE: &[(&str, &str)] = &[
     (
         "plot series /dev/zero --columns z_s --out {D}/h.svg",
         "/dev/zero: a line longer than 1 MiB",
+    ),
+    (
+        "plot convergence --out {D}/c.svg {D}/nan.history.csv",
+        "line 3: hypervolume = 'NaN' must be a finite number ≥ 0",
+    ),
+    (
+        "plot convergence --out {D}/c.svg {D}/back.history.csv",
+        "line 4: evaluations = 4 is fewer than the 8",
+    ),
+    (
+        "plot pareto --out {D}/p.svg {D}/mixed/f.csv",
+        "not the evaluations of the run that wrote",
+    ),
+    (
+        "plot pareto --out {D}/p.svg {D}/cut/f.csv",
+        "the front's evaluation #1 is not in it",
     ),
     ("dyno --backlash 1", "--backlash = 1"),
     (

@@ -7,6 +7,7 @@
 //! same numbers, so the files come out byte for byte as without the interruption.
 
 pub mod cmaes;
+pub mod history;
 pub mod hypervolume;
 pub mod nsga2;
 pub mod spec;
@@ -198,7 +199,7 @@ pub fn run(
     let (front, _) = front_and_hypervolume(problem, &evals.records, &mut reference);
     let reference_point = reference.unwrap_or_default();
     write_front(problem, out, &evals, &front)?;
-    write_history(&history_path, &history, &reference_point, problem)?;
+    history::write(&history_path, &history, &reference_point, problem)?;
     let best = problem
         .objectives
         .iter()
@@ -647,45 +648,6 @@ fn write_front(
     let result = std::fs::write(&tmp, text)
         .map_err(|e| SweepError::io("write", &tmp, e))
         .and_then(|_| finish_table(&tmp, out));
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
-}
-
-fn write_history(
-    path: &Path,
-    history: &[Progress],
-    reference: &[f64],
-    problem: &Problem,
-) -> Result<(), SweepError> {
-    let tmp = partial_path(path);
-    let mut enc = LineEncoder::default();
-    enc.push(["generation", "evaluations", "front_size", "hypervolume"]);
-    for h in history {
-        enc.push([
-            h.generation.to_string(),
-            h.evaluations.to_string(),
-            h.front.to_string(),
-            h.hypervolume.map(hvrs_model::fmt::num).unwrap_or_default(),
-        ]);
-    }
-    let names: Vec<String> = problem
-        .objectives
-        .iter()
-        .map(|g| g.quantity.column())
-        .collect();
-    let reference: Vec<String> = reference.iter().map(|v| hvrs_model::fmt::num(*v)).collect();
-    let head = format!(
-        "{} below the reference point ({}) = ({})\n",
-        hvrs_model::files::HISTORY_FIRST_LINE,
-        names.join(", "),
-        reference.join(", ")
-    );
-    let text = [head.into_bytes(), enc.finish()].concat();
-    let result = std::fs::write(&tmp, text)
-        .map_err(|e| SweepError::io("write", &tmp, e))
-        .and_then(|_| std::fs::rename(&tmp, path).map_err(|e| SweepError::io("create", path, e)));
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
     }
