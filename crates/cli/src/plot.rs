@@ -234,6 +234,63 @@ impl Columns {
     }
 }
 
+/// What every value of a plotted column must be, as hvrs writes it: a time or frequency axis
+/// rises, a magnitude is never negative, a configuration index is a whole number.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Must {
+    /// A finite number.
+    Finite,
+    /// A finite number ≥ 0.
+    NonNegative,
+    /// A whole number ≥ 0.
+    Whole,
+    /// Finite and above the row before (`positive`: and > 0, for a log axis).
+    Rise { positive: bool },
+}
+
+impl Columns {
+    /// A column as numbers that must all be `must` (every cell, none empty), else an error
+    /// naming the row, the value and what it must be: a figure is never drawn from numbers
+    /// hvrs cannot have written.
+    pub fn checked(&self, name: &str, must: Must) -> Result<Vec<f64>, CliError> {
+        // A word column is named as such first.
+        self.numeric(name)?;
+        let cells = self.text(name);
+        let mut out = Vec::with_capacity(cells.len());
+        for (k, cell) in cells.iter().enumerate() {
+            let v = parse_real(cell).unwrap_or(f64::NAN);
+            let ok = v.is_finite()
+                && match must {
+                    Must::Finite => true,
+                    Must::NonNegative => v >= 0.0,
+                    Must::Whole => v >= 0.0 && v.fract() == 0.0,
+                    Must::Rise { positive } => {
+                        (!positive || v > 0.0) && out.last().is_none_or(|&b: &f64| v > b)
+                    }
+                };
+            if !ok {
+                let what = match must {
+                    Must::Finite => "a finite number".to_string(),
+                    Must::NonNegative => "a finite number ≥ 0".to_string(),
+                    Must::Whole => "a whole number ≥ 0".to_string(),
+                    Must::Rise { positive } => format!(
+                        "a finite number{} above the row before ({})",
+                        if positive { " > 0 and" } else { "" },
+                        out.last().map_or("none".to_string(), |b| b.to_string())
+                    ),
+                };
+                return Err(CliError::input(format!(
+                    "{}: row {} of column '{name}' is '{cell}', expected {what}",
+                    self.path,
+                    k + 1
+                )));
+            }
+            out.push(v);
+        }
+        Ok(out)
+    }
+}
+
 fn first_line_is_magic(path: &Path) -> bool {
     first_line(path).starts_with(hvrs_sweep::table::MAGIC_PREFIX)
 }
@@ -367,7 +424,34 @@ fn plot_freq(file: &Path, index: Option<&str>, channel: &str, out: &Path) -> Res
     let mut series = vec![];
     if head.header.first().map(String::as_str) == Some("index") {
         let t = Columns::read(file, &["freq_hz", "index", channel])?;
-        let (f, idx, v) = (t.numbers("freq_hz"), t.numbers("index"), t.numbers(channel));
+        let (idx, v) = (
+            t.checked("index", Must::Whole)?,
+            t.checked(channel, Must::NonNegative)?,
+        );
+        let f = t.checked("freq_hz", Must::NonNegative)?;
+        // Each configuration's rows in a block, its frequencies rising from above zero.
+        for k in 0..f.len() {
+            if f[k] <= 0.0 {
+                return Err(CliError::input(format!(
+                    "{}: row {} of column 'freq_hz' is {}, expected a frequency > 0 Hz",
+                    file.display(),
+                    k + 1,
+                    f[k]
+                )));
+            }
+            if k > 0 && (idx[k] == idx[k - 1] && f[k] <= f[k - 1] || idx[k] < idx[k - 1]) {
+                return Err(CliError::input(format!(
+                    "{}: row {} (index {}, freq_hz {}) does not follow row {} (index {}, freq_hz {}): a sweep's responses come configuration by configuration, each at rising frequencies",
+                    file.display(),
+                    k + 1,
+                    idx[k],
+                    f[k],
+                    k,
+                    idx[k - 1],
+                    f[k - 1]
+                )));
+            }
+        }
         let list = index.ok_or_else(|| {
             CliError::input(format!(
                 "{} holds a sweep's responses: choose configurations with --index",
@@ -404,14 +488,18 @@ fn plot_freq(file: &Path, index: Option<&str>, channel: &str, out: &Path) -> Res
         let mut wanted = vec!["freq_hz"];
         wanted.extend(names.iter().map(String::as_str));
         let t = Columns::read(file, &wanted)?;
-        let f = t.numbers("freq_hz");
+        let f = t.checked("freq_hz", Must::Rise { positive: true })?;
         for (col, name) in names
             .iter()
             .zip(["traditional", "HVRS free", "HVRS stroke-limited"])
         {
             series.push(Series {
                 name: name.into(),
-                points: f.iter().copied().zip(t.numeric(col)?).collect(),
+                points: f
+                    .iter()
+                    .copied()
+                    .zip(t.checked(col, Must::NonNegative)?)
+                    .collect(),
                 scatter: false,
             });
         }
@@ -751,12 +839,16 @@ fn plot_series(file: &Path, columns: &str, out: &Path) -> Result<(), CliError> {
     let mut wanted = vec!["t"];
     wanted.extend(&names);
     let t = Columns::read(file, &wanted)?;
-    let time = t.numeric("t")?;
+    let time = t.checked("t", Must::Rise { positive: false })?;
     let mut series = vec![];
     for c in &names {
         series.push(Series {
             name: c.to_string(),
-            points: time.iter().copied().zip(t.numeric(c)?).collect(),
+            points: time
+                .iter()
+                .copied()
+                .zip(t.checked(c, Must::Finite)?)
+                .collect(),
             scatter: false,
         });
     }

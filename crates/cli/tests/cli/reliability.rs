@@ -107,6 +107,18 @@ fn fixtures(d: &Path) {
         "cut/f.evals.csv",
         table("00000000000000aa", "evals", "0,0,1e4,ok,1.7,0.2\n").as_bytes(),
     );
+    // Traces and responses no hvrs run writes: time going back, a value that is not finite,
+    // a negative magnitude, a fractional configuration index.
+    w("t_back.csv", b"t,z_s\n0,0\n0.002,0.1\n0.001,0\n");
+    w("t_inf.csv", b"t,z_s\n0,0\n0.001,inf\n");
+    w(
+        "f_neg.csv",
+        b"freq_hz,trad_body_acc,hvrs_body_acc,limited_body_acc\n0.1,1,1,1\n0.2,-1,1,1\n",
+    );
+    w(
+        "f_frac.csv",
+        b"index,freq_hz,body_acc\n0,0.1,1\n1.5,0.1,1\n",
+    );
     std::fs::create_dir_all(d.join("ro")).expect("ro");
 }
 
@@ -424,6 +436,22 @@ const TABLE: &[(&str, &str)] = &[
     (
         "plot pareto --out {D}/p.svg {D}/cut/f.csv",
         "the front's evaluation #1 is not in it",
+    ),
+    (
+        "plot series {D}/t_back.csv --columns z_s --out {D}/s.svg",
+        "row 3 of column 't' is '0.001', expected a finite number above the row before (0.002)",
+    ),
+    (
+        "plot series {D}/t_inf.csv --columns z_s --out {D}/s.svg",
+        "row 2 of column 'z_s' is 'inf', expected a finite number",
+    ),
+    (
+        "plot freq {D}/f_neg.csv --channel body_acc --out {D}/s.svg",
+        "row 2 of column 'trad_body_acc' is '-1', expected a finite number ≥ 0",
+    ),
+    (
+        "plot freq {D}/f_frac.csv --index 1 --channel body_acc --out {D}/s.svg",
+        "row 2 of column 'index' is '1.5', expected a whole number ≥ 0",
     ),
     ("dyno --backlash 1", "--backlash = 1"),
     (
