@@ -536,20 +536,44 @@ fn plot_heatmap(
         let (c, v) = f
             .split_once('=')
             .ok_or_else(|| CliError::input(format!("--where '{f}': expected COLUMN=VALUE")))?;
+        if keep.iter().any(|(k, _)| k == c) {
+            return Err(CliError::input(format!(
+                "--where {c} is given twice: fix each swept parameter once"
+            )));
+        }
         keep.push((c.to_string(), v.to_string()));
     }
     let mut wanted = vec![x, y, metric, "status"];
     wanted.extend(keep.iter().map(|(c, _)| c.as_str()));
     let t = Columns::read_sweep(file, &wanted)?;
+    check_heatmap_columns(&t, (x, y, metric), &keep)?;
     let (vx, vy, vm) = (t.numbers(x), t.numbers(y), t.numeric(metric)?);
     let num = |s: &str| parse_real(s).unwrap_or(f64::NAN);
+    let matches = |c: &str, v: &str, k: usize| {
+        let cell = &t.text(c)[k];
+        cell == v || (num(cell) == num(v) && num(v).is_finite())
+    };
+    for (c, v) in &keep {
+        if !(0..vx.len()).any(|k| matches(c, v, k)) {
+            let mut taken: Vec<f64> = t.numbers(c).into_iter().filter(|v| v.is_finite()).collect();
+            taken.sort_by(f64::total_cmp);
+            taken.dedup();
+            let shown: Vec<String> = taken.iter().take(12).map(|v| v.to_string()).collect();
+            return Err(CliError::input(format!(
+                "--where {c}={v} matches no row of {}: {c} takes {}{}",
+                file.display(),
+                shown.join(", "),
+                if taken.len() > 12 { ", …" } else { "" }
+            )));
+        }
+    }
     let rows: Vec<usize> = (0..vx.len())
-        .filter(|&k| {
-            keep.iter().all(|(c, v)| {
-                let cell = &t.text(c)[k];
-                cell == v || (num(cell) == num(v) && num(v).is_finite())
-            })
-        })
+        .filter(|&k| keep.iter().all(|(c, v)| matches(c, v, k)))
+        .collect();
+    // Only an ok row's metric is drawn; the others leave their cell empty.
+    let status = t.text("status");
+    let vm: Vec<f64> = (0..vm.len())
+        .map(|k| if status[k] == "ok" { vm[k] } else { f64::NAN })
         .collect();
     let axis_values = |v: &[f64]| {
         let mut u: Vec<f64> = rows
@@ -569,15 +593,17 @@ fn plot_heatmap(
         )));
     }
     let mut z = vec![vec![f64::NAN; xs.len()]; ys.len()];
+    let mut seen = vec![vec![false; xs.len()]; ys.len()];
     let mut dup = 0;
     for &k in &rows {
         if let (Some(a), Some(b)) = (
             xs.iter().position(|v| *v == vx[k]),
             ys.iter().position(|v| *v == vy[k]),
         ) {
-            if z[b][a].is_finite() {
+            if seen[b][a] {
                 dup += 1;
             }
+            seen[b][a] = true;
             z[b][a] = vm[k];
         }
     }
@@ -603,6 +629,43 @@ fn plot_heatmap(
         &z,
     );
     save(out, &svg, file)
+}
+
+/// Refuses a heatmap whose axes or `--where` columns are not the sweep's swept parameters
+/// (the columns between `index` and `status`), or whose metric is one of them. (`--where` may
+/// fix an axis too: a slice of the map.)
+fn check_heatmap_columns(
+    t: &Columns,
+    (x, y, metric): (&str, &str, &str),
+    keep: &[(String, String)],
+) -> Result<(), CliError> {
+    let end = t.header.iter().position(|h| h == "status").unwrap_or(0);
+    let params: Vec<&str> = t.header[..end].iter().skip(1).map(String::as_str).collect();
+    let swept = |c: &str| params.contains(&c);
+    let list = params.join(", ");
+    for (flag, c) in [("--x", x), ("--y", y)] {
+        if !swept(c) {
+            return Err(CliError::input(format!(
+                "{flag} {c} is not a swept parameter of {} (its swept parameters: {list})",
+                t.path
+            )));
+        }
+    }
+    for (c, _) in keep {
+        if !swept(c) {
+            return Err(CliError::input(format!(
+                "--where {c} is not a swept parameter of {} (its swept parameters: {list})",
+                t.path
+            )));
+        }
+    }
+    if swept(metric) || metric == "index" {
+        return Err(CliError::input(format!(
+            "--metric {metric} is a swept parameter of {}: choose a metric",
+            t.path
+        )));
+    }
+    Ok(())
 }
 
 /// Two metrics of every ok row, the rows of the sweep's Pareto front highlighted.

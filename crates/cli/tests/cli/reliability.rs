@@ -119,6 +119,7 @@ fn fixtures(d: &Path) {
         "f_frac.csv",
         b"index,freq_hz,body_acc\n0,0.1,1\n1.5,0.1,1\n",
     );
+    w("hm.csv", b"# hvrs-sweep v1 spec=00000000000000cc configs=4\nindex,k_h,c_h,m_h,status,rms_body_acc\n0,2e4,200,0.2,ok,1.5\n1,3e4,200,0.2,ok,1.4\n2,2e4,300,0.3,ok,1.3\n3,3e4,300,0.3,ok,1.2\n");
     std::fs::create_dir_all(d.join("ro")).expect("ro");
 }
 
@@ -452,6 +453,18 @@ const TABLE: &[(&str, &str)] = &[
     (
         "plot freq {D}/f_frac.csv --index 1 --channel body_acc --out {D}/s.svg",
         "row 2 of column 'index' is '1.5', expected a whole number ≥ 0",
+    ),
+    (
+        "plot heatmap {D}/hm.csv --x k_h --y c_h --metric rms_body_acc --where m_h=0.25 --out {D}/h.svg",
+        "hm.csv: m_h takes 0.2, 0.3",
+    ),
+    (
+        "plot heatmap {D}/hm.csv --x rms_body_acc --y c_h --metric m_h --out {D}/h.svg",
+        "--x rms_body_acc is not a swept parameter",
+    ),
+    (
+        "plot heatmap {D}/hm.csv --x k_h --y c_h --metric rms_body_acc --where m_h=0.2 --where m_h=0.3 --out {D}/h.svg",
+        "--where m_h is given twice",
     ),
     ("dyno --backlash 1", "--backlash = 1"),
     (
