@@ -687,11 +687,10 @@ fn plot_pareto(
     let front_file = hvrs_sweep::summary::pareto_path(file);
     // The sweep's own front (its spec's objectives) unless others are asked for.
     let front: std::collections::HashSet<u64> = if objectives.is_empty() && front_file.is_file() {
-        Columns::read_sweep(&front_file, &["index"])?
-            .numbers("index")
-            .iter()
-            .map(|v| *v as u64)
-            .collect()
+        check_side_first_line(&front_file, file, &table_magic(file)?)?;
+        let front = Columns::read_sweep(&front_file, &[x, y, "status", "index"])?;
+        check_front_rows(&front, &t, &front_file, (x, y))?;
+        front.numbers("index").iter().map(|v| *v as u64).collect()
     } else {
         let objectives = crate::sweep::objectives_arg(objectives)?;
         let summary = hvrs_sweep::summary::summarise(file, &objectives)?;
@@ -750,35 +749,44 @@ fn is_optimize_front(path: &Path) -> bool {
     first.starts_with("# hvrs-sweep v1 optimize ") && first.ends_with(" front")
 }
 
-/// Refuses evaluations that are not those of this front's run: another optimisation's (its
-/// first line names another spec) or a file that lacks a front row, or has it with other
-/// values.
-fn check_front_evals(
-    front: (&Path, &Columns),
-    evals: (&Path, &Columns),
+/// A sweep table's first line (CSV or Parquet: [`TableReader::magic`]).
+fn table_magic(path: &Path) -> Result<String, CliError> {
+    Ok(TableReader::open(path)?.magic)
+}
+
+/// Refuses a side file (an optimiser's evaluations, a sweep's Pareto front) that is not of
+/// the run that wrote `of`: its first line is not `want` (another spec, another sweep).
+fn check_side_first_line(side: &Path, of: &Path, want: &str) -> Result<(), CliError> {
+    let theirs = table_magic(side)?;
+    if theirs == want {
+        return Ok(());
+    }
+    Err(CliError::input(format!(
+        "{}: not of the run that wrote {} (its first line is '{theirs}', expected '{want}'): keep a table and the files beside it together",
+        side.display(),
+        of.display()
+    )))
+}
+
+/// Refuses a front with a row that `all` lacks or holds with other `x`, `y` values (`side`
+/// is the file of the two that came beside the other).
+fn check_front_rows(
+    front: &Columns,
+    all: &Columns,
+    side: &Path,
     (x, y): (&str, &str),
 ) -> Result<(), CliError> {
-    let ((front_path, front), (evals_path, evals)) = (front, evals);
-    let (mine, theirs) = (first_line(front_path), first_line(evals_path));
-    let want = format!("{} evals", mine.trim_end_matches(" front"));
-    if theirs != want {
-        return Err(CliError::input(format!(
-            "{}: not the evaluations of the run that wrote {} (its first line is '{theirs}', expected '{want}'): keep a front and its .evals.csv together",
-            evals_path.display(),
-            front_path.display()
-        )));
-    }
     let key = |t: &Columns| -> Result<Vec<(u64, u64, u64)>, CliError> {
-        let (i, vx, vy) = (t.numeric("index")?, t.numeric(x)?, t.numeric(y)?);
+        let (i, vx, vy) = (t.numeric("index")?, t.numbers(x), t.numbers(y));
         Ok((0..i.len())
             .map(|k| (i[k].to_bits(), vx[k].to_bits(), vy[k].to_bits()))
             .collect())
     };
-    let all: std::collections::HashSet<(u64, u64, u64)> = key(evals)?.into_iter().collect();
-    if let Some(missing) = key(front)?.into_iter().find(|k| !all.contains(k)) {
+    let rows: std::collections::HashSet<(u64, u64, u64)> = key(all)?.into_iter().collect();
+    if let Some(missing) = key(front)?.into_iter().find(|k| !rows.contains(k)) {
         return Err(CliError::input(format!(
-            "{}: the front's evaluation #{} is not in it with the same {x} and {y}: keep a front and its .evals.csv together",
-            evals_path.display(),
+            "{}: the front's row #{} is not among the rows with the same {x} and {y}: keep a table and the files beside it together",
+            side.display(),
             f64::from_bits(missing.0)
         )));
     }
@@ -797,8 +805,10 @@ fn plot_optimize_front(file: &Path, x: &str, y: &str, out: &Path) -> Result<(), 
     let front = ok_points(&table)?;
     let (evals_file, _) = hvrs_sweep::optimize::side_files(file);
     let all = if evals_file.is_file() {
+        let want = format!("{} evals", table_magic(file)?.trim_end_matches(" front"));
+        check_side_first_line(&evals_file, file, &want)?;
         let evals = Columns::read_sweep(&evals_file, &wanted)?;
-        check_front_evals((file, &table), (&evals_file, &evals), (x, y))?;
+        check_front_rows(&table, &evals, &evals_file, (x, y))?;
         ok_points(&evals)?
     } else {
         Vec::new()

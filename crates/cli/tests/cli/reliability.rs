@@ -120,6 +120,10 @@ fn fixtures(d: &Path) {
         b"index,freq_hz,body_acc\n0,0.1,1\n1.5,0.1,1\n",
     );
     w("hm.csv", b"# hvrs-sweep v1 spec=00000000000000cc configs=4\nindex,k_h,c_h,m_h,status,rms_body_acc\n0,2e4,200,0.2,ok,1.5\n1,3e4,200,0.2,ok,1.4\n2,2e4,300,0.3,ok,1.3\n3,3e4,300,0.3,ok,1.2\n");
+    // A sweep table beside another sweep's Pareto front.
+    std::fs::create_dir_all(d.join("sw")).expect("dir");
+    w("sw/a.csv", b"# hvrs-sweep v1 spec=00000000000000cc configs=1\nindex,k_h,status,rms_body_acc,rms_rel_dynamic_load\n0,2e4,ok,1.5,0.3\n");
+    w("sw/a.pareto.csv", b"# hvrs-sweep v1 spec=00000000000000dd configs=1\nindex,k_h,status,rms_body_acc,rms_rel_dynamic_load\n0,3e4,ok,1.2,0.3\n");
     std::fs::create_dir_all(d.join("ro")).expect("ro");
 }
 
@@ -432,11 +436,11 @@ const TABLE: &[(&str, &str)] = &[
     ),
     (
         "plot pareto --out {D}/p.svg {D}/mixed/f.csv",
-        "not the evaluations of the run that wrote",
+        "f.evals.csv: not of the run that wrote",
     ),
     (
         "plot pareto --out {D}/p.svg {D}/cut/f.csv",
-        "the front's evaluation #1 is not in it",
+        "the front's row #1 is not among the rows with the same rms_body_acc",
     ),
     (
         "plot series {D}/t_back.csv --columns z_s --out {D}/s.svg",
@@ -465,6 +469,10 @@ const TABLE: &[(&str, &str)] = &[
     (
         "plot heatmap {D}/hm.csv --x k_h --y c_h --metric rms_body_acc --where m_h=0.2 --where m_h=0.3 --out {D}/h.svg",
         "--where m_h is given twice",
+    ),
+    (
+        "plot pareto --out {D}/p.svg {D}/sw/a.csv",
+        "a.pareto.csv: not of the run that wrote",
     ),
     ("dyno --backlash 1", "--backlash = 1"),
     (
