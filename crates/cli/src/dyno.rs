@@ -135,34 +135,12 @@ fn semi_active_note(cfg: &Config) -> String {
 
 /// What the rig uses of a configuration: the absorber and the HVRS node, nothing else.
 fn check_used(cfg: &ConfigArgs) -> Result<(), CliError> {
-    for (flag, given) in [
-        ("--dt", cfg.dt.is_some()),
-        ("--t-end", cfg.t_end.is_some()),
-        ("--seed", cfg.seed.is_some()),
-        ("--method", cfg.method.is_some()),
-    ] {
-        if given {
-            return Err(CliError::input(format!(
-                "{flag}: dyno does not use it (the rig runs its own fixed-step RK4 over settled cycles); leave it out"
-            )));
-        }
-    }
-    for s in &cfg.sets {
-        let key = s.split_once('=').map_or(s.as_str(), |(k, _)| k);
-        let p = hvrs_model::RawConfig::resolve_key(key)?;
-        use hvrs_model::params::Section;
-        if !matches!(p.def().section, Section::Absorber | Section::Hvrs) {
-            return Err(CliError::input(format!(
-                "--set {}: dyno drives the absorber (and the HVRS node) directly and does not use {} parameters; leave it out",
-                p.def().dotted(),
-                match p.def().section {
-                    Section::Top => "layout".to_string(),
-                    s => format!("[{}]", s.name()),
-                }
-            )));
-        }
-    }
-    Ok(())
+    use hvrs_model::params::Section;
+    cfg.refuse_unused(
+        "dyno",
+        "the rig drives the absorber (and the HVRS node) directly, with its own fixed-step RK4 over settled cycles",
+        |s| matches!(s, Section::Absorber | Section::Hvrs),
+    )
 }
 
 /// Largest rig displacement amplitude, m, and frequency, Hz.

@@ -6,7 +6,8 @@ use std::io::Write;
 use std::path::PathBuf;
 
 use hvrs_integrator::freq::{
-    check_grid, crossings, log_grid, peaks, response, stroke_limited, Response, CHANNELS,
+    check_grid, crossings, log_grid, peaks, response, stroke_limited, uses_section, Response,
+    CHANNELS, USES_NO_RUN,
 };
 use hvrs_model::config::{Config, Kind};
 use hvrs_model::fmt::num;
@@ -129,8 +130,21 @@ fn finite(r: Response, what: &str) -> Result<Response, CliError> {
 pub fn run(args: &FreqArgs) -> Result<(), CliError> {
     let f = check_args(args)?;
     if let Some(spec) = &args.sweep {
+        let c = &args.cfg;
+        let given = [
+            ("a configuration file", c.config.is_some()),
+            ("--preset", c.preset.is_some()),
+            ("--set", !c.sets.is_empty()),
+        ];
+        if let Some((what, _)) = given.iter().find(|(_, g)| *g) {
+            return Err(CliError::input(format!(
+                "{what} with --sweep: the sweep spec gives every configuration (set its [baseline] there); leave it out"
+            )));
+        }
+        c.refuse_unused("freq", USES_NO_RUN, |_| false)?;
         return run_sweep(args, spec, &f);
     }
+    args.cfg.refuse_unused("freq", USES_NO_RUN, uses_section)?;
     let (_, cfg) = args.cfg.config()?;
     if let Some(out) = &args.out {
         check_output(out, &args.cfg.reads(&cfg), &["csv"])?;

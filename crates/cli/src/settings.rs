@@ -39,6 +39,45 @@ pub fn read_toml_file(path: &str) -> Result<String, CliError> {
 }
 
 impl ConfigArgs {
+    /// Refuses what `command` would silently ignore: the run settings `--dt`, `--t-end`,
+    /// `--seed`, `--method`, and `--set` of a parameter outside the sections it `uses`
+    /// (`why` says what it does instead).
+    pub fn refuse_unused(
+        &self,
+        command: &str,
+        why: &str,
+        uses: impl Fn(hvrs_model::params::Section) -> bool,
+    ) -> Result<(), CliError> {
+        for (flag, given) in [
+            ("--dt", self.dt.is_some()),
+            ("--t-end", self.t_end.is_some()),
+            ("--seed", self.seed.is_some()),
+            ("--method", self.method.is_some()),
+        ] {
+            if given {
+                return Err(CliError::input(format!(
+                    "{flag}: {command} does not use it ({why}); leave it out"
+                )));
+            }
+        }
+        for s in &self.sets {
+            let key = s.split_once('=').map_or(s.as_str(), |(k, _)| k);
+            let p = hvrs_model::RawConfig::resolve_key(key)?;
+            let section = p.def().section;
+            if !uses(section) {
+                return Err(CliError::input(format!(
+                    "--set {}: {command} does not use {} parameters ({why}); leave it out",
+                    p.def().dotted(),
+                    match section {
+                        hvrs_model::params::Section::Top => "layout".to_string(),
+                        s => format!("[{}]", s.name()),
+                    }
+                )));
+            }
+        }
+        Ok(())
+    }
+
     /// The raw configuration these arguments describe (not yet validated).
     pub fn raw(&self) -> Result<RawConfig, CliError> {
         let text = self.config.as_deref().map(read_toml_file).transpose()?;

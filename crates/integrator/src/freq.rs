@@ -16,6 +16,17 @@ use crate::error::SimError;
 /// What a semi-active configuration is refused for ([`Config::check_linear`]).
 const ANALYSIS: &str = "the frequency response";
 
+/// Why a response takes no road and no run settings: said when one is given for it.
+pub const USES_NO_RUN: &str =
+    "a response relative to road velocity is the vehicle's alone: no road, time step or method";
+
+/// True for the parameter sections a frequency response depends on (not the road's, not the
+/// time stepping's).
+pub fn uses_section(section: hvrs_model::params::Section) -> bool {
+    use hvrs_model::params::Section;
+    !matches!(section, Section::Road | Section::Sim)
+}
+
 /// Frequencies solved side by side by [`FreeSystem`]'s amplitudes.
 const FREQ_LANES: usize = 8;
 

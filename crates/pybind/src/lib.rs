@@ -251,7 +251,8 @@ fn stationary<'py>(
 
 /// |H| relative to road velocity per channel at the given frequencies (Hz).
 #[pyfunction]
-#[pyo3(signature = (freqs, preset=None, toml=None, overrides=Vec::new(), stroke_limited=false, l_s=0.1))]
+#[pyo3(signature = (freqs, preset=None, toml=None, overrides=Vec::new(), stroke_limited=false, l_s=0.1, direct=Vec::new()))]
+#[allow(clippy::too_many_arguments)]
 fn freq_response<'py>(
     py: Python<'py>,
     freqs: Vec<f64>,
@@ -260,7 +261,20 @@ fn freq_response<'py>(
     overrides: Vec<(String, String)>,
     stroke_limited: bool,
     l_s: f64,
+    direct: Vec<String>,
 ) -> PyResult<Bound<'py, PyDict>> {
+    // A parameter given to this call that a response does not use is refused, not ignored.
+    for key in &direct {
+        let p = hvrs_model::RawConfig::resolve_key(key).map_err(|e| errors::model(&e))?;
+        let section = p.def().section;
+        if !freq::uses_section(section) {
+            return Err(errors::argument(format!(
+                "{key}: freq_response does not use [{}] parameters ({}); leave it out",
+                section.name(),
+                freq::USES_NO_RUN
+            )));
+        }
+    }
     freq::check_grid(&freqs).map_err(|m| errors::argument(format!("freqs: {m}")))?;
     if !(l_s > 0.0 && l_s.is_finite()) {
         return Err(errors::argument(format!(

@@ -474,6 +474,15 @@ const TABLE: &[(&str, &str)] = &[
         "plot pareto --out {D}/p.svg {D}/sw/a.csv",
         "a.pareto.csv: not of the run that wrote",
     ),
+    ("freq --dt 0.001", "--dt: freq does not use it"),
+    (
+        "freq --set road.class=D",
+        "--set road.class: freq does not use [road] parameters",
+    ),
+    (
+        "freq --sweep {D}/ok.toml --set k_h=1 --out {D}/f.csv",
+        "--set with --sweep: the sweep spec gives every configuration",
+    ),
     ("dyno --backlash 1", "--backlash = 1"),
     (
         "dyno --backlash 0.001 --set m_r=1e-6",
@@ -561,6 +570,10 @@ const PY_TABLE: &[(&str, &str)] = &[
         "RAYON_NUM_THREADS = '100000'",
     ),
     ("hvrs.freq_response(freqs=[0.0])", "every frequency"),
+    (
+        "hvrs.freq_response('paper-bench', [1.0], t_end=3.0)",
+        "t_end: freq_response does not use [sim] parameters",
+    ),
     ("hvrs.freq_response(freqs=['a'])", "freqs: expected an iterable of frequencies in Hz"),
     ("hvrs.freq_response(freqs=[[1.0, 2.0]])", "freqs: expected a 1-D list"),
     ("hvrs.freq_response(l_s='x')", "l_s: expected a stroke in m, got str"),

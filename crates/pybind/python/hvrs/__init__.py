@@ -260,7 +260,10 @@ def freq_response(
     if isinstance(l_s, (bool, np.bool_)) or not isinstance(l_s, (int, float, np.integer, np.floating)):
         raise ArgumentError(f"l_s: expected a stroke in m, got {type(l_s).__name__} {l_s!r}")
     stroke = _flag("stroke_limited", stroke_limited)
-    return _core.freq_response(list(map(float, f)), *_args(_config(config, params)), stroke_limited=stroke, l_s=float(l_s))
+    direct = [k.replace("__", ".") for k in params]
+    return _core.freq_response(
+        list(map(float, f)), *_args(_config(config, params)), stroke_limited=stroke, l_s=float(l_s), direct=direct
+    )
 
 
 def road_profile(config: ConfigLike = None, **params: Any) -> Tuple[np.ndarray, np.ndarray]:
