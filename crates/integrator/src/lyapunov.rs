@@ -485,6 +485,19 @@ pub fn output_rms(p: &Cov, row: &Row9, var_w: f64) -> f64 {
         .sqrt()
 }
 
+/// Why [`stationary_rms`] takes no run length, warm-up, method, audit or road seed: said when
+/// one is given for it.
+pub const STATIONARY_IGNORES: &str = "the exact stationary RMS is that of an infinitely long run of the exact step: no duration, warm-up, method, energy audit or road realisation";
+
+/// True for the parameters [`stationary_rms`] does not depend on ([`STATIONARY_IGNORES`]).
+pub fn stationary_ignores(p: hvrs_model::params::Param) -> bool {
+    use hvrs_model::params::Param;
+    matches!(
+        p,
+        Param::TEnd | Param::TWarmup | Param::Method | Param::EnergyAudit | Param::Seed
+    )
+}
+
 /// Exact stationary RMS of a configuration's free (unlimited, passive) linear system under its
 /// filtered white-noise road, at the configuration's dt: the metrics flagged
 /// [`crate::metrics::STAT`] (the others stay zero). A semi-active law is refused: it switches

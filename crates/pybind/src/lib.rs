@@ -233,15 +233,42 @@ fn simulate<'py>(
     Ok(out)
 }
 
+/// Refuses a parameter given to the call `what` (its keyword arguments, `direct`) that it
+/// `ignores` (`why` says why): refused, not silently dropped.
+fn refuse_direct(
+    direct: &[String],
+    what: &str,
+    ignores: impl Fn(hvrs_model::params::Param) -> bool,
+    why: &str,
+) -> PyResult<()> {
+    for key in direct {
+        let p = hvrs_model::RawConfig::resolve_key(key).map_err(|e| errors::model(&e))?;
+        if ignores(p) {
+            return Err(errors::argument(format!(
+                "{key}: {what} does not use {} ({why}); leave it out",
+                p.def().dotted()
+            )));
+        }
+    }
+    Ok(())
+}
+
 /// Exact stationary RMS of the configuration's linear system under its filtered road.
 #[pyfunction]
-#[pyo3(signature = (preset=None, toml=None, overrides=Vec::new()))]
+#[pyo3(signature = (preset=None, toml=None, overrides=Vec::new(), direct=Vec::new()))]
 fn stationary<'py>(
     py: Python<'py>,
     preset: Option<&str>,
     toml: Option<&str>,
     overrides: Vec<(String, String)>,
+    direct: Vec<String>,
 ) -> PyResult<Bound<'py, PyDict>> {
+    refuse_direct(
+        &direct,
+        "stationary_rms",
+        hvrs_integrator::lyapunov::stationary_ignores,
+        hvrs_integrator::lyapunov::STATIONARY_IGNORES,
+    )?;
     let (_, cfg) = config(preset, toml, overrides)?;
     let s = py
         .detach(|| stationary_rms(&cfg))
@@ -263,18 +290,12 @@ fn freq_response<'py>(
     l_s: f64,
     direct: Vec<String>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    // A parameter given to this call that a response does not use is refused, not ignored.
-    for key in &direct {
-        let p = hvrs_model::RawConfig::resolve_key(key).map_err(|e| errors::model(&e))?;
-        let section = p.def().section;
-        if !freq::uses_section(section) {
-            return Err(errors::argument(format!(
-                "{key}: freq_response does not use [{}] parameters ({}); leave it out",
-                section.name(),
-                freq::USES_NO_RUN
-            )));
-        }
-    }
+    refuse_direct(
+        &direct,
+        "freq_response",
+        |p| !freq::uses_section(p.def().section),
+        freq::USES_NO_RUN,
+    )?;
     freq::check_grid(&freqs).map_err(|m| errors::argument(format!("freqs: {m}")))?;
     if !(l_s > 0.0 && l_s.is_finite()) {
         return Err(errors::argument(format!(

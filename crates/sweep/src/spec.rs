@@ -246,6 +246,9 @@ impl Sweep {
             }
             axes.push(axis);
         }
+        if raw.analysis.unwrap_or_default() == Analysis::Stationary {
+            check_stationary_inputs(&raw, &axes, &baseline)?;
+        }
         let combine = raw.combine.unwrap_or_default();
         let count = match combine {
             Combine::Grid => {
@@ -687,6 +690,48 @@ impl Form {
 /// sorted in place (at most what a 4 MB file lists), a range is scanned, random draws are not
 /// looked at. Rows of their own road each (`road_per_config`) are replicates, not repeats,
 /// and are not checked.
+/// Refuses what a stationary-only sweep would ignore: an axis over a parameter the exact
+/// stationary RMS does not depend on (its rows would repeat), one road per configuration, or
+/// an RK4 baseline (the stationary RMS is the exact step's).
+fn check_stationary_inputs(
+    raw: &RawSweep,
+    axes: &[Axis],
+    baseline: &RawConfig,
+) -> Result<(), SweepError> {
+    use hvrs_integrator::lyapunov::{stationary_ignores, STATIONARY_IGNORES};
+    if let Some((i, a)) = axes
+        .iter()
+        .enumerate()
+        .find(|(_, a)| stationary_ignores(a.param))
+    {
+        return Err(SweepError::spec(
+            format!("axis[{i}].param"),
+            format!(
+                "{} does not enter a stationary sweep ({STATIONARY_IGNORES}): its {} values would give the same row; sweep it with analysis = \"time\" or \"both\"",
+                a.param.def().dotted(),
+                a.values.len()
+            ),
+        ));
+    }
+    if raw.road_per_config == Some(true) {
+        return Err(SweepError::spec(
+            "road_per_config",
+            format!(
+                "= true does not enter a stationary sweep ({STATIONARY_IGNORES}); leave it out"
+            ),
+        ));
+    }
+    let cfg =
+        Config::from_raw(baseline).map_err(|e| SweepError::spec("baseline", e.to_string()))?;
+    if cfg.sim.method == hvrs_model::config::Method::Rk4 {
+        return Err(SweepError::spec(
+            "baseline.sim.method",
+            format!("= \"rk4\" does not enter a stationary sweep ({STATIONARY_IGNORES}); leave it out or use analysis = \"both\""),
+        ));
+    }
+    Ok(())
+}
+
 fn check_distinct(axes: &[Axis], forms: &[Form], combine: Combine) -> Result<(), SweepError> {
     match combine {
         Combine::Grid => {

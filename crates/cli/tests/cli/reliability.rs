@@ -124,6 +124,8 @@ fn fixtures(d: &Path) {
     std::fs::create_dir_all(d.join("sw")).expect("dir");
     w("sw/a.csv", b"# hvrs-sweep v1 spec=00000000000000cc configs=1\nindex,k_h,status,rms_body_acc,rms_rel_dynamic_load\n0,2e4,ok,1.5,0.3\n");
     w("sw/a.pareto.csv", b"# hvrs-sweep v1 spec=00000000000000dd configs=1\nindex,k_h,status,rms_body_acc,rms_rel_dynamic_load\n0,3e4,ok,1.2,0.3\n");
+    w("stat_seed.toml", b"analysis = \"stationary\"\n[baseline]\npreset = \"paper-bench\"\n[baseline.hvrs]\nl_h = inf\n[[axis]]\nparam = \"seed\"\nvalues = [1, 2]\n");
+    w("stat_rk4.toml", b"analysis = \"stationary\"\n[baseline]\npreset = \"paper-bench\"\n[baseline.hvrs]\nl_h = inf\n[baseline.sim]\nmethod = \"rk4\"\n[[axis]]\nparam = \"k_h\"\nvalues = [2e4, 3e4]\n");
     std::fs::create_dir_all(d.join("ro")).expect("ro");
 }
 
@@ -483,6 +485,14 @@ const TABLE: &[(&str, &str)] = &[
         "freq --sweep {D}/ok.toml --set k_h=1 --out {D}/f.csv",
         "--set with --sweep: the sweep spec gives every configuration",
     ),
+    (
+        "sweep {D}/stat_seed.toml --out {D}/s.csv",
+        "axis[0].param: road.seed does not enter a stationary sweep",
+    ),
+    (
+        "sweep {D}/stat_rk4.toml --out {D}/s.csv",
+        "baseline.sim.method = \"rk4\" does not enter a stationary sweep",
+    ),
     ("dyno --backlash 1", "--backlash = 1"),
     (
         "dyno --backlash 0.001 --set m_r=1e-6",
@@ -571,8 +581,12 @@ const PY_TABLE: &[(&str, &str)] = &[
     ),
     ("hvrs.freq_response(freqs=[0.0])", "every frequency"),
     (
+        "hvrs.stationary_rms('paper-bench', l_h=float('inf'), method='rk4')",
+        "method: stationary_rms does not use sim.method",
+    ),
+    (
         "hvrs.freq_response('paper-bench', [1.0], t_end=3.0)",
-        "t_end: freq_response does not use [sim] parameters",
+        "t_end: freq_response does not use sim.t_end",
     ),
     ("hvrs.freq_response(freqs=['a'])", "freqs: expected an iterable of frequencies in Hz"),
     ("hvrs.freq_response(freqs=[[1.0, 2.0]])", "freqs: expected a 1-D list"),

@@ -233,7 +233,8 @@ def stationary_rms(config: ConfigLike = None, **params: Any) -> Dict[str, float]
 
     >>> hvrs.stationary_rms("paper-bench")["rms_body_acc"]          # m/s²
     """
-    return _core.stationary(*_args(_config(config, params)))
+    direct = [k.replace("__", ".") for k in params]
+    return _core.stationary(*_args(_config(config, params)), direct=direct)
 
 
 def freq_response(

@@ -53,7 +53,12 @@ def simulate(
     record: bool = True,
     decimate: Optional[int] = None,
 ) -> Dict[str, Any]: ...
-def stationary(preset: Optional[str] = None, toml: Optional[str] = None, overrides: List[Tuple[str, str]] = ...) -> Dict[str, float]: ...
+def stationary(
+    preset: Optional[str] = None,
+    toml: Optional[str] = None,
+    overrides: List[Tuple[str, str]] = ...,
+    direct: List[str] = ...,
+) -> Dict[str, float]: ...
 def freq_response(
     freqs: List[float],
     preset: Optional[str] = None,
@@ -61,6 +66,7 @@ def freq_response(
     overrides: List[Tuple[str, str]] = ...,
     stroke_limited: bool = False,
     l_s: float = 0.1,
+    direct: List[str] = ...,
 ) -> Dict[str, npt.NDArray[np.float64]]: ...
 def road_heights(
     preset: Optional[str] = None, toml: Optional[str] = None, overrides: List[Tuple[str, str]] = ...
