@@ -242,6 +242,8 @@ pub enum Must {
     Finite,
     /// A finite number ≥ 0.
     NonNegative,
+    /// A finite number > 0.
+    Positive,
     /// A whole number ≥ 0.
     Whole,
     /// Finite and above the row before (`positive`: and > 0, for a log axis).
@@ -263,6 +265,7 @@ impl Columns {
                 && match must {
                     Must::Finite => true,
                     Must::NonNegative => v >= 0.0,
+                    Must::Positive => v > 0.0,
                     Must::Whole => v >= 0.0 && v.fract() == 0.0,
                     Must::Rise { positive } => {
                         (!positive || v > 0.0) && out.last().is_none_or(|&b: &f64| v > b)
@@ -272,6 +275,7 @@ impl Columns {
                 let what = match must {
                     Must::Finite => "a finite number".to_string(),
                     Must::NonNegative => "a finite number ≥ 0".to_string(),
+                    Must::Positive => "a finite number > 0".to_string(),
                     Must::Whole => "a whole number ≥ 0".to_string(),
                     Must::Rise { positive } => format!(
                         "a finite number{} above the row before ({})",
@@ -428,18 +432,10 @@ fn plot_freq(file: &Path, index: Option<&str>, channel: &str, out: &Path) -> Res
             t.checked("index", Must::Whole)?,
             t.checked(channel, Must::NonNegative)?,
         );
-        let f = t.checked("freq_hz", Must::NonNegative)?;
-        // Each configuration's rows in a block, its frequencies rising from above zero.
-        for k in 0..f.len() {
-            if f[k] <= 0.0 {
-                return Err(CliError::input(format!(
-                    "{}: row {} of column 'freq_hz' is {}, expected a frequency > 0 Hz",
-                    file.display(),
-                    k + 1,
-                    f[k]
-                )));
-            }
-            if k > 0 && (idx[k] == idx[k - 1] && f[k] <= f[k - 1] || idx[k] < idx[k - 1]) {
+        let f = t.checked("freq_hz", Must::Positive)?;
+        // Each configuration's rows in a block, its frequencies rising.
+        for k in 1..f.len() {
+            if idx[k] == idx[k - 1] && f[k] <= f[k - 1] || idx[k] < idx[k - 1] {
                 return Err(CliError::input(format!(
                     "{}: row {} (index {}, freq_hz {}) does not follow row {} (index {}, freq_hz {}): a sweep's responses come configuration by configuration, each at rising frequencies",
                     file.display(),

@@ -213,7 +213,8 @@ impl Sweep {
         .unwrap_or_default();
         let hash = fnv1a(format!("hvrs-sweep-v1\n{canonical}").as_bytes());
         let baseline = presets::resolve(&raw.baseline)?.into_owned();
-        Config::from_raw(&baseline).map_err(|e| SweepError::spec("baseline", e.to_string()))?;
+        let base_cfg =
+            Config::from_raw(&baseline).map_err(|e| SweepError::spec("baseline", e.to_string()))?;
         let reference = match &raw.reference {
             Some(r) => {
                 let mut r = r.clone();
@@ -247,7 +248,7 @@ impl Sweep {
             axes.push(axis);
         }
         if raw.analysis.unwrap_or_default() == Analysis::Stationary {
-            check_stationary_inputs(&raw, &axes, &baseline)?;
+            check_stationary_inputs(&raw, &axes, &base_cfg)?;
         }
         let combine = raw.combine.unwrap_or_default();
         let count = match combine {
@@ -696,7 +697,7 @@ impl Form {
 fn check_stationary_inputs(
     raw: &RawSweep,
     axes: &[Axis],
-    baseline: &RawConfig,
+    baseline: &Config,
 ) -> Result<(), SweepError> {
     use hvrs_integrator::lyapunov::{stationary_ignores, STATIONARY_IGNORES};
     if let Some((i, a)) = axes
@@ -721,9 +722,7 @@ fn check_stationary_inputs(
             ),
         ));
     }
-    let cfg =
-        Config::from_raw(baseline).map_err(|e| SweepError::spec("baseline", e.to_string()))?;
-    if cfg.sim.method == hvrs_model::config::Method::Rk4 {
+    if baseline.sim.method == hvrs_model::config::Method::Rk4 {
         return Err(SweepError::spec(
             "baseline.sim.method",
             format!("= \"rk4\" does not enter a stationary sweep ({STATIONARY_IGNORES}); leave it out or use analysis = \"both\""),
