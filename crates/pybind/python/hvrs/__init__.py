@@ -94,7 +94,7 @@ class Config:
 
     def with_(self, **params: Any) -> "Config":
         """A copy with more overrides, e.g. ``cfg.with_(k_h=40000)``."""
-        extra = tuple((k.replace("__", "."), _text(v)) for k, v in params.items())
+        extra = tuple((_key(k), _text(v)) for k, v in params.items())
         return Config(self.preset, self.toml, self.overrides + extra)
 
     def describe(self) -> str:
@@ -104,6 +104,11 @@ class Config:
     def to_toml(self) -> str:
         """The complete configuration as TOML (a file `hvrs simulate` accepts)."""
         return _core.describe(self.preset, self.toml, list(self.overrides))[1]
+
+
+def _key(name: str) -> str:
+    """A keyword parameter's name as the engine reads it (``road__class`` is ``road.class``)."""
+    return name.replace("__", ".")
 
 
 ConfigLike = Union[None, str, "os.PathLike[str]", Mapping[str, Any], Config]
@@ -233,7 +238,7 @@ def stationary_rms(config: ConfigLike = None, **params: Any) -> Dict[str, float]
 
     >>> hvrs.stationary_rms("paper-bench")["rms_body_acc"]          # m/s²
     """
-    direct = [k.replace("__", ".") for k in params]
+    direct = [_key(k) for k in params]
     return _core.stationary(*_args(_config(config, params)), direct=direct)
 
 
@@ -261,7 +266,7 @@ def freq_response(
     if isinstance(l_s, (bool, np.bool_)) or not isinstance(l_s, (int, float, np.integer, np.floating)):
         raise ArgumentError(f"l_s: expected a stroke in m, got {type(l_s).__name__} {l_s!r}")
     stroke = _flag("stroke_limited", stroke_limited)
-    direct = [k.replace("__", ".") for k in params]
+    direct = [_key(k) for k in params]
     return _core.freq_response(
         list(map(float, f)), *_args(_config(config, params)), stroke_limited=stroke, l_s=float(l_s), direct=direct
     )
