@@ -3,6 +3,7 @@
 import io
 import json
 import math
+import re
 import signal
 import subprocess
 import sys
@@ -313,3 +314,24 @@ def test_a_path_with_an_equals_sign_is_a_path_and_a_config_file_is_read(tmp_path
     want = hvrs.simulate("paper-bench", k_h=40000, t_end=0.5).metrics
     assert hvrs.simulate("k=3/car.toml").metrics == want
     assert hvrs.simulate(folder / "car.toml").metrics == want
+
+
+def test_a_value_the_run_does_not_read_is_refused_and_a_written_out_configuration_loads():
+    # Given over a preset, a value of a part the configuration has not is refused by name.
+    for kw, want in [
+        (dict(road__height=0.1), "road.height = 0.1 is not used: the iso-filtered road does not read it"),
+        (dict(c_sky=1000.0), "control.c_sky = 1000 is not used: the passive law"),
+        (dict(end_stop="compliant", l_h=float("inf")), "hvrs.end_stop = compliant is not used"),
+    ]:
+        with pytest.raises(ValueError, match=re.escape(want)):
+            hvrs.simulate(t_end=1, **kw)
+    # Heights given as the road are the road: a road parameter beside them is not read.
+    t, z = hvrs.road_profile("paper-bench", t_end=1)
+    with pytest.raises(ValueError, match=re.escape("road.class = E is not used: the heights given as road are the road")):
+        hvrs.simulate(t_end=1, road=z, road__class="E")
+    # A whole configuration written out holds what its settings do not read (c_sky, k_stop,
+    # a harmonic road's band…): it loads as it is, and runs as the preset does.
+    whole = hvrs.Config("paper-bench").to_toml()
+    assert "c_sky" in whole and "k_stop" in whole
+    a = hvrs.simulate(whole, t_end=1).metrics["rms_body_acc"]
+    assert a == hvrs.simulate("paper-bench", t_end=1).metrics["rms_body_acc"]

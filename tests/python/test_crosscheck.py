@@ -12,9 +12,16 @@ import hvrs
 from model import matrices, state_space
 
 
+def free_stroke(hvrs_layout):
+    """No HVRS stroke limit (the linear system scipy integrates); the traditional layout has no
+    HVRS, and hvrs refuses an l_h it would not read."""
+    return {"l_h": float("inf")} if hvrs_layout else {}
+
+
 @pytest.mark.parametrize("hvrs_layout", [False, True])
 def test_stationary_rms_against_scipy_lyapunov(hvrs_layout):
     preset = "paper-bench" if hvrs_layout else "paper-bench-traditional"
+    free = free_stroke(hvrs_layout)
     A, B, info = state_space(hvrs_layout)
     n = info["n"]
     dt = 0.001
@@ -29,7 +36,7 @@ def test_stationary_rms_against_scipy_lyapunov(hvrs_layout):
     sd = np.zeros(A.shape[0])
     sd[0], sd[n - 1] = 1.0, -1.0
     acc_row, acc_w = A[n], B[n]
-    got = hvrs.stationary_rms(preset, l_h=float("inf"))
+    got = hvrs.stationary_rms(preset, **free)
     assert got["rms_suspension_deflection"] == pytest.approx(math.sqrt(sd @ P @ sd), rel=1e-9)
     assert got["rms_body_acc"] == pytest.approx(math.sqrt(acc_row @ P @ acc_row + acc_w**2 * var_w), rel=1e-9)
     # The continuous Lyapunov equation is the dt → 0 limit for the deflection (no feedthrough).
@@ -59,9 +66,10 @@ def test_frequency_response_against_a_direct_complex_solve(hvrs_layout):
 @pytest.mark.parametrize("hvrs_layout", [False, True])
 def test_twenty_second_run_against_solve_ivp(hvrs_layout):
     preset = "paper-bench" if hvrs_layout else "paper-bench-traditional"
-    kw = dict(l_h=float("inf"), road={"kind": "sine", "amplitude": 0.01, "frequency": 2.0}, t_end=20)
+    free = free_stroke(hvrs_layout)
+    kw = dict(**free, road={"kind": "sine", "amplitude": 0.01, "frequency": 2.0}, t_end=20)
     run = hvrs.simulate(preset, **kw)
-    t, z = hvrs.road_profile(preset, l_h=float("inf"), road__kind="sine", road__amplitude=0.01, road__frequency=2.0, t_end=20)
+    t, z = hvrs.road_profile(preset, **free, road__kind="sine", road__amplitude=0.01, road__frequency=2.0, t_end=20)
     dt = t[1] - t[0]
     slope = np.diff(z) / dt  # the held road velocity of each step
     A, B, info = state_space(hvrs_layout, n00=0.0)
@@ -134,6 +142,7 @@ def test_stationary_a_w_against_a_frequency_integration(hvrs_layout):
     # from the independent state space; the engine's held-noise value at dt = 1e-4 s is within
     # its first-order distance of the continuous one (a_w has no feedthrough).
     preset = "paper-bench" if hvrs_layout else "paper-bench-traditional"
+    free = free_stroke(hvrs_layout)
     A, B, info = state_space(hvrs_layout)
     n = info["n"]
     acc_row, acc_w = A[n], B[n]
@@ -149,10 +158,10 @@ def test_stationary_a_w_against_a_frequency_integration(hvrs_layout):
 
     var, err = scipy.integrate.quad(integrand, math.log(1e-4), math.log(1e4), limit=400)
     assert err < 1e-8 * var
-    got = hvrs.stationary_rms(preset, l_h=float("inf"), dt=1e-4)["rms_body_acc_wk"]
+    got = hvrs.stationary_rms(preset, **free, dt=1e-4)["rms_body_acc_wk"]
     assert got == pytest.approx(math.sqrt(var), rel=2e-3)
     # And the weighting matters: a_w is not σ z̈_s.
-    assert got < 0.99 * hvrs.stationary_rms(preset, l_h=float("inf"), dt=1e-4)["rms_body_acc"]
+    assert got < 0.99 * hvrs.stationary_rms(preset, **free, dt=1e-4)["rms_body_acc"]
 
 
 @pytest.mark.parametrize("hvrs_layout", [False, True])
@@ -161,8 +170,9 @@ def test_bump_response_against_solve_ivp(hvrs_layout):
     independent integration of the same road with scipy; peaks and the settling time from the
     integrated signal."""
     preset = "paper-bench" if hvrs_layout else "paper-bench-traditional"
+    free = free_stroke(hvrs_layout)
     road = dict(road__kind="bump", road__height=0.04, road__length=0.5, road__start=5.0)
-    kw = dict(l_h=float("inf"), t_end=4, **road)
+    kw = dict(**free, t_end=4, **road)
     run = hvrs.simulate(preset, **kw)
     t, z = hvrs.road_profile(preset, **kw)
     v = 60 / 3.6

@@ -133,14 +133,25 @@ fn semi_active_note(cfg: &Config) -> String {
     }
 }
 
-/// What the rig uses of a configuration: the absorber and the HVRS node, nothing else.
-fn check_used(cfg: &ConfigArgs) -> Result<(), CliError> {
+/// What the rig uses of a configuration: the absorber and the HVRS node's mass, spring and
+/// damper, nothing else; with the load resistor disconnected, not the absorber's damping.
+fn check_used(cfg: &ConfigArgs, open_circuit: bool) -> Result<(), CliError> {
     use hvrs_model::params::Section;
+    use hvrs_model::Param as P;
     cfg.refuse_unused(
         "dyno",
         "the rig drives the absorber (and the HVRS node) directly, with its own fixed-step RK4 over settled cycles",
         |s| matches!(s, Section::Absorber | Section::Hvrs),
-    )
+    )?;
+    cfg.refuse_set("dyno", |p| match p {
+        P::LH | P::EndStop | P::KStop | P::CStop | P::InertanceSplit => {
+            Some("the rig drives the HVRS node through m_h, k_h and c_h alone: no stroke limit, end stops or inertance split")
+        }
+        P::DU | P::RD | P::CS | P::RR | P::KE | P::KT | P::RM if open_circuit => {
+            Some("--open-circuit disconnects the load resistor: c_s = 0")
+        }
+        _ => None,
+    })
 }
 
 /// Largest rig displacement amplitude, m, and frequency, Hz.
@@ -174,8 +185,8 @@ pub fn run(args: &DynoArgs) -> Result<(), CliError> {
             hvrs_model::fmt::num(args.amplitude)
         )));
     }
-    check_used(&args.cfg)?;
-    let (_, cfg) = args.cfg.config()?;
+    check_used(&args.cfg, args.open_circuit)?;
+    let cfg = args.cfg.config()?;
     let reads = args.cfg.reads(&cfg);
     if let Some(out) = &args.out {
         check_output(out, &reads, &["csv"])?;

@@ -145,7 +145,7 @@ pub fn run(args: &FreqArgs) -> Result<(), CliError> {
         return run_sweep(args, spec, &f);
     }
     args.cfg.refuse_unused("freq", USES_NO_RUN, uses_section)?;
-    let (_, cfg) = args.cfg.config()?;
+    let cfg = args.cfg.config()?;
     if let Some(out) = &args.out {
         check_output(out, &args.cfg.reads(&cfg), &["csv"])?;
     }

@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use hvrs_model::{presets, Config, RawConfig};
+use hvrs_model::{presets, Config};
 
 use crate::CliError;
 
@@ -78,8 +78,29 @@ impl ConfigArgs {
         Ok(())
     }
 
-    /// The raw configuration these arguments describe (not yet validated).
-    pub fn raw(&self) -> Result<RawConfig, CliError> {
+    /// Refuses `--set` of a parameter `command` does not read within the sections it uses:
+    /// `ignores(p)` says why it does not, or None.
+    pub fn refuse_set(
+        &self,
+        command: &str,
+        ignores: impl Fn(hvrs_model::Param) -> Option<&'static str>,
+    ) -> Result<(), CliError> {
+        for s in &self.sets {
+            let key = s.split_once('=').map_or(s.as_str(), |(k, _)| k);
+            let p = hvrs_model::RawConfig::resolve_key(key)?;
+            if let Some(why) = ignores(p) {
+                return Err(CliError::input(format!(
+                    "--set {}: {command} does not use it ({why}); leave it out",
+                    p.def().dotted()
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    /// The configuration these arguments describe, with what they give on top of a preset
+    /// (not yet validated).
+    pub fn composed(&self) -> Result<presets::Composed, CliError> {
         let text = self.config.as_deref().map(read_toml_file).transpose()?;
         let mut overrides = Vec::new();
         for s in &self.sets {
@@ -98,7 +119,7 @@ impl ConfigArgs {
                 overrides.push((key.to_string(), v.clone()));
             }
         }
-        presets::compose(self.preset.as_deref(), text.as_deref(), &overrides).map_err(|e| {
+        presets::compose_given(self.preset.as_deref(), text.as_deref(), &overrides).map_err(|e| {
             let in_file = matches!(e, hvrs_model::ModelError::Toml { .. });
             match &self.config {
                 Some(file) if in_file => CliError::from(e).context(file),
@@ -116,10 +137,35 @@ impl ConfigArgs {
         r
     }
 
-    /// The validated configuration.
-    pub fn config(&self) -> Result<(RawConfig, Config), CliError> {
-        let raw = self.raw()?;
-        let cfg = Config::from_raw(&raw)?;
-        Ok((raw, cfg))
+    /// The validated configuration; a `--set`, flag or file field over a preset that it does
+    /// not read is refused ([`hvrs_model::uses`]).
+    pub fn config(&self) -> Result<Config, CliError> {
+        self.composed()?
+            .config()
+            .map_err(|e| match (&e, &self.config) {
+                // A field of the file, not of an override: name the file.
+                (hvrs_model::ModelError::Unused { field, .. }, Some(file))
+                    if !self.overrides_param(field) =>
+                {
+                    CliError::from(e).context(file)
+                }
+                _ => e.into(),
+            })
+    }
+
+    /// True when `--set` or a dedicated flag gives the parameter of dotted name `field`.
+    fn overrides_param(&self, field: &str) -> bool {
+        let p = hvrs_model::Param::lookup(field);
+        let flags = [
+            ("dt", self.dt.is_some()),
+            ("t_end", self.t_end.is_some()),
+            ("seed", self.seed.is_some()),
+            ("method", self.method.is_some()),
+        ];
+        self.sets
+            .iter()
+            .map(|s| s.split_once('=').map_or(s.as_str(), |(k, _)| k))
+            .chain(flags.iter().filter(|f| f.1).map(|f| f.0))
+            .any(|k| hvrs_model::Param::lookup(k.trim()) == p)
     }
 }

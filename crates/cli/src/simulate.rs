@@ -48,7 +48,7 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
             "--decimate = 0 is out of range: must be ≥ 1",
         ));
     }
-    let (_, cfg) = cfg_args.config()?;
+    let cfg = cfg_args.config()?;
     if let Some(p) = &args.out {
         check_output(p, &cfg_args.reads(&cfg), &["csv", "mcap"])?;
         timeseries::check_size(p, cfg.sim.steps, args.decimate)?;

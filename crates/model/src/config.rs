@@ -632,11 +632,15 @@ impl Config {
             Method::Exact => "exact",
             Method::Rk4 => "RK4",
         };
+        // The traditional layout has no HVRS: no stroke limit to state.
+        let stroke = match cfg.kind {
+            Kind::Hvrs => format!(", L_h = {} m", crate::fmt::num(cfg.hvrs.l_h)),
+            Kind::Traditional => String::new(),
+        };
         format!(
-            "{layout} layout, c_s = {:.1} N·s/m, m_r = {:.2} kg, L_h = {} m, {method} method, dt = {} s, {} steps; road: {road}",
+            "{layout} layout, c_s = {:.1} N·s/m, m_r = {:.2} kg{stroke}, {method} method, dt = {} s, {} steps; road: {road}",
             cfg.absorber.c_s(),
             cfg.absorber.m_r,
-            crate::fmt::num(cfg.hvrs.l_h),
             crate::fmt::num(cfg.sim.dt),
             cfg.sim.steps
         )

@@ -42,6 +42,16 @@ pub enum ModelError {
         /// What is wrong.
         message: String,
     },
+    /// A value given for a part the configuration does not have (see [`crate::uses`]).
+    #[error("{field} = {value} is not used: {why}; leave it out")]
+    Unused {
+        /// Dotted field name.
+        field: String,
+        /// The value given.
+        value: String,
+        /// Why the configuration does not read it, and what would.
+        why: String,
+    },
     /// The TOML text could not be read (syntax, type or unknown key): one line with the
     /// parser's message, line and column; [`ModelError::excerpt`] shows the place.
     #[error("{message}")]
@@ -130,7 +140,8 @@ impl ModelError {
             ModelError::OutOfRange { field, .. }
             | ModelError::Value { field, .. }
             | ModelError::Missing { field, .. }
-            | ModelError::Conflict { field, .. } => Some(field),
+            | ModelError::Conflict { field, .. }
+            | ModelError::Unused { field, .. } => Some(field),
             ModelError::UnknownParameter { key, .. } => Some(key),
             _ => None,
         }

@@ -17,6 +17,7 @@ pub mod presets;
 pub mod raw;
 pub mod road;
 pub mod stiffness;
+pub mod uses;
 pub mod words;
 
 pub use config::{Config, Kind, Method};

@@ -5,8 +5,9 @@
 use std::borrow::Cow;
 
 use crate::error::ModelError;
-use crate::params::{Bench, TABLE};
+use crate::params::{Bench, Param, TABLE};
 use crate::raw::{RawConfig, Value};
+use crate::Config;
 
 /// A built-in parameter set.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -114,11 +115,46 @@ pub fn compose(
     toml_text: Option<&str>,
     overrides: &[(String, String)],
 ) -> Result<RawConfig, ModelError> {
+    Ok(compose_given(preset_name, toml_text, overrides)?.raw)
+}
+
+/// A configuration as [`compose`] builds it, with the parameters the user gave on top of a
+/// preset: every override, and a file's fields when the file lies over a preset (a file that
+/// names none is a whole configuration, such as a written-out one, and may hold what its
+/// settings do not read).
+#[derive(Debug, Clone)]
+pub struct Composed {
+    /// The resolved configuration.
+    pub raw: RawConfig,
+    /// What the user gave on top of a preset, in the order given.
+    pub given: Vec<Param>,
+}
+
+impl Composed {
+    /// The validated configuration; a given parameter it does not read is refused
+    /// ([`crate::uses`]): it would have changed nothing without a word.
+    pub fn config(&self) -> Result<Config, ModelError> {
+        let cfg = Config::from_raw(&self.raw)?;
+        crate::uses::refuse_ignored(&self.raw, &cfg, self.given.iter().copied())?;
+        Ok(cfg)
+    }
+}
+
+/// [`compose`], keeping what the user gave ([`Composed::given`]).
+pub fn compose_given(
+    preset_name: Option<&str>,
+    toml_text: Option<&str>,
+    overrides: &[(String, String)],
+) -> Result<Composed, ModelError> {
+    let mut given = Vec::new();
     let mut raw = match toml_text {
         Some(text) => {
             let mut r = RawConfig::from_toml(text)?;
             if let Some(p) = preset_name {
                 r.preset = Some(p.to_string());
+            }
+            if r.preset.is_some() {
+                given.extend(Param::all().filter(|p| r.get(*p).is_some()));
             }
             resolve(&r)?.into_owned()
         }
@@ -126,14 +162,14 @@ pub fn compose(
     };
     for (k, v) in overrides {
         raw.set_str(k.trim(), v.trim())?;
+        given.push(RawConfig::resolve_key(k)?);
     }
-    Ok(raw)
+    Ok(Composed { raw, given })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::params::Param;
 
     #[test]
     fn paper_ratios_are_the_ratios_of_tables_2_and_3() {

@@ -74,7 +74,8 @@ fn evaluate<'py>(
         )));
     }
     let analysis = analysis(analysis_name)?;
-    let base = model_presets::compose(preset, toml, &overrides).map_err(|e| errors::model(&e))?;
+    let base =
+        model_presets::compose_given(preset, toml, &overrides).map_err(|e| errors::model(&e))?;
     let reference = match &reference {
         Some((p, t, o)) => Some(
             model_presets::compose(p.as_deref(), t.as_deref(), o).map_err(|e| errors::model(&e))?,
@@ -85,7 +86,10 @@ fn evaluate<'py>(
     for (name, col) in names.iter().zip(&columns) {
         cols.push((name.clone(), values(name, col)?));
     }
-    let s = Sweep::points("points", &base, reference.as_ref(), cols, analysis)
+    let s = Sweep::points("points", &base.raw, reference.as_ref(), cols, analysis)
+        .map_err(|e| errors::sweep(&e))?;
+    // A column or keyword no point reads would change nothing without a word.
+    s.check_read(&base.given, |i| format!("points[{i}]"))
         .map_err(|e| errors::sweep(&e))?;
     let pool = pool(threads)?;
     let prepared = py

@@ -9,6 +9,7 @@ use hvrs_integrator::{
     freq, EnergyAudit, Engine, Metrics, RecordError, Recorder, Sample, SERIES_COLUMNS,
 };
 use hvrs_model::config::Config;
+use hvrs_model::params::Section;
 use hvrs_model::road::{Prescribed, RoadSource};
 use hvrs_model::{presets as model_presets, RawConfig};
 use hvrs_sweep::columns::{cells, columns, layout, Cell};
@@ -67,9 +68,29 @@ fn config(
     toml: Option<&str>,
     overrides: Vec<(String, String)>,
 ) -> PyResult<(RawConfig, Config)> {
-    let raw = model_presets::compose(preset, toml, &overrides).map_err(|e| errors::model(&e))?;
-    let cfg = Config::from_raw(&raw).map_err(|e| errors::model(&e))?;
-    Ok((raw, cfg))
+    let c =
+        model_presets::compose_given(preset, toml, &overrides).map_err(|e| errors::model(&e))?;
+    let cfg = c.config().map_err(|e| errors::model(&e))?;
+    Ok((c.raw, cfg))
+}
+
+/// The configuration of a run whose road heights are given: those are the road, so a road
+/// parameter given with them would not be read.
+fn config_of_given_road(
+    preset: Option<&str>,
+    toml: Option<&str>,
+    overrides: Vec<(String, String)>,
+) -> PyResult<Config> {
+    let c =
+        model_presets::compose_given(preset, toml, &overrides).map_err(|e| errors::model(&e))?;
+    if let Some(p) = c.given.iter().find(|p| p.def().section == Section::Road) {
+        return Err(errors::model(&hvrs_model::ModelError::Unused {
+            field: p.def().dotted(),
+            value: c.raw.get(*p).map_or_else(String::new, ToString::to_string),
+            why: "the heights given as road are the road".into(),
+        }));
+    }
+    c.config().map_err(|e| errors::model(&e))
 }
 
 /// A run's metrics as a dict: the samples counted, then every time-domain metric.
@@ -145,7 +166,10 @@ fn simulate<'py>(
     decimate: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let decimate = decimate.map_or(Ok(1), |d| whole("decimate", &d, 1, u64::MAX as i128))?;
-    let (_, cfg) = config(preset, toml, overrides)?;
+    let cfg = match road {
+        Some(_) => config_of_given_road(preset, toml, overrides)?,
+        None => config(preset, toml, overrides)?.1,
+    };
     let steps = cfg.sim.steps;
     if record {
         hvrs_model::limits::check_buffer(

@@ -19,6 +19,7 @@ pub mod merge;
 pub mod objectives;
 pub mod optimize;
 pub mod pareto;
+pub mod reads;
 pub mod rows;
 pub mod sink;
 pub mod spec;

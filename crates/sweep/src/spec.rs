@@ -224,9 +224,9 @@ impl Sweep {
                         "the reference overrides the baseline; give fields, not a preset",
                     ));
                 }
+                crate::reads::check_reference(&r, &baseline)?;
                 r = r.over(&baseline);
                 r.preset = None;
-                Config::from_raw(&r).map_err(|e| SweepError::spec("reference", e.to_string()))?;
                 r
             }
             None => baseline.clone(),
@@ -308,6 +308,15 @@ impl Sweep {
             count,
             hash,
         };
+        // A baseline over a preset gives its fields; one that names none is a whole
+        // configuration (a written-out one may hold what its settings do not read).
+        let given: Vec<Param> = match raw.baseline.preset {
+            Some(_) => Param::all()
+                .filter(|p| raw.baseline.get(*p).is_some())
+                .collect(),
+            None => Vec::new(),
+        };
+        sweep.check_read(&given, |i| format!("axis[{i}].param"))?;
         sweep.check_measured()?;
         Ok(sweep)
     }
@@ -685,12 +694,6 @@ impl Form {
     }
 }
 
-/// Refuses a sweep whose configurations repeat (an axis value listed twice on a grid, a range
-/// finer than its numbers resolve, a zipped point listed twice): a repeated row only costs
-/// time, draws two cells at one place of a heatmap and ties the best. Listed values are
-/// sorted in place (at most what a 4 MB file lists), a range is scanned, random draws are not
-/// looked at. Rows of their own road each (`road_per_config`) are replicates, not repeats,
-/// and are not checked.
 /// Refuses what a stationary-only sweep would ignore: an axis over a parameter the exact
 /// stationary RMS does not depend on (its rows would repeat), one road per configuration, or
 /// an RK4 baseline (the stationary RMS is the exact step's).
@@ -731,6 +734,12 @@ fn check_stationary_inputs(
     Ok(())
 }
 
+/// Refuses a sweep whose configurations repeat (an axis value listed twice on a grid, a range
+/// finer than its numbers resolve, a zipped point listed twice): a repeated row only costs
+/// time, draws two cells at one place of a heatmap and ties the best. Listed values are
+/// sorted in place (at most what a 4 MB file lists), a range is scanned, random draws are not
+/// looked at. Rows of their own road each (`road_per_config`) are replicates, not repeats,
+/// and are not checked.
 fn check_distinct(axes: &[Axis], forms: &[Form], combine: Combine) -> Result<(), SweepError> {
     match combine {
         Combine::Grid => {

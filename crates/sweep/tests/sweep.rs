@@ -732,3 +732,68 @@ count = 5
     assert_eq!(s.best[0].2, best_aw);
     assert_eq!(s.best[0].0, "rms_body_acc_wk");
 }
+
+/// A sweep of `axes` (TOML) on the bench baseline plus `baseline` lines, 1 s runs.
+fn spec_of(baseline: &str, axes: &str) -> Result<Sweep, hvrs_sweep::SweepError> {
+    Sweep::from_toml(&format!(
+        "analysis = \"time\"\n[baseline]\npreset = \"paper-bench\"\nsim.t_end = 1.0\n{baseline}\n{axes}"
+    ))
+}
+
+#[test]
+fn a_value_some_configuration_reads_is_swept_and_one_none_reads_is_refused() {
+    // The bump's height and length are read by the bump rows of a road.kind axis.
+    let kinds = "[[axis]]\nparam = \"road.kind\"\nvalues = [\"iso-filtered\", \"bump\"]\n";
+    let s = spec_of("road.height = 0.05\nroad.length = 1.0", kinds).expect("read by bump rows");
+    let rows = collect(&s, 1, 1);
+    assert!(
+        rows.iter().all(|r| r.status.is_ok()),
+        "{:?}",
+        rows[1].status
+    );
+    let acc = |r: &Row| r.time.as_ref().map(|m| m.rms_body_acc.to_bits());
+    assert_ne!(acc(&rows[0]), acc(&rows[1]));
+    // A stop's stiffness under an end-stop axis; the law's coefficient under a law axis.
+    let stops = "[[axis]]\nparam = \"end_stop\"\nvalues = [\"rigid\", \"compliant\"]\n[[axis]]\nparam = \"k_stop\"\nvalues = [1e6, 2e6]\n";
+    spec_of("", stops).expect("compliant rows read k_stop");
+    let laws = "[[axis]]\nparam = \"law\"\nvalues = [\"passive\", \"skyhook\"]\n[[axis]]\nparam = \"c_sky\"\nvalues = [1e3, 2e3]\n";
+    spec_of("", laws).expect("skyhook rows read c_sky");
+    // Without the deciding axis, nothing reads them: refused, naming the field and why.
+    let refused = |baseline: &str, axes: &str, want: &str| {
+        let e = spec_of(baseline, axes).expect_err(want).to_string();
+        assert!(e.contains(want), "{e}");
+    };
+    let kh = "[[axis]]\nparam = \"k_h\"\nvalues = [2e4, 3e4]\n";
+    refused(
+        "road.height = 0.05",
+        kh,
+        "baseline.road.height = 0.05 is read by no configuration: the iso-filtered road",
+    );
+    refused(
+        "",
+        "[[axis]]\nparam = \"k_stop\"\nvalues = [1e6, 2e6]\n",
+        "axis[0].param: hvrs.k_stop is read by no configuration: the end stops are rigid",
+    );
+    // Zipped: the compliant end stop only where the stroke is unlimited reads nothing.
+    let zip = |axes: &str| {
+        Sweep::from_toml(&format!(
+            "combine = \"zip\"\n[baseline]\npreset = \"paper-bench\"\n{axes}"
+        ))
+    };
+    let e = zip("[[axis]]\nparam = \"l_h\"\nvalues = [\"inf\", 0.01]\n[[axis]]\nparam = \"end_stop\"\nvalues = [\"compliant\", \"rigid\"]\n[[axis]]\nparam = \"c_stop\"\nvalues = [100, 200]\n")
+    .expect_err("c_stop unread")
+    .to_string();
+    assert!(
+        e.contains("axis[2].param: hvrs.c_stop is read by no configuration"),
+        "{e}"
+    );
+    // A whole written-out baseline (no preset) may hold what it does not read.
+    let whole = hvrs_model::presets::preset("paper-bench")
+        .expect("bench")
+        .to_toml();
+    let mut raw: hvrs_sweep::spec::RawSweep =
+        toml::from_str(&format!("analysis = \"time\"\n[baseline]\n{kh}")).expect("spec");
+    raw.baseline = hvrs_model::RawConfig::from_toml(&whole).expect("whole");
+    raw.baseline.set_str("road.height", "0.05").expect("set");
+    Sweep::from_raw(raw).expect("a whole baseline is not checked for unread fields");
+}

@@ -485,10 +485,17 @@ fn a_variable_no_objective_depends_on_is_refused() {
         one_variable("stationary", "l_h", ("0.005", "0.02"), stat),
         "variable[0]: l_h changes no objective between 0.005 and 0.02: the stationary RMS is the free linear system's",
     );
-    // Time-domain objectives and a bump stop's stiffness without bump stops: refused too.
+    // A bump stop's stiffness without bump stops is read by no candidate at all.
     refused(
         "bump",
         one_variable("time", "k_bump", ("1e5", "1e6"), time),
+        "variable[0].param: vehicle.k_bump is read by no configuration: the car has no bump stops",
+    );
+    // Bump stops the wheel never reaches in 1 s: read, but the objectives tie.
+    refused(
+        "unreached",
+        one_variable("time", "k_bump", ("1e5", "1e6"), time)
+            .replace("[baseline.sim]", "[baseline.vehicle]\nbump_stops = true\nl_s = 0.5\n[baseline.sim]"),
         "k_bump changes no objective between 100000 and 1000000: the objectives have the same bits at both",
     );
     // k_h is in both: the problems run.

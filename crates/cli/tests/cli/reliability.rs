@@ -126,6 +126,20 @@ fn fixtures(d: &Path) {
     w("sw/a.pareto.csv", b"# hvrs-sweep v1 spec=00000000000000dd configs=1\nindex,k_h,status,rms_body_acc,rms_rel_dynamic_load\n0,3e4,ok,1.2,0.3\n");
     w("stat_seed.toml", b"analysis = \"stationary\"\n[baseline]\npreset = \"paper-bench\"\n[baseline.hvrs]\nl_h = inf\n[[axis]]\nparam = \"seed\"\nvalues = [1, 2]\n");
     w("stat_rk4.toml", b"analysis = \"stationary\"\n[baseline]\npreset = \"paper-bench\"\n[baseline.hvrs]\nl_h = inf\n[baseline.sim]\nmethod = \"rk4\"\n[[axis]]\nparam = \"k_h\"\nvalues = [2e4, 3e4]\n");
+    // Values no configuration reads (a rigid stop's stiffness, an axis under the passive law…).
+    w(
+        "kstop.toml",
+        b"preset = \"paper-bench\"\n[hvrs]\nk_stop = 1e6\n",
+    );
+    w(
+        "unread_axis.toml",
+        b"[baseline]\npreset = \"paper-bench\"\n[[axis]]\nparam = \"c_sky\"\nvalues = [1e3, 2e3]\n",
+    );
+    w("unread_base.toml", b"[baseline]\npreset = \"paper-bench\"\n[baseline.road]\nheight = 0.05\n[[axis]]\nparam = \"k_h\"\nvalues = [2e4, 3e4]\n");
+    w("unread_seed.toml", b"road_per_config = true\n[baseline]\npreset = \"paper-bench\"\n[baseline.road]\nkind = \"bump\"\nheight = 0.05\nlength = 1.0\n[[axis]]\nparam = \"k_h\"\nvalues = [2e4, 3e4]\n");
+    w("unread_ref.toml", b"[baseline]\npreset = \"paper-bench\"\n[reference]\ncontrol.c_ground = 500.0\n[[axis]]\nparam = \"k_h\"\nvalues = [2e4, 3e4]\n");
+    w("unread_zip.toml", b"combine = \"zip\"\n[baseline]\npreset = \"paper-bench\"\n[[axis]]\nparam = \"l_h\"\nvalues = [0.01, \"inf\"]\n[[axis]]\nparam = \"c_stop\"\nvalues = [100, 200]\n");
+    w("unread_opt.toml", b"population = 4\ngenerations = 0\n[baseline]\npreset = \"paper-bench\"\n[baseline.hvrs]\nl_h = inf\nend_stop = \"compliant\"\n[[variable]]\nparam = \"k_h\"\nmin = 1e4\nmax = 1e5\n[[objective]]\nmetric = \"rms_body_acc\"\n");
     std::fs::create_dir_all(d.join("ro")).expect("ro");
 }
 
@@ -512,6 +526,66 @@ const TABLE: &[(&str, &str)] = &[
         "--frequency = 0.000000001 is out of range: must be in [0.05, 1000] Hz",
     ),
     ("reproduce --out {D}", "is not an earlier hvrs report"),
+    (
+        "simulate --set road.height=0.1",
+        "road.height = 0.1 is not used: the iso-filtered road does not read it",
+    ),
+    (
+        "simulate --set road.kind=bump --set height=0.05 --set length=2 --seed 4",
+        "road.seed = 4 is not used: the bump road does not read it",
+    ),
+    (
+        "simulate {D}/kstop.toml",
+        "kstop.toml: hvrs.k_stop = 1000000 is not used: the end stops are rigid",
+    ),
+    (
+        "simulate --set kind=traditional --set c_h=300",
+        "hvrs.c_h = 300 is not used: the traditional layout has no HVRS",
+    ),
+    (
+        "simulate --set m_r=5 --set j_m=0.1",
+        "absorber.j_m = 0.1 is not used: absorber.m_r is given directly",
+    ),
+    (
+        "freq --set c_sky=1000",
+        "control.c_sky = 1000 is not used: the passive law commands no duty",
+    ),
+    (
+        "dyno --set k_stop=1e6",
+        "--set hvrs.k_stop: dyno does not use it (the rig drives the HVRS node through m_h, k_h and c_h alone",
+    ),
+    (
+        "dyno --open-circuit --set d_u=0.5",
+        "--set absorber.d_u: dyno does not use it (--open-circuit disconnects the load resistor",
+    ),
+    (
+        "simulate --set k_bump=1e6",
+        "vehicle.k_bump = 1000000 is not used: the car has no bump stops",
+    ),
+    (
+        "sweep {D}/unread_axis.toml --out {D}/s.csv",
+        "axis[0].param: control.c_sky is read by no configuration",
+    ),
+    (
+        "sweep {D}/unread_base.toml --out {D}/s.csv",
+        "baseline.road.height = 0.05 is read by no configuration",
+    ),
+    (
+        "sweep {D}/unread_seed.toml --out {D}/s.csv",
+        "road_per_config = true gives each configuration its own road.seed, which no configuration reads",
+    ),
+    (
+        "sweep {D}/unread_ref.toml --out {D}/s.csv",
+        "reference: control.c_ground = 500 is not used",
+    ),
+    (
+        "sweep {D}/unread_zip.toml --out {D}/s.csv",
+        "axis[1].param: hvrs.c_stop is read by no configuration",
+    ),
+    (
+        "optimize {D}/unread_opt.toml --out {D}/o.csv",
+        "baseline.hvrs.end_stop = compliant is read by no configuration: hvrs.l_h = inf",
+    ),
 ];
 
 /// Bad thread counts from the environment: (arguments, RAYON_NUM_THREADS, text of the message).
@@ -602,6 +676,12 @@ const PY_TABLE: &[(&str, &str)] = &[
         "control.law: 'skyhook' switches the damping",
     ),
     ("hvrs.stationary_rms(road__kind='sine', road__amplitude=0.01, road__frequency=1.0)", "needs the iso-filtered road"),
+    ("hvrs.simulate(road__height=0.1)", "road.height = 0.1 is not used: the iso-filtered road"),
+    ("hvrs.simulate(t_end=1, seed=3, road=__import__('numpy').zeros(1001))", "road.seed = 3 is not used: the heights given as road are the road"),
+    ("hvrs.freq_response('paper-bench', [1.0], k_stop=1e6)", "hvrs.k_stop = 1000000 is not used"),
+    ("hvrs.stationary_rms(law='passive', c_ground=1.0)", "control.c_ground = 1 is not used"),
+    ("hvrs.evaluate('paper-bench', {'c_sky': [1e3, 2e3]})", "points[0]: control.c_sky is read by no configuration"),
+    ("hvrs.evaluate({'preset': 'paper-bench', 'road.harmonics': 10}, {'k_h': [2e4]})", "baseline.road.harmonics = 10 is read by no configuration"),
 ];
 
 /// The error is one line, followed (for a TOML file) only by the excerpt that shows the

@@ -427,8 +427,63 @@ impl Problem {
             constraints,
             hash,
         };
+        if let Some(r) = &problem.reference {
+            let baseline = hvrs_model::presets::resolve(&problem.baseline)?;
+            crate::reads::check_reference(r, &baseline)?;
+        }
         problem.check_bounds()?;
+        problem.check_read()?;
         Ok(problem)
+    }
+
+    /// Refuses a variable or a baseline field over the preset that no candidate reads
+    /// ([`Sweep::check_read`]): the candidates are every combination of the deciding
+    /// variables' choices or bounds (`road.kind`, `control.law`, `hvrs.l_h`, …), the others at
+    /// their lower bound. Not checked when there are more than 4096 combinations.
+    fn check_read(&self) -> Result<(), SweepError> {
+        let mut rows: Vec<Vec<AxisValue>> = vec![Vec::new()];
+        for v in &self.variables {
+            let values = match &v.kind {
+                VarKind::Choice(c) if hvrs_model::uses::DECIDERS.contains(&v.param) => c.clone(),
+                _ if hvrs_model::uses::DECIDERS.contains(&v.param) => {
+                    vec![v.value(0.0), v.value(1.0)]
+                }
+                _ => vec![v.value(0.0)],
+            };
+            if rows.len().saturating_mul(values.len()) > 4096 {
+                return Ok(());
+            }
+            rows = rows
+                .iter()
+                .flat_map(|r| {
+                    values.iter().map(move |x| {
+                        let mut r = r.clone();
+                        r.push(x.clone());
+                        r
+                    })
+                })
+                .collect();
+        }
+        let columns = self
+            .variables
+            .iter()
+            .enumerate()
+            .map(|(k, v)| (v.name.clone(), rows.iter().map(|r| r[k].clone()).collect()))
+            .collect();
+        let pts = Sweep::points(
+            "reads",
+            &self.baseline,
+            self.reference.as_ref(),
+            columns,
+            Analysis::Time,
+        )?;
+        let given: Vec<Param> = match self.baseline.preset {
+            Some(_) => Param::all()
+                .filter(|p| self.baseline.get(*p).is_some())
+                .collect(),
+            None => Vec::new(),
+        };
+        pts.check_read(&given, |i| format!("variable[{i}].param"))
     }
 
     /// The configurations at every variable's bounds must be valid: a bound outside a
