@@ -186,7 +186,14 @@ pub fn run(args: &DynoArgs) -> Result<(), CliError> {
         )));
     }
     check_used(&args.cfg, args.open_circuit)?;
-    let cfg = args.cfg.config()?;
+    // The rig runs without and with the HVRS node, on the passive setting whatever the law.
+    let cfg = args.cfg.config_reading(|raw, cfg, p| {
+        use hvrs_model::Param as P;
+        match p {
+            P::DU | P::RD | P::CS | P::MH | P::KH | P::CH => None,
+            _ => hvrs_model::uses::ignored(raw, cfg, p),
+        }
+    })?;
     let reads = args.cfg.reads(&cfg);
     if let Some(out) = &args.out {
         check_output(out, &reads, &["csv"])?;

@@ -140,8 +140,17 @@ impl ConfigArgs {
     /// The validated configuration; a `--set`, flag or file field over a preset that it does
     /// not read is refused ([`hvrs_model::uses`]).
     pub fn config(&self) -> Result<Config, CliError> {
+        self.config_reading(hvrs_model::uses::ignored)
+    }
+
+    /// [`ConfigArgs::config`] for a command that reads a configuration its own way
+    /// ([`presets::Composed::config_reading`]).
+    pub fn config_reading(
+        &self,
+        ignored: impl Fn(&hvrs_model::RawConfig, &Config, hvrs_model::Param) -> Option<String>,
+    ) -> Result<Config, CliError> {
         self.composed()?
-            .config()
+            .config_reading(ignored)
             .map_err(|e| match (&e, &self.config) {
                 // A field of the file, not of an override: name the file.
                 (hvrs_model::ModelError::Unused { field, .. }, Some(file))

@@ -134,8 +134,18 @@ impl Composed {
     /// The validated configuration; a given parameter it does not read is refused
     /// ([`crate::uses`]): it would have changed nothing without a word.
     pub fn config(&self) -> Result<Config, ModelError> {
+        self.config_reading(crate::uses::ignored)
+    }
+
+    /// [`Composed::config`] for a command that reads a configuration its own way (the damper
+    /// rig reads the passive setting whatever the law): `ignored` says why a parameter is
+    /// not read, as [`crate::uses::ignored`] does for a run.
+    pub fn config_reading(
+        &self,
+        ignored: impl Fn(&RawConfig, &Config, Param) -> Option<String>,
+    ) -> Result<Config, ModelError> {
         let cfg = Config::from_raw(&self.raw)?;
-        crate::uses::refuse_ignored(&self.raw, &cfg, self.given.iter().copied())?;
+        crate::uses::refuse_where(&self.raw, &cfg, self.given.iter().copied(), ignored)?;
         Ok(cfg)
     }
 }

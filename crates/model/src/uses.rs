@@ -104,6 +104,10 @@ pub fn ignored(raw: &RawConfig, cfg: &Config, p: Param) -> Option<String> {
         P::CGround if control_law == ControlLaw::Skyhook => {
             Some("the skyhook law has no groundhook term (groundhook and hybrid have)".into())
         }
+        P::DU | P::RD | P::CS if control_law != ControlLaw::Passive => Some(format!(
+            "the {} law commands the duty itself, between control.duty_min and control.duty_max",
+            control_law.word()
+        )),
         P::HybridWeight if control_law != ControlLaw::Hybrid => Some(format!(
             "only the hybrid law weighs skyhook against groundhook (control.law = {})",
             control_law.word()
@@ -144,6 +148,17 @@ pub fn refuse_ignored(
     raw: &RawConfig,
     cfg: &Config,
     given: impl IntoIterator<Item = Param>,
+) -> Result<(), ModelError> {
+    refuse_where(raw, cfg, given, ignored)
+}
+
+/// [`refuse_ignored`] with another reader's `ignored` (a command that reads a configuration
+/// its own way).
+pub fn refuse_where(
+    raw: &RawConfig,
+    cfg: &Config,
+    given: impl IntoIterator<Item = Param>,
+    ignored: impl Fn(&RawConfig, &Config, Param) -> Option<String>,
 ) -> Result<(), ModelError> {
     for p in given {
         if let Some(why) = ignored(raw, cfg, p) {
@@ -215,6 +230,7 @@ mod tests {
         assert!(!on(&[("law", "groundhook")], Param::CSky));
         assert!(on(&[("law", "hybrid")], Param::HybridWeight));
         assert!(!on(&[("law", "skyhook")], Param::HybridWeight));
+        assert!(on(&[], Param::RD) && !on(&[("law", "skyhook")], Param::RD));
         assert!(!on(&[("m_r", "5")], Param::JM));
         assert!(on(&[], Param::JM));
         let bump = [("road.kind", "bump"), ("height", "0.05"), ("length", "1")];

@@ -165,4 +165,48 @@ fn dyno_reports_loops_and_the_hvrs_damps_the_backlash_oscillation() {
         "{text}"
     );
     assert!(!hvrs(&["dyno"]).stdout.windows(7).any(|w| w == b"passive"));
+    // That passive setting is the rig's to read (a run under the law would not read it), and
+    // so is the node of a traditional layout's file: the rig runs without and with it.
+    let file = d.join("traditional.toml");
+    std::fs::write(
+        &file,
+        "preset = \"paper-bench-traditional\"\n[hvrs]\nk_h = 40000.0\n",
+    )
+    .expect("file");
+    for args in [
+        vec![
+            "dyno",
+            "--preset",
+            "paper-bench-skyhook",
+            "--set",
+            "d_u=0.3",
+        ],
+        vec!["dyno", file.to_str().expect("p")],
+    ] {
+        let o = hvrs(&args);
+        assert!(
+            o.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    }
+    // What the rig has not, it refuses: the HVRS stroke limit, the damping with the load
+    // resistor disconnected.
+    for (args, want) in [
+        (
+            vec!["dyno", "--set", "l_h=0.005"],
+            "--set hvrs.l_h: dyno does not use it",
+        ),
+        (
+            vec!["dyno", "--open-circuit", "--set", "r_d=80"],
+            "--set absorber.r_d: dyno does not use it (--open-circuit",
+        ),
+    ] {
+        let o = hvrs(&args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            o.status.code() == Some(2) && err.contains(want),
+            "{args:?}: {err}"
+        );
+    }
 }
