@@ -41,6 +41,16 @@ pub enum Scale {
     Log,
 }
 
+impl Scale {
+    /// Its word in a spec.
+    pub fn word(self) -> &'static str {
+        match self {
+            Scale::Linear => "linear",
+            Scale::Log => "log",
+        }
+    }
+}
+
 /// Random designs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -232,6 +242,14 @@ impl Sweep {
             None => baseline.clone(),
         };
         let seed = raw.seed.unwrap_or(1);
+        if let Some(given) = raw.seed {
+            if raw.axes.iter().all(|a| a.sample.is_none()) {
+                return Err(SweepError::spec(
+                    "seed",
+                    format!("= {given} seeds the draws of sampled axes (sample = \"random\" or \"lhs\"), and no axis is sampled: leave it out (road.seed in [baseline] sets the road)"),
+                ));
+            }
+        }
         let mut axes: Vec<Axis> = Vec::new();
         for (i, a) in raw.axes.iter().enumerate() {
             let axis = build_axis(a, i, seed, &baseline)?;
@@ -481,6 +499,15 @@ fn listed_values(
         return Err(SweepError::spec(
             field("values"),
             "give either values or a range/sample, not both",
+        ));
+    }
+    if let Some(scale) = a.scale {
+        return Err(SweepError::spec(
+            field("scale"),
+            format!(
+                "= \"{}\" spaces a range (start, stop, count or step); listed values are taken as listed: leave it out",
+                scale.word()
+            ),
         ));
     }
     if vs.is_empty() {

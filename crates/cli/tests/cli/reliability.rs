@@ -140,6 +140,9 @@ fn fixtures(d: &Path) {
     w("unread_ref.toml", b"[baseline]\npreset = \"paper-bench\"\n[reference]\ncontrol.c_ground = 500.0\n[[axis]]\nparam = \"k_h\"\nvalues = [2e4, 3e4]\n");
     w("unread_zip.toml", b"combine = \"zip\"\n[baseline]\npreset = \"paper-bench\"\n[[axis]]\nparam = \"l_h\"\nvalues = [0.01, \"inf\"]\n[[axis]]\nparam = \"c_stop\"\nvalues = [100, 200]\n");
     w("unread_opt.toml", b"population = 4\ngenerations = 0\n[baseline]\npreset = \"paper-bench\"\n[baseline.hvrs]\nl_h = inf\nend_stop = \"compliant\"\n[[variable]]\nparam = \"k_h\"\nmin = 1e4\nmax = 1e5\n[[objective]]\nmetric = \"rms_body_acc\"\n");
+    w("listed_log.toml", b"[baseline]\npreset = \"paper-bench\"\n[[axis]]\nparam = \"k_h\"\nvalues = [1e4, 2e4]\nscale = \"log\"\n");
+    w("seed_unsampled.toml", b"seed = 7\n[baseline]\npreset = \"paper-bench\"\n[[axis]]\nparam = \"k_h\"\nvalues = [1e4, 2e4]\n");
+    w("choice_log.toml", b"population = 4\ngenerations = 0\n[baseline]\npreset = \"paper-bench\"\n[[variable]]\nparam = \"k_h\"\nvalues = [1e4, 2e4]\nscale = \"log\"\n[[objective]]\nmetric = \"rms_body_acc\"\n");
     std::fs::create_dir_all(d.join("ro")).expect("ro");
 }
 
@@ -581,6 +584,18 @@ const TABLE: &[(&str, &str)] = &[
     (
         "sweep {D}/unread_zip.toml --out {D}/s.csv",
         "axis[1].param: hvrs.c_stop is read by no configuration",
+    ),
+    (
+        "sweep {D}/listed_log.toml --out {D}/s.csv",
+        "axis[0].scale = \"log\" spaces a range (start, stop, count or step); listed values are taken as listed",
+    ),
+    (
+        "sweep {D}/seed_unsampled.toml --out {D}/s.csv",
+        "seed = 7 seeds the draws of sampled axes",
+    ),
+    (
+        "optimize {D}/choice_log.toml --out {D}/o.csv",
+        "variable[0].scale = \"log\" spaces the range between min and max",
     ),
     (
         "optimize {D}/unread_opt.toml --out {D}/o.csv",

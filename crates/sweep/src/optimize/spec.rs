@@ -800,6 +800,17 @@ fn variable(v: &RawVariable, i: usize) -> Result<Variable, SweepError> {
         ));
     }
     let kind = match (&v.values, v.min, v.max) {
+        (Some(_), None, None) if v.scale.is_some() => {
+            let word = match v.scale.unwrap_or_default() {
+                VarScale::Linear => "linear",
+                VarScale::Log => "log",
+                VarScale::Integer => "integer",
+            };
+            return Err(SweepError::spec(
+                field("scale"),
+                format!("= \"{word}\" spaces the range between min and max; listed values are taken as listed: leave it out"),
+            ));
+        }
         (Some(vs), None, None) => {
             if vs.is_empty() {
                 return Err(SweepError::spec(
