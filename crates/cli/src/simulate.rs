@@ -24,9 +24,9 @@ pub struct SimulateArgs {
     /// Write the time series (.csv or .mcap).
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Keep every N-th sample in the time series.
-    #[arg(long, default_value_t = 1)]
-    pub decimate: u64,
+    /// Keep every N-th sample in the time series of --out (default 1: every sample).
+    #[arg(long)]
+    pub decimate: Option<u64>,
     /// Account every joule exactly (road work, storage, dissipation, impacts).
     #[arg(long)]
     pub energy_audit: bool,
@@ -43,15 +43,24 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
     if args.energy_audit {
         cfg_args.sets.push("energy_audit=true".into());
     }
-    if args.decimate == 0 {
-        return Err(CliError::input(
-            "--decimate = 0 is out of range: must be ≥ 1",
-        ));
-    }
+    let decimate = match (args.decimate, &args.out) {
+        (Some(0), _) => {
+            return Err(CliError::input(
+                "--decimate = 0 is out of range: must be ≥ 1",
+            ))
+        }
+        // Without a series written, a decimation would change nothing without a word.
+        (Some(n), None) => {
+            return Err(CliError::input(format!(
+                "--decimate = {n} thins the time series of --out, and no --out is given: add --out run.csv (or .mcap), or leave it out"
+            )))
+        }
+        (n, _) => n.unwrap_or(1),
+    };
     let cfg = cfg_args.config()?;
     if let Some(p) = &args.out {
         check_output(p, &cfg_args.reads(&cfg), &["csv", "mcap"])?;
-        timeseries::check_size(p, cfg.sim.steps, args.decimate)?;
+        timeseries::check_size(p, cfg.sim.steps, decimate)?;
     }
     let mut engine = Engine::new(&cfg)?;
     let mut road = hvrs_model::road::source(&cfg.road, cfg.sim.dt, cfg.sim.steps)?;
@@ -72,7 +81,7 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
             None
         };
         engine
-            .run(road.as_mut(), recorder, args.decimate)
+            .run(road.as_mut(), recorder, decimate)
             .map_err(|e| match (e, &args.out) {
                 (hvrs_integrator::SimError::Record(w), Some(p)) => {
                     CliError::input(format!("cannot write {}: {w}", p.display()))

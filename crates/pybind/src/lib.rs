@@ -165,7 +165,13 @@ fn simulate<'py>(
     record: bool,
     decimate: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let given = decimate.is_some();
     let decimate = decimate.map_or(Ok(1), |d| whole("decimate", &d, 1, u64::MAX as i128))?;
+    if given && !record {
+        return Err(errors::argument(format!(
+            "decimate = {decimate} thins the recorded series, and record=False records none: leave it out"
+        )));
+    }
     let cfg = match road {
         Some(_) => config_of_given_road(preset, toml, overrides)?,
         None => config(preset, toml, overrides)?.1,

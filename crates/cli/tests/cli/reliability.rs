@@ -530,6 +530,10 @@ const TABLE: &[(&str, &str)] = &[
     ),
     ("reproduce --out {D}", "is not an earlier hvrs report"),
     (
+        "simulate --decimate 5",
+        "--decimate = 5 thins the time series of --out, and no --out is given",
+    ),
+    (
         "simulate --set road.height=0.1",
         "road.height = 0.1 is not used: the iso-filtered road does not read it",
     ),
@@ -643,6 +647,7 @@ const PY_TABLE: &[(&str, &str)] = &[
     ("hvrs.simulate(road='abc')", "road: expected a dict of road parameters or a 1-D array"),
     ("hvrs.simulate(t_end=2, road=__import__('numpy').zeros(2001, dtype=complex))", "road: heights must be real numbers in m, got complex values"),
     ("hvrs.simulate(decimate=0)", "decimate = 0"),
+    ("hvrs.simulate(record=False, decimate=5)", "decimate = 5 thins the recorded series, and record=False records none"),
     ("hvrs.sweep('[baseline]\\npreset = \"paper-bench\"\\n[[axis]]\\nparam = \"k_h\"\\nvalues = []\\n')", "is empty"),
     ("hvrs.sweep(None, shard=(3, 2))", "must be < n = 2"),
     ("hvrs.sweep('/dev/zero')", "/dev/zero is larger than 4 MB: not a configuration file"),

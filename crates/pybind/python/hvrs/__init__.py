@@ -191,7 +191,7 @@ def simulate(
     dt: Optional[float] = None,
     seed: Optional[int] = None,
     method: Optional[str] = None,
-    decimate: int = 1,
+    decimate: Optional[int] = None,
     record: bool = True,
     energy_audit: bool = False,
     **params: Any,
@@ -201,7 +201,7 @@ def simulate(
 
     ``road`` is a dict of road parameters (``{"class": "D"}``) or an array of heights z_r(t_n)
     in m on the run's grid, n = 0..steps; ``t_end`` and ``dt`` are in s; ``decimate`` keeps
-    every n-th sample of the series; ``energy_audit`` adds the energy balance (J).
+    every n-th sample of the series (default every one; not with ``record=False``); ``energy_audit`` adds the energy balance (J).
 
     >>> run = hvrs.simulate("paper-bench", t_end=2.0, k_h=40000)
     >>> round(run.metrics["rms_body_acc"], 2)      # σ z̈_s, m/s²
