@@ -477,6 +477,13 @@ fn plot_freq(file: &Path, index: Option<&str>, channel: &str, out: &Path) -> Res
             });
         }
     } else {
+        // One configuration's responses: nothing to choose, and a choice would be ignored.
+        if let Some(list) = index {
+            return Err(CliError::input(format!(
+                "--index {list}: {} holds one configuration's responses (traditional, HVRS free and stroke-limited), not a sweep's; leave it out",
+                file.display()
+            )));
+        }
         let names: Vec<String> = ["trad", "hvrs", "limited"]
             .iter()
             .map(|p| format!("{p}_{channel}"))
@@ -673,6 +680,13 @@ fn plot_pareto(
     out: &Path,
 ) -> Result<(), CliError> {
     if is_optimize_front(file) {
+        if !objectives.is_empty() {
+            return Err(CliError::input(format!(
+                "--objectives {}: {} is the front of an optimisation, whose objectives are its problem's; leave it out",
+                objectives.join(","),
+                file.display()
+            )));
+        }
         return plot_optimize_front(file, x, y, out);
     }
     let t = Columns::read_sweep(file, &[x, y, "status", "index"])?;

@@ -133,6 +133,23 @@ fn the_front_and_its_convergence_are_plotted() {
     assert!(pareto.contains("96 evaluations"), "{pareto}");
     let conv = std::fs::read_to_string(d.join("conv.svg")).expect("svg");
     assert!(conv.contains("each of 6 generations"), "{conv}");
+    // The front's objectives are its problem's: others asked for would be ignored.
+    let o = hvrs(&[
+        "plot",
+        "pareto",
+        s(&front),
+        "--objectives",
+        "min:rms_body_acc,max:mean_recoverable_power",
+        "--out",
+        s(&d.join("p2.svg")),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        o.status.code() == Some(2)
+            && err.contains("is the front of an optimisation, whose objectives are its problem's"),
+        "{err}"
+    );
+    assert!(!d.join("p2.svg").exists());
     // A sweep table is not an optimiser's history.
     std::fs::remove_file(d.join("p.history.csv")).expect("rm");
     let o = hvrs(&[

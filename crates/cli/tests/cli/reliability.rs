@@ -143,6 +143,10 @@ fn fixtures(d: &Path) {
     w("listed_log.toml", b"[baseline]\npreset = \"paper-bench\"\n[[axis]]\nparam = \"k_h\"\nvalues = [1e4, 2e4]\nscale = \"log\"\n");
     w("seed_unsampled.toml", b"seed = 7\n[baseline]\npreset = \"paper-bench\"\n[[axis]]\nparam = \"k_h\"\nvalues = [1e4, 2e4]\n");
     w("choice_log.toml", b"population = 4\ngenerations = 0\n[baseline]\npreset = \"paper-bench\"\n[[variable]]\nparam = \"k_h\"\nvalues = [1e4, 2e4]\nscale = \"log\"\n[[objective]]\nmetric = \"rms_body_acc\"\n");
+    w(
+        "one_freq.csv",
+        b"freq_hz,trad_body_acc,hvrs_body_acc,limited_body_acc\n0.1,0.6,0.6,0.6\n0.2,0.7,0.7,0.7\n",
+    );
     std::fs::create_dir_all(d.join("ro")).expect("ro");
 }
 
@@ -529,6 +533,10 @@ const TABLE: &[(&str, &str)] = &[
         "--frequency = 0.000000001 is out of range: must be in [0.05, 1000] Hz",
     ),
     ("reproduce --out {D}", "is not an earlier hvrs report"),
+    (
+        "plot freq {D}/one_freq.csv --index 3 --out {D}/f.svg",
+        "one_freq.csv holds one configuration's responses (traditional, HVRS free and stroke-limited), not a sweep's",
+    ),
     (
         "simulate --decimate 5",
         "--decimate = 5 thins the time series of --out, and no --out is given",
