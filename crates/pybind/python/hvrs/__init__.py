@@ -247,12 +247,13 @@ def freq_response(
     freqs: Optional[Iterable[float]] = None,
     *,
     stroke_limited: bool = False,
-    l_s: float = 0.1,
+    l_s: Optional[float] = None,
     **params: Any,
 ) -> Dict[str, np.ndarray]:
     """|H| of each channel per unit road velocity (body_acc in (m/s²)/(m/s), deflections in
     m/(m/s), forces in N/(m/s)) at ``freqs`` in Hz (default 0.1–100 Hz, log-spaced), with the
-    ISO 2631-1 weighted ``body_acc_wk``.
+    ISO 2631-1 weighted ``body_acc_wk``. With ``stroke_limited=True`` the HVRS channels are
+    those of the stroke-limited equivalent at stroke ``l_s`` in m (default 0.1).
 
     >>> h = hvrs.freq_response("paper-bench", [1.0, 10.0])
     >>> sorted(h)[:3]
@@ -263,9 +264,14 @@ def freq_response(
         raise ArgumentError(f"freqs: expected an iterable of frequencies in Hz ({e})") from None
     if f.ndim != 1:
         raise ArgumentError(f"freqs: expected a 1-D list of frequencies in Hz, got shape {f.shape}")
+    stroke = _flag("stroke_limited", stroke_limited)
+    if l_s is None:
+        l_s = 0.1
+    elif not stroke:
+        # A stroke for a response that has none would change nothing without a word.
+        raise ArgumentError(f"l_s = {l_s!r} is the stroke of the stroke-limited response, and stroke_limited is False: pass stroke_limited=True, or leave it out")
     if isinstance(l_s, (bool, np.bool_)) or not isinstance(l_s, (int, float, np.integer, np.floating)):
         raise ArgumentError(f"l_s: expected a stroke in m, got {type(l_s).__name__} {l_s!r}")
-    stroke = _flag("stroke_limited", stroke_limited)
     direct = [_key(k) for k in params]
     return _core.freq_response(
         list(map(float, f)), *_args(_config(config, params)), stroke_limited=stroke, l_s=float(l_s), direct=direct
