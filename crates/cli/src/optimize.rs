@@ -45,6 +45,11 @@ pub struct OptimizeArgs {
 
 /// Runs `hvrs optimize`.
 pub fn run_cli(args: &OptimizeArgs) -> Result<(), CliError> {
+    if let (true, Some(path)) = (args.print_default, &args.spec) {
+        return Err(CliError::input(format!(
+            "--print-default prints the embedded default problem, not {path}: leave one of them out"
+        )));
+    }
     if args.print_default {
         print!("{DEFAULT_PROBLEM}");
         return Ok(());

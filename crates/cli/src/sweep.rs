@@ -128,6 +128,11 @@ fn progress_printer(quiet: bool, banner: String) -> impl FnMut(u64, u64) {
 
 /// Runs `hvrs sweep`.
 pub fn run(args: &SweepArgs) -> Result<(), CliError> {
+    if let (true, Some(path)) = (args.print_default, &args.spec) {
+        return Err(CliError::input(format!(
+            "--print-default prints the embedded default spec, not {path}: leave one of them out"
+        )));
+    }
     if args.print_default {
         print!("{}", hvrs_sweep::spec::DEFAULT_SWEEP);
         return Ok(());

@@ -538,6 +538,14 @@ const TABLE: &[(&str, &str)] = &[
         "one_freq.csv holds one configuration's responses (traditional, HVRS free and stroke-limited), not a sweep's",
     ),
     (
+        "sweep {D}/repeat.toml --print-default",
+        "--print-default prints the embedded default spec, not",
+    ),
+    (
+        "optimize {D}/opt.toml --print-default",
+        "--print-default prints the embedded default problem, not",
+    ),
+    (
         "simulate --decimate 5",
         "--decimate = 5 thins the time series of --out, and no --out is given",
     ),
