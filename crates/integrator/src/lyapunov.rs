@@ -498,6 +498,30 @@ pub fn stationary_ignores(p: hvrs_model::params::Param) -> bool {
     )
 }
 
+/// Why the exact stationary RMS leaves out what [`beyond_free_linear`] flags.
+pub const FREE_LINEAR_ONLY: &str = "the exact stationary RMS is the free linear system's: no HVRS stroke limit or end stops, no bump stops, no tyre lift-off";
+
+/// True when value `v` of parameter `p` asks for a part the free linear system leaves out: a
+/// finite stroke limit or an end-stop setting, bump stops or their settings, the unilateral
+/// tyre. The free values (`l_h = inf`, `bump_stops = false`, `tyre = "linear"`) are what the
+/// stationary RMS computes, and pass. `None` (a sweep axis over `p`): true for any of them, as
+/// an axis over one takes at least one value the stationary RMS does not honour.
+pub fn beyond_free_linear(
+    p: hvrs_model::params::Param,
+    v: Option<&hvrs_model::raw::Value>,
+) -> bool {
+    use hvrs_model::params::Param as P;
+    use hvrs_model::raw::Value;
+    match (p, v) {
+        (P::LH | P::BumpStops | P::Tyre, None) => true,
+        (P::LH, Some(v)) => !matches!(v, Value::Real(x) if x.is_infinite()),
+        (P::BumpStops, Some(v)) => !matches!(v, Value::Flag(false)),
+        (P::Tyre, Some(v)) => !matches!(v, Value::Text(t) if t.eq_ignore_ascii_case("linear")),
+        (P::EndStop | P::KStop | P::CStop | P::LS | P::KBump | P::CBump, _) => true,
+        _ => false,
+    }
+}
+
 /// Exact stationary RMS of a configuration's free (unlimited, passive) linear system under its
 /// filtered white-noise road, at the configuration's dt: the metrics flagged
 /// [`crate::metrics::STAT`] (the others stay zero). A semi-active law is refused: it switches

@@ -299,7 +299,18 @@ fn stationary<'py>(
         hvrs_integrator::lyapunov::stationary_ignores,
         hvrs_integrator::lyapunov::STATIONARY_IGNORES,
     )?;
-    let (_, cfg) = config(preset, toml, overrides)?;
+    let (raw, cfg) = config(preset, toml, overrides)?;
+    for key in &direct {
+        let p = hvrs_model::RawConfig::resolve_key(key).map_err(|e| errors::model(&e))?;
+        if hvrs_integrator::lyapunov::beyond_free_linear(p, raw.get(p)) {
+            return Err(errors::argument(format!(
+                "{key}: stationary_rms does not use {} = {} ({}); leave it out, or run simulate",
+                p.def().dotted(),
+                raw.get(p).map_or_else(String::new, ToString::to_string),
+                hvrs_integrator::lyapunov::FREE_LINEAR_ONLY
+            )));
+        }
+    }
     let s = py
         .detach(|| stationary_rms(&cfg))
         .map_err(|e| errors::sim(&e))?;

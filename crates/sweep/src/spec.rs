@@ -729,7 +729,35 @@ fn check_stationary_inputs(
     axes: &[Axis],
     baseline: &Config,
 ) -> Result<(), SweepError> {
-    use hvrs_integrator::lyapunov::{stationary_ignores, STATIONARY_IGNORES};
+    use hvrs_integrator::lyapunov::{
+        beyond_free_linear, stationary_ignores, FREE_LINEAR_ONLY, STATIONARY_IGNORES,
+    };
+    if let Some((i, a)) = axes
+        .iter()
+        .enumerate()
+        .find(|(_, a)| beyond_free_linear(a.param, None))
+    {
+        return Err(SweepError::spec(
+            format!("axis[{i}].param"),
+            format!(
+                "{} does not enter a stationary sweep ({FREE_LINEAR_ONLY}): its rows would repeat; sweep it with analysis = \"time\" or \"both\"",
+                a.param.def().dotted(),
+            ),
+        ));
+    }
+    if raw.baseline.preset.is_some() {
+        if let Some(p) = Param::all().find(|p| {
+            beyond_free_linear(*p, raw.baseline.get(*p)) && raw.baseline.get(*p).is_some()
+        }) {
+            return Err(SweepError::spec(
+                format!("baseline.{}", p.def().dotted()),
+                format!(
+                    "= {} does not enter a stationary sweep ({FREE_LINEAR_ONLY}); leave it out or use analysis = \"both\"",
+                    raw.baseline.get(p).map_or_else(String::new, ToString::to_string)
+                ),
+            ));
+        }
+    }
     if let Some((i, a)) = axes
         .iter()
         .enumerate()

@@ -147,6 +147,8 @@ fn fixtures(d: &Path) {
         "one_freq.csv",
         b"freq_hz,trad_body_acc,hvrs_body_acc,limited_body_acc\n0.1,0.6,0.6,0.6\n0.2,0.7,0.7,0.7\n",
     );
+    w("stat_lh.toml", b"analysis = \"stationary\"\n[baseline]\npreset = \"paper-bench\"\n[[axis]]\nparam = \"l_h\"\nvalues = [0.005, 0.01]\n");
+    w("stat_bump.toml", b"analysis = \"stationary\"\n[baseline]\npreset = \"paper-bench\"\n[baseline.vehicle]\nbump_stops = true\n[[axis]]\nparam = \"k_h\"\nvalues = [2e4, 3e4]\n");
     std::fs::create_dir_all(d.join("ro")).expect("ro");
 }
 
@@ -546,6 +548,14 @@ const TABLE: &[(&str, &str)] = &[
         "--print-default prints the embedded default problem, not",
     ),
     (
+        "sweep {D}/stat_lh.toml --out {D}/s.csv",
+        "axis[0].param: hvrs.l_h does not enter a stationary sweep (the exact stationary RMS is the free linear system's",
+    ),
+    (
+        "sweep {D}/stat_bump.toml --out {D}/s.csv",
+        "baseline.vehicle.bump_stops = true does not enter a stationary sweep",
+    ),
+    (
         "simulate --decimate 5",
         "--decimate = 5 thins the time series of --out, and no --out is given",
     ),
@@ -708,6 +718,9 @@ const PY_TABLE: &[(&str, &str)] = &[
     ("hvrs.sweep(None, as_pandas='no')", "as_pandas: expected True or False"),
     ("hvrs.evaluate('paper-bench', {'k_h': [2e4]}, as_pandas=1)", "as_pandas: expected True or False"),
     ("hvrs.optimize(resume='yes')", "resume: expected True or False, got str"),
+    ("hvrs.stationary_rms(l_h=0.005)", "l_h: stationary_rms does not use hvrs.l_h = 0.005 (the exact stationary RMS is the free linear system's"),
+    ("hvrs.stationary_rms(tyre='unilateral')", "tyre: stationary_rms does not use tyre = unilateral"),
+    ("hvrs.optimize(resume=True)", "resume=True continues the files of out, and no out is given"),
     (
         "hvrs.freq_response('paper-bench-skyhook', [1.0])",
         "control.law: 'skyhook' switches the damping",

@@ -532,6 +532,9 @@ def optimize(
 
     text = _spec_text(spec)
     resume = _flag("resume", resume)
+    if resume and out is None:
+        # Without out the files go to a fresh temporary folder: there would be nothing to resume.
+        raise ArgumentError("resume=True continues the files of out, and no out is given: pass out='front.csv', or leave resume out")
     user = _progress(progress, "hvrs optimize", "generation")
     callback = user
     if isinstance(user, _Bar):
