@@ -145,7 +145,12 @@ pub fn run(args: &FreqArgs) -> Result<(), CliError> {
         return run_sweep(args, spec, &f);
     }
     args.cfg.refuse_unused("freq", USES_NO_RUN, uses_section)?;
-    let cfg = args.cfg.config()?;
+    let cfg = args.cfg.config_reading(|raw, cfg, p| {
+        if hvrs_integrator::freq::beyond_linear(p, raw.get(p)) {
+            return Some(hvrs_integrator::freq::LINEAR_ONLY.to_string());
+        }
+        hvrs_model::uses::ignored(raw, cfg, p)
+    })?;
     if let Some(out) = &args.out {
         check_output(out, &args.cfg.reads(&cfg), &["csv"])?;
     }
@@ -232,6 +237,19 @@ const MAX_SWEEP_ROWS: u64 = 100_000_000;
 fn run_sweep(args: &FreqArgs, spec: &str, f: &[f64]) -> Result<(), CliError> {
     let sweep = hvrs_sweep::Sweep::from_toml(&read_toml_file(spec)?)
         .map_err(|e| CliError::from(e).context(spec))?;
+    // An axis over what a response leaves out would give the same responses on every row.
+    if let Some((i, a)) = sweep
+        .axes
+        .iter()
+        .enumerate()
+        .find(|(_, a)| hvrs_integrator::freq::beyond_linear(a.param, None))
+    {
+        return Err(CliError::input(format!(
+            "{spec}: axis[{i}].param: {} does not enter a frequency response ({}): its configurations' responses would repeat; leave it out, or run hvrs sweep",
+            a.param.def().dotted(),
+            hvrs_integrator::freq::LINEAR_ONLY
+        )));
+    }
     let out = args
         .out
         .clone()

@@ -27,6 +27,16 @@ pub fn uses_section(section: hvrs_model::params::Section) -> bool {
     !matches!(section, Section::Road | Section::Sim)
 }
 
+/// Why a frequency response leaves out what [`beyond_linear`] flags.
+pub const LINEAR_ONLY: &str = "a frequency response is the linear system's, the HVRS stroke limit through its stroke-limited equivalent: no end stops, no bump stops, no tyre lift-off";
+
+/// True when value `v` of `p` (None: an axis over it) asks for a part a frequency response
+/// leaves out: [`crate::lyapunov::beyond_free_linear`] but the stroke limit, which the
+/// stroke-limited response reads.
+pub fn beyond_linear(p: hvrs_model::params::Param, v: Option<&hvrs_model::raw::Value>) -> bool {
+    p != hvrs_model::params::Param::LH && crate::lyapunov::beyond_free_linear(p, v)
+}
+
 /// Frequencies solved side by side by [`FreeSystem`]'s amplitudes.
 const FREQ_LANES: usize = 8;
 

@@ -344,7 +344,18 @@ fn freq_response<'py>(
             hvrs_model::fmt::num(l_s)
         )));
     }
-    let (_, cfg) = config(preset, toml, overrides)?;
+    let (raw, cfg) = config(preset, toml, overrides)?;
+    for key in &direct {
+        let p = hvrs_model::RawConfig::resolve_key(key).map_err(|e| errors::model(&e))?;
+        if freq::beyond_linear(p, raw.get(p)) {
+            return Err(errors::argument(format!(
+                "{key}: freq_response does not use {} = {} ({}); leave it out, or run simulate",
+                p.def().dotted(),
+                raw.get(p).map_or_else(String::new, ToString::to_string),
+                freq::LINEAR_ONLY
+            )));
+        }
+    }
     let (r, p) = py
         .detach(|| {
             if stroke_limited {

@@ -149,6 +149,7 @@ fn fixtures(d: &Path) {
     );
     w("stat_lh.toml", b"analysis = \"stationary\"\n[baseline]\npreset = \"paper-bench\"\n[[axis]]\nparam = \"l_h\"\nvalues = [0.005, 0.01]\n");
     w("stat_bump.toml", b"analysis = \"stationary\"\n[baseline]\npreset = \"paper-bench\"\n[baseline.vehicle]\nbump_stops = true\n[[axis]]\nparam = \"k_h\"\nvalues = [2e4, 3e4]\n");
+    w("freq_tyre.toml", b"[baseline]\npreset = \"paper-bench\"\n[[axis]]\nparam = \"tyre\"\nvalues = [\"linear\", \"unilateral\"]\n");
     std::fs::create_dir_all(d.join("ro")).expect("ro");
 }
 
@@ -556,6 +557,14 @@ const TABLE: &[(&str, &str)] = &[
         "baseline.vehicle.bump_stops = true does not enter a stationary sweep",
     ),
     (
+        "freq --set bump_stops=true",
+        "vehicle.bump_stops = true is not used: a frequency response is the linear system's",
+    ),
+    (
+        "freq --sweep {D}/freq_tyre.toml --out {D}/f.csv",
+        "axis[0].param: tyre does not enter a frequency response",
+    ),
+    (
         "simulate --decimate 5",
         "--decimate = 5 thins the time series of --out, and no --out is given",
     ),
@@ -720,6 +729,7 @@ const PY_TABLE: &[(&str, &str)] = &[
     ("hvrs.optimize(resume='yes')", "resume: expected True or False, got str"),
     ("hvrs.stationary_rms(l_h=0.005)", "l_h: stationary_rms does not use hvrs.l_h = 0.005 (the exact stationary RMS is the free linear system's"),
     ("hvrs.stationary_rms(tyre='unilateral')", "tyre: stationary_rms does not use tyre = unilateral"),
+    ("hvrs.freq_response(tyre='unilateral')", "tyre: freq_response does not use tyre = unilateral"),
     ("hvrs.optimize(resume=True)", "resume=True continues the files of out, and no out is given"),
     (
         "hvrs.freq_response('paper-bench-skyhook', [1.0])",
