@@ -283,6 +283,28 @@ fn refuse_direct(
     Ok(())
 }
 
+/// Refuses a keyword parameter (`direct`) whose value in `raw` asks for a part the linear
+/// analysis `what` leaves out (`beyond`; `why` says what it is).
+fn refuse_beyond(
+    direct: &[String],
+    raw: &RawConfig,
+    what: &str,
+    beyond: fn(hvrs_model::params::Param, Option<&hvrs_model::raw::Value>) -> bool,
+    why: &str,
+) -> PyResult<()> {
+    for key in direct {
+        let p = hvrs_model::RawConfig::resolve_key(key).map_err(|e| errors::model(&e))?;
+        if beyond(p, raw.get(p)) {
+            return Err(errors::argument(format!(
+                "{key}: {what} does not use {} = {} ({why}); leave it out, or run simulate",
+                p.def().dotted(),
+                raw.get(p).map_or_else(String::new, ToString::to_string),
+            )));
+        }
+    }
+    Ok(())
+}
+
 /// Exact stationary RMS of the configuration's linear system under its filtered road.
 #[pyfunction]
 #[pyo3(signature = (preset=None, toml=None, overrides=Vec::new(), direct=Vec::new()))]
@@ -300,17 +322,13 @@ fn stationary<'py>(
         hvrs_integrator::lyapunov::STATIONARY_IGNORES,
     )?;
     let (raw, cfg) = config(preset, toml, overrides)?;
-    for key in &direct {
-        let p = hvrs_model::RawConfig::resolve_key(key).map_err(|e| errors::model(&e))?;
-        if hvrs_integrator::lyapunov::beyond_free_linear(p, raw.get(p)) {
-            return Err(errors::argument(format!(
-                "{key}: stationary_rms does not use {} = {} ({}); leave it out, or run simulate",
-                p.def().dotted(),
-                raw.get(p).map_or_else(String::new, ToString::to_string),
-                hvrs_integrator::lyapunov::FREE_LINEAR_ONLY
-            )));
-        }
-    }
+    refuse_beyond(
+        &direct,
+        &raw,
+        "stationary_rms",
+        hvrs_integrator::lyapunov::beyond_free_linear,
+        hvrs_integrator::lyapunov::FREE_LINEAR_ONLY,
+    )?;
     let s = py
         .detach(|| stationary_rms(&cfg))
         .map_err(|e| errors::sim(&e))?;
@@ -345,17 +363,13 @@ fn freq_response<'py>(
         )));
     }
     let (raw, cfg) = config(preset, toml, overrides)?;
-    for key in &direct {
-        let p = hvrs_model::RawConfig::resolve_key(key).map_err(|e| errors::model(&e))?;
-        if freq::beyond_linear(p, raw.get(p)) {
-            return Err(errors::argument(format!(
-                "{key}: freq_response does not use {} = {} ({}); leave it out, or run simulate",
-                p.def().dotted(),
-                raw.get(p).map_or_else(String::new, ToString::to_string),
-                freq::LINEAR_ONLY
-            )));
-        }
-    }
+    refuse_beyond(
+        &direct,
+        &raw,
+        "freq_response",
+        freq::beyond_linear,
+        freq::LINEAR_ONLY,
+    )?;
     let (r, p) = py
         .detach(|| {
             if stroke_limited {
