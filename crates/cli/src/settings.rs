@@ -149,32 +149,19 @@ impl ConfigArgs {
         &self,
         ignored: impl Fn(&hvrs_model::RawConfig, &Config, hvrs_model::Param) -> Option<String>,
     ) -> Result<Config, CliError> {
-        self.composed()?
-            .config_reading(ignored)
-            .map_err(|e| match (&e, &self.config) {
-                // A field of the file, not of an override: name the file.
-                (hvrs_model::ModelError::Unused { field, .. }, Some(file))
-                    if !self.overrides_param(field) =>
-                {
-                    CliError::from(e).context(file)
+        let c = self.composed()?;
+        c.config_reading(ignored).map_err(|e| {
+            // A field of the file, not of an override: name the file.
+            let of_file = match &e {
+                hvrs_model::ModelError::Unused { field, .. } => {
+                    hvrs_model::Param::lookup(field).is_some_and(|p| c.from_file_alone(p))
                 }
+                _ => false,
+            };
+            match &self.config {
+                Some(file) if of_file => CliError::from(e).context(file),
                 _ => e.into(),
-            })
-    }
-
-    /// True when `--set` or a dedicated flag gives the parameter of dotted name `field`.
-    fn overrides_param(&self, field: &str) -> bool {
-        let p = hvrs_model::Param::lookup(field);
-        let flags = [
-            ("dt", self.dt.is_some()),
-            ("t_end", self.t_end.is_some()),
-            ("seed", self.seed.is_some()),
-            ("method", self.method.is_some()),
-        ];
-        self.sets
-            .iter()
-            .map(|s| s.split_once('=').map_or(s.as_str(), |(k, _)| k))
-            .chain(flags.iter().filter(|f| f.1).map(|f| f.0))
-            .any(|k| hvrs_model::Param::lookup(k.trim()) == p)
+            }
+        })
     }
 }

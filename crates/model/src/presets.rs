@@ -126,11 +126,19 @@ pub fn compose(
 pub struct Composed {
     /// The resolved configuration.
     pub raw: RawConfig,
-    /// What the user gave on top of a preset, in the order given.
+    /// What the user gave on top of a preset, in the order given: the file's fields first.
     pub given: Vec<Param>,
+    /// How many of `given` are the file's fields.
+    pub from_file: usize,
 }
 
 impl Composed {
+    /// True when `p` is given by the file alone (no override replaces it).
+    pub fn from_file_alone(&self, p: Param) -> bool {
+        let (file, rest) = self.given.split_at(self.from_file);
+        file.contains(&p) && !rest.contains(&p)
+    }
+
     /// The validated configuration; a given parameter it does not read is refused
     /// ([`crate::uses`]): it would have changed nothing without a word.
     pub fn config(&self) -> Result<Config, ModelError> {
@@ -163,18 +171,21 @@ pub fn compose_given(
             if let Some(p) = preset_name {
                 r.preset = Some(p.to_string());
             }
-            if r.preset.is_some() {
-                given.extend(Param::all().filter(|p| r.get(*p).is_some()));
-            }
+            given = r.given_over_preset();
             resolve(&r)?.into_owned()
         }
         None => preset(preset_name.unwrap_or("paper-bench"))?,
     };
+    let from_file = given.len();
     for (k, v) in overrides {
         raw.set_str(k.trim(), v.trim())?;
         given.push(RawConfig::resolve_key(k)?);
     }
-    Ok(Composed { raw, given })
+    Ok(Composed {
+        raw,
+        given,
+        from_file,
+    })
 }
 
 #[cfg(test)]

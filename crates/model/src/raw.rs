@@ -102,6 +102,21 @@ impl RawConfig {
         self.values[p as usize] = Some(v);
     }
 
+    /// The parameters given a value, in table order.
+    pub fn given(&self) -> impl Iterator<Item = Param> + '_ {
+        Param::all().filter(|p| self.get(*p).is_some())
+    }
+
+    /// What a user gives on top of a preset: the parameters set when this names one; none for
+    /// a whole configuration (one that names no preset, such as a written-out one, may hold
+    /// what its settings do not read).
+    pub fn given_over_preset(&self) -> Vec<Param> {
+        match self.preset {
+            Some(_) => self.given().collect(),
+            None => Vec::new(),
+        }
+    }
+
     /// Forgets a parameter's value.
     pub fn clear(&mut self, p: Param) {
         self.values[p as usize] = None;

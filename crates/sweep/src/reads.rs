@@ -25,7 +25,7 @@ pub(crate) fn check_reference(
     r.preset = None;
     let at = |e: hvrs_model::ModelError| SweepError::spec("reference", e.to_string());
     let cfg = Config::from_raw(&r).map_err(at)?;
-    let given = Param::all().filter(|p| overrides.get(*p).is_some());
+    let given = overrides.given();
     hvrs_model::uses::refuse_ignored(&r, &cfg, given).map_err(at)
 }
 

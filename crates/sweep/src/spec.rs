@@ -326,15 +326,9 @@ impl Sweep {
             count,
             hash,
         };
-        // A baseline over a preset gives its fields; one that names none is a whole
-        // configuration (a written-out one may hold what its settings do not read).
-        let given: Vec<Param> = match raw.baseline.preset {
-            Some(_) => Param::all()
-                .filter(|p| raw.baseline.get(*p).is_some())
-                .collect(),
-            None => Vec::new(),
-        };
-        sweep.check_read(&given, |i| format!("axis[{i}].param"))?;
+        sweep.check_read(&raw.baseline.given_over_preset(), |i| {
+            format!("axis[{i}].param")
+        })?;
         sweep.check_measured()?;
         Ok(sweep)
     }
@@ -745,18 +739,18 @@ fn check_stationary_inputs(
             ),
         ));
     }
-    if raw.baseline.preset.is_some() {
-        if let Some(p) = Param::all().find(|p| {
-            beyond_free_linear(*p, raw.baseline.get(*p)) && raw.baseline.get(*p).is_some()
-        }) {
-            return Err(SweepError::spec(
-                format!("baseline.{}", p.def().dotted()),
-                format!(
-                    "= {} does not enter a stationary sweep ({FREE_LINEAR_ONLY}); leave it out or use analysis = \"both\"",
-                    raw.baseline.get(p).map_or_else(String::new, ToString::to_string)
-                ),
-            ));
-        }
+    let given = raw.baseline.given_over_preset();
+    if let Some(p) = given
+        .into_iter()
+        .find(|p| beyond_free_linear(*p, raw.baseline.get(*p)))
+    {
+        return Err(SweepError::spec(
+            format!("baseline.{}", p.def().dotted()),
+            format!(
+                "= {} does not enter a stationary sweep ({FREE_LINEAR_ONLY}); leave it out or use analysis = \"both\"",
+                raw.baseline.get(p).map_or_else(String::new, ToString::to_string)
+            ),
+        ));
     }
     if let Some((i, a)) = axes
         .iter()

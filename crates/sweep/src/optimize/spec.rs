@@ -477,13 +477,9 @@ impl Problem {
             columns,
             Analysis::Time,
         )?;
-        let given: Vec<Param> = match self.baseline.preset {
-            Some(_) => Param::all()
-                .filter(|p| self.baseline.get(*p).is_some())
-                .collect(),
-            None => Vec::new(),
-        };
-        pts.check_read(&given, |i| format!("variable[{i}].param"))
+        pts.check_read(&self.baseline.given_over_preset(), |i| {
+            format!("variable[{i}].param")
+        })
     }
 
     /// The configurations at every variable's bounds must be valid: a bound outside a
