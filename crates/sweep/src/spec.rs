@@ -726,19 +726,6 @@ fn check_stationary_inputs(
     use hvrs_integrator::lyapunov::{
         beyond_free_linear, stationary_ignores, FREE_LINEAR_ONLY, STATIONARY_IGNORES,
     };
-    if let Some((i, a)) = axes
-        .iter()
-        .enumerate()
-        .find(|(_, a)| beyond_free_linear(a.param, None))
-    {
-        return Err(SweepError::spec(
-            format!("axis[{i}].param"),
-            format!(
-                "{} does not enter a stationary sweep ({FREE_LINEAR_ONLY}): its rows would repeat; sweep it with analysis = \"time\" or \"both\"",
-                a.param.def().dotted(),
-            ),
-        ));
-    }
     let given = raw.baseline.given_over_preset();
     if let Some(p) = given
         .into_iter()
@@ -752,15 +739,25 @@ fn check_stationary_inputs(
             ),
         ));
     }
-    if let Some((i, a)) = axes
+    // An axis over a setting of the run, or over a part the free linear system leaves out.
+    let why = |p| {
+        if stationary_ignores(p) {
+            Some(STATIONARY_IGNORES)
+        } else if beyond_free_linear(p, None) {
+            Some(FREE_LINEAR_ONLY)
+        } else {
+            None
+        }
+    };
+    if let Some((i, a, why)) = axes
         .iter()
         .enumerate()
-        .find(|(_, a)| stationary_ignores(a.param))
+        .find_map(|(i, a)| why(a.param).map(|w| (i, a, w)))
     {
         return Err(SweepError::spec(
             format!("axis[{i}].param"),
             format!(
-                "{} does not enter a stationary sweep ({STATIONARY_IGNORES}): its {} values would give the same row; sweep it with analysis = \"time\" or \"both\"",
+                "{} does not enter a stationary sweep ({why}): its {} values would give the same row; sweep it with analysis = \"time\" or \"both\"",
                 a.param.def().dotted(),
                 a.values.len()
             ),
