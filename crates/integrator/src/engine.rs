@@ -77,7 +77,8 @@ pub struct Engine {
 }
 
 impl Engine {
-    /// Prepares a configuration; refuses an RK4 step beyond the stability limit of any mode,
+    /// Prepares a configuration; refuses an RK4 step beyond the stability or accuracy limit of
+    /// any mode,
     /// and a step too long to check the events of a mode that rings faster than it can follow.
     pub fn new(cfg: &Config) -> Result<Engine, SimError> {
         let modes = ModeCache::new(cfg);
@@ -250,13 +251,29 @@ impl Engine {
             .filter(|(_, eigs)| !stability::rk4_stable(eigs, dt))
             .map(|(name, eigs)| (stability::rk4_limit(eigs), name))
             .min_by(|a, b| a.0 .0.total_cmp(&b.0 .0));
-        match worst {
-            None => Ok(()),
-            Some(((limit, lam), name)) => Err(SimError::UnstableStep {
+        if let Some(((limit, lam), name)) = worst {
+            return Err(SimError::UnstableStep {
                 dt,
                 limit,
                 lambda: format!("{:.1}{:+.1}i", lam.re, lam.im),
                 mode: name.clone(),
+            });
+        }
+        // Stable, but a mode's step must also be near its exact transition: RK4 inside its
+        // stability limit can still ring a fast mode at a wrong rate (an a_w 88 % off).
+        let worst = systems
+            .iter()
+            .filter(|(_, eigs)| !stability::rk4_accurate(eigs, dt))
+            .map(|(name, eigs)| (stability::rk4_accuracy_limit(eigs), name))
+            .min_by(|a, b| a.0 .0.total_cmp(&b.0 .0));
+        match worst {
+            None => Ok(()),
+            Some(((limit, lam), name)) => Err(SimError::InaccurateStep {
+                dt,
+                limit,
+                lambda: format!("{:.1}{:+.1}i", lam.re, lam.im),
+                mode: name.clone(),
+                error: stability::transition_error(lam * dt),
             }),
         }
     }

@@ -26,6 +26,24 @@ pub enum SimError {
         /// Mode where it occurs.
         mode: String,
     },
+    /// An explicit step that is stable but misrepresents a mode's transition.
+    #[error(
+        "sim.dt = {} s is beyond the RK4 accuracy limit {limit:.4e} s of this configuration: its step is off the exact transition of the {mode} mode (λ = {lambda} 1/s) by {error:.3e}, more than {}; use method = exact, exact at every step, or dt ≤ {limit:.4e} s{}",
+        hvrs_model::fmt::num(*dt), crate::stability::RK4_STEP_ERROR,
+        if mode.contains("W_k") { " (or comfort = false: the vehicle's own modes may allow the step)" } else { "" }
+    )]
+    InaccurateStep {
+        /// Step asked for, s.
+        dt: f64,
+        /// Longest RK4 step within the accuracy limit, s.
+        limit: f64,
+        /// The eigenvalue that limits it.
+        lambda: String,
+        /// Mode where it occurs.
+        mode: String,
+        /// |R(λ dt) − e^{λ dt}| at the step asked for.
+        error: f64,
+    },
     /// A mode with events rings too fast for them to be checked within the step.
     #[error(
         "sim.dt = {} s is too long to follow the {mode} mode, which rings at {hz:.4e} Hz: its contacts would be checked more than 65536 times per step; use dt ≤ {limit:.3e} s",

@@ -1,5 +1,5 @@
-//! Stability limit of RK4 for a linear mode: every eigenvalue λ of A must keep
-//! |R(λh)| ≤ 1 with R(z) = 1 + z + z²/2 + z³/6 + z⁴/24.
+//! Stability and accuracy limits of RK4 for a linear mode: every eigenvalue λ of A must keep
+//! |R(λh)| ≤ 1 with R(z) = 1 + z + z²/2 + z³/6 + z⁴/24, and R(λh) near the exact e^{λh}.
 
 use hvrs_model::plant::{Mat9, MatrixForm};
 use nalgebra::{Complex, SMatrix};
@@ -83,6 +83,50 @@ pub fn rk4_limit(eigs: &[Complex<f64>]) -> (f64, Complex<f64>) {
     (lo, limiting)
 }
 
+/// Largest error of RK4's one-step transition R(λh) against the exact e^{λh} allowed in any
+/// mode: |R(z) − e^z| ≈ |z|⁵/120 reaches it at |λ h| ≈ 1.04–1.07 (the stability limit is at
+/// about 2.8). A mode the step misrepresents more is visible wherever that mode is excited
+/// (an impact, a bump, a switch): on the paper bench with L_h = 10 mm, RK4 at 4 ms, inside its
+/// stability limit, gave an a_w 88 % off the exact one; at this limit the error is about 0.2 %.
+pub const RK4_STEP_ERROR: f64 = 1e-2;
+
+/// |R(z) − e^z|: how far RK4's step is from the exact transition of a mode with z = λh.
+pub fn transition_error(z: Complex<f64>) -> f64 {
+    let z2 = z * z;
+    (Complex::new(1.0, 0.0) + z + z2 / 2.0 + z2 * z / 6.0 + z2 * z2 / 24.0 - z.exp()).norm()
+}
+
+/// True when RK4 with step h keeps every physical mode's transition within
+/// [`RK4_STEP_ERROR`] of the exact one.
+pub fn rk4_accurate(eigs: &[Complex<f64>], h: f64) -> bool {
+    physical(eigs).all(|l| transition_error(l * h) <= RK4_STEP_ERROR)
+}
+
+/// Longest RK4 step that [`rk4_accurate`] accepts, and the eigenvalue limiting it. The error
+/// grows monotonically with |λh| up to |λh| = 2 in every direction of the left half-plane
+/// (a test checks it), where it is above 0.19: a bisection per eigenvalue over h ≤ 2/|λ|.
+pub fn rk4_accuracy_limit(eigs: &[Complex<f64>]) -> (f64, Complex<f64>) {
+    let mut best = (f64::INFINITY, Complex::new(0.0, 0.0));
+    for &l in physical(eigs) {
+        let (mut lo, mut hi) = (0.0, 2.0 / l.norm());
+        if transition_error(l * hi) <= RK4_STEP_ERROR {
+            continue;
+        }
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if transition_error(l * mid) <= RK4_STEP_ERROR {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        if lo < best.0 {
+            best = (lo, l);
+        }
+    }
+    best
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -156,5 +200,34 @@ mod tests {
             assert!(rk4_stable(&eigs, limit * 0.999), "{mode:?}");
             assert!(!rk4_stable(&eigs, limit * 1.001), "{mode:?}");
         }
+    }
+
+    #[test]
+    fn rk4_transition_error_grows_with_the_step_and_sets_a_limit_inside_stability() {
+        // Every direction of the left half-plane: monotone in |z| up to 2, 1e-2 crossed at
+        // |z| ≈ 1.04 (imaginary axis) to 1.07 (real axis), well inside the stability limit.
+        for a in 0..=90 {
+            let th = std::f64::consts::FRAC_PI_2 * (1.0 + a as f64 / 90.0);
+            let dir = Complex::from_polar(1.0, th);
+            let mut prev = 0.0;
+            for i in 1..=400 {
+                let e = transition_error(dir * (2.0 * i as f64 / 400.0));
+                assert!(e >= prev, "not monotone at angle {th}, step {i}");
+                prev = e;
+            }
+            let (limit, lam) = rk4_accuracy_limit(&[dir]);
+            assert_eq!(lam, dir);
+            assert!(
+                (1.03..1.08).contains(&limit),
+                "angle {th}: limit |z| = {limit}"
+            );
+            assert!((transition_error(dir * limit) - RK4_STEP_ERROR).abs() < 1e-9);
+            assert!(rk4_stable(&[dir], limit) && rk4_accurate(&[dir], 0.999 * limit));
+            assert!(!rk4_accurate(&[dir], 1.001 * limit));
+        }
+        // The small-step form |z|⁵/120 of the error (RK4 is exact to fourth order).
+        let z = Complex::new(-1e-2, 1e-2);
+        let e = transition_error(z);
+        assert!((e / (z.norm().powi(5) / 120.0) - 1.0).abs() < 0.02, "{e}");
     }
 }

@@ -107,7 +107,7 @@ words! {
     Method {
         /// Exact discretisation of each linear mode (matrix exponential, road input held per step).
         Exact = "exact",
-        /// Classic fourth-order Runge–Kutta, input held per step; refused beyond its stability limit.
+        /// Classic fourth-order Runge–Kutta, input held per step; refused beyond its stability or accuracy limit.
         Rk4 = "rk4",
     }
 }

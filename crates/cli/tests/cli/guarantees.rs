@@ -592,8 +592,9 @@ fn nonsense_is_refused_or_marked_never_reported_ok() {
     }
     // A configuration a hair from the reference crosses its response nowhere (the signs of
     // differences of a few ulp had been reported as three crossings), and an RK4 step the W_k
-    // filter cannot take is a refused row, not one with an empty a_w and MTVV = inf.
-    let hair = w("hair.toml", "[baseline]\npreset = \"paper-bench\"\n[baseline.sim]\nt_end = 0.5\nmethod = \"rk4\"\n[[axis]]\nparam = \"k_h\"\nvalues = [30000.000000001, 30001]\n[[axis]]\nparam = \"dt\"\nvalues = [0.0005, 0.005]\n");
+    // filter cannot take is a refused row, not one with an empty a_w and MTVV = inf; so is a
+    // stable step that misstates the filter's transition (beyond RK4's accuracy limit).
+    let hair = w("hair.toml", "[baseline]\npreset = \"paper-bench\"\n[baseline.sim]\nt_end = 0.5\nmethod = \"rk4\"\n[[axis]]\nparam = \"k_h\"\nvalues = [30000.000000001, 30001]\n[[axis]]\nparam = \"dt\"\nvalues = [0.0005, 0.0025, 0.005]\n");
     let out = d.join("hair.csv");
     let o = run(&args(&["sweep", &hair, "--out", &s(&out), "--quiet"]));
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -619,11 +620,20 @@ fn nonsense_is_refused_or_marked_never_reported_ok() {
     assert_eq!(cells(0)[3], "ok");
     assert_eq!(cross(0), ["", "", ""], "a hair from the reference");
     assert!(
-        cross(2).iter().all(|c| c.parse::<f64>().is_ok()),
+        cross(3).iter().all(|c| c.parse::<f64>().is_ok()),
         "{:?}",
-        cross(2)
+        cross(3)
     );
-    for i in [1, 3] {
+    for i in [1, 4] {
+        let line = csv.lines().nth(2 + i).expect("row");
+        assert!(
+            line.contains(
+                ",\"refused: sim.dt = 0.0025 s is beyond the RK4 accuracy limit 1.6924e-3 s"
+            ),
+            "{line}"
+        );
+    }
+    for i in [2, 5] {
         let line = csv.lines().nth(2 + i).expect("row");
         assert!(
             line.contains(
@@ -634,7 +644,7 @@ fn nonsense_is_refused_or_marked_never_reported_ok() {
     }
     report(
         "nonsense",
-        &format!("silent nonsense refused: {n} (duplicate axes and values, zero-height obstacles, decimal commas, extra road columns, word metrics, options dyno ignores, ranges stated as they are, frequencies without a finite response); stationary RMS without trustworthy digits marked unstable or ill-conditioned: 9 of 9 rows; crossings of a response equal to rounding: none; RK4 beyond the W_k filter's limit: refused rows"),
+        &format!("silent nonsense refused: {n} (duplicate axes and values, zero-height obstacles, decimal commas, extra road columns, word metrics, options dyno ignores, ranges stated as they are, frequencies without a finite response); stationary RMS without trustworthy digits marked unstable or ill-conditioned: 9 of 9 rows; crossings of a response equal to rounding: none; RK4 beyond the W_k filter's stability or accuracy limit: refused rows"),
     );
 }
 

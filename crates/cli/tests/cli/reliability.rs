@@ -203,6 +203,14 @@ const TABLE: &[(&str, &str)] = &[
         "sim.dt = 0.005 s is beyond the RK4 stability limit 4.3041e-3 s of this configuration (fastest mode λ = -444.3+444.3i 1/s, ISO 2631-1 W_k filter mode)",
     ),
     (
+        "simulate --method rk4 --dt 0.004",
+        "sim.dt = 0.004 s is beyond the RK4 accuracy limit 1.6924e-3 s of this configuration: its step is off the exact transition of the ISO 2631-1 W_k filter mode (λ = -444.3+444.3i 1/s) by 6.248e-1, more than 0.01",
+    ),
+    (
+        "simulate --method rk4 --set end_stop=compliant --set k_stop=2e7 --set comfort=false --dt 0.002",
+        "beyond the RK4 accuracy limit 1.1177e-3 s of this configuration: its step is off the exact transition of the contact-upper mode",
+    ),
+    (
         "simulate --dt 0.005 --set end_stop=compliant --set k_stop=2e15",
         "sim.dt = 0.005 s is too long to follow the contact-",
     ),
@@ -672,6 +680,10 @@ const PY_TABLE: &[(&str, &str)] = &[
     ),
     ("hvrs.simulate(method='rk4', m_r=0)", "RK4 stability limit"),
     ("hvrs.simulate(method='rk4', dt=0.005)", "W_k filter mode"),
+    (
+        "hvrs.simulate(method='rk4', dt=0.003, l_h=0.01)",
+        "beyond the RK4 accuracy limit 1.6924e-3 s",
+    ),
     (
         "hvrs.simulate(end_stop='compliant', k_stop=2e15, dt=0.005)",
         "sim.dt = 0.005 s is too long to follow",

@@ -9,8 +9,9 @@ fn final_state(preset: &str, sets: &[(&str, &str)]) -> nalgebra::SVector<f64, 7>
 #[test]
 fn rk4_converges_at_fourth_order_to_the_exact_discretisation() {
     // Same held inputs at each dt, so RK4 − exact is RK4's truncation error alone.
+    // The longest step is inside RK4's accuracy limit for the W_k filter (1.69 ms).
     let mut errs = vec![];
-    for dt in ["0.002", "0.001", "0.0005"] {
+    for dt in ["0.0016", "0.0008", "0.0004"] {
         let sets = [
             ("kind", "hvrs"),
             ("l_h", "inf"),
@@ -116,8 +117,32 @@ fn rk4_is_refused_where_it_cannot_step_the_wk_filter_and_its_comfort_metrics_are
         .expect("comfort off")
         .metrics;
     assert!(off.rms_body_acc.is_finite() && off.rms_body_acc_wk.is_nan());
-    // Just inside the bound every comfort metric is a number.
-    let on = simulate(&sets("0.004", "true"))
+    // Inside the stability bound but beyond the accuracy limit: refused as well. The limit,
+    // independently: the largest h with |R(λh) − e^{λh}| ≤ 1e-2 (bisection).
+    let off_exact = |h: f64| {
+        let z = lam * h;
+        (1.0 + z + z * z / 2.0 + z * z * z / 6.0 + z * z * z * z / 24.0 - z.exp()).norm()
+    };
+    let (mut lo, mut hi) = (1e-4, 1e-2);
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if off_exact(mid) <= 1e-2 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    match Engine::new(&sets("0.004", "true")) {
+        Err(e @ SimError::InaccurateStep { limit, .. }) => {
+            assert!((limit - lo).abs() < 1e-5 * lo, "limit {limit} against {lo}");
+            assert!(e.to_string().contains("W_k filter"), "{e}");
+            assert!(e.to_string().contains("comfort = false"), "{e}");
+        }
+        Err(e) => panic!("wrong error {e}"),
+        Ok(_) => panic!("RK4 at 4 ms misrepresents the W_k filter's 100 Hz pole"),
+    }
+    // Just inside the accuracy limit every comfort metric is a number.
+    let on = simulate(&sets("0.0016", "true"))
         .expect("comfort on")
         .metrics;
     for v in [
@@ -127,6 +152,40 @@ fn rk4_is_refused_where_it_cannot_step_the_wk_filter_and_its_comfort_metrics_are
         on.crest_factor_wk,
     ] {
         assert!(v.is_finite() && v > 0.0, "{on:?}");
+    }
+}
+
+#[test]
+fn rk4_inside_its_accuracy_limit_gives_the_exact_comfort_metrics_through_plastic_impacts() {
+    // Each plastic impact makes z̈_s jump, and the W_k filter's 100 Hz pole then rings at
+    // RK4's rate, not its own. At 4 ms (stable) that had given an a_w 88 % off the exact
+    // method's, reported as a result; the step is now refused, and inside the accuracy limit
+    // (1.69 ms) RK4 agrees with the exact method to a fraction of a per cent.
+    let sets = |method: &'static str, dt: &'static str| {
+        cfg(
+            "paper-bench",
+            &[
+                ("l_h", "0.01"),
+                ("method", method),
+                ("dt", dt),
+                ("t_end", "20"),
+            ],
+        )
+    };
+    assert!(matches!(
+        Engine::new(&sets("rk4", "0.004")),
+        Err(SimError::InaccurateStep { .. })
+    ));
+    let exact = simulate(&sets("exact", "0.0016")).expect("exact").metrics;
+    let rk4 = simulate(&sets("rk4", "0.0016")).expect("rk4").metrics;
+    assert!(exact.impacts > 50, "{exact:?}");
+    for (name, a, b) in [
+        ("a_w", exact.rms_body_acc_wk, rk4.rms_body_acc_wk),
+        ("VDV", exact.vdv_wk, rk4.vdv_wk),
+        ("z̈_s", exact.rms_body_acc, rk4.rms_body_acc),
+    ] {
+        let rel = (a - b).abs() / a;
+        assert!(rel < 5e-3, "{name}: exact {a} against RK4 {b} ({rel:.2e})");
     }
 }
 
@@ -163,13 +222,13 @@ fn energy_balance_closes_to_rounding_for_the_exact_method() {
 #[test]
 fn rk4_energy_residual_shrinks_at_fourth_order() {
     let mut res = vec![];
-    for dt in ["0.002", "0.001", "0.0005"] {
+    for dt in ["0.0015", "0.00075", "0.000375"] {
         let sets = [
             ("l_h", "inf"),
             ("energy_audit", "true"),
             ("method", "rk4"),
             ("dt", dt),
-            ("t_end", "2"),
+            ("t_end", "1.5"),
             ("road.kind", "sine"),
             ("amplitude", "0.01"),
             ("frequency", "4"),
