@@ -91,6 +91,8 @@ fn evaluate<'py>(
     // A column or keyword no point reads would change nothing without a word.
     s.check_read(&base.given, |i| format!("points[{i}]"))
         .map_err(|e| errors::sweep(&e))?;
+    s.check_stationary_points(&base.given, &base.raw)
+        .map_err(|e| errors::sweep(&e))?;
     let pool = pool(threads)?;
     let prepared = py
         .detach(|| pool.install(|| Prepared::new(&s)))

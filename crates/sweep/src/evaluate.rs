@@ -93,6 +93,27 @@ impl Sweep {
     }
 }
 
+impl Sweep {
+    /// For points of a stationary analysis evaluated as given (Python's `hvrs.evaluate`), what
+    /// a stationary sweep refuses: a part the free linear system leaves out among the
+    /// baseline's parameters the caller gave (`given`, values in `raw`) or in a column, a
+    /// column over a setting of the run. An l_h per point had given the free system's row for
+    /// each, every one `ok`. (The optimiser says it its own way: a variable that changes no
+    /// objective.)
+    pub fn check_stationary_points(
+        &self,
+        given: &[hvrs_model::params::Param],
+        raw: &RawConfig,
+    ) -> Result<(), SweepError> {
+        if self.analysis != Analysis::Stationary {
+            return Ok(());
+        }
+        let cfg = Config::from_raw(&self.baseline)
+            .map_err(|e| SweepError::spec("baseline", e.to_string()))?;
+        crate::spec::check_stationary(given, raw, &cfg, &self.axes, |i| format!("points[{i}]"))
+    }
+}
+
 /// The rows of every point of a points sweep, on the current thread pool, in order, with
 /// the reference's metrics (for the relative changes).
 pub fn evaluate(sweep: &Sweep) -> Result<(Vec<Row>, Reference), SweepError> {

@@ -723,19 +723,42 @@ fn check_stationary_inputs(
     axes: &[Axis],
     baseline: &Config,
 ) -> Result<(), SweepError> {
+    use hvrs_integrator::lyapunov::STATIONARY_IGNORES;
+    let given = raw.baseline.given_over_preset();
+    check_stationary(&given, &raw.baseline, baseline, axes, |i| {
+        format!("axis[{i}].param")
+    })?;
+    if raw.road_per_config == Some(true) {
+        return Err(SweepError::spec(
+            "road_per_config",
+            format!(
+                "= true does not enter a stationary sweep ({STATIONARY_IGNORES}); leave it out"
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// What a stationary-only sweep or set of points refuses in its baseline and its axes: a part
+/// the free linear system leaves out among the parameters a user gave (`given`, their values
+/// in `raw`), an RK4 baseline, and an axis over a setting of the run or such a part (its rows
+/// would repeat). `axis_field` names axis i.
+pub(crate) fn check_stationary(
+    given: &[Param],
+    raw: &RawConfig,
+    baseline: &Config,
+    axes: &[Axis],
+    axis_field: impl Fn(usize) -> String,
+) -> Result<(), SweepError> {
     use hvrs_integrator::lyapunov::{
         beyond_free_linear, stationary_ignores, FREE_LINEAR_ONLY, STATIONARY_IGNORES,
     };
-    let given = raw.baseline.given_over_preset();
-    if let Some(p) = given
-        .into_iter()
-        .find(|p| beyond_free_linear(*p, raw.baseline.get(*p)))
-    {
+    if let Some(&p) = given.iter().find(|p| beyond_free_linear(**p, raw.get(**p))) {
         return Err(SweepError::spec(
             format!("baseline.{}", p.def().dotted()),
             format!(
                 "= {} does not enter a stationary sweep ({FREE_LINEAR_ONLY}); leave it out or use analysis = \"both\"",
-                raw.baseline.get(p).map_or_else(String::new, ToString::to_string)
+                raw.get(p).map_or_else(String::new, ToString::to_string)
             ),
         ));
     }
@@ -755,19 +778,11 @@ fn check_stationary_inputs(
         .find_map(|(i, a)| why(a.param).map(|w| (i, a, w)))
     {
         return Err(SweepError::spec(
-            format!("axis[{i}].param"),
+            axis_field(i),
             format!(
                 "{} does not enter a stationary sweep ({why}): its {} values would give the same row; sweep it with analysis = \"time\" or \"both\"",
                 a.param.def().dotted(),
                 a.values.len()
-            ),
-        ));
-    }
-    if raw.road_per_config == Some(true) {
-        return Err(SweepError::spec(
-            "road_per_config",
-            format!(
-                "= true does not enter a stationary sweep ({STATIONARY_IGNORES}); leave it out"
             ),
         ));
     }

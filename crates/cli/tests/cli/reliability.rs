@@ -681,6 +681,14 @@ const PY_TABLE: &[(&str, &str)] = &[
     ("hvrs.simulate(method='rk4', m_r=0)", "RK4 stability limit"),
     ("hvrs.simulate(method='rk4', dt=0.005)", "W_k filter mode"),
     (
+        "hvrs.evaluate('paper-bench', {'l_h': [0.005, 0.01]}, analysis='stationary')",
+        "points[0]: hvrs.l_h does not enter a stationary sweep (the exact stationary RMS is the free linear system's",
+    ),
+    (
+        "hvrs.evaluate({'preset': 'paper-bench', 'tyre': 'unilateral'}, {'k_h': [2e4, 3e4]}, analysis='stationary')",
+        "baseline.tyre = unilateral does not enter a stationary sweep",
+    ),
+    (
         "hvrs.simulate(method='rk4', dt=0.003, l_h=0.01)",
         "beyond the RK4 accuracy limit 1.6924e-3 s",
     ),
