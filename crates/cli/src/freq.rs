@@ -189,7 +189,7 @@ pub fn run(args: &FreqArgs) -> Result<(), CliError> {
 /// The main frequencies and crossings a user reads first.
 fn print_summary(cfg: &Config, trad: &Response, free: &Response, lim: &Response, f: &[f64]) {
     let mut o = std::io::stdout().lock();
-    let _ = writeln!(o, "{}", cfg.describe());
+    let _ = writeln!(o, "{}", cfg.describe_vehicle());
     let show = |o: &mut dyn Write, label: &str, r: &Response| {
         let acc = r.channel("body_acc").unwrap_or(&[]);
         let pk: Vec<String> = peaks(&r.freq, acc)

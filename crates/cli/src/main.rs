@@ -44,11 +44,16 @@ enum Command {
     /// Search a design space for the best designs (NSGA-II or CMA-ES) through the sweep engine.
     Optimize(Box<optimize::OptimizeArgs>),
     /// Frequency responses relative to road velocity (one configuration or a sweep).
+    // The run settings it refuses stay out of its help.
+    #[command(mut_arg("dt", |a| a.hide(true)), mut_arg("t_end", |a| a.hide(true)),
+        mut_arg("seed", |a| a.hide(true)), mut_arg("method", |a| a.hide(true)))]
     Freq(Box<freq::FreqArgs>),
     /// SVG figures from sweep, frequency-response and run files.
     #[command(subcommand)]
     Plot(plot::PlotKind),
     /// The damper test rig of Section 5.4 (force loops, peak inertial force).
+    #[command(mut_arg("dt", |a| a.hide(true)), mut_arg("t_end", |a| a.hide(true)),
+        mut_arg("seed", |a| a.hide(true)), mut_arg("method", |a| a.hide(true)))]
     Dyno(Box<dyno::DynoArgs>),
     /// Regenerate the paper's figures and tables into a folder with report.html.
     Reproduce(reproduce::ReproduceArgs),

@@ -624,25 +624,34 @@ impl Config {
                 speed * 3.6
             ),
         };
-        let layout = match cfg.kind {
-            Kind::Hvrs => "HVRS",
-            Kind::Traditional => "traditional",
-        };
         let method = match cfg.sim.method {
             Method::Exact => "exact",
             Method::Rk4 => "RK4",
         };
+        format!(
+            "{}, {method} method, dt = {} s, {} steps; road: {road}",
+            cfg.describe_vehicle(),
+            crate::fmt::num(cfg.sim.dt),
+            cfg.sim.steps
+        )
+    }
+
+    /// The vehicle alone in one line: layout, damping, inertance and stroke (what a response
+    /// relative to road velocity depends on, without the run's method, step or road).
+    pub fn describe_vehicle(&self) -> String {
+        let layout = match self.kind {
+            Kind::Hvrs => "HVRS",
+            Kind::Traditional => "traditional",
+        };
         // The traditional layout has no HVRS: no stroke limit to state.
-        let stroke = match cfg.kind {
-            Kind::Hvrs => format!(", L_h = {} m", crate::fmt::num(cfg.hvrs.l_h)),
+        let stroke = match self.kind {
+            Kind::Hvrs => format!(", L_h = {} m", crate::fmt::num(self.hvrs.l_h)),
             Kind::Traditional => String::new(),
         };
         format!(
-            "{layout} layout, c_s = {:.1} N·s/m, m_r = {:.2} kg{stroke}, {method} method, dt = {} s, {} steps; road: {road}",
-            cfg.absorber.c_s(),
-            cfg.absorber.m_r,
-            crate::fmt::num(cfg.sim.dt),
-            cfg.sim.steps
+            "{layout} layout, c_s = {:.1} N·s/m, m_r = {:.2} kg{stroke}",
+            self.absorber.c_s(),
+            self.absorber.m_r,
         )
     }
 

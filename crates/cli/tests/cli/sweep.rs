@@ -195,6 +195,20 @@ fn freq_and_plots_produce_figures_with_their_series() {
         o.status.success() && text.contains("main frequencies") && text.contains("crossings"),
         "{text}"
     );
+    // The first line describes the vehicle alone: a response relative to road velocity has
+    // no method, step or road (freq refuses them, and its help does not list them).
+    let first = text.lines().next().unwrap_or_default();
+    assert!(
+        first.starts_with("HVRS layout, c_s = ")
+            && !first.contains("method")
+            && !first.contains("road"),
+        "{first}"
+    );
+    let help = String::from_utf8_lossy(&hvrs(&["freq", "--help"]).stdout).to_string();
+    assert!(
+        help.contains("--sweep") && !help.contains("--dt") && !help.contains("--method"),
+        "{help}"
+    );
     let fig = d.join("f.svg");
     assert!(hvrs(&["plot", "freq", s(&f), "--out", s(&fig)])
         .status
