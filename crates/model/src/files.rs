@@ -53,6 +53,40 @@ pub fn content_hash(path: &Path) -> Option<u64> {
     read_limited(path, MAX_ROAD_FILE).ok().map(|b| fnv1a(&b))
 }
 
+/// For a spec's hash: the road file a configuration names, replaced by its contents' hash.
+/// The CLI makes a spec's relative paths relative to its folder, so one spec names its road
+/// `road.csv`, `sub/road.csv` or an absolute path depending on where it is run from, and its
+/// outputs could not be resumed or merged from another folder; the rows depend on the
+/// contents alone. An unreadable file keeps its path (its runs fail and say why).
+pub fn road_by_content(raw: &mut crate::RawConfig) {
+    use crate::raw::Value;
+    let named = match raw.get(crate::Param::File) {
+        Some(Value::Text(p)) => contents_word(p),
+        _ => None,
+    };
+    if let Some(c) = named {
+        raw.set(crate::Param::File, Value::Text(c.into()));
+    }
+}
+
+/// [`road_by_content`] for the values of an axis or variable over parameter `param` (nothing
+/// changes unless it is `road.file`).
+pub fn roads_by_content<'a>(param: &str, values: impl Iterator<Item = &'a mut toml::Value>) {
+    if crate::RawConfig::resolve_key(param).ok() != Some(crate::Param::File) {
+        return;
+    }
+    for v in values {
+        if let Some(c) = v.as_str().and_then(contents_word) {
+            *v = toml::Value::String(c);
+        }
+    }
+}
+
+/// "contents <hash>" of a readable file.
+fn contents_word(path: &str) -> Option<String> {
+    content_hash(Path::new(path)).map(|h| format!("contents {h:016x}"))
+}
+
 /// The folder a file named `path` goes in (`.` for a bare file name).
 pub fn folder_of(path: &Path) -> PathBuf {
     match path.parent() {

@@ -218,7 +218,7 @@ impl Sweep {
     pub fn from_raw(raw: RawSweep) -> Result<Sweep, SweepError> {
         let canonical = toml::to_string(&RawSweep {
             objectives: None,
-            ..raw.clone()
+            ..by_content(&raw)
         })
         .unwrap_or_default();
         let hash = fnv1a(format!("hvrs-sweep-v1\n{canonical}").as_bytes());
@@ -365,14 +365,18 @@ impl Sweep {
             self.hash, self.count
         );
         if !self.inputs.is_empty() {
-            let mut text = String::new();
-            for (path, h) in &self.inputs {
-                text.push_str(&format!(
-                    "{path}\0{}\n",
-                    h.map_or("unreadable".into(), |h| format!("{h:016x}"))
-                ));
-            }
-            m.push_str(&format!(" inputs={:016x}", fnv1a(text.as_bytes())));
+            // The contents alone, in order: the same file is named differently from another
+            // folder (an unreadable one keeps its path; its runs fail and say why).
+            let mut lines: Vec<String> = self
+                .inputs
+                .iter()
+                .map(|(path, h)| h.map_or(format!("{path}\0unreadable"), |h| format!("{h:016x}")))
+                .collect();
+            lines.sort();
+            m.push_str(&format!(
+                " inputs={:016x}",
+                fnv1a(lines.join("\n").as_bytes())
+            ));
         }
         m
     }
@@ -420,6 +424,21 @@ impl Sweep {
     pub fn config_at(&self, index: u64) -> Result<Config, hvrs_model::ModelError> {
         Config::from_raw(&self.raw_at(index)?)
     }
+}
+
+/// The spec as hashed: every road file it names replaced by its contents' hash
+/// ([`hvrs_model::files::road_by_content`]).
+fn by_content(raw: &RawSweep) -> RawSweep {
+    use hvrs_model::files::{road_by_content, roads_by_content};
+    let mut r = raw.clone();
+    road_by_content(&mut r.baseline);
+    if let Some(c) = r.reference.as_mut() {
+        road_by_content(c);
+    }
+    for a in r.axes.iter_mut() {
+        roads_by_content(&a.param, a.values.iter_mut().flatten());
+    }
+    r
 }
 
 /// The road files a sweep's configurations read, each once, with their content hashes.

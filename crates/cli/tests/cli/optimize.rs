@@ -615,3 +615,62 @@ fn a_table_to_compare_with_is_of_the_same_design_space() {
         assert_eq!(now, was, "nothing written");
     }
 }
+
+#[test]
+fn a_problem_on_a_road_file_resumes_from_any_folder_and_not_after_the_road_changed() {
+    // problems/p.toml names road.csv beside it. Its hash had held the path as spelled from
+    // the working directory (and not the road's contents): resumed from another folder it was
+    // "another optimisation", resumed after the road changed it went on with the old road's
+    // evaluations.
+    let d = tmpdir("opt-road");
+    let problems = d.join("problems");
+    std::fs::create_dir_all(&problems).expect("problems");
+    let profile = |k: f64| {
+        let mut s = String::from("x,z\n");
+        for i in 0..=2000 {
+            let x = i as f64 * 0.05;
+            s.push_str(&format!("{x},{}\n", k * (x * 2.1).sin()));
+        }
+        s
+    };
+    std::fs::write(problems.join("road.csv"), profile(0.005)).expect("road");
+    let problem = "name = \"road\"\nseed = 1\npopulation = 8\ngenerations = 1\n[baseline]\npreset = \"paper-bench\"\n[baseline.road]\nkind = \"csv\"\nfile = \"road.csv\"\n[baseline.sim]\nt_end = 1.0\n[[variable]]\nparam = \"k_h\"\nmin = 10000.0\nmax = 120000.0\n[[objective]]\nmetric = \"rms_body_acc\"\n[[objective]]\nmetric = \"mean_recoverable_power\"\nsense = \"max\"\n";
+    std::fs::write(problems.join("p.toml"), problem).expect("problem");
+    let run = |cwd: &Path, args: &[&str]| {
+        Command::new(bin())
+            .args(args)
+            .current_dir(cwd)
+            .output()
+            .expect("run")
+    };
+    let o = run(
+        &d,
+        &["optimize", "problems/p.toml", "--quiet", "--out", "f.csv"],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let front = std::fs::read(d.join("f.csv")).expect("front");
+    let o = run(
+        &problems,
+        &[
+            "optimize", "p.toml", "--quiet", "--resume", "--out", "../f.csv",
+        ],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(std::fs::read(d.join("f.csv")).expect("front"), front);
+    std::fs::write(problems.join("road.csv"), profile(0.01)).expect("rougher");
+    let o = run(
+        &d,
+        &[
+            "optimize",
+            "problems/p.toml",
+            "--quiet",
+            "--resume",
+            "--out",
+            "f.csv",
+        ],
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("another optimisation"), "{err}");
+    assert_eq!(std::fs::read(d.join("f.csv")).expect("front"), front);
+}

@@ -186,6 +186,47 @@ fn a_file_reads_the_road_beside_it_from_any_working_directory() {
         text.lines().skip(2).map(str::to_string).collect::<Vec<_>>()
     };
     assert_eq!(rows("in.csv"), rows("above.csv"));
+    // And the same first line (spec and road hashes): the road's path as spelled from each
+    // folder had entered both, so a table run from one folder could not be resumed or merged
+    // from the other ("belongs to a different sweep").
+    let first = |name: &str| {
+        let text = std::fs::read_to_string(d.join(name)).expect("table");
+        text.lines().next().unwrap_or_default().to_string()
+    };
+    assert_eq!(first("in.csv"), first("above.csv"));
+    run(
+        &specs,
+        &[
+            "sweep",
+            "sweep.toml",
+            "--quiet",
+            "--shard",
+            "0/2",
+            "--out",
+            "../s0.csv",
+        ],
+    );
+    run(
+        &d,
+        &[
+            "sweep",
+            "specs/sweep.toml",
+            "--quiet",
+            "--shard",
+            "1/2",
+            "--out",
+            "s1.csv",
+        ],
+    );
+    run(&d, &["merge", "s0.csv", "s1.csv", "--out", "merged.csv"]);
+    assert_eq!(rows("merged.csv"), rows("above.csv"));
+    // Other contents under the same name are another sweep's rows.
+    std::fs::write(specs.join("road.csv"), profile(0.006)).expect("rougher");
+    run(
+        &d,
+        &["sweep", "specs/sweep.toml", "--quiet", "--out", "other.csv"],
+    );
+    assert_ne!(first("other.csv"), first("above.csv"));
 }
 
 #[test]

@@ -337,7 +337,17 @@ impl Problem {
 
     /// Validates a raw problem.
     pub fn from_raw(raw: RawProblem) -> Result<Problem, SweepError> {
-        let canonical = toml::to_string(&raw).unwrap_or_default();
+        // Road files by their contents: the same problem run from another folder names them
+        // otherwise, and a changed road must not be resumed with the old one's evaluations.
+        let mut hashed = raw.clone();
+        hvrs_model::files::road_by_content(&mut hashed.baseline);
+        if let Some(c) = hashed.reference.as_mut() {
+            hvrs_model::files::road_by_content(c);
+        }
+        for v in hashed.variables.iter_mut() {
+            hvrs_model::files::roads_by_content(&v.param, v.values.iter_mut().flatten());
+        }
+        let canonical = toml::to_string(&hashed).unwrap_or_default();
         let hash = hvrs_model::files::fnv1a(format!("hvrs-optimize-v1\n{canonical}").as_bytes());
         let screen = raw.screen.unwrap_or_default();
         let analysis = raw.analysis.unwrap_or(match screen {
