@@ -335,7 +335,9 @@ fn one_process_writes_an_output_and_a_changed_road_file_is_noticed() {
     let a = Sweep::from_toml(&spec).expect("spec");
     std::fs::write(&road, profile(0.003)).expect("road");
     let b = Sweep::from_toml(&spec).expect("spec");
-    assert_eq!(a.hash, b.hash);
+    // The spec's hash takes the road by its contents (not its path as spelled), so it moves
+    // too.
+    assert_ne!(a.hash, b.hash, "the road's contents are in the spec's hash");
     assert_ne!(
         a.magic(),
         b.magic(),
