@@ -37,3 +37,13 @@ pub fn report(name: &str, line: &str) {
     let p = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("reliability-{name}.txt"));
     let _ = std::fs::write(p, format!("{line}\n"));
 }
+
+/// A road profile (distance, height) of 100 m: a sine of amplitude `k` m, every 5 cm.
+pub fn sine_profile(k: f64) -> String {
+    let mut s = String::from("x,z\n");
+    for i in 0..=2000 {
+        let x = i as f64 * 0.05;
+        s.push_str(&format!("{x},{}\n", k * (x * 2.1).sin()));
+    }
+    s
+}

@@ -624,23 +624,20 @@ fn nonsense_is_refused_or_marked_never_reported_ok() {
         "{:?}",
         cross(3)
     );
-    for i in [1, 4] {
-        let line = csv.lines().nth(2 + i).expect("row");
-        assert!(
-            line.contains(
-                ",\"refused: sim.dt = 0.0025 s is beyond the RK4 accuracy limit 1.6924e-3 s"
-            ),
-            "{line}"
-        );
-    }
-    for i in [2, 5] {
-        let line = csv.lines().nth(2 + i).expect("row");
-        assert!(
-            line.contains(
-                ",\"refused: sim.dt = 0.005 s is beyond the RK4 stability limit 4.3041e-3 s"
-            ),
-            "{line}"
-        );
+    for (rows, why) in [
+        (
+            [1, 4],
+            ",\"refused: sim.dt = 0.0025 s is beyond the RK4 accuracy limit 1.6924e-3 s",
+        ),
+        (
+            [2, 5],
+            ",\"refused: sim.dt = 0.005 s is beyond the RK4 stability limit 4.3041e-3 s",
+        ),
+    ] {
+        for i in rows {
+            let line = csv.lines().nth(2 + i).expect("row");
+            assert!(line.contains(why), "{line}");
+        }
     }
     report(
         "nonsense",

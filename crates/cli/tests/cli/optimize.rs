@@ -625,14 +625,7 @@ fn a_problem_on_a_road_file_resumes_from_any_folder_and_not_after_the_road_chang
     let d = tmpdir("opt-road");
     let problems = d.join("problems");
     std::fs::create_dir_all(&problems).expect("problems");
-    let profile = |k: f64| {
-        let mut s = String::from("x,z\n");
-        for i in 0..=2000 {
-            let x = i as f64 * 0.05;
-            s.push_str(&format!("{x},{}\n", k * (x * 2.1).sin()));
-        }
-        s
-    };
+    let profile = crate::common::sine_profile;
     std::fs::write(problems.join("road.csv"), profile(0.005)).expect("road");
     let problem = "name = \"road\"\nseed = 1\npopulation = 8\ngenerations = 1\n[baseline]\npreset = \"paper-bench\"\n[baseline.road]\nkind = \"csv\"\nfile = \"road.csv\"\n[baseline.sim]\nt_end = 1.0\n[[variable]]\nparam = \"k_h\"\nmin = 10000.0\nmax = 120000.0\n[[objective]]\nmetric = \"rms_body_acc\"\n[[objective]]\nmetric = \"mean_recoverable_power\"\nsense = \"max\"\n";
     std::fs::write(problems.join("p.toml"), problem).expect("problem");

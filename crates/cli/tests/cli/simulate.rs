@@ -129,14 +129,7 @@ fn a_file_reads_the_road_beside_it_from_any_working_directory() {
     let d = tmpdir("relative");
     let specs = d.join("specs");
     std::fs::create_dir_all(&specs).expect("specs");
-    let profile = |k: f64| {
-        let mut s = String::from("x,z\n");
-        for i in 0..=2000 {
-            let x = i as f64 * 0.05;
-            s.push_str(&format!("{x},{}\n", k * (x * 2.1).sin()));
-        }
-        s
-    };
+    let profile = crate::common::sine_profile;
     std::fs::write(specs.join("road.csv"), profile(0.005)).expect("rough");
     std::fs::write(d.join("road.csv"), profile(0.0)).expect("flat");
     let config = "preset = \"paper-bench\"\n[road]\nkind = \"csv\"\nfile = \"road.csv\"\n[sim]\nt_end = 2.0\n";
