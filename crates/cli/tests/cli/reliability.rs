@@ -680,6 +680,11 @@ const PY_TABLE: &[(&str, &str)] = &[
     ),
     ("hvrs.simulate(method='rk4', m_r=0)", "RK4 stability limit"),
     ("hvrs.simulate(method='rk4', dt=0.005)", "W_k filter mode"),
+    // A missing configuration file had been taken for a preset's name.
+    (
+        "hvrs.simulate('nowhere/run.toml')",
+        "cannot read nowhere/run.toml: No such file",
+    ),
     (
         "hvrs.evaluate('paper-bench', {'l_h': [0.005, 0.01]}, analysis='stationary')",
         "points[0]: hvrs.l_h does not enter a stationary sweep (the exact stationary RMS is the free linear system's",

@@ -119,7 +119,8 @@ def _config(config: ConfigLike, params: Mapping[str, Any]) -> Config:
         base = Config()
     elif isinstance(config, Config):
         base = config
-    elif isinstance(config, os.PathLike) or (_names_file(config) and config.endswith(".toml")):
+    elif isinstance(config, os.PathLike) or _names_toml_file(config):
+        # A missing file is said as such (it had been taken for a preset's name).
         base = Config(toml=_core.read_spec(os.fspath(config)))
     elif isinstance(config, str):
         looks_toml = "=" in config or "[" in config or "\n" in config
@@ -418,6 +419,12 @@ def _names_file(v: Any) -> bool:
     """True for a one-line string that names an existing file: a path, even one with '=' in it
     (``runs/k=3/spec.toml`` had been read as TOML text)."""
     return isinstance(v, str) and "\n" not in v and os.path.isfile(v)
+
+
+def _names_toml_file(v: Any) -> bool:
+    """True for a one-line string naming a .toml file, whether or not it exists (no preset's
+    name ends so, and TOML text on one line ends with a value)."""
+    return isinstance(v, str) and "\n" not in v and v.strip().lower().endswith(".toml")
 
 
 def _spec_text(spec: Any) -> Optional[str]:
