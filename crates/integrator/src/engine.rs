@@ -78,8 +78,8 @@ pub struct Engine {
 
 impl Engine {
     /// Prepares a configuration; refuses an RK4 step beyond the stability or accuracy limit of
-    /// any mode,
-    /// and a step too long to check the events of a mode that rings faster than it can follow.
+    /// any mode, and a step too long to check the events of a mode that rings faster than it
+    /// can follow.
     pub fn new(cfg: &Config) -> Result<Engine, SimError> {
         let modes = ModeCache::new(cfg);
         let has_events = modes.plant.modes().len() > 1;

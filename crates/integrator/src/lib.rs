@@ -1,7 +1,7 @@
 //! hvrs-integrator: fixed-step integration of the hvrs suspension models. The default method is
 //! the exact discretisation of each linear mode (stable for any step, also the stiff m_r → 0
-//! case); RK4 is available and refused beyond its stability or accuracy limit. Stroke-limit events are
-//! located inside the step; an optional audit accounts every joule exactly.
+//! case); RK4 is available and refused beyond its stability or accuracy limit. Stroke-limit
+//! events are located inside the step; an optional audit accounts every joule exactly.
 //!
 //! Layout, by job: [`kernel`] (the step) over `lanes`; `modes` (the kernels of each mode and
 //! duty slot, built lazily) with [`propagator`], `flow` and `damping`; `events` (stop

@@ -91,9 +91,7 @@ impl Sweep {
             hash: fnv1a(text.as_bytes()),
         })
     }
-}
 
-impl Sweep {
     /// For points of a stationary analysis evaluated as given (Python's `hvrs.evaluate`), what
     /// a stationary sweep refuses: a part the free linear system leaves out among the
     /// baseline's parameters the caller gave (`given`, values in `raw`) or in a column, a
