@@ -23,7 +23,7 @@ use crate::metrics::{EnergyAudit, Metrics};
 use crate::modes::ModeCache;
 use crate::propagator::augment;
 use crate::sample::Sample;
-use crate::stability;
+use crate::stability::{self, SAMPLE_ANGLE};
 use crate::step::{check_due, diverged, ControlClock};
 
 /// A callback that receives samples; an `Err` stops the run (e.g. a full disk).
@@ -78,8 +78,8 @@ pub struct Engine {
 
 impl Engine {
     /// Prepares a configuration; refuses an RK4 step beyond the stability or accuracy limit of
-    /// any mode, and a step too long to check the events of a mode that rings faster than it
-    /// can follow.
+    /// any mode, and, with events, a step that samples a mode's ringing too coarsely or is too
+    /// long to check its events.
     pub fn new(cfg: &Config) -> Result<Engine, SimError> {
         let modes = ModeCache::new(cfg);
         let has_events = modes.plant.modes().len() > 1;
@@ -98,7 +98,7 @@ impl Engine {
             engine.check_rk4()?;
         }
         if has_events {
-            engine.check_event_rates()?;
+            engine.check_event_modes()?;
         }
         Ok(engine)
     }
@@ -201,29 +201,72 @@ impl Engine {
         }
     }
 
-    /// Refuses a mode with events that rings too fast for them to be checked within a step
-    /// ([`MAX_CHECK_LEVEL`] halvings), naming the step that would do.
-    fn check_event_rates(&self) -> Result<(), SimError> {
+    /// Refuses a step too long for the modes of a configuration with events: one that samples
+    /// a mode's ringing more coarsely than [`SAMPLE_ANGLE`] per step (its peaks and RMS would be
+    /// read at random phases of each contact), or one whose events could not be checked within
+    /// it ([`MAX_CHECK_LEVEL`] halvings). Both limits failing, the stricter one is named.
+    fn check_event_modes(&self) -> Result<(), SimError> {
         let dt = self.cfg.sim.dt;
+        let mut sampled: Option<(f64, String)> = None;
+        let mut checked: Option<(f64, String)> = None;
         for mode in self.plant().modes() {
             for c in self.checked_dampings() {
-                if self.plant().mode_system(mode, c).events.is_empty() {
+                let sys = self.plant().mode_system(mode, c);
+                let omega = stability::ringing(&self.plant().matrix_form(mode, c));
+                if !sys.events.is_empty()
+                    && check_level(omega, dt) > MAX_CHECK_LEVEL
+                    && checked.as_ref().is_none_or(|w| omega > w.0)
+                {
+                    checked = Some((omega, mode.to_string()));
+                }
+                // |Im λ| ≤ ω: the bound clears most modes without an eigensolver.
+                if omega * dt <= SAMPLE_ANGLE {
                     continue;
                 }
-                let omega = stability::ringing(&self.plant().matrix_form(mode, c));
-                if check_level(omega, dt) > MAX_CHECK_LEVEL {
-                    let limit = CHECK_ANGLE * (1u64 << MAX_CHECK_LEVEL) as f64 / omega;
-                    let limit = hvrs_model::fmt::round_bound(limit, 4, false);
-                    return Err(SimError::TooFastForStep {
-                        dt,
-                        limit,
-                        hz: omega / std::f64::consts::TAU,
-                        mode: mode.to_string(),
-                    });
+                let eigs = stability::eigenvalues(&sys.abar);
+                let rings = eigs.iter().map(|l| l.im.abs()).fold(0.0, f64::max);
+                if rings * dt > SAMPLE_ANGLE && sampled.as_ref().is_none_or(|w| rings > w.0) {
+                    sampled = Some((rings, mode.to_string()));
                 }
             }
         }
-        Ok(())
+        let round = |limit: f64| hvrs_model::fmt::round_bound(limit, 4, false);
+        let sample = sampled.map(|(rings, mode)| {
+            let limit = round(SAMPLE_ANGLE / rings);
+            let hz = rings / std::f64::consts::TAU;
+            let angle = rings * dt;
+            (
+                limit,
+                SimError::UnsampledRinging {
+                    dt,
+                    limit,
+                    hz,
+                    angle,
+                    mode,
+                },
+            )
+        });
+        let check = checked.map(|(omega, mode)| {
+            let limit = round(CHECK_ANGLE * (1u64 << MAX_CHECK_LEVEL) as f64 / omega);
+            let hz = omega / std::f64::consts::TAU;
+            (
+                limit,
+                SimError::TooFastForStep {
+                    dt,
+                    limit,
+                    hz,
+                    mode,
+                },
+            )
+        });
+        match sample
+            .into_iter()
+            .chain(check)
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+        {
+            Some((_, e)) => Err(e),
+            None => Ok(()),
+        }
     }
 
     fn check_rk4(&self) -> Result<(), SimError> {

@@ -59,6 +59,25 @@ pub enum SimError {
         /// Mode where it occurs.
         mode: String,
     },
+    /// A mode of a configuration with events rings too fast for the samples to read its peaks
+    /// and RMS: each contact would be seen at a random phase of its ringing.
+    #[error(
+        "sim.dt = {} s samples the {mode} mode, which rings at {} Hz, {angle:.3} rad per step: its peaks and RMS would be read at random phases of its ringing; use dt ≤ {limit:.3e} s (at most {} rad per step){}",
+        hvrs_model::fmt::num(*dt), hvrs_model::fmt::bound(*hz, 4, false), crate::stability::SAMPLE_ANGLE, softer_spring(mode)
+    )]
+    UnsampledRinging {
+        /// Step asked for, s.
+        dt: f64,
+        /// Longest step that samples the ringing finely enough, s, rounded down to four
+        /// significant digits.
+        limit: f64,
+        /// The mode's fastest ringing |Im λ|/2π, Hz.
+        hz: f64,
+        /// |Im λ|·dt, rad.
+        angle: f64,
+        /// Mode where it occurs.
+        mode: String,
+    },
     /// The state became non-finite or absurdly large.
     #[error("diverged at t = {} s: the state is no longer finite (|x| > 1e6)", hvrs_model::fmt::num(*t))]
     Diverged {
@@ -102,4 +121,15 @@ pub enum SimError {
     /// A broken invariant of the engine: a bug, not a property of the input.
     #[error("internal error (please report): {0}")]
     Internal(String),
+}
+
+/// The spring that sets a stop mode's ringing, as a hint for [`SimError::UnsampledRinging`].
+fn softer_spring(mode: &str) -> &'static str {
+    if mode.starts_with("contact-") {
+        " or a softer hvrs.k_stop"
+    } else if mode.contains("bump-") {
+        " or a softer vehicle.k_bump"
+    } else {
+        ""
+    }
 }

@@ -35,6 +35,13 @@ fn amplification(z: Complex<f64>) -> f64 {
     (Complex::new(1.0, 0.0) + z + z2 / 2.0 + z2 * z / 6.0 + z2 * z2 / 24.0).norm()
 }
 
+/// Largest angle, rad, that a mode of a configuration with events may ring through in one
+/// step. A stop's contact excites its ringing at every hit, and samples further apart read it
+/// at random phases: measured on a cosine bump (k_stop = 1e8 N/m, 330 Hz), the peak z̈_s came
+/// out 0.14 % low at 0.52 rad per step and 9 % low at 1.04, σ z̈_s 2.5 % low at 2.08. At half a
+/// radian a sampled peak of the ringing is at most 1 − cos ¼ ≈ 3 % below the true one.
+pub const SAMPLE_ANGLE: f64 = 0.5;
+
 /// Eigenvalues below this fraction of the fastest are numerical zeros: a locked mode's
 /// constrained coordinate is a double zero eigenvalue (a Jordan block), which rounding splits
 /// into ±√ε·‖A‖ (≈ ±3e-7 1/s on the paper bench), and R(λh) of such a λ must not decide the limit.

@@ -9,7 +9,8 @@ pub enum Status {
     Ok,
     /// The configuration is not physical (a parameter out of range).
     Invalid(String),
-    /// The configuration is valid but the method refuses it (RK4 beyond its stability or accuracy limit).
+    /// The configuration is valid but the step is refused (RK4 beyond its stability or accuracy
+    /// limit, or too long for a stop mode's ringing or events).
     Refused(String),
     /// The run left the finite range, or its stop chattered.
     Diverged(String),
@@ -80,9 +81,10 @@ impl From<&hvrs_integrator::SimError> for Status {
         let r = e.to_string().replace('\n', " ");
         match e {
             E::Model(_) => Status::Invalid(r),
-            E::UnstableStep { .. } | E::InaccurateStep { .. } | E::TooFastForStep { .. } => {
-                Status::Refused(r)
-            }
+            E::UnstableStep { .. }
+            | E::InaccurateStep { .. }
+            | E::TooFastForStep { .. }
+            | E::UnsampledRinging { .. } => Status::Refused(r),
             E::Diverged { .. } | E::Chatter { .. } | E::NotFinite { .. } => Status::Diverged(r),
             E::Unstable { .. } => Status::Unstable(r),
             E::IllConditioned { .. } => Status::IllConditioned(r),

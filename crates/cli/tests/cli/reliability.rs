@@ -211,8 +211,20 @@ const TABLE: &[(&str, &str)] = &[
         "beyond the RK4 accuracy limit 1.1177e-3 s of this configuration: its step is off the exact transition of the contact-upper mode",
     ),
     (
-        "simulate --dt 0.005 --set end_stop=compliant --set k_stop=2e15",
+        "simulate --dt 0.005 --set end_stop=compliant --set k_stop=2e15 --set c_stop=1e9",
         "sim.dt = 0.005 s is too long to follow the contact-",
+    ),
+    (
+        "simulate --dt 0.005 --set end_stop=compliant --set k_stop=2e15",
+        "sim.dt = 0.005 s samples the contact-upper mode, which rings at 1477000 Hz",
+    ),
+    (
+        "simulate --set end_stop=compliant --set k_stop=1e8 --set l_h=0.002",
+        "use dt ≤ 2.407e-4 s (at most 0.5 rad per step) or a softer hvrs.k_stop",
+    ),
+    (
+        "simulate --set bump_stops=true --set k_bump=1e8",
+        "bump-upper mode, which rings at",
     ),
     (
         "simulate --set bump_stops=true --set k_bump=1e300",
@@ -698,8 +710,12 @@ const PY_TABLE: &[(&str, &str)] = &[
         "beyond the RK4 accuracy limit 1.6924e-3 s",
     ),
     (
-        "hvrs.simulate(end_stop='compliant', k_stop=2e15, dt=0.005)",
+        "hvrs.simulate(end_stop='compliant', k_stop=2e15, c_stop=1e9, dt=0.005)",
         "sim.dt = 0.005 s is too long to follow",
+    ),
+    (
+        "hvrs.simulate(end_stop='compliant', k_stop=1e8, l_h=0.002)",
+        "samples the contact-upper mode, which rings at 330.5 Hz",
     ),
     ("hvrs.simulate(nonsense=1)", "unknown parameter 'nonsense'"),
     ("hvrs.simulate('nope')", "preset = 'nope'"),

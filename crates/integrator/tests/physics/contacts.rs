@@ -1,7 +1,8 @@
-//! Contacts stiffer than the step: a buffer, bump stop or tyre that rings faster than dt can
-//! sample must still enter and leave contact where it does. The held road input is piecewise
-//! constant in time, so a run over the same input at a step many times finer is the same exact
-//! trajectory, whose contacts the end-of-step check of the fine run resolves.
+//! Contacts stiffer than the step. A buffer, bump stop or tyre too fast for the end-of-step
+//! check alone, but so damped that it does not ring, must still enter and leave contact where
+//! it does. The held road input is piecewise constant in time, so a run over the same input at
+//! a step many times finer is the same exact trajectory, whose contacts the end-of-step check
+//! of the fine run resolves. One that rings faster than the samples can read is refused.
 
 use crate::common::*;
 
@@ -30,40 +31,31 @@ type Case = (
 fn contacts_shorter_than_a_step_are_left_where_they_end() {
     // (case, settings, duration in s: up to the rattling that follows, where a run's
     // sensitivity to rounding grows to 1e-4 of the state between any two steps).
-    let cases: [Case; 3] = [
-        // A buffer of 2e10 N/m rings at about 4.7 kHz: ~110 µs contacts, 30 rad per 1 ms step.
+    let cases: [Case; 2] = [
+        // A buffer of 2e10 N/m, undamped 4.7 kHz (30 rad per 1 ms step), overdamped by
+        // 2e6 N·s/m (ζ ≈ 1.5 against the node's 23 kg of inertance).
         (
             "stiff buffer",
             vec![
                 ("end_stop", "compliant"),
                 ("k_stop", "2e10"),
+                ("c_stop", "2e6"),
                 ("l_h", "0.002"),
             ],
             "0.5",
         ),
-        // Bump stops of 5e9 N/m at 30 mm on class E: ~270 µs contacts, 11 rad per step.
+        // Bump stops of 5e9 N/m at 30 mm on class E (11 rad per step undamped), overdamped by
+        // 1.5e6 N·s/m (ζ ≈ 1.6 against the wheel).
         (
             "stiff bump stops",
             vec![
                 ("bump_stops", "true"),
                 ("l_s", "0.03"),
                 ("k_bump", "5e9"),
+                ("c_bump", "1.5e6"),
                 ("road.class", "E"),
             ],
             "0.5",
-        ),
-        // A tyre of 1e8 N/m that lifts off on class E at 100 km/h: 1.5 rad per step, where
-        // the in-step series still converges.
-        (
-            "stiff unilateral tyre",
-            vec![
-                ("tyre", "unilateral"),
-                ("k_u", "1e8"),
-                ("l_h", "inf"),
-                ("road.class", "E"),
-                ("road.speed_kmh", "100"),
-            ],
-            "1",
         ),
     ];
     for (name, sets, t_end) in cases {
@@ -104,13 +96,15 @@ fn contacts_shorter_than_a_step_are_left_where_they_end() {
 
 #[test]
 fn a_contact_too_fast_for_any_check_names_the_step_that_follows_it() {
-    // 2e15 N/m (the stiffest spring a configuration may have) rings at about 1.5e6 Hz: more
-    // than 2^16 checks per 5 ms step.
+    // 2e15 N/m (the stiffest spring a configuration may have), undamped 1.5e6 Hz: more than
+    // 2^16 checks per 5 ms step. Overdamped by 1e9 N·s/m, it does not ring, so the samples
+    // read it at any step.
     let c = cfg(
         "paper-bench",
         &[
             ("end_stop", "compliant"),
             ("k_stop", "2e15"),
+            ("c_stop", "1e9"),
             ("dt", "0.005"),
             ("t_end", "0.01"),
         ],
@@ -151,4 +145,72 @@ fn msg_limit(c: &Config) -> String {
         .err()
         .map(|e| e.to_string())
         .unwrap_or_default()
+}
+
+#[test]
+fn a_contact_ringing_faster_than_the_samples_is_refused_and_read_at_the_step_it_names() {
+    // A 50 mm cosine bump drives the HVRS into a 1e8 N/m buffer 2 mm away: its contact rings
+    // at 330 Hz, 2.1 rad per 1 ms step. Accepted, σ z̈_s came out 2.5 % and the peak 8 % low.
+    let c = cfg(
+        "paper-bench",
+        &[
+            ("end_stop", "compliant"),
+            ("k_stop", "1e8"),
+            ("l_h", "0.002"),
+            ("road.kind", "bump"),
+            ("road.height", "0.05"),
+            ("road.length", "0.5"),
+            ("road.start", "1"),
+            ("t_end", "1"),
+        ],
+    );
+    let limit = match Engine::new(&c) {
+        Err(SimError::UnsampledRinging {
+            dt,
+            limit,
+            hz,
+            angle,
+            mode,
+        }) => {
+            assert_eq!(dt, 1e-3);
+            assert!(mode.starts_with("contact-"), "{mode}");
+            assert!((hz - 330.5).abs() < 0.1, "{hz} Hz");
+            assert!((angle - hz * std::f64::consts::TAU * dt).abs() < 1e-9);
+            limit
+        }
+        other => panic!("{:?}", other.map(|_| ())),
+    };
+    let msg = msg_limit(&c);
+    assert!(
+        msg.ends_with(&format!(
+            "use dt ≤ {limit:.3e} s (at most 0.5 rad per step) or a softer hvrs.k_stop"
+        )),
+        "{msg}"
+    );
+    // The step it names reads the bump's peaks and RMS as a step 16 times finer does.
+    let at = |dt: f64| {
+        let mut c = c.clone();
+        c.sim.dt = dt;
+        c.sim.steps = (1.0 / dt).round() as u64;
+        let w = road_inputs(&c);
+        let mut e = Engine::new(&c).expect("engine");
+        e.run(&mut hvrs_integrator::SliceRoad::new(&w, 0.0), None, 1)
+            .expect("run")
+    };
+    let (named, fine) = (at(limit), at(limit / 16.0));
+    assert!(named.mode_switches >= 4, "{} contacts", named.mode_switches);
+    assert_eq!(named.mode_switches, fine.mode_switches);
+    let (named, fine) = (named.metrics, fine.metrics);
+    let rel = |a: f64, b: f64| ((a - b) / b).abs();
+    let (s, sf) = (named.rms_body_acc, fine.rms_body_acc);
+    assert!(rel(s, sf) < 2e-3, "σ {s} vs {sf}");
+    let (p, pf) = (named.peak_body_acc, fine.peak_body_acc);
+    assert!(rel(p, pf) < 1e-2, "peak {p} vs {pf}");
+    // Just beyond it, refused.
+    let mut beyond = c.clone();
+    beyond.sim.dt = 1.01 * limit;
+    assert!(matches!(
+        Engine::new(&beyond),
+        Err(SimError::UnsampledRinging { .. })
+    ));
 }

@@ -75,6 +75,8 @@ fn compliant_stop_limits_and_energy_balance() {
             ("end_stop", "compliant"),
             ("k_stop", "2e8"),
             ("c_stop", "200"),
+            // Its contact rings at 470 Hz: 2.9 rad per 1 ms step, refused; 0.47 at 0.16 ms.
+            ("dt", "0.00016"),
         ],
     ))
     .expect("stiff")
@@ -157,13 +159,17 @@ fn stop_event_batches_give_the_bits_of_single_runs() {
             );
         }
     }
-    // RK4, the audit, a free HVRS and a buffer ringing faster than the lanes' end-of-step
-    // screen can follow are not batched here.
+    // RK4, the audit, a free HVRS and a buffer changing faster than the lanes' end-of-step
+    // screen can follow (overdamped: it would ring too fast to sample) are not batched here.
     for sets in [
         vec![("method", "rk4")],
         vec![("energy_audit", "true")],
         vec![("l_h", "inf")],
-        vec![("end_stop", "compliant"), ("k_stop", "1e8")],
+        vec![
+            ("end_stop", "compliant"),
+            ("k_stop", "1e8"),
+            ("c_stop", "1e5"),
+        ],
     ] {
         let mut e = Engine::new(&cfg("paper-bench", &sets)).expect("engine");
         assert!(!e.stops_batchable(), "{sets:?}");

@@ -54,6 +54,8 @@ fn a_wheel_dropped_from_rest_flies_the_analytic_time() {
             ("road.start", "0"),
             // The first flight only (the wheel bounces back off the undamped tyre).
             ("t_end", "0.2"),
+            // Body against wheel on k_s rings at 2.6 kHz: a step that samples it.
+            ("dt", "2.5e-5"),
         ],
     );
     let m = simulate(&c).expect("drop").metrics;
@@ -272,6 +274,8 @@ fn bump_stops_limit_the_stroke_and_their_energy_balances() {
     assert!(on > 5, "{on} samples on the stops");
     // A stiff stop holds s_d nearer L_s = 0.1 m: the overshoot falls as 1/√k.
     stops.push(("k_bump", "5e7"));
+    // Its contact rings at 182 Hz: a step that samples it.
+    stops.push(("dt", "2.5e-4"));
     let stiff = simulate(&cfg("paper-bench", &stops))
         .expect("stiff")
         .metrics;
