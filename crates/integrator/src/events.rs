@@ -4,7 +4,7 @@
 //! (a plastic impact, a release, a buffer contact) and the rest of the step in the new mode.
 //! Single runs and batched lanes both come here, so both decide on the same bits.
 
-use hvrs_model::plant::{plastic_impact, Event, Mat3, Mode, State, VH, VS, VU};
+use hvrs_model::plant::{plastic_impact, Event, Mat3, Mat9, Mode, Row9, State, VH, VS, VU};
 use nalgebra::Vector3;
 
 use crate::accumulator::Accumulator;
@@ -13,7 +13,7 @@ use crate::flow::{Flow, Poly, RowSeries};
 use crate::lanes::Lane;
 use crate::metrics::EnergyAudit;
 use crate::modes::ModeCache;
-use crate::propagator::{augment, LEVELS};
+use crate::propagator::{augment, LEVELS, Z};
 
 /// Most stop events accepted inside one step before the run is declared chattering.
 pub const MAX_EVENTS_PER_STEP: u32 = 64;
@@ -350,14 +350,19 @@ pub(crate) fn advance_dyadic(
             refine = lvl + 1;
             continue;
         }
+        // Bracketed to the finest chunk, the event is placed inside it, just past where its
+        // function crosses zero: at the chunk's end, a contact's force jump would act for up to
+        // dt/2^LEVELS too long (or too short).
+        let (theta, xe) = match fired {
+            Some(ev) => inside_chunk(&ev, x, &xn, w),
+            None => (1.0, xn),
+        };
         if let Some(a) = audit.as_deref_mut() {
-            let wt = &e.energy[lvl as usize];
-            a.road_work += (z.transpose() * wt[0] * z)[(0, 0)];
-            a.dissipated += (z.transpose() * wt[1] * z)[(0, 0)];
-            a.damper += (z.transpose() * wt[2] * z)[(0, 0)];
+            add_energy(a, &e.energy[lvl as usize], &z, theta);
         }
         let mass = e.sys.mass;
-        *x = xn;
+        let start = p;
+        *x = xe;
         modes.plant.snap(x, *mode);
         p += chunk;
         if let Some(ev) = fired {
@@ -365,11 +370,26 @@ pub(crate) fn advance_dyadic(
                 slot,
                 w,
                 t,
-                tau: dt * p as f64 / total as f64,
+                tau: if theta < 1.0 {
+                    dt * (start as f64 + theta * chunk as f64) / total as f64
+                } else {
+                    dt * p as f64 / total as f64
+                },
             };
             switch(modes, x, *mode, &ev, &mass, at, acc);
             *mode = ev.next;
             events += 1 + settle(modes, x, mode, at, acc)?;
+            if theta < 1.0 {
+                // The rest of the chunk in the mode entered (one finest chunk: its increment
+                // is linear in the fraction to below rounding).
+                let e = modes.with_table(*mode, slot);
+                let z = augment(x, w);
+                if let Some(a) = audit.as_deref_mut() {
+                    add_energy(a, &e.energy[lvl as usize], &z, 1.0 - theta);
+                }
+                *x += (e.table[lvl as usize] * z) * (1.0 - theta);
+                modes.plant.snap(x, *mode);
+            }
             refine = 0;
             if events > MAX_EVENTS_PER_STEP {
                 return Err(SimError::Chatter {
@@ -380,4 +400,42 @@ pub(crate) fn advance_dyadic(
         }
     }
     Ok(events)
+}
+
+/// Where inside a finest dyadic chunk, from x to xn, an event that fires at its end is placed:
+/// the fraction θ of the chunk and the state there. θ is the later of its row's and its
+/// guard's upward crossings (the event function is linear over dt/2^LEVELS to below
+/// rounding), moved on, as the series does, until the row is strictly positive: a state a
+/// rounding short of the surface would make the mode entered leave it at once. The chunk's
+/// end when neither crossed inside it or no earlier state is past.
+fn inside_chunk(ev: &Event, x: &State, xn: &State, w: f64) -> (f64, State) {
+    let (z0, z1) = (augment(x, w), augment(xn, w));
+    let crossed = |r: &Row9| {
+        let (a, b) = (r.dot(&z0), r.dot(&z1));
+        (a < 0.0 && b >= 0.0).then(|| a / (a - b))
+    };
+    let theta = match (crossed(&ev.row), ev.guard.as_ref().and_then(crossed)) {
+        (None, None) => return (1.0, *xn),
+        (r, g) => r.unwrap_or(0.0).max(g.unwrap_or(0.0)),
+    };
+    let mut nudge = f64::EPSILON;
+    let mut th = theta;
+    while th < 1.0 {
+        let xs = *x + (*xn - *x) * th;
+        let zs = augment(&xs, w);
+        if ev.row.dot(&zs) > 0.0 && ev.guard.is_none_or(|g| g.dot(&zs) >= 0.0) {
+            return (th, xs);
+        }
+        th = theta + (1.0 - theta) * nudge;
+        nudge *= 2.0;
+    }
+    (1.0, *xn)
+}
+
+/// Adds `share` of a chunk's energy integrals from z to the audit (a whole chunk, or the part
+/// of a finest chunk before or after its event).
+fn add_energy(a: &mut EnergyAudit, wt: &[Mat9; 3], z: &Z, share: f64) {
+    a.road_work += (z.transpose() * wt[0] * z)[(0, 0)] * share;
+    a.dissipated += (z.transpose() * wt[1] * z)[(0, 0)] * share;
+    a.damper += (z.transpose() * wt[2] * z)[(0, 0)] * share;
 }

@@ -214,3 +214,58 @@ fn a_contact_ringing_faster_than_the_samples_is_refused_and_read_at_the_step_it_
         Err(SimError::UnsampledRinging { .. })
     ));
 }
+
+#[test]
+fn dyadic_bisection_places_a_damped_landing_where_the_series_does() {
+    // A stiff tyre damped at 1.6e5 N·s/m (overdamped, so it does not ring) bounces 15 times in
+    // 1 s on class E at 100 km/h, each landing a force jump c_u δ̇ of about 5e5 N. The energy
+    // audit brackets events by dyadic bisection, the plain run by the in-step series. Switched
+    // at the end of the finest chunk (dt/2^24), each landing left the wheel 1e-6 m/s off, and
+    // the bounces grew that into a final state 2 % off the series'; placed inside the chunk
+    // where the event function crosses, they agree to 1e-9 of the state's scale.
+    let c = cfg(
+        "paper-bench",
+        &[
+            ("tyre", "unilateral"),
+            ("k_u", "1e8"),
+            ("c_u", "1.6e5"),
+            ("l_h", "inf"),
+            ("road.class", "E"),
+            ("road.speed_kmh", "100"),
+            ("t_end", "1"),
+        ],
+    );
+    let w = road_inputs(&c);
+    let series = run_split(&c, &w, 1);
+    let mut audited = c.clone();
+    audited.sim.energy_audit = true;
+    let dyadic = run_split(&audited, &w, 1);
+    assert!(series.mode_switches >= 15, "{}", series.mode_switches);
+    assert_eq!(series.mode_switches, dyadic.mode_switches);
+    let scale = series
+        .final_state
+        .iter()
+        .map(|v| v.abs())
+        .fold(0.0, f64::max);
+    let off = |a: &hvrs_integrator::RunReport, b: &hvrs_integrator::RunReport| {
+        (0..7)
+            .map(|i| (a.final_state[i] - b.final_state[i]).abs())
+            .fold(0.0, f64::max)
+            / scale
+    };
+    assert!(
+        off(&dyadic, &series) <= 1e-6,
+        "dyadic {:e}",
+        off(&dyadic, &series)
+    );
+    // The series is the exact trajectory: a run 256 times finer gives it.
+    let fine = run_split(&c, &w, 256);
+    assert!(
+        off(&series, &fine) <= 1e-6,
+        "series {:e}",
+        off(&series, &fine)
+    );
+    // And the audit still balances.
+    let audit = dyadic.audit.expect("audit");
+    assert!(audit.residual.abs() < 1e-8 * audit.road_work, "{audit:?}");
+}
