@@ -405,9 +405,9 @@ pub(crate) fn advance_dyadic(
 /// Where inside a finest dyadic chunk, from x to xn, an event that fires at its end is placed:
 /// the fraction θ of the chunk and the state there. θ is the later of its row's and its
 /// guard's upward crossings (the event function is linear over dt/2^LEVELS to below
-/// rounding), moved on, as the series does, until the row is strictly positive: a state a
-/// rounding short of the surface would make the mode entered leave it at once. The chunk's
-/// end when neither crossed inside it or no earlier state is past.
+/// rounding), moved on, as the series does, until the row is strictly positive (and the guard
+/// not negative): a state a rounding short of the surface would make the mode entered leave it
+/// at once. The chunk's end when neither crossed inside it or no earlier state is past.
 fn inside_chunk(ev: &Event, x: &State, xn: &State, w: f64) -> (f64, State) {
     let (z0, z1) = (augment(x, w), augment(xn, w));
     let crossed = |r: &Row9| {
