@@ -192,10 +192,7 @@ fn a_contact_ringing_faster_than_the_samples_is_refused_and_read_at_the_step_it_
         let mut c = c.clone();
         c.sim.dt = dt;
         c.sim.steps = (1.0 / dt).round() as u64;
-        let w = road_inputs(&c);
-        let mut e = Engine::new(&c).expect("engine");
-        e.run(&mut hvrs_integrator::SliceRoad::new(&w, 0.0), None, 1)
-            .expect("run")
+        run_split(&c, &road_inputs(&c), 1)
     };
     let (named, fine) = (at(limit), at(limit / 16.0));
     assert!(named.mode_switches >= 4, "{} contacts", named.mode_switches);
